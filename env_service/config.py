@@ -1,0 +1,59 @@
+"""World configuration (DESIGN.md §3), validated at construction so a bad value fails
+at once with the field's name rather than deep inside a run."""
+
+from __future__ import annotations
+
+from typing import Self
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+__all__ = ["WorldConfig"]
+
+
+class WorldConfig(BaseModel):
+    """Everything that defines the box-pushing world and its reward (thesis §3.4.2–3.4.4)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    width: float = Field(950.0, gt=0, description="world size along x")
+    height: float = Field(700.0, gt=0, description="world size along y")
+    box_length: float = Field(120.0, gt=0, description="box side along its own x-axis")
+    box_width: float = Field(80.0, gt=0, description="box side along its own y-axis")
+    n_robots: int = Field(3, ge=1, le=20)
+    forces: tuple[float, ...] | None = Field(None, description="push force per robot; default 10 each")
+    robot_radius: float = Field(2.0, gt=0)
+    n_obstacles: int = Field(11, ge=0, le=200)
+    obstacle_radius_min: float = Field(10.0, gt=0)
+    obstacle_radius_max: float = Field(35.0, gt=0)
+    removable_fraction: float = Field(0.3, ge=0, le=1, description="share of obstacles flagged removable (§3.3)")
+    dynamic_rate: float = Field(
+        0.0, ge=0, le=1, description="per-step probability that each removable obstacle appears/disappears"
+    )
+    goal_tolerance: float = Field(20.0, gt=0, description="box centre within this distance of the goal ends the round")
+    min_goal_distance: float = Field(250.0, ge=0, description="minimum start distance between box centre and goal")
+    detection_radius: float = Field(72.0, gt=0, description="R of §3.5.2")
+    max_steps: int = Field(5000, ge=1)
+    c_f: float = Field(0.2, gt=0, description="eq 3.12-3.13 translation coefficient")
+    c_t: float = Field(0.02, ge=0, description="eq 3.14 rotation coefficient, degrees per unit torque")
+    c_d: float = Field(0.5, ge=0, description="eq 3.15 distance coefficient")
+    weights: tuple[float, float, float] = Field((0.7, 0.05, 0.25), description="w1..w3 of eq 3.18")
+    random_heading: bool = Field(False, description="draw the start heading of the box uniformly")
+
+    @model_validator(mode="after")
+    def _check(self) -> Self:
+        if self.forces is not None:
+            if len(self.forces) != self.n_robots:
+                raise ValueError(f"forces: {len(self.forces)} values given for n_robots={self.n_robots}")
+            if any(f <= 0 for f in self.forces):
+                raise ValueError("forces: every push force must be > 0")
+        if self.obstacle_radius_max < self.obstacle_radius_min:
+            raise ValueError("obstacle_radius_max: must be >= obstacle_radius_min")
+        if any(w < 0 for w in self.weights):
+            raise ValueError("weights: w1..w3 must be >= 0")
+        if self.box_length >= self.width or self.box_width >= self.height:
+            raise ValueError("box_length/box_width: the box must fit inside the world")
+        return self
+
+    def robot_forces(self) -> tuple[float, ...]:
+        """The push force of each robot (thesis default F_i = 10, §3.5.3.4)."""
+        return self.forces if self.forces is not None else (10.0,) * self.n_robots

@@ -1,0 +1,136 @@
+"""The box-pushing world (DESIGN.md §3): rounds, steps, dynamic obstacles, a movable goal.
+
+`reset(seed)` / `step(actions)` are shaped so a PettingZoo ParallelEnv wrapper is thin;
+all randomness flows from the seed given to `reset` (or to the constructor).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from env_service.config import WorldConfig
+from env_service.kernel import pack_params, step_box, toggle_obstacles
+from env_service.scenario import Layout, generate_layout
+from protocol import rng as prng
+from protocol.actions import CONTACTS, DIRECTIONS, N_ACTIONS
+
+__all__ = ["World", "StepResult", "Observation"]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the env tells the robots: box pose, goal and the obstacles present now."""
+
+    box: np.ndarray
+    goal: np.ndarray
+    obstacles: np.ndarray  # (k, 3) active obstacles only
+    step: int
+    round: int
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """One step's outcome, with the three reward terms of eq 3.15-3.17 kept apart."""
+
+    observation: Observation
+    reward: float
+    r_distance: float
+    r_rotation: float
+    r_obstacle: float
+    moved: bool
+    reached: bool
+    truncated: bool
+    distance: float
+    obstacles_changed: int = 0
+    info: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def done(self) -> bool:
+        return self.reached or self.truncated
+
+
+def scaled_contacts(cfg: WorldConfig) -> np.ndarray:
+    """The action table's contact points scaled to the configured box (table is for 120×80)."""
+    return np.ascontiguousarray(CONTACTS * np.array([cfg.box_length / 120.0, cfg.box_width / 80.0]))
+
+
+class World:
+    """A round-based kinematic world; Q-tables live with the robots, never here."""
+
+    def __init__(self, config: WorldConfig | None = None, seed: int | None = None) -> None:
+        self.config = config or WorldConfig()
+        self.params = pack_params(self.config)
+        self.forces = np.asarray(self.config.robot_forces(), dtype=np.float64)
+        self.contacts = scaled_contacts(self.config)
+        self.directions = np.ascontiguousarray(DIRECTIONS)
+        self._seq = np.random.SeedSequence(seed)
+        self._round = -1
+        self._out = np.zeros(7)
+        self.layout: Layout | None = None
+
+    # -- lifecycle -------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> Observation:
+        """Start a new round with a new layout; ``seed`` restarts the round sequence."""
+        if seed is not None:
+            self._seq = np.random.SeedSequence(seed)
+            self._round = -1
+        self._round += 1
+        round_seq = np.random.SeedSequence(self._seq.entropy, spawn_key=(*self._seq.spawn_key, self._round))
+        layout_seq, dyn_seq = round_seq.spawn(2)
+        self.layout = generate_layout(self.config, np.random.default_rng(layout_seq))
+        self.pose = self.layout.box.copy()
+        self.goal = self.layout.goal.copy()
+        self.obstacles = self.layout.obstacles.copy()
+        self.removable = self.layout.removable.copy()
+        self.active = np.ones(len(self.obstacles), dtype=np.bool_)
+        self.rng_state = prng.new_state(dyn_seq)
+        self.steps = 0
+        return self.observation()
+
+    def observation(self) -> Observation:
+        return Observation(self.pose.copy(), self.goal.copy(), self.obstacles[self.active].copy(),
+                           self.steps, self._round)
+
+    @property
+    def round_index(self) -> int:
+        return self._round
+
+    # -- stepping --------------------------------------------------------------------
+    def validate_actions(self, actions: Sequence[int]) -> np.ndarray:
+        """Check a joint action before anything changes; the message names the robot."""
+        if len(actions) != self.config.n_robots:
+            raise ValueError(f"actions: expected {self.config.n_robots} actions, got {len(actions)}")
+        arr = np.empty(len(actions), dtype=np.int64)
+        for i, a in enumerate(actions):
+            if isinstance(a, bool) or not isinstance(a, (int, np.integer)) or not 0 <= int(a) < N_ACTIONS:
+                raise ValueError(f"actions[{i}]: {a!r} is not a push action 0..{N_ACTIONS - 1}")
+            arr[i] = int(a)
+        return arr
+
+    def step(self, actions: Sequence[int]) -> StepResult:
+        """Apply one joint push (eq 3.12-3.14), score it (eq 3.15-3.18), maybe end the round."""
+        if self.layout is None:
+            raise RuntimeError("step() before reset()")
+        arr = self.validate_actions(actions)
+        out = self._out
+        step_box(self.pose, self.obstacles, self.active, self.goal, arr, self.forces, self.contacts,
+                 self.directions, self.params, out)
+        self.steps += 1
+        changed = toggle_obstacles(self.pose, self.obstacles, self.active, self.removable, self.goal,
+                                   self.params, self.rng_state)
+        reached = bool(out[5])
+        return StepResult(
+            observation=self.observation(), reward=float(out[0]), r_distance=float(out[1]),
+            r_rotation=float(out[2]), r_obstacle=float(out[3]), moved=bool(out[4]), reached=reached,
+            truncated=(not reached) and self.steps >= self.config.max_steps, distance=float(out[6]),
+            obstacles_changed=changed,
+        )
+
+    def move_goal(self, x: float, y: float) -> None:
+        """Move the goal mid-round (thesis Fig 3.11); the round goes on towards the new goal."""
+        if not (0.0 <= x <= self.config.width and 0.0 <= y <= self.config.height):
+            raise ValueError(f"goal: ({x}, {y}) lies outside the {self.config.width}×{self.config.height} world")
+        self.goal[:] = (x, y)

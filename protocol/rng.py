@@ -1,0 +1,71 @@
+"""A small explicit-state PRNG (xoshiro256**) usable inside numba kernels.
+
+Team Q-learning needs every robot to draw the *same* exploration numbers from a shared
+seed, in one process or many (thesis §3.5.1; DESIGN.md §4), so the generator is part of
+the contract between processes and lives here. Its state is a ``uint64[4]`` array owned
+by the caller: there is no global generator anywhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, uint64
+
+__all__ = ["new_state", "next_u64", "uniform", "randint", "state_from_generator"]
+
+_MASK = (1 << 64) - 1
+
+
+def new_state(seed: int | np.random.SeedSequence) -> np.ndarray:
+    """Return a fresh generator state derived from ``seed`` through numpy's SeedSequence."""
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    state = seq.generate_state(4, dtype=np.uint64)
+    if not state.any():  # xoshiro's one forbidden state
+        state[0] = 1
+    return state
+
+
+def state_from_generator(rng: np.random.Generator) -> np.ndarray:
+    """Derive a generator state from a caller's numpy Generator (consumes 4 draws)."""
+    state = rng.integers(0, np.iinfo(np.uint64).max, size=4, dtype=np.uint64, endpoint=True)
+    if not state.any():
+        state[0] = 1
+    return state
+
+
+@njit(cache=True, inline="always")
+def _rotl(x: np.uint64, k: int) -> np.uint64:
+    return (x << uint64(k)) | (x >> uint64(64 - k))
+
+
+@njit(cache=True)
+def next_u64(state: np.ndarray) -> np.uint64:
+    """Advance ``state`` in place and return the next 64-bit output."""
+    s0, s1, s2, s3 = state[0], state[1], state[2], state[3]
+    result = _rotl(s1 * uint64(5), 7) * uint64(9)
+    t = s1 << uint64(17)
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = _rotl(s3, 45)
+    state[0], state[1], state[2], state[3] = s0, s1, s2, s3
+    return result
+
+
+@njit(cache=True)
+def uniform(state: np.ndarray) -> float:
+    """A double in [0, 1) with 53 random bits."""
+    return float(next_u64(state) >> uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def randint(state: np.ndarray, n: int) -> int:
+    """An integer in [0, n), by rejection so that every value is equally likely."""
+    un = uint64(n)
+    limit = uint64(0xFFFFFFFFFFFFFFFF) - (uint64(0xFFFFFFFFFFFFFFFF) % un)
+    while True:
+        x = next_u64(state)
+        if x < limit:
+            return int(x % un)
