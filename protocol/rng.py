@@ -68,4 +68,4 @@ def randint(state: np.ndarray, n: int) -> int:
     while True:
         x = next_u64(state)
         if x < limit:
-            return int(x % un)
+            return np.int64(x % un)

@@ -1,0 +1,28 @@
+# Two entry points (README): `make demo` runs the main job, `make test` the test suite.
+# Both create .venv on first use from pyproject.toml, with only Python >= 3.11 needed.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+$(BIN)/sqkf: pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test,plots]'
+	touch $(BIN)/sqkf
+
+.PHONY: demo test experiment bench clean
+demo: $(BIN)/sqkf
+	$(BIN)/sqkf demo
+
+test: $(BIN)/sqkf
+	$(BIN)/python -m pytest -q
+
+experiment: $(BIN)/sqkf
+	$(BIN)/sqkf experiment thesis --learners independent,team,sqkf,sequential
+
+bench: $(BIN)/sqkf
+	$(BIN)/python benchmarks/bench_kalman.py
+	$(BIN)/python benchmarks/bench_trainer.py
+
+clean:
+	rm -rf $(VENV) results

@@ -1,0 +1,227 @@
+"""The ``sqkf`` command: one entry point, one sub-command per job.
+
+Sub-commands import their service lazily so ``sqkf --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from rich.console import Console
+from rich.table import Table
+
+__all__ = ["main"]
+
+console = Console(width=120)
+
+THESIS = {
+    "independent": "5000→1000; 1200 (3.32, 4.11)",
+    "team": "5000 cap (3.33)",
+    "sqkf": "1500→300; r .05→1.15 (4.3/4.4)",
+    "sequential": "ablation",
+}
+
+
+def _world(args: argparse.Namespace) -> Any:
+    from env_service.config import WorldConfig
+
+    data: dict[str, Any] = {}
+    if getattr(args, "world_config", None):
+        data = json.loads(Path(args.world_config).read_text())
+    if getattr(args, "robots", None):
+        data["n_robots"] = args.robots
+    if getattr(args, "max_steps", None):
+        data["max_steps"] = args.max_steps
+    return WorldConfig(**data)
+
+
+def results_table(title: str, summaries: dict[str, dict[str, Any]], thesis: dict[str, str] | None = None) -> Table:
+    table = Table(title=title)
+    for col in ("case", "phase", "rounds", "steps", "median", "p90", "success", "reward"):
+        table.add_column(col, justify="right" if col not in ("case", "phase") else "left")
+    if thesis:
+        table.add_column("thesis", style="dim")
+    for label, summary in summaries.items():
+        for phase in ("untrained", "trained"):
+            s = summary[phase]
+            if not s.get("rounds"):
+                continue
+            row = [label, phase, str(s["rounds"]), f"{s['steps_mean']:.0f}", f"{s['steps_median']:.0f}",
+                   f"{s['steps_p90']:.0f}", f"{s['success_rate']:.0%}", f"{s['avg_reward_mean']:.3f}"]
+            if thesis:
+                row.append(thesis.get(label, "") if phase == "untrained" else "")
+            table.add_row(*row)
+    return table
+
+
+def _write_figures(out: Path, labels: Sequence[str]) -> None:
+    """Density plots and learning curves from the rounds.csv files of each case."""
+    from robot_agent.training.plots import density_figure, learning_curve_figure, plots_available
+    from robot_agent.training.trainer import RoundResult
+
+    if not plots_available():
+        console.print("[yellow]matplotlib not installed (extra 'plots'): skipping figures[/]")
+        return
+    import csv
+
+    phases: dict[str, dict[str, list[RoundResult]]] = {}
+    for label in labels:
+        path = out / label / "rounds.csv"
+        if not path.exists():
+            continue
+        per: dict[str, list[RoundResult]] = {"untrained": [], "train": [], "trained": []}
+        with path.open() as fh:
+            for row in csv.DictReader(fh):
+                per[row["phase"]].append(RoundResult(int(row["round"]), int(row["steps"]), row["reached"] == "1",
+                                                     float(row["reward_sum"]), int(row["blocked"])))
+        phases[label] = per
+        for metric, tag in (("steps", "steps"), ("average_reward", "reward")):
+            density_figure({"before training": per["untrained"], "after training": per["trained"]}, metric,
+                           f"{label}: before vs after training", out / label / f"density_{tag}.png")
+        learning_curve_figure(per["train"], out / label / "learning_curve.png")
+    for metric, tag in (("steps", "steps"), ("average_reward", "reward")):
+        density_figure({lbl: p["trained"] for lbl, p in phases.items()}, metric, "after training, all learners",
+                       out / f"compare_{tag}.png")
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from robot_agent.training.experiment import Protocol
+    from robot_agent.training.runner import run_cases
+    from robot_agent.training.variants import learner_config, study_cases
+
+    world = _world(args)
+    protocol = Protocol(untrained=args.untrained, train=args.train, trained=args.trained, seed=args.seed,
+                        checkpoint_every=args.checkpoint_every)
+    if args.which == "thesis":
+        labels = [s.strip() for s in args.learners.split(",") if s.strip()]
+        cases = [(lbl, world, learner_config(lbl, world.n_robots)) for lbl in labels]
+        thesis = THESIS
+    else:
+        cases = study_cases(args.which, world)
+        thesis = None
+    out = Path(args.out) / args.which
+    summaries = run_cases(cases, protocol, out, jobs=args.jobs, show_progress=not args.quiet)
+    from robot_agent.learners.persistence import atomic_write_bytes
+
+    atomic_write_bytes(out / "summary.json", json.dumps(summaries, indent=2).encode())
+    _write_figures(out, [c[0] for c in cases])
+    console.print(results_table(f"sqkf experiment {args.which} (seed {args.seed})", summaries, thesis))
+    console.print(f"results in {out}")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from robot_agent.learners.persistence import save_team
+    from robot_agent.training.experiment import run_training
+    from robot_agent.training.stats import phase_summary
+    from robot_agent.training.trainer import Trainer
+    from robot_agent.training.variants import learner_config
+
+    world = _world(args)
+    lc = learner_config(args.learner, world.n_robots)
+    trainer = Trainer(world, lc, seed=args.seed)
+    results = run_training(trainer, args.rounds)
+    save_team(Path(args.out), lc, [trainer.team.robot_arrays(i) for i in range(lc.n_robots)],
+              {"seed": args.seed, "rounds_trained": args.rounds, "world": world.model_dump(), "variant": args.learner})
+    console.print_json(json.dumps(phase_summary(results)))
+    console.print(f"tables written to {args.out}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from env_service.config import WorldConfig
+    from robot_agent.learners import LearnerConfig
+    from robot_agent.learners.persistence import load_team_arrays, read_metadata
+    from robot_agent.training.experiment import run_trained
+    from robot_agent.training.stats import phase_summary
+    from robot_agent.training.trainer import Trainer
+
+    meta = read_metadata(Path(args.tables))
+    lc = LearnerConfig(**meta["config"])
+    world = WorldConfig(**meta.get("world", {})) if not args.world_config else _world(args)
+    robots, _ = load_team_arrays(Path(args.tables), lc)
+    trainer = Trainer(world, lc, seed=args.seed)
+    from robot_agent.learners import make_team
+
+    team = make_team(lc, args.seed)
+    for learner, arrays in zip(team, robots):
+        learner.load_arrays(arrays)
+    trainer.team.pack(team)
+    results = run_trained(trainer, args.rounds, args.seed)
+    console.print(results_table(f"evaluate {args.tables}", {meta.get("variant", lc.kind): {
+        "untrained": {}, "trained": phase_summary(results)}}))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    args.which = "thesis"
+    args.untrained, args.train, args.trained = 30, args.train, 50
+    args.learners = "independent,team,sqkf,sequential"
+    args.checkpoint_every = 1000
+    args.world_config = None
+    args.robots = None
+    args.max_steps = None
+    return cmd_experiment(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sqkf", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def world_opts(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--world-config", help="JSON file of WorldConfig fields")
+        sp.add_argument("--robots", type=int, help="number of robots (default 3)")
+        sp.add_argument("--max-steps", type=int, help="step cap per round (default 5000)")
+        sp.add_argument("--seed", type=int, default=0)
+
+    ex = sub.add_parser("experiment", help="thesis protocol or a parameter study")
+    ex.add_argument("which", choices=["thesis", "p_threshold", "detection_radius", "forces", "robots"])
+    ex.add_argument("--learners", default="independent,team,sqkf,sequential")
+    ex.add_argument("--untrained", type=int, default=500)
+    ex.add_argument("--train", type=int, default=10_000)
+    ex.add_argument("--trained", type=int, default=500)
+    ex.add_argument("--checkpoint-every", type=int, default=1000)
+    ex.add_argument("--jobs", type=int, default=2)
+    ex.add_argument("--out", default="results")
+    ex.add_argument("--quiet", action="store_true")
+    world_opts(ex)
+    ex.set_defaults(func=cmd_experiment)
+
+    tr = sub.add_parser("train", help="train a team in-process and export its tables")
+    tr.add_argument("--learner", default="sqkf")
+    tr.add_argument("--rounds", type=int, default=1000)
+    tr.add_argument("--out", default="tables.npz")
+    world_opts(tr)
+    tr.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("evaluate", help="evaluate exported tables (reloaded at each round start)")
+    ev.add_argument("--tables", required=True)
+    ev.add_argument("--rounds", type=int, default=100)
+    world_opts(ev)
+    ev.set_defaults(func=cmd_evaluate)
+
+    de = sub.add_parser("demo", help="short seeded training + evaluation of every learner")
+    de.add_argument("--train", type=int, default=300)
+    de.add_argument("--seed", type=int, default=0)
+    de.add_argument("--jobs", type=int, default=2)
+    de.add_argument("--out", default="results/demo")
+    de.add_argument("--quiet", action="store_true")
+    de.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ValueError, OSError) as exc:
+        console.print(f"[red]error:[/] {exc}")
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

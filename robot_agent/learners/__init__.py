@@ -1,0 +1,33 @@
+"""The thesis's three learners behind one interface (`Learner`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robot_agent.learners.base import Learner
+from robot_agent.learners.config import LEARNER_KINDS, LearnerConfig
+from robot_agent.learners.independent import IndependentQ
+from robot_agent.learners.sqkf import SQKF
+from robot_agent.learners.team import TeamQ
+
+__all__ = ["Learner", "LearnerConfig", "IndependentQ", "TeamQ", "SQKF", "make_learner", "make_team", "LEARNER_KINDS"]
+
+_CLASSES: dict[str, type[Learner]] = {"independent": IndependentQ, "team": TeamQ, "sqkf": SQKF}
+
+
+def make_learner(config: LearnerConfig, position: int, seed: int | np.random.SeedSequence) -> Learner:
+    """The learner of the robot at ``position``."""
+    return _CLASSES[config.kind](config, position, seed)
+
+
+def team_seeds(config: LearnerConfig, seed: int) -> list[np.random.SeedSequence]:
+    """Per-robot seeds; team Q shares one seed so every copy explores identically (§3.5.1)."""
+    root = np.random.SeedSequence(seed)
+    if config.kind == "team":
+        return [np.random.SeedSequence(seed, spawn_key=(0,))] * config.n_robots
+    return root.spawn(config.n_robots)
+
+
+def make_team(config: LearnerConfig, seed: int) -> list[Learner]:
+    """One learner per robot, seeded from ``seed``."""
+    return [make_learner(config, i, s) for i, s in enumerate(team_seeds(config, seed))]

@@ -1,0 +1,51 @@
+"""Learner parameters (thesis §3.4.4, §3.5.2, §4.2), validated so a bad value fails at
+once with its field name."""
+
+from __future__ import annotations
+
+from typing import Literal, Self
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from protocol.actions import N_ACTIONS
+
+__all__ = ["LearnerConfig", "LEARNER_KINDS"]
+
+LEARNER_KINDS = ("independent", "team", "sqkf")
+
+
+class LearnerConfig(BaseModel):
+    """One set of parameters for all three learners; each uses the fields it needs."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kind: Literal["independent", "team", "sqkf"] = "sqkf"
+    n_robots: int = Field(3, ge=1, le=20)
+    n_states: int = Field(8192, ge=1)
+    n_actions: int = Field(N_ACTIONS, ge=1)
+    learning_rate: float = Field(0.8, gt=0, le=1, description="η of eq 3.7 / ε of eq 4.2")
+    discount: float = Field(0.9, ge=0, lt=1, description="β of eq 3.7 / μ of eq 4.2")
+    tau: float = Field(0.9, gt=0, description="Boltzmann temperature of eq 3.6 (independent Q)")
+    random_action_probability: float = Field(0.2, ge=0, le=1, description="§3.4.3.5 (independent Q)")
+    c_r: float = Field(0.9, gt=0, lt=1, description="eq 3.19 (team Q)")
+    p_threshold: float = Field(0.1, ge=0, le=1, description="eq 3.19 lower bound (team Q)")
+    sqkf_tau0: float = Field(0.99, gt=0, description="initial τ of §4.2.1")
+    sqkf_tau_decay: float = Field(0.999, gt=0, le=1, description="τ ← τ·decay every step (§4.2.1)")
+    sqkf_tau_min: float = Field(1e-6, gt=0, description="floor on τ so eq 4.1 stays defined")
+    sqkf_tau_per_round: bool = Field(True, description="restart τ at τ0 when a round starts (§4.2.1 read per round)")
+    kalman: bool = Field(True, description="SQKF: learn from the Kalman-filtered reward (§4.2.2)")
+    kalman_var0: float = Field(0.1, gt=0, description="initial σ² (§4.2.2.2)")
+    kalman_mu0: float = Field(0.0, description="initial μ (§4.2.2.3)")
+    kalman_window: int = Field(201, ge=2, description="n > 200 steps of b̂ history (§4.2.2.3)")
+    table_dtype: Literal["float64", "float32"] = "float64"
+
+    @model_validator(mode="after")
+    def _check(self) -> Self:
+        if self.kind == "sqkf" and self.n_robots > self.n_actions:
+            raise ValueError(
+                f"n_robots: SQKF excludes taken actions, so {self.n_robots} robots need at least "
+                f"{self.n_robots} actions (have {self.n_actions})")
+        if self.kind == "team" and self.n_actions ** self.n_robots > 50_000_000:
+            raise ValueError(f"n_robots: a team-Q joint table with {self.n_actions}^{self.n_robots} "
+                             "actions per state is too large")
+        return self

@@ -1,0 +1,121 @@
+"""The compiled round loop of the fast trainer.
+
+It composes the env's step kernel (`env_service.kernel`) with the learners' selection,
+update and filter kernels, calling exactly the functions the per-robot `Learner`
+classes and the env service call one step at a time; only the loop is compiled. This
+module imports env_service in-process on purpose: the trainer is the one place where
+world and learners meet (DESIGN.md §2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from env_service.kernel import P_RADIUS, step_box, toggle_obstacles
+from robot_agent.learners.independent import iql_select
+from robot_agent.learners.joint import extend_code
+from robot_agent.learners.kalman import kf_step
+from robot_agent.learners.selection import q_update
+from robot_agent.learners.sqkf import sqkf_select
+from robot_agent.learners.team import own_action, teamq_select
+from robot_agent.perception import state_code
+
+__all__ = ["run_round", "KIND_CODES", "LP_FIELDS", "RS_FIELDS", "DONE", "NEED_FILTER_ROOM"]
+
+KIND_CODES = {"independent": 0, "team": 1, "sqkf": 2}
+LP_FIELDS = ("eta", "beta", "tau", "p_random", "c_r", "p_threshold", "tau_decay", "tau_min", "kalman")
+RS_FIELDS = ("step", "state", "max_steps", "reward_sum", "reached", "goal_move_index", "moves_blocked")
+DONE, NEED_FILTER_ROOM = 0, 1
+(_ETA, _BETA, _TAU, _PRAND, _CR, _PTHR, _TDEC, _TMIN, _KAL) = range(len(LP_FIELDS))
+(_STEP, _STATE, _MAX, _RSUM, _REACHED, _GMI, _BLOCKED) = range(len(RS_FIELDS))
+
+
+@njit(cache=True)
+def run_round(
+    kind: int,
+    pose: np.ndarray, obstacles: np.ndarray, active: np.ndarray, removable: np.ndarray, goal: np.ndarray,
+    forces: np.ndarray, contacts: np.ndarray, directions: np.ndarray, params: np.ndarray,
+    world_rng: np.ndarray, goal_moves: np.ndarray,
+    tables: np.ndarray, offsets: np.ndarray, visits: np.ndarray, rngs: np.ndarray, taus: np.ndarray,
+    lp: np.ndarray,
+    kf_node_of: np.ndarray, kf_sigma: np.ndarray, kf_r_hat: np.ndarray, kf_history: np.ndarray, kf_sc: np.ndarray,
+    rs: np.ndarray, trace_rewards: np.ndarray, trace_terms: np.ndarray, trace_poses: np.ndarray,
+    trace_actions: np.ndarray,
+) -> int:
+    """Run (or resume) one round; returns DONE or NEED_FILTER_ROOM (grow, then call again)."""
+    n = forces.shape[0]
+    n_actions = directions.shape[0]
+    actions = np.empty(n, dtype=np.int64)
+    codes = np.empty(n, dtype=np.int64)
+    out = np.empty(7)
+    radius = params[P_RADIUS]
+    record = trace_rewards.shape[0] > 0
+    step = int(rs[_STEP])
+    s = int(rs[_STATE])
+    max_steps = int(rs[_MAX])
+    while step < max_steps:
+        gmi = int(rs[_GMI])
+        while gmi < goal_moves.shape[0] and int(goal_moves[gmi, 0]) <= step:
+            goal[0], goal[1] = goal_moves[gmi, 1], goal_moves[gmi, 2]
+            gmi += 1
+        rs[_GMI] = gmi
+        if kind == 2 and lp[_KAL] > 0 and kf_node_of[s] < 0 and int(kf_sc[7]) >= kf_sigma.shape[0]:
+            rs[_STEP] = step
+            rs[_STATE] = s
+            return NEED_FILTER_ROOM
+        joint = 0
+        if kind == 0:
+            for i in range(n):
+                actions[i] = iql_select(tables[:, offsets[i]:offsets[i + 1]], s, lp[_TAU], lp[_PRAND], rngs[i])
+        elif kind == 1:
+            joint = teamq_select(tables, visits, s, lp[_CR], lp[_PTHR], rngs[0])
+            for i in range(n):
+                actions[i] = own_action(joint, i, n, n_actions)
+        else:
+            code = 0
+            taken = 0
+            for i in range(n):
+                a = sqkf_select(tables[:, offsets[i]:offsets[i + 1]], s, code, taken, i, n_actions, taus[i], rngs[i])
+                code = extend_code(code, taken, a, n_actions, i)
+                codes[i] = code
+                taken |= 1 << a
+                actions[i] = a
+        if record:
+            trace_poses[step, 0], trace_poses[step, 1], trace_poses[step, 2] = pose[0], pose[1], pose[2]
+        step_box(pose, obstacles, active, goal, actions, forces, contacts, directions, params, out)
+        toggle_obstacles(pose, obstacles, active, removable, goal, params, world_rng)
+        s2 = state_code(pose, goal, obstacles, active, radius)
+        reward = out[0]
+        terminal = out[5] > 0
+        if kind == 0:
+            for i in range(n):
+                q_update(tables[:, offsets[i]:offsets[i + 1]], s, actions[i], reward, s2, lp[_ETA], lp[_BETA], terminal)
+        elif kind == 1:
+            q_update(tables, s, joint, reward, s2, lp[_ETA], lp[_BETA], terminal)
+        else:
+            used = reward
+            if lp[_KAL] > 0:
+                used = kf_step(kf_node_of, kf_sigma, kf_r_hat, kf_history, kf_sc, s, reward)
+            for i in range(n):
+                q_update(tables[:, offsets[i]:offsets[i + 1]], s, codes[i], used, s2, lp[_ETA], lp[_BETA], terminal)
+                t = taus[i] * lp[_TDEC]
+                taus[i] = t if t > lp[_TMIN] else lp[_TMIN]
+        if record:
+            trace_rewards[step] = reward
+            trace_terms[step, 0], trace_terms[step, 1], trace_terms[step, 2] = out[1], out[2], out[3]
+            for i in range(n):
+                trace_actions[step, i] = actions[i]
+        rs[_RSUM] += reward
+        if out[4] == 0.0:
+            rs[_BLOCKED] += 1
+        s = s2
+        step += 1
+        if terminal:
+            rs[_REACHED] = 1
+            break
+    if record:
+        trace_poses[step, 0], trace_poses[step, 1], trace_poses[step, 2] = pose[0], pose[1], pose[2]
+    rs[_STEP] = step
+    rs[_STATE] = s
+    return DONE

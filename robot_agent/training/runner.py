@@ -1,0 +1,72 @@
+"""Run several protocols side by side in worker processes (spawned, never forked) with
+one rich progress display. Each case writes to its own folder."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import queue
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from env_service.config import WorldConfig
+from robot_agent.learners import LearnerConfig
+from robot_agent.training.experiment import Protocol, run_protocol
+
+__all__ = ["Case", "run_cases"]
+
+Case = tuple[str, WorldConfig, LearnerConfig]
+_QUEUE: Any = None
+
+
+def _init(q: Any) -> None:
+    global _QUEUE
+    _QUEUE = q
+
+
+def _report(label: str) -> Any:
+    def progress(phase: str, n: int) -> None:
+        _QUEUE.put((label, phase, n))
+    return progress
+
+
+def _work(label: str, world: dict[str, Any], learner: dict[str, Any], protocol: Protocol, out: str | None
+          ) -> dict[str, Any]:
+    summary = run_protocol(WorldConfig(**world), LearnerConfig(**learner), protocol, Path(out) if out else None,
+                           _report(label))
+    summary.pop("_results")
+    return summary
+
+
+def run_cases(cases: list[Case], protocol: Protocol, out_dir: Path | None, jobs: int = 2,
+              show_progress: bool = True) -> dict[str, dict[str, Any]]:
+    """Run every case's protocol; returns label → summary."""
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    totals = {"untrained": protocol.untrained, "train": protocol.train, "trained": protocol.trained}
+    results: dict[str, dict[str, Any]] = {}
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  disable=not show_progress) as bar, \
+            ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=ctx, initializer=_init, initargs=(q,)) as pool:
+        tasks = {(label, ph): bar.add_task(f"{label:<22} {ph}", total=n) for label, _, _ in cases
+                 for ph, n in totals.items()}
+        futures = {pool.submit(_work, label, w.model_dump(), lc.model_dump(), protocol,
+                               str(out_dir / _slug(label)) if out_dir else None): label for label, w, lc in cases}
+        pending = set(futures)
+        while pending:
+            try:
+                while True:
+                    label, ph, n = q.get(timeout=0.2)
+                    bar.advance(tasks[(label, ph)], n)
+            except queue.Empty:
+                pass
+            for fut in [f for f in pending if f.done()]:
+                pending.discard(fut)
+                results[futures[fut]] = fut.result()
+    return results
+
+
+def _slug(label: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in label)

@@ -1,0 +1,36 @@
+"""Summary statistics of a phase of rounds (thesis §4.3: steps per round and average
+global reward per round), pure functions over `RoundResult` lists."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from robot_agent.training.trainer import RoundResult
+
+__all__ = ["phase_summary", "ROUND_COLUMNS", "round_rows"]
+
+ROUND_COLUMNS = ("phase", "round", "steps", "reached", "reward_sum", "average_reward", "blocked")
+
+
+def phase_summary(results: Sequence[RoundResult]) -> dict[str, float]:
+    """Mean, median and p90 of steps per round, success rate, mean average reward."""
+    if not results:
+        return {"rounds": 0}
+    steps = np.array([r.steps for r in results], dtype=np.float64)
+    avg = np.array([r.average_reward for r in results])
+    return {
+        "rounds": len(results),
+        "steps_mean": float(steps.mean()),
+        "steps_median": float(np.median(steps)),
+        "steps_p90": float(np.percentile(steps, 90)),
+        "success_rate": float(np.mean([r.reached for r in results])),
+        "avg_reward_mean": float(avg.mean()),
+        "avg_reward_median": float(np.median(avg)),
+    }
+
+
+def round_rows(phase: str, results: Sequence[RoundResult]) -> list[tuple[object, ...]]:
+    return [(phase, i, r.steps, int(r.reached), round(r.reward_sum, 6), round(r.average_reward, 6), r.blocked)
+            for i, r in enumerate(results)]

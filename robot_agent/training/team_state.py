@@ -1,0 +1,108 @@
+"""A team's learner state laid out for the compiled round loop, and back.
+
+Per-robot `Learner` objects are the unit the distributed agents run; the trainer packs
+their tables side by side so one compiled loop can drive all robots. Team-Q tables and
+SQKF reward filters are identical across robots by construction (same shared seed /
+same state and global reward), so the team keeps one copy of each and hands every
+robot its own copy on export (`learners`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robot_agent.learners import Learner, LearnerConfig, make_team
+from robot_agent.learners.kalman import new_filter_arrays
+from robot_agent.training.kernel import KIND_CODES, LP_FIELDS
+
+__all__ = ["TeamState"]
+
+
+class TeamState:
+    """Flat arrays for `run_round`, built from and exported to per-robot learners."""
+
+    def __init__(self, config: LearnerConfig, seed: int) -> None:
+        self.config = config
+        self.seed = seed
+        self.kind = KIND_CODES[config.kind]
+        self.lp = np.array([config.learning_rate, config.discount, config.tau, config.random_action_probability,
+                            config.c_r, config.p_threshold, config.sqkf_tau_decay, config.sqkf_tau_min,
+                            1.0 if config.kalman else 0.0], dtype=np.float64)
+        assert len(self.lp) == len(LP_FIELDS)
+        self.pack(make_team(config, seed))
+
+    def pack(self, learners: list[Learner]) -> None:
+        """Take the state of ``learners`` (one per robot, in sequence order)."""
+        cfg = self.config
+        first = learners[0]
+        if cfg.kind == "team":
+            self.tables = first.table.copy()
+            self.offsets = np.array([0, self.tables.shape[1]], dtype=np.int64)
+            self.visits = first.visits.copy()
+            self.rngs = first.rng_state[None, :].copy()
+        else:
+            widths = [lr.table.shape[1] for lr in learners]
+            self.offsets = np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)
+            self.tables = np.ascontiguousarray(np.concatenate([lr.table for lr in learners], axis=1))
+            self.visits = np.zeros(1, dtype=np.int64)
+            self.rngs = np.stack([lr.rng_state for lr in learners]).copy()
+        self.taus = np.array([float(lr.tau[0]) if hasattr(lr, "tau") else 0.0 for lr in learners])
+        kf = getattr(first, "filter", None)
+        if kf is not None:
+            self.kf = [kf.node_of.copy(), kf.sigma.copy(), kf.r_hat.copy(), kf.history.copy(), kf.sc.copy()]
+        else:
+            self.kf = list(new_filter_arrays(1, 1, 0.0, 0.1, 2, 1e-9))
+
+    def reset(self) -> None:
+        """Back to untrained robots (zero tables, fresh schedules), same seeds."""
+        self.pack(make_team(self.config, self.seed))
+
+    def grow_filter(self) -> None:
+        node_of, sigma, r_hat, history, sc = self.kf
+        cap = sigma.shape[0]
+        new_cap = min(self.config.n_states, max(2 * cap, 16))
+        if new_cap == cap:
+            raise RuntimeError("reward filter already covers every state")
+        big = np.zeros((new_cap, new_cap))
+        big[:cap, :cap] = sigma
+        r = np.zeros(new_cap)
+        r[:cap] = r_hat
+        self.kf = [node_of, big, r, history, sc]
+
+    def learners(self) -> list[Learner]:
+        """Each robot's learner with its own copy of the state (what a robot process loads)."""
+        team = make_team(self.config, self.seed)
+        for i, lr in enumerate(team):
+            lr.load_arrays(self.robot_arrays(i))
+        return team
+
+    def robot_arrays(self, i: int) -> dict[str, np.ndarray]:
+        """Robot ``i``'s arrays in the layout its `Learner.load_arrays` expects."""
+        cfg = self.config
+        out: dict[str, np.ndarray] = {}
+        if cfg.kind == "team":
+            out["q"] = self.tables.copy()
+            out["visits"] = self.visits.copy()
+            out["rng_state"] = self.rngs[0].copy()
+            return out
+        out["q"] = self.tables[:, self.offsets[i]:self.offsets[i + 1]].copy()
+        out["rng_state"] = self.rngs[i].copy()
+        if cfg.kind == "sqkf":
+            out["tau"] = self.taus[i:i + 1].copy()
+            if cfg.kalman:
+                node_of, sigma, r_hat, history, sc = self.kf
+                nn = int(sc[7])
+                out.update(kf_node_of=node_of.copy(), kf_sigma=sigma[:nn, :nn].copy(), kf_r_hat=r_hat[:nn].copy(),
+                           kf_history=history.copy(), kf_sc=sc.copy())
+        return out
+
+    def snapshot(self) -> dict[str, object]:
+        return {"tables": self.tables.copy(), "visits": self.visits.copy(), "rngs": self.rngs.copy(),
+                "taus": self.taus.copy(), "kf": [a.copy() for a in self.kf]}
+
+    def restore(self, snap: dict[str, object]) -> None:
+        self.tables[...] = snap["tables"]
+        self.visits = snap["visits"].copy()
+        self.rngs = snap["rngs"].copy()
+        self.taus = snap["taus"].copy()
+        self.kf = [a.copy() for a in snap["kf"]]

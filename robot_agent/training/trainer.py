@@ -1,0 +1,93 @@
+"""The in-process trainer: a `World` and a team of learners driven by the compiled
+round loop, with round results, traces and checkpoints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from env_service.config import WorldConfig
+from env_service.world import World
+from robot_agent.learners import LearnerConfig
+from robot_agent.perception import state_code
+from robot_agent.training.kernel import DONE, RS_FIELDS, run_round
+from robot_agent.training.team_state import TeamState
+
+__all__ = ["Trainer", "RoundResult", "RoundTrace"]
+
+
+@dataclass(frozen=True)
+class RoundTrace:
+    """Per-step record of one round, for plots and equivalence checks."""
+
+    rewards: np.ndarray
+    terms: np.ndarray
+    poses: np.ndarray
+    actions: np.ndarray
+    goal: np.ndarray
+    obstacles: np.ndarray
+
+
+@dataclass(frozen=True)
+class RoundResult:
+    round: int
+    steps: int
+    reached: bool
+    reward_sum: float
+    blocked: int
+    trace: RoundTrace | None = field(default=None, repr=False)
+
+    @property
+    def average_reward(self) -> float:
+        """Average global reward per round (§4.3): sum of rewards / number of steps."""
+        return self.reward_sum / self.steps if self.steps else 0.0
+
+
+class Trainer:
+    """Runs rounds of a team in a world; learner state carries over between rounds."""
+
+    def __init__(self, world: WorldConfig, learner: LearnerConfig, seed: int, world_seed: int | None = None) -> None:
+        if learner.n_robots != world.n_robots:
+            raise ValueError(f"n_robots: learner has {learner.n_robots}, world has {world.n_robots}")
+        self.world = World(world, seed=seed if world_seed is None else world_seed)
+        self.team = TeamState(learner, seed)
+        self.rounds_trained = 0
+
+    def reseed_world(self, seed: int) -> None:
+        """Restart the round-layout sequence (the next round is round 0 of ``seed``)."""
+        self.world._seq = np.random.SeedSequence(seed)
+        self.world._round = -1
+
+    def run_round(self, record: bool = False, goal_moves: np.ndarray | None = None) -> RoundResult:
+        w = self.world
+        w.reset()
+        cfg = w.config
+        n = cfg.n_robots
+        max_steps = cfg.max_steps
+        rs = np.zeros(len(RS_FIELDS))
+        rs[1] = state_code(w.pose, w.goal, w.obstacles, w.active, cfg.detection_radius)
+        rs[2] = max_steps
+        if record:
+            tr = (np.zeros(max_steps), np.zeros((max_steps, 3)), np.zeros((max_steps + 1, 3)),
+                  np.zeros((max_steps, n), dtype=np.int64))
+        else:
+            tr = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, n), dtype=np.int64))
+        moves = np.zeros((0, 3)) if goal_moves is None else np.asarray(goal_moves, dtype=np.float64).reshape(-1, 3)
+        t = self.team
+        if t.config.kind == "sqkf" and t.config.sqkf_tau_per_round:
+            t.taus[:] = t.config.sqkf_tau0
+        while True:
+            status = run_round(t.kind, w.pose, w.obstacles, w.active, w.removable, w.goal, w.forces, w.contacts,
+                               w.directions, w.params, w.rng_state, moves, t.tables, t.offsets, t.visits, t.rngs,
+                               t.taus, t.lp, *t.kf, rs, *tr)
+            if status == DONE:
+                break
+            t.grow_filter()
+        steps = int(rs[0])
+        w.steps = steps
+        trace = None
+        if record:
+            trace = RoundTrace(tr[0][:steps].copy(), tr[1][:steps].copy(), tr[2][: steps + 1].copy(),
+                               tr[3][:steps].copy(), w.goal.copy(), w.obstacles.copy())
+        return RoundResult(w.round_index, steps, bool(rs[4]), float(rs[3]), int(rs[6]), trace)
