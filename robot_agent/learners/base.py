@@ -36,6 +36,9 @@ class Learner(ABC):
     def reset_tables(self) -> None:
         """Zero every table and schedule (an untrained robot, §4.3)."""
 
+    def start_round(self) -> None:
+        """Called when a round starts; learners with per-round schedules reset them here."""
+
     @abstractmethod
     def select(self, state: int, prefix: Sequence[int] = ()) -> int:
         """Choose this robot's push action in ``state``."""

@@ -52,6 +52,10 @@ class SQKF(Learner):
         self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
                                    window=cfg.kalman_window) if cfg.kalman else None
 
+    def start_round(self) -> None:
+        if self.config.sqkf_tau_per_round:
+            self.tau[0] = self.config.sqkf_tau0
+
     def select(self, state: int, prefix: Sequence[int] = ()) -> int:
         s = self.check_state(state)
         if len(prefix) != self.position:

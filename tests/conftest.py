@@ -1,0 +1,11 @@
+"""Shared test helpers: a dense textbook Kalman filter reference built on filterpy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20080301)
