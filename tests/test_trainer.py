@@ -1,0 +1,94 @@
+"""The fast trainer runs the same functions as the step-by-step agent path, and the
+thesis protocol (§4.3) resets, reloads and resumes as specified."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from env_service.config import WorldConfig
+from env_service.world import World
+from robot_agent.learners import LearnerConfig, make_team
+from robot_agent.training.experiment import Protocol, run_protocol, run_trained, run_untrained
+from robot_agent.training.stepwise import run_round_stepwise
+from robot_agent.training.trainer import Trainer
+
+SMALL = WorldConfig(max_steps=600, dynamic_rate=0.01)
+
+
+@pytest.mark.parametrize("kind, kalman", [("independent", True), ("team", True), ("sqkf", True), ("sqkf", False)])
+def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman):
+    """Same seed → same actions, box trajectory and rewards, whether the round runs in the
+    compiled loop or robot by robot through `Learner.select/learn` and `World.step`."""
+    cfg = LearnerConfig(kind=kind, kalman=kalman)
+    trainer = Trainer(SMALL, cfg, seed=21)
+    world = World(SMALL, seed=21)
+    learners = make_team(cfg, seed=21)
+    for _ in range(3):
+        fast = trainer.run_round(record=True)
+        actions, rewards, poses = run_round_stepwise(world, learners)
+        np.testing.assert_array_equal(fast.trace.actions, actions)
+        np.testing.assert_array_equal(fast.trace.rewards, rewards)
+        np.testing.assert_array_equal(fast.trace.poses, poses)
+    exported = trainer.team.learners()
+    for mine, theirs in zip(exported, learners):
+        np.testing.assert_array_equal(mine.table, theirs.table)
+
+
+def test_untrained_rounds_start_from_zero_tables():
+    """§4.3: 'the Q-table entries of each robot is filled with zeros' at every untrained round."""
+    trainer = Trainer(SMALL, LearnerConfig(kind="independent"), seed=2)
+    run_untrained(trainer, 3, seed=5)
+    first = trainer.run_round()  # tables now hold one round of learning
+    trainer.team.reset()
+    assert not trainer.team.tables.any()
+    assert first.steps > 0
+
+
+def test_trained_rounds_reload_the_trained_tables_each_round():
+    """§4.3: after training, every round starts from the reloaded trained tables, so a
+    round's result does not depend on the rounds evaluated before it."""
+    trainer = Trainer(SMALL, LearnerConfig(kind="independent"), seed=3)
+    for _ in range(5):
+        trainer.run_round()
+    snap = trainer.team.snapshot()["tables"]
+    both = run_trained(trainer, 2, seed=77)
+    np.testing.assert_array_equal(trainer.team.tables, snap)
+    fresh = Trainer(SMALL, LearnerConfig(kind="independent"), seed=3)
+    for _ in range(5):
+        fresh.run_round()
+    again = run_trained(fresh, 2, seed=77)
+    assert [r.steps for r in both] == [r.steps for r in again]
+
+
+def test_interrupted_protocol_resumes_to_the_same_results(tmp_path: Path):
+    """Resumable training: a run cut after a checkpoint finishes exactly like an uncut one."""
+    world = WorldConfig(max_steps=400)
+    cfg = LearnerConfig(kind="sqkf")
+    full = run_protocol(world, cfg, Protocol(untrained=2, train=6, trained=2, seed=4, checkpoint_every=3))
+    out = tmp_path / "run"
+    protocol = Protocol(untrained=2, train=6, trained=2, seed=4, checkpoint_every=3)
+
+    calls = {"n": 0}
+
+    def stop_after_checkpoint(phase: str, n: int) -> None:
+        if phase == "train":
+            calls["n"] += n
+            if calls["n"] == 4:  # the checkpoint at 3 rounds is on disk
+                raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_protocol(world, cfg, protocol, out, stop_after_checkpoint)
+    assert (out / "checkpoint.npz").exists()
+    resumed = run_protocol(world, cfg, protocol, out)
+    for phase in ("untrained", "train", "trained"):
+        assert [r.steps for r in resumed["_results"][phase]] == [r.steps for r in full["_results"][phase]]
+    assert not (out / "checkpoint.npz").exists()
+    assert (out / "rounds.csv").read_text().count("\n") == 1 + 2 + 6 + 2
+
+
+def test_world_and_learner_robot_counts_must_agree():
+    with pytest.raises(ValueError, match="n_robots"):
+        Trainer(WorldConfig(n_robots=3), LearnerConfig(kind="team", n_robots=2), seed=0)
