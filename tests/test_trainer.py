@@ -37,30 +37,37 @@ def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman):
         np.testing.assert_array_equal(mine.table, theirs.table)
 
 
-def test_untrained_rounds_start_from_zero_tables():
-    """§4.3: 'the Q-table entries of each robot is filled with zeros' at every untrained round."""
+def _one_round(trainer: Trainer, seed: int, k: int) -> tuple[int, float]:
+    trainer.reseed_world(seed, first_round=k)
+    r = trainer.run_round()
+    return r.steps, r.reward_sum
+
+
+def test_untrained_rounds_each_start_from_zero_tables():
+    """§4.3: 'the Q-table entries of each robot is filled with zeros' at every untrained
+    round, so round k gives what novice robots give on that layout alone."""
     trainer = Trainer(SMALL, LearnerConfig(kind="independent"), seed=2)
-    run_untrained(trainer, 3, seed=5)
-    first = trainer.run_round()  # tables now hold one round of learning
-    trainer.team.reset()
-    assert not trainer.team.tables.any()
-    assert first.steps > 0
+    results = run_untrained(trainer, 3, seed=5)
+    for k, r in enumerate(results):
+        novice = Trainer(SMALL, LearnerConfig(kind="independent"), seed=2)
+        assert (r.steps, r.reward_sum) == _one_round(novice, 5, k)
 
 
-def test_trained_rounds_reload_the_trained_tables_each_round():
-    """§4.3: after training, every round starts from the reloaded trained tables, so a
-    round's result does not depend on the rounds evaluated before it."""
-    trainer = Trainer(SMALL, LearnerConfig(kind="independent"), seed=3)
-    for _ in range(5):
-        trainer.run_round()
+def test_trained_rounds_each_reload_the_trained_tables():
+    """§4.3: after training, every round starts from the reloaded trained tables: round k
+    gives what the trained robots give on that layout alone, and the tables are unchanged."""
+    def trained() -> Trainer:
+        t = Trainer(SMALL, LearnerConfig(kind="independent"), seed=3)
+        for _ in range(5):
+            t.run_round()
+        return t
+
+    trainer = trained()
     snap = trainer.team.snapshot()["tables"]
-    both = run_trained(trainer, 2, seed=77)
+    results = run_trained(trainer, 3, seed=77)
     np.testing.assert_array_equal(trainer.team.tables, snap)
-    fresh = Trainer(SMALL, LearnerConfig(kind="independent"), seed=3)
-    for _ in range(5):
-        fresh.run_round()
-    again = run_trained(fresh, 2, seed=77)
-    assert [r.steps for r in both] == [r.steps for r in again]
+    for k, r in enumerate(results):
+        assert (r.steps, r.reward_sum) == _one_round(trained(), 77, k)
 
 
 def test_interrupted_protocol_resumes_to_the_same_results(tmp_path: Path):

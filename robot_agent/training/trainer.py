@@ -54,10 +54,10 @@ class Trainer:
         self.team = TeamState(learner, seed)
         self.rounds_trained = 0
 
-    def reseed_world(self, seed: int) -> None:
-        """Restart the round-layout sequence (the next round is round 0 of ``seed``)."""
+    def reseed_world(self, seed: int, first_round: int = 0) -> None:
+        """Restart the round-layout sequence: the next round is round ``first_round`` of ``seed``."""
         self.world._seq = np.random.SeedSequence(seed)
-        self.world._round = -1
+        self.world._round = first_round - 1
 
     def run_round(self, record: bool = False, goal_moves: np.ndarray | None = None) -> RoundResult:
         w = self.world
