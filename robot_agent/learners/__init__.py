@@ -10,7 +10,7 @@ from robot_agent.learners.independent import IndependentQ
 from robot_agent.learners.sqkf import SQKF
 from robot_agent.learners.team import TeamQ
 
-__all__ = ["Learner", "LearnerConfig", "IndependentQ", "TeamQ", "SQKF", "make_learner", "make_team", "LEARNER_KINDS"]
+__all__ = ["Learner", "LearnerConfig", "IndependentQ", "TeamQ", "SQKF", "make_learner", "make_team", "team_seeds", "LEARNER_KINDS"]
 
 _CLASSES: dict[str, type[Learner]] = {"independent": IndependentQ, "team": TeamQ, "sqkf": SQKF}
 

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["RewardFilter", "kf_step", "kf_estimates", "new_filter_arrays", "SC_FIELDS"]
+__all__ = ["RewardFilter", "kf_step", "kf_run", "kf_estimates", "new_filter_arrays", "SC_FIELDS"]
 
 SC_FIELDS = ("t", "mu0", "var0", "window", "min_var", "prev_g", "prev_node", "n_nodes", "mu", "var")
 (_T, _MU0, _VAR0, _WIN, _MINVAR, _PREVG, _PREVN, _NN, _MU, _VAR) = range(len(SC_FIELDS))
@@ -197,6 +197,22 @@ class RewardFilter:
                 return r
             self.grow()
 
+    def run(self, states: np.ndarray, rewards: np.ndarray) -> np.ndarray:
+        """Filter a whole recorded stream; returns r̂(state_t) for every step."""
+        states = np.ascontiguousarray(states, dtype=np.int64)
+        rewards = np.ascontiguousarray(rewards, dtype=np.float64)
+        if states.shape != rewards.shape:
+            raise ValueError(f"rewards: {rewards.shape[0]} values for {states.shape[0]} states")
+        if len(states) and (states.min() < 0 or states.max() >= self.n_states):
+            raise ValueError(f"states: values must lie in 0..{self.n_states - 1}")
+        out = np.empty(len(states))
+        t = 0
+        while t < len(states):
+            t = kf_run(self.node_of, self.sigma, self.r_hat, self.history, self.sc, states, rewards, t, out)
+            if t < len(states):
+                self.grow()
+        return out
+
     def estimates(self) -> np.ndarray:
         """r̂ for every state."""
         out = np.zeros(self.n_states)
@@ -233,3 +249,16 @@ class RewardFilter:
         self.node_of = arrays["node_of"].astype(np.int32).copy()
         self.history = arrays["history"].astype(np.float64).copy()
         self.sc = arrays["sc"].astype(np.float64).copy()
+
+
+@njit(cache=True)
+def kf_run(node_of: np.ndarray, sigma: np.ndarray, r_hat: np.ndarray, history: np.ndarray, sc: np.ndarray,
+           states: np.ndarray, rewards: np.ndarray, start: int, out: np.ndarray) -> int:
+    """Filter a recorded stream from index ``start``; returns where it stopped (len = done,
+    less = the filter needs `grow` first). Used by replay tools and the benchmark."""
+    for t in range(start, states.shape[0]):
+        r = kf_step(node_of, sigma, r_hat, history, sc, states[t], rewards[t])
+        if math.isnan(r):
+            return t
+        out[t] = r
+    return states.shape[0]

@@ -41,7 +41,7 @@ def run_round(
     lp: np.ndarray,
     kf_node_of: np.ndarray, kf_sigma: np.ndarray, kf_r_hat: np.ndarray, kf_history: np.ndarray, kf_sc: np.ndarray,
     rs: np.ndarray, trace_rewards: np.ndarray, trace_terms: np.ndarray, trace_poses: np.ndarray,
-    trace_actions: np.ndarray,
+    trace_actions: np.ndarray, trace_states: np.ndarray,
 ) -> int:
     """Run (or resume) one round; returns DONE or NEED_FILTER_ROOM (grow, then call again)."""
     n = forces.shape[0]
@@ -104,6 +104,7 @@ def run_round(
         if record:
             trace_rewards[step] = reward
             trace_terms[step, 0], trace_terms[step, 1], trace_terms[step, 2] = out[1], out[2], out[3]
+            trace_states[step] = s
             for i in range(n):
                 trace_actions[step, i] = actions[i]
         rs[_RSUM] += reward

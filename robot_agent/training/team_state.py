@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from robot_agent.learners import Learner, LearnerConfig, make_team
+from robot_agent.learners import Learner, LearnerConfig, make_learner, make_team
+from robot_agent.learners import team_seeds
 from robot_agent.learners.kalman import new_filter_arrays
 from robot_agent.training.kernel import KIND_CODES, LP_FIELDS
 
@@ -29,7 +30,13 @@ class TeamState:
                             config.c_r, config.p_threshold, config.sqkf_tau_decay, config.sqkf_tau_min,
                             1.0 if config.kalman else 0.0], dtype=np.float64)
         assert len(self.lp) == len(LP_FIELDS)
-        self.pack(make_team(config, seed))
+        self.pack(self._fresh())
+
+    def _fresh(self) -> list[Learner]:
+        """Untrained learners; for team Q only robot 0's copy, the others being identical."""
+        if self.config.kind == "team":
+            return [make_learner(self.config, 0, team_seeds(self.config, self.seed)[0])]
+        return make_team(self.config, self.seed)
 
     def pack(self, learners: list[Learner]) -> None:
         """Take the state of ``learners`` (one per robot, in sequence order)."""
@@ -55,7 +62,7 @@ class TeamState:
 
     def reset(self) -> None:
         """Back to untrained robots (zero tables, fresh schedules), same seeds."""
-        self.pack(make_team(self.config, self.seed))
+        self.pack(self._fresh())
 
     def grow_filter(self) -> None:
         node_of, sigma, r_hat, history, sc = self.kf
@@ -80,10 +87,11 @@ class TeamState:
         """Robot ``i``'s arrays in the layout its `Learner.load_arrays` expects."""
         cfg = self.config
         out: dict[str, np.ndarray] = {}
-        if cfg.kind == "team":
-            out["q"] = self.tables.copy()
-            out["visits"] = self.visits.copy()
-            out["rng_state"] = self.rngs[0].copy()
+        if cfg.kind == "team":  # identical for every robot: hand out the one copy, read-only
+            for name, arr in (("q", self.tables), ("visits", self.visits), ("rng_state", self.rngs[0])):
+                view = arr.view()
+                view.flags.writeable = False
+                out[name] = view
             return out
         out["q"] = self.tables[:, self.offsets[i]:self.offsets[i + 1]].copy()
         out["rng_state"] = self.rngs[i].copy()

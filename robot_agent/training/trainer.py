@@ -25,6 +25,7 @@ class RoundTrace:
     terms: np.ndarray
     poses: np.ndarray
     actions: np.ndarray
+    states: np.ndarray
     goal: np.ndarray
     obstacles: np.ndarray
 
@@ -70,9 +71,10 @@ class Trainer:
         rs[2] = max_steps
         if record:
             tr = (np.zeros(max_steps), np.zeros((max_steps, 3)), np.zeros((max_steps + 1, 3)),
-                  np.zeros((max_steps, n), dtype=np.int64))
+                  np.zeros((max_steps, n), dtype=np.int64), np.zeros(max_steps, dtype=np.int64))
         else:
-            tr = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, n), dtype=np.int64))
+            tr = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, n), dtype=np.int64),
+                  np.zeros(0, dtype=np.int64))
         moves = np.zeros((0, 3)) if goal_moves is None else np.asarray(goal_moves, dtype=np.float64).reshape(-1, 3)
         t = self.team
         if t.config.kind == "sqkf" and t.config.sqkf_tau_per_round:
@@ -89,5 +91,5 @@ class Trainer:
         trace = None
         if record:
             trace = RoundTrace(tr[0][:steps].copy(), tr[1][:steps].copy(), tr[2][: steps + 1].copy(),
-                               tr[3][:steps].copy(), w.goal.copy(), w.obstacles.copy())
+                               tr[3][:steps].copy(), tr[4][:steps].copy(), w.goal.copy(), w.obstacles.copy())
         return RoundResult(w.round_index, steps, bool(rs[4]), float(rs[3]), int(rs[6]), trace)
