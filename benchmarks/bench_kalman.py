@@ -7,6 +7,10 @@ the dense rank-1 form measured at full size (issue #2, Performance).
 
 from __future__ import annotations
 
+from robot_agent.threads import single_thread_blas
+
+single_thread_blas()  # before numpy loads
+
 import argparse
 import statistics
 import sys
@@ -83,6 +87,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=1_000_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--long", type=int, default=10_000_000, help="also filter a stream this long, per 1 M chunk")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     t0 = time.perf_counter()
@@ -106,7 +111,7 @@ def main() -> None:
     tracemalloc.stop()
     print(f"sparse exact filter, |S| = 8192: median {med / len(states) * 1e6:.2f} µs/step amortised "
           f"(runs: {', '.join(f'{t:.2f}' for t in times)} s), {f.n_visited} states in the covariance, "
-          f"covariance {f.sigma.nbytes / 2**20:.1f} MiB, traced peak {peak / 2**20:.1f} MiB, "
+          f"filter state {f.nbytes / 2**20:.1f} MiB, traced peak {peak / 2**20:.1f} MiB, "
           f"process peak RSS {peak_rss_mb():.0f} MiB")
     sizes = [64, 128, 256, 512]
     fp = {n: dense_filterpy_step_seconds(n) for n in sizes}
@@ -116,6 +121,19 @@ def main() -> None:
           + ", ".join(f"|S|={n}: {fp[n] * 1e3:.2f} ms" for n in sizes)
           + f"; fitted exponent {slope:.2f} → |S| = 8192 extrapolated {extrap:.0f} s/step, "
             f"{extrap * len(states) / 86400:.0f} days for this stream (exponent 3 in theory)")
+    if args.long > len(states):
+        lstates, lrewards, lrounds = record_stream(args.long, args.seed)
+        f = RewardFilter(8192)
+        chunk = 1_000_000
+        parts = []
+        for a in range(0, len(lstates), chunk):
+            t0 = time.perf_counter()
+            f.run(lstates[a:a + chunk], lrewards[a:a + chunk])
+            parts.append((a + chunk, (time.perf_counter() - t0) / chunk * 1e6, f.n_visited))
+        print(f"long stream: {len(lstates):,} steps ({lrounds} rounds); µs/step per 1 M chunk (visited states): "
+              + ", ".join(f"{us:.1f} ({v})" for _, us, v in parts)
+              + f"; overall {sum(us for _, us, _ in parts) / len(parts):.2f} µs/step, "
+                f"filter state {f.nbytes / 2**20:.1f} MiB")
     r1 = dense_rank1_step_seconds(8192)
     print(f"dense rank-1 textbook form at |S| = 8192 (P = 8193² float64 = {8193**2 * 8 / 2**20:.0f} MiB): "
           f"median {r1 * 1e3:.0f} ms/step measured → {r1 * len(states) / 3600:.1f} h for this stream; "

@@ -7,6 +7,10 @@ memory of the 5-robot team-Q and SQKF studies (issue #2, Performance).
 
 from __future__ import annotations
 
+from robot_agent.threads import single_thread_blas
+
+single_thread_blas()  # before numpy loads
+
 import argparse
 import json
 import statistics

@@ -5,6 +5,10 @@ Sub-commands import their service lazily so ``sqkf --help`` stays fast.
 
 from __future__ import annotations
 
+from robot_agent.threads import single_thread_blas
+
+single_thread_blas()  # before numpy loads
+
 import argparse
 import json
 import sys

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+from robot_agent.threads import single_thread_blas
+
+single_thread_blas()  # before numpy loads
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 
 @pytest.fixture

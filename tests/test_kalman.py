@@ -104,7 +104,7 @@ def test_memory_grows_with_visited_states_not_with_the_state_space():
     for t in range(200):
         f.update(t % 40, float(t % 7))
     assert f.n_visited == 40
-    assert f.sigma.shape[0] < 128
+    assert f.f.sigma.shape[0] < 128
 
 
 def test_capacity_growth_keeps_the_estimates(rng):

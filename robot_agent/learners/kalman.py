@@ -12,36 +12,64 @@ each step into a scalar measurement of the rewards alone:
 States never observed keep their prior (mean 0, variance 1, uncorrelated), so the
 posterior needs a dense covariance only over the states seen so far (V of them). A
 step costs O(1) when the state is unchanged and one O(V²) rank-1 update when it
-changes; memory is O(V²) instead of (|S|+1)². The estimates equal the dense filter's
-(tested against filterpy). μ and σ² are re-estimated from the last ``window`` values
+changes; memory is O(V²) instead of (|S|+1)². The rank-1 downdates of the covariance
+are kept as a short list of vectors (Σ = Σ0 − Σ_l w_l w_lᵀ) and folded into Σ0 with one
+BLAS matrix product every ~√(V/2) changes, which costs O(V^1.5) per change instead of a
+memory-bound O(V²) pass. The estimates equal the dense filter's (tested against filterpy). μ and σ² are re-estimated from the last ``window`` values
 of b̂ once that many steps have passed (§4.2.2.3).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-__all__ = ["RewardFilter", "kf_step", "kf_run", "kf_estimates", "new_filter_arrays", "SC_FIELDS"]
+__all__ = ["RewardFilter", "FilterArrays", "new_filter", "grown", "kf_step", "kf_run", "kf_flush", "kf_estimates",
+           "SC_FIELDS"]
 
-SC_FIELDS = ("t", "mu0", "var0", "window", "min_var", "prev_g", "prev_node", "n_nodes", "mu", "var")
-(_T, _MU0, _VAR0, _WIN, _MINVAR, _PREVG, _PREVN, _NN, _MU, _VAR) = range(len(SC_FIELDS))
+SC_FIELDS = ("t", "mu0", "var0", "window", "min_var", "prev_g", "prev_node", "n_nodes", "mu", "var", "pending")
+(_T, _MU0, _VAR0, _WIN, _MINVAR, _PREVG, _PREVN, _NN, _MU, _VAR, _KP) = range(len(SC_FIELDS))
+MAX_PENDING = 64
 
 
-def new_filter_arrays(n_states: int, capacity: int, mu0: float, var0: float, window: int,
-                      min_var: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(node_of, sigma, r_hat, history, scalars) for a fresh filter."""
-    node_of = np.full(n_states, -1, dtype=np.int32)
-    sigma = np.zeros((capacity, capacity), dtype=np.float64)
-    r_hat = np.zeros(capacity, dtype=np.float64)
-    history = np.zeros(window, dtype=np.float64)
+class FilterArrays(NamedTuple):
+    """A filter's whole state. ``sigma`` is Σ0 over the first n_nodes visited states and
+    ``pending`` holds the not yet folded downdate vectors w_l (one per row)."""
+
+    node_of: np.ndarray   # int32[|S|]: state → row in sigma, −1 if never seen
+    sigma: np.ndarray     # float64[cap, cap]
+    pending: np.ndarray   # float64[MAX_PENDING, cap]
+    r_hat: np.ndarray     # float64[cap]
+    history: np.ndarray   # float64[window]: ring of the latest b̂ values
+    sc: np.ndarray        # float64 scalars, see SC_FIELDS
+
+
+def new_filter(n_states: int, capacity: int, mu0: float, var0: float, window: int, min_var: float) -> FilterArrays:
+    """A fresh filter with room for ``capacity`` visited states."""
     sc = np.zeros(len(SC_FIELDS), dtype=np.float64)
     sc[_MU0], sc[_VAR0], sc[_WIN], sc[_MINVAR] = mu0, var0, window, min_var
     sc[_MU], sc[_VAR] = mu0, var0
     sc[_PREVN] = -1
-    return node_of, sigma, r_hat, history, sc
+    return FilterArrays(np.full(n_states, -1, dtype=np.int32), np.zeros((capacity, capacity)),
+                        np.zeros((MAX_PENDING, capacity)), np.zeros(capacity), np.zeros(window), sc)
+
+
+def grown(f: FilterArrays) -> FilterArrays:
+    """The same filter with twice the room (at most |S|)."""
+    cap = f.sigma.shape[0]
+    new_cap = min(f.node_of.shape[0], max(2 * cap, 16))
+    if new_cap == cap:
+        raise RuntimeError("reward filter already covers every state")
+    sigma = np.zeros((new_cap, new_cap))
+    sigma[:cap, :cap] = f.sigma
+    pending = np.zeros((MAX_PENDING, new_cap))
+    pending[:, :cap] = f.pending
+    r_hat = np.zeros(new_cap)
+    r_hat[:cap] = f.r_hat
+    return FilterArrays(f.node_of, sigma, pending, r_hat, f.history, f.sc)
 
 
 @njit(cache=True)
@@ -67,74 +95,118 @@ def _noise_parameters(history: np.ndarray, sc: np.ndarray) -> tuple[float, float
 
 
 @njit(cache=True)
-def _measure(sigma: np.ndarray, r_hat: np.ndarray, nn: int, i: int, j: int, y: float, noise: float) -> None:
+def kf_flush(f: FilterArrays) -> None:
+    """Fold the pending downdates into Σ0 with one matrix product (WᵀW is symmetric)."""
+    kp = int(f.sc[_KP])
+    if kp == 0:
+        return
+    nn = int(f.sc[_NN])
+    w = np.ascontiguousarray(f.pending[:kp, :nn])
+    prod = np.dot(w.T, w)
+    sigma = f.sigma
+    for a in range(nn):
+        row = sigma[a]
+        prow = prod[a]
+        for b in range(nn):
+            row[b] -= prow[b]
+    f.sc[_KP] = 0
+
+
+@njit(cache=True)
+def _measure(f: FilterArrays, nn: int, i: int, j: int, y: float, noise: float) -> None:
     """Scalar update for y = r(i) − r(j) + v (j < 0: y = r(i) + v), Var v = noise."""
-    u = np.empty(nn)
+    sigma, pending, r_hat = f.sigma, f.pending, f.r_hat
+    kp = int(f.sc[_KP])
+    u = pending[kp, :nn]  # Σd is computed in place, then scaled into w_kp
     if j >= 0:
-        for k in range(nn):
-            u[k] = sigma[k, i] - sigma[k, j]
+        for m in range(nn):
+            u[m] = sigma[i, m] - sigma[j, m]
+    else:
+        for m in range(nn):
+            u[m] = sigma[i, m]
+    for l in range(kp):
+        wl = pending[l]
+        c = wl[i] - wl[j] if j >= 0 else wl[i]
+        if c != 0.0:
+            for m in range(nn):
+                u[m] -= c * wl[m]
+    if j >= 0:
         s = u[i] - u[j] + noise
         innov = y - (r_hat[i] - r_hat[j])
     else:
-        for k in range(nn):
-            u[k] = sigma[k, i]
         s = u[i] + noise
         innov = y - r_hat[i]
     gain = innov / s
-    inv_s = 1.0 / s
-    for k in range(nn):
-        r_hat[k] += u[k] * gain
-        uk = u[k] * inv_s
-        row = sigma[k]
-        for m in range(nn):
-            row[m] -= uk * u[m]
+    scale = 1.0 / math.sqrt(s)
+    for m in range(nn):
+        r_hat[m] += u[m] * gain
+        u[m] *= scale
+    kp += 1
+    f.sc[_KP] = kp
+    limit = min(MAX_PENDING, max(8, int(math.sqrt(6.0 * nn))))
+    if kp >= limit:
+        kf_flush(f)
 
 
 @njit(cache=True)
-def kf_step(node_of: np.ndarray, sigma: np.ndarray, r_hat: np.ndarray, history: np.ndarray,
-            sc: np.ndarray, state: int, g: float) -> float:
+def kf_step(f: FilterArrays, state: int, g: float) -> float:
     """Feed one global reward ``g`` observed in ``state``; return the filtered r̂(state).
 
     Returns NaN (and changes nothing) when a new state needs room the caller must
-    first make with `grow`.
+    first make with `grown`.
     """
-    k = node_of[state]
+    sc = f.sc
+    k = f.node_of[state]
     nn = int(sc[_NN])
     if k < 0:
-        if nn >= sigma.shape[0]:
+        if nn >= f.sigma.shape[0]:
             return math.nan
         k = nn
-        node_of[state] = k
+        f.node_of[state] = k
         for m in range(nn):
-            sigma[k, m] = 0.0
-            sigma[m, k] = 0.0
-        sigma[k, k] = 1.0
-        r_hat[k] = 0.0
+            f.sigma[k, m] = 0.0
+            f.sigma[m, k] = 0.0
+        f.sigma[k, k] = 1.0
+        for l in range(MAX_PENDING):
+            f.pending[l, k] = 0.0
+        f.r_hat[k] = 0.0
         nn += 1
         sc[_NN] = nn
-    mu, var = _noise_parameters(history, sc)
+    mu, var = _noise_parameters(f.history, sc)
     sc[_MU], sc[_VAR] = mu, var
     t = int(sc[_T])
     if t == 0:
-        _measure(sigma, r_hat, nn, k, -1, g - mu, 1.0 + var)
+        _measure(f, nn, k, -1, g - mu, 1.0 + var)
     else:
         prev = int(sc[_PREVN])
         if prev != k:
-            _measure(sigma, r_hat, nn, k, prev, g - sc[_PREVG] - mu, var)
+            _measure(f, nn, k, prev, g - sc[_PREVG] - mu, var)
     n = int(sc[_WIN])
-    history[t % n] = g - r_hat[k]
+    f.history[t % n] = g - f.r_hat[k]
     sc[_T] = t + 1
     sc[_PREVG] = g
     sc[_PREVN] = k
-    return r_hat[k]
+    return f.r_hat[k]
 
 
 @njit(cache=True)
-def kf_estimates(node_of: np.ndarray, r_hat: np.ndarray, out: np.ndarray) -> None:
+def kf_run(f: FilterArrays, states: np.ndarray, rewards: np.ndarray, start: int, out: np.ndarray) -> int:
+    """Filter a recorded stream from index ``start``; returns where it stopped (len = done,
+    less = the filter needs `grown` first). Used by replay tools and the benchmark."""
+    for t in range(start, states.shape[0]):
+        r = kf_step(f, states[t], rewards[t])
+        if math.isnan(r):
+            return t
+        out[t] = r
+    return states.shape[0]
+
+
+@njit(cache=True)
+def kf_estimates(f: FilterArrays, out: np.ndarray) -> None:
     """Scatter r̂ into a full |S| vector (unvisited states keep their prior mean 0)."""
-    for s in range(node_of.shape[0]):
-        k = node_of[s]
-        out[s] = r_hat[k] if k >= 0 else 0.0
+    for s in range(f.node_of.shape[0]):
+        k = f.node_of[s]
+        out[s] = f.r_hat[k] if k >= 0 else 0.0
 
 
 class RewardFilter:
@@ -149,53 +221,43 @@ class RewardFilter:
         if var0 <= 0:
             raise ValueError(f"var0: σ² must be > 0, got {var0}")
         self.n_states = n_states
-        self.params = dict(mu0=mu0, var0=var0, window=window, min_var=min_var)
-        self.node_of, self.sigma, self.r_hat, self.history, self.sc = new_filter_arrays(
-            n_states, min(capacity, n_states), mu0, var0, window, min_var)
+        self.f = new_filter(n_states, min(capacity, n_states), mu0, var0, window, min_var)
 
     @property
     def steps(self) -> int:
-        return int(self.sc[_T])
+        return int(self.f.sc[_T])
 
     @property
     def n_visited(self) -> int:
-        return int(self.sc[_NN])
+        return int(self.f.sc[_NN])
 
     @property
     def mu(self) -> float:
-        return float(self.sc[_MU])
+        return float(self.f.sc[_MU])
 
     @property
     def variance(self) -> float:
-        return float(self.sc[_VAR])
+        return float(self.f.sc[_VAR])
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self.f)
 
     @property
     def bias(self) -> float:
         """b̂ after the latest step."""
         t = self.steps
-        return float(self.history[(t - 1) % len(self.history)]) if t else 0.0
-
-    def grow(self) -> None:
-        """Double the covariance capacity (bounded by |S|), keeping the estimates."""
-        cap = self.sigma.shape[0]
-        new_cap = min(self.n_states, max(2 * cap, 16))
-        if new_cap == cap:
-            raise RuntimeError("reward filter is already at full capacity")
-        sigma = np.zeros((new_cap, new_cap))
-        sigma[:cap, :cap] = self.sigma
-        r_hat = np.zeros(new_cap)
-        r_hat[:cap] = self.r_hat
-        self.sigma, self.r_hat = sigma, r_hat
+        return float(self.f.history[(t - 1) % len(self.f.history)]) if t else 0.0
 
     def update(self, state: int, g: float) -> float:
         """Filter one global reward observed in ``state`` (the state the action was taken in)."""
         if not 0 <= state < self.n_states:
             raise ValueError(f"state: {state} outside 0..{self.n_states - 1}")
         while True:
-            r = kf_step(self.node_of, self.sigma, self.r_hat, self.history, self.sc, state, float(g))
+            r = kf_step(self.f, state, float(g))
             if not math.isnan(r):
                 return r
-            self.grow()
+            self.f = grown(self.f)
 
     def run(self, states: np.ndarray, rewards: np.ndarray) -> np.ndarray:
         """Filter a whole recorded stream; returns r̂(state_t) for every step."""
@@ -208,57 +270,64 @@ class RewardFilter:
         out = np.empty(len(states))
         t = 0
         while t < len(states):
-            t = kf_run(self.node_of, self.sigma, self.r_hat, self.history, self.sc, states, rewards, t, out)
+            t = kf_run(self.f, states, rewards, t, out)
             if t < len(states):
-                self.grow()
+                self.f = grown(self.f)
         return out
 
     def estimates(self) -> np.ndarray:
         """r̂ for every state."""
         out = np.zeros(self.n_states)
-        kf_estimates(self.node_of, self.r_hat, out)
+        kf_estimates(self.f, out)
         return out
 
     def covariance_of(self, states: np.ndarray) -> np.ndarray:
         """Posterior covariance of r over the given states (prior 1 for unvisited ones)."""
-        idx = self.node_of[np.asarray(states)]
+        kf_flush(self.f)
+        idx = self.f.node_of[np.asarray(states)]
         out = np.eye(len(idx))
-        nn = self.n_visited
         for a, ka in enumerate(idx):
             for b, kb in enumerate(idx):
-                if ka >= 0 and kb >= 0 and ka < nn and kb < nn:
-                    out[a, b] = self.sigma[ka, kb]
+                if ka >= 0 and kb >= 0:
+                    out[a, b] = self.f.sigma[ka, kb]
         return out
 
     def arrays(self) -> dict[str, np.ndarray]:
-        nn = self.n_visited
-        return {"node_of": self.node_of, "sigma": self.sigma[:nn, :nn].copy(), "r_hat": self.r_hat[:nn].copy(),
-                "history": self.history, "sc": self.sc}
+        return filter_to_arrays(self.f)
 
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        nn = int(arrays["sc"][_NN])
-        if arrays["node_of"].shape != (self.n_states,) or arrays["sigma"].shape != (nn, nn):
-            raise ValueError("filter arrays do not match this filter's state count")
-        if arrays["history"].shape != self.history.shape:
-            raise ValueError(f"filter window: saved {arrays['history'].shape[0]}, configured {self.history.shape[0]}")
-        cap = max(nn, 16)
-        self.sigma = np.zeros((cap, cap))
-        self.sigma[:nn, :nn] = arrays["sigma"]
-        self.r_hat = np.zeros(cap)
-        self.r_hat[:nn] = arrays["r_hat"]
-        self.node_of = arrays["node_of"].astype(np.int32).copy()
-        self.history = arrays["history"].astype(np.float64).copy()
-        self.sc = arrays["sc"].astype(np.float64).copy()
+        f = filter_from_arrays(arrays)
+        if f.node_of.shape != (self.n_states,):
+            raise ValueError(f"kf_node_of: saved for {f.node_of.shape[0]} states, configured {self.n_states}")
+        if f.history.shape != self.f.history.shape:
+            raise ValueError(f"kf_history: saved window {f.history.shape[0]}, configured {self.f.history.shape[0]}")
+        self.f = f
 
 
-@njit(cache=True)
-def kf_run(node_of: np.ndarray, sigma: np.ndarray, r_hat: np.ndarray, history: np.ndarray, sc: np.ndarray,
-           states: np.ndarray, rewards: np.ndarray, start: int, out: np.ndarray) -> int:
-    """Filter a recorded stream from index ``start``; returns where it stopped (len = done,
-    less = the filter needs `grow` first). Used by replay tools and the benchmark."""
-    for t in range(start, states.shape[0]):
-        r = kf_step(node_of, sigma, r_hat, history, sc, states[t], rewards[t])
-        if math.isnan(r):
-            return t
-        out[t] = r
-    return states.shape[0]
+def filter_to_arrays(f: FilterArrays) -> dict[str, np.ndarray]:
+    """Named arrays for saving: the covariance trimmed to the visited states, nothing pending."""
+    kf_flush(f)
+    nn = int(f.sc[_NN])
+    return {"node_of": f.node_of.copy(), "sigma": f.sigma[:nn, :nn].copy(), "r_hat": f.r_hat[:nn].copy(),
+            "history": f.history.copy(), "sc": f.sc.copy()}
+
+
+def filter_from_arrays(arrays: dict[str, np.ndarray]) -> FilterArrays:
+    """Inverse of `filter_to_arrays`; raises ValueError naming an inconsistent array."""
+    for name in ("node_of", "sigma", "r_hat", "history", "sc"):
+        if name not in arrays:
+            raise ValueError(f"kf_{name}: missing from the saved filter")
+    sc = arrays["sc"].astype(np.float64).copy()
+    if sc.shape != (len(SC_FIELDS),):
+        raise ValueError(f"kf_sc: expected {len(SC_FIELDS)} scalars, got {sc.shape}")
+    nn = int(sc[_NN])
+    if arrays["sigma"].shape != (nn, nn) or arrays["r_hat"].shape != (nn,):
+        raise ValueError(f"kf_sigma: shape {arrays['sigma'].shape} does not match {nn} visited states")
+    cap = max(nn, 16)
+    sigma = np.zeros((cap, cap))
+    sigma[:nn, :nn] = arrays["sigma"]
+    r_hat = np.zeros(cap)
+    r_hat[:nn] = arrays["r_hat"]
+    sc[_KP] = 0
+    return FilterArrays(arrays["node_of"].astype(np.int32).copy(), sigma, np.zeros((MAX_PENDING, cap)), r_hat,
+                        arrays["history"].astype(np.float64).copy(), sc)

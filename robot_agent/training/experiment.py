@@ -19,6 +19,7 @@ import numpy as np
 
 from env_service.config import WorldConfig
 from robot_agent.learners import LearnerConfig
+from robot_agent.learners.kalman import FilterArrays
 from robot_agent.learners.persistence import atomic_write_bytes, save_team
 from robot_agent.training.stats import ROUND_COLUMNS, phase_summary, round_rows
 from robot_agent.training.trainer import RoundResult, Trainer
@@ -118,7 +119,8 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
                 untrained = _results_from_rows(data["untrained"])
                 train_done = _results_from_rows(data["train"])
                 trainer.team.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"],
-                                      "taus": data["taus"], "kf": [data[f"kf{i}"] for i in range(5)]})
+                                      "taus": data["taus"],
+                                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields))})
                 trainer.world._round = int(data["world_round"])
                 trainer.rounds_trained = len(train_done)
                 progress("untrained", len(untrained))
@@ -136,7 +138,7 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
         buf = io.BytesIO()
         np.savez(buf, fingerprint=np.frombuffer(fingerprint.encode(), dtype=np.uint8), untrained=_rows(untrained),
                  train=_rows(done), tables=snap["tables"], visits=snap["visits"], rngs=snap["rngs"], taus=snap["taus"],
-                 world_round=np.array(trainer.world._round), **{f"kf{i}": a for i, a in enumerate(snap["kf"])})
+                 world_round=np.array(trainer.world._round), **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])})
         atomic_write_bytes(ckpt, buf.getvalue())
 
     train = run_training(trainer, protocol.train, progress, checkpoint, protocol.checkpoint_every, train_done)

@@ -15,7 +15,7 @@ from numba import njit
 from env_service.kernel import P_RADIUS, step_box, toggle_obstacles
 from robot_agent.learners.independent import iql_select
 from robot_agent.learners.joint import extend_code
-from robot_agent.learners.kalman import kf_step
+from robot_agent.learners.kalman import FilterArrays, kf_step
 from robot_agent.learners.selection import q_update
 from robot_agent.learners.sqkf import sqkf_select
 from robot_agent.learners.team import own_action, teamq_select
@@ -39,7 +39,7 @@ def run_round(
     world_rng: np.ndarray, goal_moves: np.ndarray,
     tables: np.ndarray, offsets: np.ndarray, visits: np.ndarray, rngs: np.ndarray, taus: np.ndarray,
     lp: np.ndarray,
-    kf_node_of: np.ndarray, kf_sigma: np.ndarray, kf_r_hat: np.ndarray, kf_history: np.ndarray, kf_sc: np.ndarray,
+    kf: FilterArrays,
     rs: np.ndarray, trace_rewards: np.ndarray, trace_terms: np.ndarray, trace_poses: np.ndarray,
     trace_actions: np.ndarray, trace_states: np.ndarray,
 ) -> int:
@@ -60,7 +60,7 @@ def run_round(
             goal[0], goal[1] = goal_moves[gmi, 1], goal_moves[gmi, 2]
             gmi += 1
         rs[_GMI] = gmi
-        if kind == 2 and lp[_KAL] > 0 and kf_node_of[s] < 0 and int(kf_sc[7]) >= kf_sigma.shape[0]:
+        if kind == 2 and lp[_KAL] > 0 and kf.node_of[s] < 0 and int(kf.sc[7]) >= kf.sigma.shape[0]:
             rs[_STEP] = step
             rs[_STATE] = s
             return NEED_FILTER_ROOM
@@ -96,7 +96,7 @@ def run_round(
         else:
             used = reward
             if lp[_KAL] > 0:
-                used = kf_step(kf_node_of, kf_sigma, kf_r_hat, kf_history, kf_sc, s, reward)
+                used = kf_step(kf, s, reward)
             for i in range(n):
                 q_update(tables[:, offsets[i]:offsets[i + 1]], s, codes[i], used, s2, lp[_ETA], lp[_BETA], terminal)
                 t = taus[i] * lp[_TDEC]

@@ -13,7 +13,7 @@ import numpy as np
 
 from robot_agent.learners import Learner, LearnerConfig, make_learner, make_team
 from robot_agent.learners import team_seeds
-from robot_agent.learners.kalman import new_filter_arrays
+from robot_agent.learners.kalman import FilterArrays, filter_to_arrays, grown, new_filter
 from robot_agent.training.kernel import KIND_CODES, LP_FIELDS
 
 __all__ = ["TeamState"]
@@ -55,26 +55,14 @@ class TeamState:
             self.rngs = np.stack([lr.rng_state for lr in learners]).copy()
         self.taus = np.array([float(lr.tau[0]) if hasattr(lr, "tau") else 0.0 for lr in learners])
         kf = getattr(first, "filter", None)
-        if kf is not None:
-            self.kf = [kf.node_of.copy(), kf.sigma.copy(), kf.r_hat.copy(), kf.history.copy(), kf.sc.copy()]
-        else:
-            self.kf = list(new_filter_arrays(1, 1, 0.0, 0.1, 2, 1e-9))
+        self.kf = _copy(kf.f) if kf is not None else new_filter(1, 1, 0.0, 0.1, 2, 1e-9)
 
     def reset(self) -> None:
         """Back to untrained robots (zero tables, fresh schedules), same seeds."""
         self.pack(self._fresh())
 
     def grow_filter(self) -> None:
-        node_of, sigma, r_hat, history, sc = self.kf
-        cap = sigma.shape[0]
-        new_cap = min(self.config.n_states, max(2 * cap, 16))
-        if new_cap == cap:
-            raise RuntimeError("reward filter already covers every state")
-        big = np.zeros((new_cap, new_cap))
-        big[:cap, :cap] = sigma
-        r = np.zeros(new_cap)
-        r[:cap] = r_hat
-        self.kf = [node_of, big, r, history, sc]
+        self.kf = grown(self.kf)
 
     def learners(self) -> list[Learner]:
         """Each robot's learner with its own copy of the state (what a robot process loads)."""
@@ -98,19 +86,20 @@ class TeamState:
         if cfg.kind == "sqkf":
             out["tau"] = self.taus[i:i + 1].copy()
             if cfg.kalman:
-                node_of, sigma, r_hat, history, sc = self.kf
-                nn = int(sc[7])
-                out.update(kf_node_of=node_of.copy(), kf_sigma=sigma[:nn, :nn].copy(), kf_r_hat=r_hat[:nn].copy(),
-                           kf_history=history.copy(), kf_sc=sc.copy())
+                out.update({f"kf_{k}": v for k, v in filter_to_arrays(self.kf).items()})
         return out
 
     def snapshot(self) -> dict[str, object]:
         return {"tables": self.tables.copy(), "visits": self.visits.copy(), "rngs": self.rngs.copy(),
-                "taus": self.taus.copy(), "kf": [a.copy() for a in self.kf]}
+                "taus": self.taus.copy(), "kf": _copy(self.kf)}
 
     def restore(self, snap: dict[str, object]) -> None:
         self.tables[...] = snap["tables"]
         self.visits = snap["visits"].copy()
         self.rngs = snap["rngs"].copy()
         self.taus = snap["taus"].copy()
-        self.kf = [a.copy() for a in snap["kf"]]
+        self.kf = _copy(snap["kf"])
+
+
+def _copy(f: FilterArrays) -> FilterArrays:
+    return FilterArrays(*(a.copy() for a in f))

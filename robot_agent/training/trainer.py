@@ -82,7 +82,7 @@ class Trainer:
         while True:
             status = run_round(t.kind, w.pose, w.obstacles, w.active, w.removable, w.goal, w.forces, w.contacts,
                                w.directions, w.params, w.rng_state, moves, t.tables, t.offsets, t.visits, t.rngs,
-                               t.taus, t.lp, *t.kf, rs, *tr)
+                               t.taus, t.lp, t.kf, rs, *tr)
             if status == DONE:
                 break
             t.grow_filter()
