@@ -43,6 +43,20 @@ def _one_round(trainer: Trainer, seed: int, k: int) -> tuple[int, float]:
     return r.steps, r.reward_sum
 
 
+def test_goal_moved_mid_round_is_the_same_in_both_paths():
+    """Fig 3.11: a goal moved at step 40 redirects the round identically in the compiled loop
+    and in the step-by-step path (`World.move_goal`)."""
+    cfg = LearnerConfig(kind="independent")
+    moves = np.array([[40.0, 120.0, 600.0]])
+    trainer = Trainer(SMALL, cfg, seed=5)
+    fast = trainer.run_round(record=True, goal_moves=moves)
+    world = World(SMALL, seed=5)
+    actions, rewards, poses = run_round_stepwise(world, make_team(cfg, seed=5), goal_moves=moves)
+    np.testing.assert_array_equal(fast.trace.rewards, rewards)
+    np.testing.assert_array_equal(fast.trace.poses, poses)
+    np.testing.assert_array_equal(trainer.world.goal, [120.0, 600.0])
+
+
 def test_untrained_rounds_each_start_from_zero_tables():
     """§4.3: 'the Q-table entries of each robot is filled with zeros' at every untrained
     round, so round k gives what novice robots give on that layout alone."""

@@ -13,8 +13,12 @@ from robot_agent.perception import state_code
 __all__ = ["run_round_stepwise"]
 
 
-def run_round_stepwise(world: World, learners: list[Learner]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Play one round; returns (actions per step, rewards, poses before each step + final)."""
+def run_round_stepwise(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Play one round; returns (actions per step, rewards, poses before each step + final).
+
+    ``goal_moves`` rows (step, x, y) move the goal before that step (Fig 3.11)."""
+    moves = {int(m[0]): (float(m[1]), float(m[2])) for m in (goal_moves if goal_moves is not None else ())}
     world.reset()
     radius = world.config.detection_radius
     for lr in learners:
@@ -22,6 +26,8 @@ def run_round_stepwise(world: World, learners: list[Learner]) -> tuple[np.ndarra
     s = int(state_code(world.pose, world.goal, world.obstacles, world.active, radius))
     actions_log, rewards, poses = [], [], [world.pose.copy()]
     while True:
+        if world.steps in moves:
+            world.move_goal(*moves[world.steps])
         chosen: list[int] = []
         for lr in learners:
             chosen.append(lr.select(s, tuple(chosen) if lr.sequential else ()))
