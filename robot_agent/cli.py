@@ -65,6 +65,7 @@ def results_table(title: str, summaries: dict[str, dict[str, Any]], thesis: dict
 def _write_figures(out: Path, labels: Sequence[str]) -> None:
     """Density plots and learning curves from the rounds.csv files of each case."""
     from robot_agent.training.plots import density_figure, learning_curve_figure, plots_available
+    from robot_agent.training.runner import case_dir
     from robot_agent.training.trainer import RoundResult
 
     if not plots_available():
@@ -74,7 +75,8 @@ def _write_figures(out: Path, labels: Sequence[str]) -> None:
 
     phases: dict[str, dict[str, list[RoundResult]]] = {}
     for label in labels:
-        path = out / label / "rounds.csv"
+        folder = case_dir(out, label)
+        path = folder / "rounds.csv"
         if not path.exists():
             continue
         per: dict[str, list[RoundResult]] = {"untrained": [], "train": [], "trained": []}
@@ -85,10 +87,10 @@ def _write_figures(out: Path, labels: Sequence[str]) -> None:
         phases[label] = per
         for metric, tag in (("steps", "steps"), ("average_reward", "reward")):
             density_figure({"before training": per["untrained"], "after training": per["trained"]}, metric,
-                           f"{label}: before vs after training", out / label / f"density_{tag}.png")
-        learning_curve_figure(per["train"], out / label / "learning_curve.png")
+                           f"{label}: before vs after training", folder / f"density_{tag}.png")
+        learning_curve_figure(per["train"], folder / "learning_curve.png")
     for metric, tag in (("steps", "steps"), ("average_reward", "reward")):
-        density_figure({lbl: p["trained"] for lbl, p in phases.items()}, metric, "after training, all learners",
+        density_figure({lbl: p["trained"] for lbl, p in phases.items()}, metric, "after training, all cases",
                        out / f"compare_{tag}.png")
 
 
@@ -111,8 +113,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     summaries = run_cases(cases, protocol, out, jobs=args.jobs, show_progress=not args.quiet)
     from robot_agent.learners.persistence import atomic_write_bytes
 
-    atomic_write_bytes(out / "summary.json", json.dumps(summaries, indent=2).encode())
-    _write_figures(out, [c[0] for c in cases])
+    index = out / "summary.json"
+    merged = json.loads(index.read_text()) if index.exists() else {}  # cases run earlier into the same folder
+    merged.update(summaries)
+    atomic_write_bytes(index, json.dumps(merged, indent=2).encode())
+    _write_figures(out, list(merged))
     console.print(results_table(f"sqkf experiment {args.which} (seed {args.seed})", summaries, thesis))
     console.print(f"results in {out}")
     return 0

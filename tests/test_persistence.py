@@ -75,3 +75,18 @@ def test_cli_train_then_evaluate(tmp_path: Path, capsys):
 def test_cli_reports_a_bad_learner_name_without_a_traceback(capsys):
     assert main(["train", "--learner", "nope", "--rounds", "1"]) == 2
     assert "unknown learner" in capsys.readouterr().out
+
+
+def test_cli_experiment_writes_results_and_merges_later_cases(tmp_path: Path):
+    """`sqkf experiment` writes per-case CSV/JSON/tables (+ figures), and a later run into the
+    same folder adds its cases to the index instead of replacing it."""
+    common = ["--untrained", "1", "--train", "2", "--trained", "1", "--max-steps", "200", "--out", str(tmp_path),
+              "--jobs", "1", "--quiet"]
+    assert main(["experiment", "thesis", "--learners", "independent", *common]) == 0
+    assert main(["experiment", "thesis", "--learners", "team", *common]) == 0
+    index = json.loads((tmp_path / "thesis" / "summary.json").read_text())
+    assert set(index) == {"independent", "team"}
+    for case in ("independent", "team"):
+        folder = tmp_path / "thesis" / case
+        assert {"rounds.csv", "summary.json", "tables.npz", "tables.json"} <= {p.name for p in folder.iterdir()}
+    assert (tmp_path / "thesis" / "compare_steps.png").exists()

@@ -15,7 +15,7 @@ from env_service.config import WorldConfig
 from robot_agent.learners import LearnerConfig
 from robot_agent.training.experiment import Protocol, run_protocol
 
-__all__ = ["Case", "run_cases"]
+__all__ = ["Case", "run_cases", "case_dir"]
 
 Case = tuple[str, WorldConfig, LearnerConfig]
 _QUEUE: Any = None
@@ -53,7 +53,7 @@ def run_cases(cases: list[Case], protocol: Protocol, out_dir: Path | None, jobs:
         tasks = {(label, ph): bar.add_task(f"{label:<22} {ph}", total=n) for label, _, _ in cases
                  for ph, n in totals.items()}
         futures = {pool.submit(_work, label, w.model_dump(), lc.model_dump(), protocol,
-                               str(out_dir / _slug(label)) if out_dir else None): label for label, w, lc in cases}
+                               str(case_dir(out_dir, label)) if out_dir else None): label for label, w, lc in cases}
         pending = set(futures)
         while pending:
             try:
@@ -68,5 +68,6 @@ def run_cases(cases: list[Case], protocol: Protocol, out_dir: Path | None, jobs:
     return results
 
 
-def _slug(label: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in label)
+def case_dir(out_dir: Path, label: str) -> Path:
+    """Where a case's files go: its label made safe for a folder name."""
+    return out_dir / "".join(c if c.isalnum() or c in "-_." else "_" for c in label)
