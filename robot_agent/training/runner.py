@@ -65,7 +65,7 @@ def run_cases(cases: list[Case], protocol: Protocol, out_dir: Path | None, jobs:
             for fut in [f for f in pending if f.done()]:
                 pending.discard(fut)
                 results[futures[fut]] = fut.result()
-    return results
+    return {label: results[label] for label, _, _ in cases}
 
 
 def case_dir(out_dir: Path, label: str) -> Path:
