@@ -1,0 +1,64 @@
+"""The thesis's two remote interfaces (Appendix: envServerInterface, robotServerInterface)
+as data: Java name, Python name, request and reply model of every method. The RPC layer,
+the typed stubs and the README's interface table are all built from these tables."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from protocol import models as m
+
+__all__ = ["Method", "Interface", "ENV_INTERFACE", "ROBOT_INTERFACE"]
+
+
+@dataclass(frozen=True)
+class Method:
+    java: str
+    name: str
+    request: type[m.Message]
+    reply: type[m.Message]
+    idempotent: bool = True  # safe to retry when no reply came
+
+
+@dataclass(frozen=True)
+class Interface:
+    java: str
+    methods: tuple[Method, ...]
+
+    def method(self, name: str) -> Method:
+        for meth in self.methods:
+            if meth.name == name:
+                return meth
+        raise KeyError(f"{self.java} has no method {name!r}")
+
+
+ENV_INTERFACE = Interface("envServerInterface", (
+    Method("addRobot", "add_robot", m.RobotData, m.RobotIdReply, idempotent=False),
+    Method("getGoal", "get_goal", m.Empty, m.PointReply),
+    Method("getObstacleGroup", "get_obstacle_group", m.Empty, m.ObstacleList),
+    Method("getBoxPose", "get_box_pose", m.Empty, m.PoseReply),
+    Method("getBoxDimension", "get_box_dimension", m.Empty, m.BoxDimension),
+    Method("getRobotUrlList", "get_robot_url_list", m.Empty, m.UrlList),
+    Method("getRobotStatusList", "get_robot_status_list", m.Empty, m.RobotStatusList),
+    Method("getGlobalReward", "get_global_reward", m.Empty, m.FloatReply),
+    Method("getDetectionRadius", "get_detection_radius", m.Empty, m.FloatReply),
+    Method("getRobotPoseList", "get_robot_pose_list", m.Empty, m.PoseList),
+    Method("getRobotDataList", "get_robot_data_list", m.Empty, m.RobotDataList),
+    Method("awakeAllRobots", "awake_all_robots", m.Empty, m.Empty, idempotent=False),
+    Method("awakeRobot", "awake_robot", m.RobotId, m.Empty, idempotent=False),
+    Method("allRobotReady", "all_robot_ready", m.Empty, m.BoolReply),
+    Method("setRobotAction", "set_robot_action", m.SetRobotAction, m.Empty),
+    Method("setRobotReady", "set_robot_ready", m.RobotId, m.Empty),
+    Method("setBoxPose", "set_box_pose", m.SetBoxPose, m.Empty),
+    Method("clearAllRobotReady", "clear_all_robot_ready", m.Empty, m.Empty),
+    Method("setRobotPose", "set_robot_pose", m.SetRobotPose, m.Empty),
+    Method("setRobotStatus", "set_robot_status", m.SetRobotStatus, m.Empty),
+    Method("(round state)", "get_round_state", m.Empty, m.RoundState),
+))
+
+ROBOT_INTERFACE = Interface("robotServerInterface", (
+    Method("receiveRobotActionList", "receive_robot_action_list", m.ActionList, m.Empty, idempotent=False),
+    Method("getPose", "get_pose", m.Empty, m.PoseReply),
+    Method("awakeMe", "awake_me", m.Empty, m.BoolReply, idempotent=False),
+    Method("isSleeping", "is_sleeping", m.Empty, m.BoolReply),
+))

@@ -1,0 +1,64 @@
+"""The key-expression scheme (DESIGN.md §5), in one place.
+
+Everything lives under ``sqkf/<world>/`` so several experiments can share one LAN.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+__all__ = ["Keys", "ENV"]
+
+ENV = "env"
+_CHUNK = re.compile(r"^[A-Za-z0-9_\-.]+$")
+
+
+@dataclass(frozen=True)
+class Keys:
+    """Key expressions of one world."""
+
+    world: str = "default"
+
+    def __post_init__(self) -> None:
+        if not _CHUNK.match(self.world):
+            raise ValueError(f"world: {self.world!r} must be one key chunk of letters, digits, '_', '-' or '.'")
+
+    @property
+    def root(self) -> str:
+        return f"sqkf/{self.world}"
+
+    def env_rpc(self, method: str) -> str:
+        return f"{self.root}/env/rpc/{method}"
+
+    def robot_prefix(self, robot_id: int) -> str:
+        return f"{self.root}/robot/{robot_id}"
+
+    def robot_rpc(self, robot_id: int, method: str) -> str:
+        return f"{self.robot_prefix(robot_id)}/rpc/{method}"
+
+    @property
+    def env_events(self) -> str:
+        return f"{self.root}/env/events"
+
+    def robot_state(self, robot_id: int | str = "*") -> str:
+        return f"{self.root}/robot/{robot_id}/state"
+
+    @property
+    def vision_poses(self) -> str:
+        return f"{self.root}/vision/poses"
+
+    def trace(self, service: str = "*") -> str:
+        return f"{self.root}/trace/{service}"
+
+    def alive(self, service: str, robot_id: int | None = None) -> str:
+        base = f"{self.root}/alive/{service}"
+        return base if robot_id is None else f"{base}/{robot_id}"
+
+    @property
+    def alive_all(self) -> str:
+        return f"{self.root}/alive/**"
+
+    @property
+    def everything(self) -> str:
+        return f"{self.root}/**"

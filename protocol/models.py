@@ -1,0 +1,238 @@
+"""Every request, reply and event that crosses a process boundary, as pydantic v2 models
+(thesis Appendix: objPose, point, obstacle, robotData; DESIGN.md §5).
+
+Models are frozen and reject unknown fields, so a malformed message fails at the
+boundary with a message that names the field.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, ClassVar
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
+
+from protocol.actions import N_ACTIONS
+
+__all__ = [
+    "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
+    "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
+    "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
+    "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundState",
+    "RobotState", "TraceEvent", "ErrorReply",
+]
+
+
+class Message(BaseModel):
+    """Base of every wire model: frozen, strict about unknown fields, versioned by name."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    schema_version: ClassVar[int] = 1
+
+
+class Empty(Message):
+    """A request or reply that carries nothing (Java ``void`` / no arguments)."""
+
+
+def _finite(v: float) -> float:
+    if not math.isfinite(v):
+        raise ValueError("must be a finite number")
+    return v
+
+
+Finite = Annotated[float, AfterValidator(_finite)]
+
+
+class Point(Message):
+    """thesis ``point``."""
+
+    x: Finite
+    y: Finite
+
+
+class Pose(Message):
+    """thesis ``objPose``: position and heading (radians, counter-clockwise)."""
+
+    x: Finite
+    y: Finite
+    theta: Finite = 0.0
+
+
+class Obstacle(Message):
+    """thesis ``obstacle``: a disc, possibly removable (§3.3)."""
+
+    x: Finite
+    y: Finite
+    radius: float = Field(gt=0)
+    removable: bool = False
+
+
+class BoxDimension(Message):
+    length: float = Field(gt=0)
+    width: float = Field(gt=0)
+
+
+class RobotData(Message):
+    """thesis ``robotData``: what a robot registers with (``addRobot``)."""
+
+    robot_id: int = Field(ge=0, le=999)
+    url: str = Field(min_length=1, max_length=200, description="how peers reach it (its key prefix)")
+    force: float = Field(10.0, gt=0)
+    pose: Pose = Pose(x=0.0, y=0.0)
+    status: bool = True
+
+
+class RobotStatus(Message):
+    robot_id: int
+    alive: bool
+
+
+class RobotId(Message):
+    robot_id: int = Field(ge=0, le=999)
+
+
+class RobotIdReply(Message):
+    robot_id: int
+
+
+class BoolReply(Message):
+    value: bool
+
+
+class FloatReply(Message):
+    value: float
+
+
+class PoseReply(Message):
+    pose: Pose
+
+
+class PointReply(Message):
+    point: Point
+
+
+class ObstacleList(Message):
+    obstacles: tuple[Obstacle, ...]
+
+
+class RobotDataList(Message):
+    robots: tuple[RobotData, ...]
+
+
+class RobotStatusList(Message):
+    statuses: tuple[RobotStatus, ...]
+
+
+class PoseList(Message):
+    poses: tuple[Pose, ...]
+
+
+class UrlList(Message):
+    urls: tuple[str, ...]
+
+
+class SetRobotAction(Message):
+    robot_id: int = Field(ge=0, le=999)
+    action: int = Field(ge=0, lt=N_ACTIONS)
+
+
+class SetRobotPose(Message):
+    robot_id: int = Field(ge=0, le=999)
+    pose: Pose
+
+
+class SetRobotStatus(Message):
+    robot_id: int = Field(ge=0, le=999)
+    status: bool
+
+
+class SetBoxPose(Message):
+    pose: Pose
+
+
+class ActionList(Message):
+    """``receiveRobotActionList(actionList, isInitialAction)``: the actions chosen so far this step."""
+
+    actions: tuple[int, ...] = Field(max_length=N_ACTIONS)
+    is_initial_action: bool
+    step: int = Field(-1, description="the step these actions belong to (−1: not stated)")
+
+    @field_validator("actions")
+    @classmethod
+    def _valid(cls, v: tuple[int, ...]) -> tuple[int, ...]:
+        for i, a in enumerate(v):
+            if not 0 <= a < N_ACTIONS:
+                raise ValueError(f"actions[{i}]: {a} is not a push action 0..{N_ACTIONS - 1}")
+        if len(set(v)) != len(v):
+            raise ValueError("actions: an action appears twice; SQKF robots exclude taken actions (§4.2.1)")
+        return v
+
+
+class WaitRequest(Message):
+    """``becomeWaiting(timeout)`` as a remote call: block until woken or ``timeout_ms``."""
+
+    timeout_ms: int = Field(ge=0, le=600_000)
+
+
+class StepEvent(Message):
+    """Published by the env after each box response."""
+
+    round: int
+    step: int
+    actions: tuple[int, ...]
+    reward: Finite
+    r_distance: Finite
+    r_rotation: Finite
+    r_obstacle: Finite
+    box: Pose
+    goal: Point
+    moved: bool
+    reached: bool
+    done: bool
+
+
+class RoundEvent(Message):
+    """Published by the env when a round ends."""
+
+    round: int
+    steps: int
+    reached: bool
+    reward_sum: float
+
+
+class RoundState(Message):
+    """Where the round stands: what a robot asks after a lost wake-up."""
+
+    round: int
+    step: int
+    phase: str
+    ready: tuple[int, ...]
+    done: bool
+
+
+class RobotState(Message):
+    """Published by each robot: status, pose, sleeping flag, last action."""
+
+    robot_id: int
+    alive: bool
+    sleeping: bool
+    pose: Pose
+    last_action: int = -1
+    force: float = 0.0
+
+
+class TraceEvent(Message):
+    """One RPC served, for the monitor."""
+
+    service: str
+    method: str
+    ok: bool
+    latency_us: float
+
+
+class ErrorReply(Message):
+    """A remote failure: what went wrong and where."""
+
+    kind: str
+    message: str
+    method: str = ""

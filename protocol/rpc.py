@@ -1,0 +1,130 @@
+"""Typed RPC over a `Transport`: a service object's methods become request handlers,
+a client calls them with per-call timeouts and bounded retries, and a remote failure
+arrives as a `RemoteError` carrying the server's message."""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from protocol.codec import DecodeError, decode, encode
+from protocol.interfaces import Interface, Method
+from protocol.models import Empty, ErrorReply, Message, TraceEvent
+from protocol.transport import Handle, Reply, Transport
+
+__all__ = ["ServiceError", "RemoteError", "Unreachable", "serve_interface", "Client"]
+
+
+class ServiceError(Exception):
+    """Raised by a service method for a request it refuses (unknown id, wrong phase, …).
+
+    The caller receives it as a `RemoteError` of the same ``kind``; nothing changed.
+    """
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+class RemoteError(Exception):
+    """A call that failed at the far end or on the way."""
+
+    def __init__(self, kind: str, message: str, method: str = "") -> None:
+        super().__init__(f"{method}: {kind}: {message}" if method else f"{kind}: {message}")
+        self.kind = kind
+        self.remote_message = message
+        self.method = method
+
+
+class Unreachable(RemoteError):
+    """Nobody answered (no such service, or it is gone)."""
+
+
+def _error(kind: str, message: str, method: str) -> Reply:
+    return Reply(False, encode(ErrorReply(kind=kind, message=message, method=method)))
+
+
+def _handler(meth: Method, fn: Callable[[Message], Message], service: str,
+             trace: Callable[[TraceEvent], None] | None) -> Callable[[bytes], Reply]:
+    def handle(payload: bytes) -> Reply:
+        t0 = time.perf_counter()
+        try:
+            request = decode(payload, meth.request)
+            result = fn(request)
+            if not isinstance(result, meth.reply):
+                raise TypeError(f"{meth.name} returned {type(result).__name__}, not {meth.reply.__name__}")
+            reply = Reply(True, encode(result))
+        except DecodeError as exc:
+            reply = _error("bad_request", str(exc), meth.name)
+        except ServiceError as exc:
+            reply = _error(exc.kind, str(exc), meth.name)
+        except Exception as exc:  # a service bug must not kill the server; the caller is told
+            reply = _error("internal", f"{type(exc).__name__}: {exc}", meth.name)
+        if trace is not None:
+            trace(TraceEvent(service=service, method=meth.name, ok=reply.ok,
+                             latency_us=(time.perf_counter() - t0) * 1e6))
+        return reply
+
+    return handle
+
+
+def serve_interface(transport: Transport, interface: Interface, impl: object, key_of: Callable[[str], str],
+                    service: str = "", trace: Callable[[TraceEvent], None] | None = None) -> list[Handle]:
+    """Serve every method of ``interface`` from ``impl`` (methods named as in the table)."""
+    handles = []
+    for meth in interface.methods:
+        fn = getattr(impl, meth.name, None)
+        if fn is None:
+            raise TypeError(f"{type(impl).__name__} does not implement {interface.java}.{meth.java} ({meth.name})")
+        handles.append(transport.serve(key_of(meth.name), _handler(meth, fn, service or interface.java, trace)))
+    return handles
+
+
+class Client:
+    """Calls one remote object. Requests that found nobody are retried (they were not
+    delivered); a timeout is retried only for idempotent methods."""
+
+    def __init__(self, transport: Transport, interface: Interface, key_of: Callable[[str], str], *,
+                 timeout: float = 2.0, retries: int = 2, backoff: float = 0.02) -> None:
+        if timeout <= 0:
+            raise ValueError(f"timeout: must be > 0 seconds, got {timeout}")
+        if retries < 0:
+            raise ValueError(f"retries: must be >= 0, got {retries}")
+        self.transport, self.interface, self.key_of = transport, interface, key_of
+        self.timeout, self.retries, self.backoff = timeout, retries, backoff
+
+    def call(self, name: str, request: Message | None = None, *, timeout: float | None = None) -> Message:
+        meth = self.interface.method(name)
+        request = Empty() if request is None else request
+        if not isinstance(request, meth.request):
+            raise TypeError(f"{name} takes {meth.request.__name__}, not {type(request).__name__}")
+        payload = encode(request)
+        key = self.key_of(name)
+        wait = self.timeout if timeout is None else timeout
+        reply: Reply | None = None
+        for attempt in range(self.retries + 1):
+            reply = self.transport.request(key, payload, wait)
+            if reply is None:
+                time.sleep(self.backoff * (2 ** attempt))
+                continue
+            if reply.ok or not meth.idempotent or not _is_timeout(reply):
+                break
+        if reply is None:
+            raise Unreachable("unreachable", f"no reply on {key}", name)
+        if not reply.ok:
+            try:
+                err = decode(reply.payload, ErrorReply)
+            except DecodeError:
+                raise RemoteError("transport", reply.payload.decode(errors="replace"), name) from None
+            raise RemoteError(err.kind, err.message, err.method or name)
+        try:
+            return decode(reply.payload, meth.reply)
+        except DecodeError as exc:
+            raise RemoteError("bad_reply", str(exc), name) from None
+
+
+def _is_timeout(reply: Reply) -> bool:
+    try:
+        return decode(reply.payload, ErrorReply).kind == "timeout"
+    except DecodeError:
+        return reply.payload.strip().lower() == b"timeout"
