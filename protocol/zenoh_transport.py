@@ -1,0 +1,159 @@
+"""The `Transport` over Eclipse Zenoh (zenoh-python 1.10; reference/zenoh.md).
+
+Requests are queryables replied on their own concrete key; events are published with
+``CongestionControl.BLOCK`` (the default DROP loses bursts); multicast scouting is
+always off. One `ZenohTransport` owns one session and closes it.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from typing import Callable, Sequence
+
+import zenoh
+
+from protocol.codec import ENCODING
+from protocol.transport import Handle, Handler, Listener, Reply, Transport
+
+__all__ = ["make_config", "ZenohTransport", "LivelinessWatch"]
+
+
+def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
+                lease_ms: int | None = None, admin: bool = False) -> zenoh.Config:
+    """A session config with scouting off and explicit endpoints only."""
+    if mode not in ("client", "peer", "router"):
+        raise ValueError(f"mode: {mode!r} is not one of client, peer, router")
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", json.dumps(mode))
+    cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    if mode == "client":
+        cfg.insert_json5("connect/timeout_ms", "10000")
+    if lease_ms:
+        cfg.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+    if admin:
+        cfg.insert_json5("adminspace/enabled", "true")
+    return cfg
+
+
+class _Undeclare:
+    def __init__(self, entity: object) -> None:
+        self._entity = entity
+
+    def close(self) -> None:
+        try:
+            self._entity.undeclare()  # type: ignore[attr-defined]
+        except Exception:  # already gone with its session
+            pass
+
+
+class LivelinessWatch:
+    """Tracks which tokens under a key expression are alive, with callbacks on change."""
+
+    def __init__(self, session: zenoh.Session, key_expr: str,
+                 on_change: Callable[[str, bool], None] | None = None) -> None:
+        self._alive: set[str] = set()
+        self._cond = threading.Condition()
+        self._on_change = on_change
+        self._sub = session.liveliness().declare_subscriber(key_expr, self._sample, history=True)
+
+    def _sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        alive = sample.kind == zenoh.SampleKind.PUT
+        with self._cond:
+            (self._alive.add if alive else self._alive.discard)(key)
+            self._cond.notify_all()
+        if self._on_change is not None:
+            self._on_change(key, alive)
+
+    def alive(self) -> set[str]:
+        with self._cond:
+            return set(self._alive)
+
+    def wait_for(self, predicate: Callable[[set[str]], bool], timeout: float) -> bool:
+        """Block until ``predicate(alive keys)`` holds or ``timeout`` seconds pass."""
+        with self._cond:
+            return self._cond.wait_for(lambda: predicate(self._alive), timeout)
+
+    def close(self) -> None:
+        try:
+            self._sub.undeclare()
+        except Exception:
+            pass
+
+
+class ZenohTransport(Transport):
+    def __init__(self, session: zenoh.Session) -> None:
+        self.session = session
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._lock = threading.Lock()
+        self._closed = False
+        self._entities: list[_Undeclare] = []  # dropping a token undeclares it: keep them until close
+
+    def _keep(self, entity: object) -> "_Undeclare":
+        handle = _Undeclare(entity)
+        with self._lock:
+            self._entities.append(handle)
+        return handle
+
+    @classmethod
+    def open(cls, mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
+             lease_ms: int | None = None, admin: bool = False) -> "ZenohTransport":
+        return cls(zenoh.open(make_config(mode, listen, connect, lease_ms, admin)))
+
+    def serve(self, key: str, handler: Handler) -> Handle:
+        def on_query(query: zenoh.Query) -> None:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            reply = handler(payload)
+            if reply.ok:
+                query.reply(key, reply.payload, encoding=ENCODING)
+            else:
+                query.reply_err(reply.payload, encoding=ENCODING)
+
+        return self._keep(self.session.declare_queryable(key, on_query))
+
+    def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
+        replies = list(self.session.get(key, payload=payload, encoding=ENCODING, timeout=timeout))
+        if not replies:
+            return None
+        r = replies[0]
+        if r.ok is not None:
+            return Reply(True, r.ok.payload.to_bytes())
+        return Reply(False, r.err.payload.to_bytes())
+
+    def publish(self, key: str, payload: bytes) -> None:
+        pub = self._publishers.get(key)
+        if pub is None:
+            with self._lock:
+                pub = self._publishers.get(key)
+                if pub is None:
+                    pub = self.session.declare_publisher(key, encoding=ENCODING,
+                                                         congestion_control=zenoh.CongestionControl.BLOCK)
+                    self._publishers[key] = pub
+        pub.put(payload)
+
+    def subscribe(self, key_expr: str, listener: Listener) -> Handle:
+        def on_sample(sample: zenoh.Sample) -> None:
+            listener(str(sample.key_expr), sample.payload.to_bytes())
+
+        return self._keep(self.session.declare_subscriber(key_expr, on_sample))
+
+    def declare_token(self, key: str) -> Handle:
+        return self._keep(self.session.liveliness().declare_token(key))
+
+    def watch(self, key_expr: str, on_change: Callable[[str, bool], None] | None = None) -> LivelinessWatch:
+        return LivelinessWatch(self.session, key_expr, on_change)
+
+    def router_locators(self) -> list[str]:
+        """Where this router-mode session listens (needs ``admin=True``): for ``listen …:0``."""
+        for r in self.session.get(f"@/{self.session.zid()}/router", timeout=2.0):
+            if r.ok is not None:
+                return list(json.loads(r.ok.payload.to_string()).get("locators", []))
+        return []
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.session.close()
