@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from protocol import models as m
 
-__all__ = ["Method", "Interface", "ENV_INTERFACE", "ROBOT_INTERFACE"]
+__all__ = ["Method", "Interface", "ENV_INTERFACE", "ROBOT_INTERFACE", "markdown_table"]
 
 
 @dataclass(frozen=True)
@@ -62,3 +62,13 @@ ROBOT_INTERFACE = Interface("robotServerInterface", (
     Method("awakeMe", "awake_me", m.Empty, m.BoolReply, idempotent=False),
     Method("isSleeping", "is_sleeping", m.Empty, m.BoolReply),
 ))
+
+
+def markdown_table() -> str:
+    """The README's interface table: Java method → Python method → key → request/reply."""
+    rows = ["| interface | Java method | Python method | key expression | request → reply |", "|---|---|---|---|---|"]
+    for iface, key in ((ENV_INTERFACE, "sqkf/<world>/env/rpc/"), (ROBOT_INTERFACE, "sqkf/<world>/robot/<id>/rpc/")):
+        for meth in iface.methods:
+            rows.append(f"| {iface.java} | `{meth.java}` | `{meth.name}` | `{key}{meth.name}` | "
+                        f"`{meth.request.__name__}` → `{meth.reply.__name__}` |")
+    return "\n".join(rows)

@@ -189,3 +189,13 @@ def test_interfaces_cover_every_java_method_of_the_thesis():
                 "clearAllRobotReady", "setRobotPose", "setRobotStatus"}
     assert java_env <= {m.java for m in ENV_INTERFACE.methods}
     assert {m.java for m in ROBOT_INTERFACE.methods} == {"receiveRobotActionList", "getPose", "awakeMe", "isSleeping"}
+
+
+def test_readme_interface_table_matches_the_interfaces():
+    """The README's Java → Python → key → models table is the one the code defines."""
+    from pathlib import Path
+
+    from protocol.interfaces import markdown_table
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    assert markdown_table() in readme

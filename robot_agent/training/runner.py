@@ -4,7 +4,10 @@ one rich progress display. Each case writes to its own folder."""
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import queue
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -24,6 +27,15 @@ _QUEUE: Any = None
 def _init(q: Any) -> None:
     global _QUEUE
     _QUEUE = q
+    parent = os.getppid()
+
+    def exit_with_parent() -> None:
+        # A worker whose parent was killed would otherwise train on, orphaned, for hours.
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=exit_with_parent, daemon=True).start()
 
 
 def _report(label: str) -> Any:

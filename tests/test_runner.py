@@ -1,0 +1,57 @@
+"""The experiment runner's worker processes end with their parent, so a killed
+experiment leaves nothing training in the background."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def children_of(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def wait_until(predicate, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.1)
+    return predicate()
+
+
+def test_workers_exit_when_the_experiment_is_killed(tmp_path: Path):
+    cmd = [sys.executable, "-m", "robot_agent.cli", "experiment", "thesis", "--learners", "team", "--untrained", "0",
+           "--train", "1000000", "--trained", "0", "--jobs", "1", "--quiet", "--out", str(tmp_path)]
+    parent = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert wait_until(lambda: len(children_of(parent.pid)) >= 1, 60), "no worker started"
+        assert wait_until(lambda: (tmp_path / "thesis" / "team").exists(), 60), "worker did not start training"
+        workers = children_of(parent.pid)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(10)
+        assert wait_until(lambda: not any(alive(w) for w in workers), 20), "workers outlived their parent"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
