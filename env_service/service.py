@@ -1,0 +1,219 @@
+"""The environment / synchronisation service: the thesis's ``envServer`` (Appendix,
+envServerInterface) over a `World`.
+
+It keeps the robot registry, the readiness barrier and the global reward; when the last
+robot declares itself ready it applies the box response, publishes the step (and the
+round's end), clears readiness and wakes every robot (DESIGN.md §5). It never sees a
+Q-table. Wake-ups and events go out through ``notify``, which the process wiring runs
+off the request thread so no request handler ever calls another service.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Callable
+
+
+from env_service.dynamics import pose_is_free
+from env_service.world import StepResult, World
+from protocol.models import (BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point, PointReply,
+                             Pose, PoseList, PoseReply, RobotData, RobotDataList, RobotId, RobotIdReply,
+                             RobotStatus, RobotStatusList, RoundEvent, RoundState, SetBoxPose, SetRobotAction,
+                             SetRobotPose, SetRobotStatus, StepEvent, UrlList)
+from protocol.rpc import ServiceError
+
+__all__ = ["EnvService", "Notice"]
+
+# What the service asks its wiring to do after a request: ("wake", robot ids) or ("publish", event).
+Notice = tuple[str, object]
+
+
+class EnvService:
+    def __init__(self, world: World, seed: int, notify: Callable[[Notice], None] | None = None) -> None:
+        self.world = world
+        self.n_robots = world.config.n_robots
+        self.notify = notify or (lambda _n: None)
+        self._lock = threading.RLock()
+        self.robots: dict[int, RobotData] = {}
+        self.status: dict[int, bool] = {}
+        self.poses: dict[int, Pose] = {}
+        self.actions: dict[int, int] = {}
+        self.ready: set[int] = set()
+        self.global_reward = 0.0
+        self.round_reward = 0.0
+        self.last_step: StepResult | None = None
+        self.round_done = False
+        self.world.reset(seed)
+        self.step_index = 0
+
+    # -- registry ------------------------------------------------------------------
+    def _known(self, robot_id: int) -> None:
+        if robot_id not in self.robots:
+            raise ServiceError("unknown_robot", f"robot {robot_id} is not registered (known: {sorted(self.robots)})")
+
+    def add_robot(self, req: RobotData) -> RobotIdReply:
+        with self._lock:
+            if req.robot_id in self.robots:
+                raise ServiceError("duplicate", f"robot {req.robot_id} is already registered")
+            if not 0 <= req.robot_id < self.n_robots:
+                raise ServiceError("bad_request", f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
+                                   f"{self.n_robots}-robot world")
+            self.robots[req.robot_id] = req
+            self.status[req.robot_id] = req.status
+            self.poses[req.robot_id] = req.pose
+            return RobotIdReply(robot_id=req.robot_id)
+
+    def get_robot_url_list(self, req: Empty) -> UrlList:
+        with self._lock:
+            return UrlList(urls=tuple(self.robots[i].url for i in sorted(self.robots)))
+
+    def get_robot_status_list(self, req: Empty) -> RobotStatusList:
+        with self._lock:
+            return RobotStatusList(statuses=tuple(RobotStatus(robot_id=i, alive=self.status[i]) for i in sorted(self.robots)))
+
+    def get_robot_pose_list(self, req: Empty) -> PoseList:
+        with self._lock:
+            return PoseList(poses=tuple(self.poses[i] for i in sorted(self.robots)))
+
+    def get_robot_data_list(self, req: Empty) -> RobotDataList:
+        with self._lock:
+            return RobotDataList(robots=tuple(self.robots[i].model_copy(update={"pose": self.poses[i],
+                                                                              "status": self.status[i]})
+                                              for i in sorted(self.robots)))
+
+    def set_robot_pose(self, req: SetRobotPose) -> Empty:
+        with self._lock:
+            self._known(req.robot_id)
+            self.poses[req.robot_id] = req.pose
+            return Empty()
+
+    def set_robot_status(self, req: SetRobotStatus) -> Empty:
+        with self._lock:
+            self._known(req.robot_id)
+            self.status[req.robot_id] = req.status
+            return Empty()
+
+    # -- world ---------------------------------------------------------------------
+    def get_goal(self, req: Empty) -> PointReply:
+        with self._lock:
+            return PointReply(point=Point(x=float(self.world.goal[0]), y=float(self.world.goal[1])))
+
+    def get_obstacle_group(self, req: Empty) -> ObstacleList:
+        with self._lock:
+            w = self.world
+            return ObstacleList(obstacles=tuple(
+                Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
+                for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
+
+    def get_box_pose(self, req: Empty) -> PoseReply:
+        with self._lock:
+            x, y, a = self.world.pose
+            return PoseReply(pose=Pose(x=float(x), y=float(y), theta=float(a)))
+
+    def get_box_dimension(self, req: Empty) -> BoxDimension:
+        cfg = self.world.config
+        return BoxDimension(length=cfg.box_length, width=cfg.box_width)
+
+    def get_detection_radius(self, req: Empty) -> FloatReply:
+        return FloatReply(value=self.world.config.detection_radius)
+
+    def get_global_reward(self, req: Empty) -> FloatReply:
+        with self._lock:
+            return FloatReply(value=self.global_reward)
+
+    def set_box_pose(self, req: SetBoxPose) -> Empty:
+        """Place the box (observed mode, tests); refused where it would overlap or leave the world."""
+        with self._lock:
+            w, cfg = self.world, self.world.config
+            p = req.pose
+            if not pose_is_free(p.x, p.y, p.theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
+                                w.obstacles, w.active):
+                raise ServiceError("bad_request", f"box pose ({p.x:.1f}, {p.y:.1f}, {p.theta:.3f}) overlaps an "
+                                   "obstacle or leaves the world")
+            w.pose[:] = (p.x, p.y, p.theta)
+            return Empty()
+
+    # -- barrier -------------------------------------------------------------------
+    def set_robot_action(self, req: SetRobotAction) -> Empty:
+        with self._lock:
+            self._known(req.robot_id)
+            if req.robot_id in self.ready:
+                raise ServiceError("wrong_phase", f"robot {req.robot_id} is already ready for step {self.step_index}; "
+                                   "its action cannot change")
+            self.actions[req.robot_id] = req.action
+            return Empty()
+
+    def set_robot_ready(self, req: RobotId) -> Empty:
+        with self._lock:
+            self._known(req.robot_id)
+            if req.robot_id not in self.actions:
+                raise ServiceError("wrong_phase", f"robot {req.robot_id} is ready without an action (set_robot_action "
+                                   "first)")
+            if len(self.robots) < self.n_robots:
+                raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
+            if self.round_done:
+                raise ServiceError("wrong_phase", f"round {self.world.round_index} is over; the next one has not "
+                                   "started")
+            self.ready.add(req.robot_id)
+            if len(self.ready) == self.n_robots:
+                self._apply_step()
+            return Empty()
+
+    def all_robot_ready(self, req: Empty) -> BoolReply:
+        with self._lock:
+            return BoolReply(value=len(self.ready) == self.n_robots)
+
+    def clear_all_robot_ready(self, req: Empty) -> Empty:
+        with self._lock:
+            self.ready.clear()
+            self.actions.clear()
+            return Empty()
+
+    def awake_robot(self, req: RobotId) -> Empty:
+        self._known(req.robot_id)
+        self.notify(("wake", (req.robot_id,)))
+        return Empty()
+
+    def awake_all_robots(self, req: Empty) -> Empty:
+        self.notify(("wake", tuple(sorted(self.robots))))
+        return Empty()
+
+    def get_round_state(self, req: Empty) -> RoundState:
+        with self._lock:
+            return RoundState(round=self.world.round_index, step=self.step_index,
+                              phase="choosing" if len(self.ready) < self.n_robots else "applying",
+                              ready=tuple(sorted(self.ready)), done=self.round_done)
+
+    def _apply_step(self) -> None:
+        """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step."""
+        joint = [self.actions[i] for i in range(self.n_robots)]
+        w = self.world
+        result = w.step(joint)
+        self.last_step = result
+        self.global_reward = result.reward
+        self.round_reward += result.reward
+        x, y, a = w.pose
+        event = StepEvent(round=w.round_index, step=self.step_index, actions=tuple(joint), reward=result.reward,
+                          r_distance=result.r_distance, r_rotation=result.r_rotation, r_obstacle=result.r_obstacle,
+                          box=Pose(x=float(x), y=float(y), theta=float(a)),
+                          goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), moved=result.moved,
+                          reached=result.reached, done=result.done)
+        self.notify(("publish", event))
+        self.step_index += 1
+        if result.done:
+            self.round_done = True
+            self.notify(("publish", RoundEvent(round=w.round_index, steps=w.steps, reached=result.reached,
+                                               reward_sum=self.round_reward)))
+        self.ready.clear()
+        self.actions.clear()
+        self.notify(("wake", tuple(sorted(self.robots))))
+
+    def start_next_round(self) -> None:
+        """A new layout (§3.4.4); called by the wiring once the robots have learned from the last step."""
+        with self._lock:
+            self.world.reset()
+            self.round_reward = 0.0
+            self.step_index = 0
+            self.round_done = False
+
+

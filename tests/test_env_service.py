@@ -1,0 +1,138 @@
+"""The env service's envServerInterface semantics (thesis Appendix; DESIGN.md §5): robot
+registry, readiness barrier, box response and global reward, wake-ups and events —
+served over the in-process transport, with bad requests refused and nothing changed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from env_service.config import WorldConfig
+from env_service.service import EnvService
+from env_service.world import World
+from protocol.interfaces import ENV_INTERFACE
+from protocol.keys import Keys
+from protocol.models import (Pose, RobotData, RobotId, RoundEvent, SetBoxPose, SetRobotAction, SetRobotStatus,
+                             StepEvent)
+from protocol.rpc import Client, RemoteError, serve_interface
+from protocol.transport import InProcessTransport
+
+CFG = WorldConfig(max_steps=4)
+
+
+@pytest.fixture
+def env():
+    notices: list = []
+    service = EnvService(World(CFG), seed=3, notify=notices.append)
+    transport = InProcessTransport()
+    keys = Keys("t")
+    serve_interface(transport, ENV_INTERFACE, service, keys.env_rpc)
+    client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
+    return service, client, notices
+
+
+def register_all(client: Client, n: int = 3) -> None:
+    for i in range(n):
+        assert client.call("add_robot", RobotData(robot_id=i, url=f"sqkf/t/robot/{i}")).robot_id == i
+
+
+def test_add_robot_returns_the_id_and_lists_the_robot(env):
+    _, client, _ = env
+    register_all(client)
+    assert client.call("get_robot_url_list").urls == ("sqkf/t/robot/0", "sqkf/t/robot/1", "sqkf/t/robot/2")
+
+
+def test_duplicate_registration_is_refused_and_changes_nothing(env):
+    service, client, _ = env
+    client.call("add_robot", RobotData(robot_id=1, url="first"))
+    with pytest.raises(RemoteError) as err:
+        client.call("add_robot", RobotData(robot_id=1, url="second"))
+    assert err.value.kind == "duplicate"
+    assert service.robots[1].url == "first"
+
+
+def test_unknown_robot_is_refused(env):
+    _, client, _ = env
+    register_all(client)
+    with pytest.raises(RemoteError, match="unknown_robot"):
+        client.call("set_robot_status", SetRobotStatus(robot_id=7, status=False))
+
+
+def test_ready_without_an_action_is_the_wrong_phase(env):
+    service, client, _ = env
+    register_all(client)
+    with pytest.raises(RemoteError, match="wrong_phase"):
+        client.call("set_robot_ready", RobotId(robot_id=0))
+    assert service.ready == set()
+
+
+def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
+    """§6.3 / DESIGN §5: the env steps when the last robot is ready, with the global reward
+    of eq 3.18 for the joint action, then clears readiness and wakes every robot."""
+    service, client, notices = env
+    register_all(client)
+    reference = World(CFG)
+    reference.reset(3)
+    expected = reference.step([0, 2, 3])
+    for i, a in enumerate((0, 2, 3)):
+        client.call("set_robot_action", SetRobotAction(robot_id=i, action=a))
+        assert not client.call("all_robot_ready").value
+        client.call("set_robot_ready", RobotId(robot_id=i))
+    assert client.call("get_global_reward").value == pytest.approx(expected.reward)
+    pose = client.call("get_box_pose").pose
+    np.testing.assert_allclose([pose.x, pose.y, pose.theta], reference.pose)
+    assert not client.call("all_robot_ready").value
+    events = [n[1] for n in notices if n[0] == "publish"]
+    assert isinstance(events[0], StepEvent) and events[0].actions == (0, 2, 3)
+    assert notices[-1] == ("wake", (0, 1, 2))
+
+
+def test_action_cannot_change_once_ready(env):
+    service, client, _ = env
+    register_all(client)
+    client.call("set_robot_action", SetRobotAction(robot_id=0, action=1))
+    client.call("set_robot_ready", RobotId(robot_id=0))
+    with pytest.raises(RemoteError, match="wrong_phase"):
+        client.call("set_robot_action", SetRobotAction(robot_id=0, action=4))
+    assert service.actions[0] == 1
+
+
+def test_round_end_is_published(env):
+    """§3.4.4: the round ends at the step cap; a RoundEvent reports it."""
+    service, client, notices = env
+    register_all(client)
+    for _ in range(CFG.max_steps):
+        for i in range(3):
+            client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
+            client.call("set_robot_ready", RobotId(robot_id=i))
+    rounds = [n[1] for n in notices if n[0] == "publish" and isinstance(n[1], RoundEvent)]
+    assert len(rounds) == 1 and rounds[0].steps == CFG.max_steps
+    assert client.call("get_round_state").done
+    client.call("set_robot_action", SetRobotAction(robot_id=0, action=0))
+    with pytest.raises(RemoteError, match="is over"):
+        client.call("set_robot_ready", RobotId(robot_id=0))
+    service.start_next_round()
+    assert not client.call("get_round_state").done and client.call("get_round_state").round == 1
+
+
+def test_box_pose_overlapping_an_obstacle_is_refused_and_unchanged(env):
+    service, client, _ = env
+    ox, oy, _r = service.world.obstacles[0]
+    before = client.call("get_box_pose").pose
+    with pytest.raises(RemoteError, match="overlaps"):
+        client.call("set_box_pose", SetBoxPose(pose=Pose(x=float(ox), y=float(oy), theta=0.0)))
+    assert client.call("get_box_pose").pose == before
+
+
+def test_obstacle_group_lists_present_obstacles(env):
+    service, client, _ = env
+    assert len(client.call("get_obstacle_group").obstacles) == CFG.n_obstacles
+    service.world.active[0] = False
+    assert len(client.call("get_obstacle_group").obstacles) == CFG.n_obstacles - 1
+
+
+def test_awake_robot_asks_the_wiring_to_wake_that_robot(env):
+    _, client, notices = env
+    register_all(client)
+    client.call("awake_robot", RobotId(robot_id=2))
+    assert notices[-1] == ("wake", (2,))
