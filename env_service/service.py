@@ -43,6 +43,7 @@ class EnvService:
         self.round_reward = 0.0
         self.last_step: StepResult | None = None
         self.round_done = False
+        self.last_actions: tuple[int, ...] = ()
         self.world.reset(seed)
         self.step_index = 0
 
@@ -144,16 +145,24 @@ class EnvService:
             return Empty()
 
     def set_robot_ready(self, req: RobotId) -> Empty:
+        """Ready with an action: part of the step barrier. Ready while the round is over:
+        the robot has learned from the last step; when all have, the next round starts."""
         with self._lock:
             self._known(req.robot_id)
+            if self.round_done:
+                self.ready.add(req.robot_id)
+                if len(self.ready) == self.n_robots:
+                    self.start_next_round()
+                    self.ready.clear()
+                    self.actions.clear()
+                    self.notify(("wake", tuple(sorted(self.robots))))
+                return Empty()
             if req.robot_id not in self.actions:
                 raise ServiceError("wrong_phase", f"robot {req.robot_id} is ready without an action (set_robot_action "
                                    "first)")
             if len(self.robots) < self.n_robots:
                 raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
-            if self.round_done:
-                raise ServiceError("wrong_phase", f"round {self.world.round_index} is over; the next one has not "
-                                   "started")
+
             self.ready.add(req.robot_id)
             if len(self.ready) == self.n_robots:
                 self._apply_step()
@@ -180,9 +189,12 @@ class EnvService:
 
     def get_round_state(self, req: Empty) -> RoundState:
         with self._lock:
+            last = self.last_step
             return RoundState(round=self.world.round_index, step=self.step_index,
-                              phase="choosing" if len(self.ready) < self.n_robots else "applying",
-                              ready=tuple(sorted(self.ready)), done=self.round_done)
+                              phase="round_over" if self.round_done else "choosing",
+                              ready=tuple(sorted(self.ready)), done=self.round_done,
+                              reached=bool(self.round_done and last is not None and last.reached),
+                              last_actions=self.last_actions)
 
     def _apply_step(self) -> None:
         """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step."""
@@ -190,6 +202,7 @@ class EnvService:
         w = self.world
         result = w.step(joint)
         self.last_step = result
+        self.last_actions = tuple(joint)
         self.global_reward = result.reward
         self.round_reward += result.reward
         x, y, a = w.pose

@@ -208,6 +208,8 @@ class RoundState(Message):
     phase: str
     ready: tuple[int, ...]
     done: bool
+    reached: bool = False
+    last_actions: tuple[int, ...] = ()
 
 
 class RobotState(Message):

@@ -108,11 +108,26 @@ def test_round_end_is_published(env):
     rounds = [n[1] for n in notices if n[0] == "publish" and isinstance(n[1], RoundEvent)]
     assert len(rounds) == 1 and rounds[0].steps == CFG.max_steps
     assert client.call("get_round_state").done
-    client.call("set_robot_action", SetRobotAction(robot_id=0, action=0))
-    with pytest.raises(RemoteError, match="is over"):
-        client.call("set_robot_ready", RobotId(robot_id=0))
-    service.start_next_round()
-    assert not client.call("get_round_state").done and client.call("get_round_state").round == 1
+
+
+def test_next_round_starts_when_every_robot_has_acknowledged_the_end(env):
+    """§3.4.4: a new round (new layout) starts once all robots have learned from the last
+    step; readiness while the round is over is that acknowledgement."""
+    service, client, notices = env
+    register_all(client)
+    for _ in range(CFG.max_steps):
+        for i in range(3):
+            client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
+            client.call("set_robot_ready", RobotId(robot_id=i))
+    goal_before = client.call("get_goal").point
+    for i in range(2):
+        client.call("set_robot_ready", RobotId(robot_id=i))
+    assert client.call("get_round_state").done and client.call("get_goal").point == goal_before
+    client.call("set_robot_ready", RobotId(robot_id=2))
+    state = client.call("get_round_state")
+    assert not state.done and state.round == 1 and state.step == 0
+    assert client.call("get_goal").point != goal_before
+    assert notices[-1] == ("wake", (0, 1, 2))
 
 
 def test_box_pose_overlapping_an_obstacle_is_refused_and_unchanged(env):

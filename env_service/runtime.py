@@ -1,0 +1,61 @@
+"""The env service wired to a transport: its interface served, its notices (wake-ups,
+events) carried out by one worker thread so request handlers never block on other
+services, and its presence announced."""
+
+from __future__ import annotations
+
+import queue
+import threading
+
+from env_service.service import EnvService, Notice
+from env_service.world import World
+from protocol.codec import encode
+from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
+from protocol.keys import ENV, Keys
+from protocol.models import Message, TraceEvent
+from protocol.rpc import Client, RemoteError, serve_interface
+from protocol.transport import Transport
+
+__all__ = ["EnvRuntime"]
+
+
+class EnvRuntime:
+    def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = False,
+                 rpc_timeout: float = 2.0) -> None:
+        self.transport, self.keys = transport, keys
+        self._notices: queue.Queue[Notice | None] = queue.Queue()
+        self.service = EnvService(world, seed, notify=self._notices.put)
+        self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
+                                  timeout=rpc_timeout, retries=1) for i in range(world.config.n_robots)}
+        tracer = (lambda ev: self._notices.put(("trace", ev))) if trace else None
+        self._handles = serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc, service=ENV,
+                                        trace=tracer)
+        self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
+        self._worker.start()
+        declare = getattr(transport, "declare_token", None)
+        self._token = declare(keys.alive(ENV)) if declare else None  # last: after the queryables (zenoh#588)
+
+    def _work(self) -> None:
+        while True:
+            notice = self._notices.get()
+            if notice is None:
+                return
+            kind, data = notice
+            if kind == "wake":
+                for robot_id in data:  # type: ignore[union-attr]
+                    try:
+                        self._robots[robot_id].call("awake_me")
+                    except RemoteError:
+                        pass  # a robot that misses a wake-up recovers by asking get_round_state
+            elif kind == "publish" and isinstance(data, Message):
+                self.transport.publish(self.keys.env_events, encode(data))
+            elif kind == "trace" and isinstance(data, TraceEvent):
+                self.transport.publish(self.keys.trace(ENV), encode(data))
+
+    def close(self) -> None:
+        self._notices.put(None)
+        self._worker.join(timeout=5)
+        for h in self._handles:
+            h.close()
+        if self._token is not None:
+            self._token.close()

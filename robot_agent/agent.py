@@ -1,0 +1,193 @@
+"""A robot agent: the thesis's ``robot`` thread with its ``robotServer`` (Appendix,
+robotServerInterface), running the step protocol of DESIGN.md §5 against the env.
+
+The agent sleeps in `become_waiting(timeout)` until a peer hands it the action list
+(sequential SQKF) or the env wakes it after a box response; it never waits forever: on a
+timeout it asks the env where the round stands (`get_round_state`) and carries on, so a
+lost wake-up costs one timeout, not the run.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
+from protocol.keys import Keys
+from protocol.models import (ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId, RoundState,
+                             SetRobotAction)
+from protocol.rpc import Client
+from protocol.transport import Transport
+from robot_agent.learners import Learner
+from robot_agent.perception import state_of
+
+__all__ = ["RobotAgent", "RobotServer", "AgentStats"]
+
+
+@dataclass
+class AgentStats:
+    rounds: int = 0
+    steps: int = 0
+    lost_wakeups: int = 0
+
+
+class RobotServer:
+    """robotServerInterface: what peers and the env may call on this robot."""
+
+    def __init__(self, agent: "RobotAgent") -> None:
+        self.agent = agent
+
+    def receive_robot_action_list(self, req: ActionList) -> Empty:
+        self.agent.modi_robot_action_list(req)
+        return Empty()
+
+    def get_pose(self, req: Empty) -> PoseReply:
+        return PoseReply(pose=self.agent.pose)
+
+    def awake_me(self, req: Empty) -> BoolReply:
+        return BoolReply(value=self.agent.awake_me())
+
+    def is_sleeping(self, req: Empty) -> BoolReply:
+        return BoolReply(value=self.agent.am_sleeping())
+
+
+class RobotAgent:
+    """One robot: registers, then plays rounds with its learner until told to stop."""
+
+    def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
+                 force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0) -> None:
+        self.robot_id = robot_id
+        self.learner = learner
+        self.transport = transport
+        self.keys = keys
+        self.n_robots = n_robots
+        self.force = force
+        self.wait_timeout = wait_timeout
+        self.pose = Pose(x=0.0, y=0.0)
+        self.env = Client(transport, ENV_INTERFACE, keys.env_rpc, timeout=rpc_timeout)
+        self.next_robot = (Client(transport, ROBOT_INTERFACE, lambda m: keys.robot_rpc(robot_id + 1, m),
+                                  timeout=rpc_timeout) if robot_id + 1 < n_robots else None)
+        self._inbox: queue.Queue[tuple[str, object]] = queue.Queue()
+        self._sleeping = threading.Event()
+        self._stop = threading.Event()
+        self._early: list[ActionList] = []  # lists that arrived while waiting for the env
+        self.stats = AgentStats()
+        self._radius = 0.0
+
+    # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
+    def become_waiting(self, timeout: float) -> tuple[str, object] | None:
+        """Sleep until woken or ``timeout`` seconds pass (None)."""
+        self._sleeping.set()
+        try:
+            return self._inbox.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        finally:
+            self._sleeping.clear()
+
+    def awake_me(self) -> bool:
+        was = self._sleeping.is_set()
+        self._inbox.put(("wake", None))
+        return was
+
+    def am_sleeping(self) -> bool:
+        return self._sleeping.is_set()
+
+    def modi_robot_action_list(self, action_list: ActionList) -> None:
+        self._inbox.put(("list", action_list))
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._inbox.put(("stop", None))
+
+    # -- protocol --------------------------------------------------------------------
+    def register(self) -> int:
+        reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
+                                                     force=self.force))
+        self._radius = self.env.call("get_detection_radius").value
+        return reply.robot_id
+
+    def observe(self) -> int:
+        box = self.env.call("get_box_pose").pose
+        goal = self.env.call("get_goal").point
+        obstacles = self.env.call("get_obstacle_group").obstacles
+        arr = np.array([[o.x, o.y, o.radius] for o in obstacles], dtype=np.float64).reshape(-1, 3)
+        return state_of((box.x, box.y, box.theta), (goal.x, goal.y), arr, self._radius)
+
+    def _round_state(self) -> RoundState:
+        return self.env.call("get_round_state")
+
+    def _await_list(self, step: int) -> ActionList:
+        """The action list of robots 0..i−1 for ``step`` (sequential protocol)."""
+        for i, early in enumerate(self._early):
+            if early.step == step:
+                return self._early.pop(i)
+        while not self._stop.is_set():
+            event = self.become_waiting(self.wait_timeout)
+            if event is None:
+                self.stats.lost_wakeups += 1
+                continue
+            kind, data = event
+            if kind == "list" and isinstance(data, ActionList) and data.step == step:
+                return data
+        raise InterruptedError
+
+    def _await_state(self, predicate: Callable[[RoundState], bool]) -> RoundState:
+        """Sleep until the env's round state satisfies ``predicate``; a timeout re-asks the env."""
+        state = self._round_state()
+        while not predicate(state):
+            if self._stop.is_set():
+                raise InterruptedError
+            event = self.become_waiting(self.wait_timeout)
+            if event is None:
+                self.stats.lost_wakeups += 1
+            elif event[0] == "list" and isinstance(event[1], ActionList):
+                self._early.append(event[1])  # the next step's list came before the env's wake-up
+                continue
+            state = self._round_state()
+        return state
+
+    def play_round(self) -> None:
+        """One round of the step protocol; returns after the next round has started."""
+        lr = self.learner
+        lr.start_round()
+        start = self._round_state()
+        s = self.observe()
+        step = start.step
+        while True:
+            if lr.sequential:
+                prefix = self._await_list(step).actions if self.robot_id > 0 else ()
+                action = lr.select(s, prefix)
+                if self.next_robot is not None:
+                    self.next_robot.call("receive_robot_action_list",
+                                         ActionList(actions=(*prefix, action), is_initial_action=self.robot_id == 0,
+                                                    step=step))
+            else:
+                action = lr.select(s, ())
+            self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action))
+            self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))
+            state = self._await_state(lambda st: st.step > step or st.done or st.round != start.round)
+            reward = self.env.call("get_global_reward").value
+            s2 = self.observe()
+            lr.learn(s, state.last_actions, reward, s2, state.reached)
+            self.stats.steps += 1
+            s, step = s2, step + 1
+            if state.done:
+                self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))  # learned from the last step
+                self._await_state(lambda st: st.round != start.round)
+                self.stats.rounds += 1
+                return
+
+    def run(self, rounds: int) -> AgentStats:
+        for _ in range(rounds):
+            if self._stop.is_set():
+                break
+            try:
+                self.play_round()
+            except InterruptedError:
+                break
+        return self.stats

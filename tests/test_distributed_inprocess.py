@@ -1,0 +1,68 @@
+"""The step protocol of DESIGN.md §5 with the env and every robot as separate agents
+(threads) over the in-process transport: same seed, same actions, box trajectory and
+rewards as the in-process trainer path (issue #3 item 7, in one process)."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from env_service.config import WorldConfig
+from env_service.runtime import EnvRuntime
+from env_service.world import World
+from protocol.codec import decode
+from protocol.interfaces import ROBOT_INTERFACE
+from protocol.keys import Keys
+from protocol.models import StepEvent
+from protocol.rpc import serve_interface
+from protocol.transport import InProcessTransport
+from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.learners import LearnerConfig, make_team
+from robot_agent.training.stepwise import run_round_stepwise
+
+CFG = WorldConfig(max_steps=60)
+
+
+def run_distributed(kind: str, rounds: int, seed: int) -> list[StepEvent]:
+    transport = InProcessTransport()
+    keys = Keys("inproc")
+    events: list[StepEvent] = []
+    transport.subscribe(keys.env_events, lambda k, p: events.append(decode(p, StepEvent))
+                        if b"StepEvent" in p else None)
+    env = EnvRuntime(transport, keys, World(CFG), seed=seed)
+    learners = make_team(LearnerConfig(kind=kind), seed=seed)
+    agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=0.5) for i, lr in enumerate(learners)]
+    for agent in agents:
+        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m, i=agent.robot_id: keys.robot_rpc(i, m))
+    for agent in agents:
+        agent.register()
+    threads = [threading.Thread(target=a.run, args=(rounds,)) for a in agents]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    env.close()
+    assert not any(t.is_alive() for t in threads), "robots did not finish"
+    return events
+
+
+@pytest.mark.parametrize("kind", ["sqkf", "independent", "team"])
+def test_distributed_rounds_equal_in_process_rounds(kind):
+    seed = 17
+    events = run_distributed(kind, rounds=2, seed=seed)
+    world = World(CFG, seed=None)
+    world.reset(seed)
+    world._round = -1  # the env's first round is round 0 of the same seed
+    learners = make_team(LearnerConfig(kind=kind), seed=seed)
+    expected_actions, expected_rewards, expected_poses = [], [], []
+    for _ in range(2):
+        a, r, p = run_round_stepwise(world, learners)
+        expected_actions.append(a)
+        expected_rewards.append(r)
+        expected_poses.append(p[1:])
+    got_actions = np.array([e.actions for e in events])
+    np.testing.assert_array_equal(got_actions, np.concatenate(expected_actions))
+    np.testing.assert_array_equal([e.reward for e in events], np.concatenate(expected_rewards))
+    np.testing.assert_array_equal([[e.box.x, e.box.y, e.box.theta] for e in events], np.concatenate(expected_poses))
