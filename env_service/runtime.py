@@ -4,8 +4,10 @@ services, and its presence announced."""
 
 from __future__ import annotations
 
+import json
 import queue
 import threading
+from pathlib import Path
 
 from env_service.service import EnvService, Notice
 from env_service.world import World
@@ -21,8 +23,9 @@ __all__ = ["EnvRuntime"]
 
 class EnvRuntime:
     def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = False,
-                 rpc_timeout: float = 2.0) -> None:
+                 rpc_timeout: float = 2.0, event_log: Path | None = None) -> None:
         self.transport, self.keys = transport, keys
+        self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
         self._notices: queue.Queue[Notice | None] = queue.Queue()
         self.service = EnvService(world, seed, notify=self._notices.put)
         self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
@@ -49,6 +52,10 @@ class EnvRuntime:
                         pass  # a robot that misses a wake-up recovers by asking get_round_state
             elif kind == "publish" and isinstance(data, Message):
                 self.transport.publish(self.keys.env_events, encode(data))
+                if self._log is not None:
+                    self._log.write(json.dumps({"schema": type(data).__name__, "data": data.model_dump(mode="json")})
+                                    + "\n")
+                    self._log.flush()
             elif kind == "trace" and isinstance(data, TraceEvent):
                 self.transport.publish(self.keys.trace(ENV), encode(data))
 
@@ -59,3 +66,5 @@ class EnvRuntime:
             h.close()
         if self._token is not None:
             self._token.close()
+        if self._log is not None:
+            self._log.close()

@@ -111,6 +111,17 @@ class RobotAgent:
         self._radius = self.env.call("get_detection_radius").value
         return reply.robot_id
 
+    def wait_for_team(self, timeout: float) -> None:
+        """Block until every robot of the team has registered (so every peer is serving)."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while len(self.env.call("get_robot_url_list").urls) < self.n_robots:
+            if time.monotonic() > deadline or self._stop.is_set():
+                raise TimeoutError(f"robot {self.robot_id}: the team of {self.n_robots} did not assemble "
+                                   f"within {timeout:.0f} s")
+            time.sleep(0.05)
+
     def observe(self) -> int:
         box = self.env.call("get_box_pose").pose
         goal = self.env.call("get_goal").point

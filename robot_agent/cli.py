@@ -177,6 +177,51 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return cmd_experiment(args)
 
 
+def cmd_env(args: argparse.Namespace) -> int:
+    from env_service.process import run_env
+    from protocol.keys import Keys
+
+    return run_env(_world(args), args.seed, Keys(args.world), args.listen, args.connect, mode=args.mode,
+                   trace=args.trace, event_log=Path(args.events) if args.events else None)
+
+
+def cmd_robot(args: argparse.Namespace) -> int:
+    from protocol.keys import Keys
+    from robot_agent.process import run_robot
+    from robot_agent.training.variants import learner_config
+
+    world = _world(args)
+    return run_robot(args.id, learner_config(args.learner, world.n_robots), args.seed, Keys(args.world),
+                     args.connect, args.rounds, tables=Path(args.tables) if args.tables else None,
+                     save=Path(args.save) if args.save else None, wait_timeout=args.wait_timeout)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import time
+
+    from env_service.launch import LocalSystem
+
+    t0 = time.monotonic()
+    with LocalSystem(args.robots, learner=args.learner, rounds=args.rounds, seed=args.seed, world=args.world,
+                     max_steps=args.max_steps, tables=Path(args.tables) if args.tables else None,
+                     world_config=Path(args.world_config) if args.world_config else None,
+                     connect_session=False) as system:
+        codes = system.wait_robots(args.timeout)
+        rounds = system.events("RoundEvent")
+        steps = len(system.events("StepEvent"))
+    elapsed = time.monotonic() - t0
+    table = Table(title=f"sqkf run: {args.robots} robots ({args.learner}), seed {args.seed}, each its own process")
+    for col in ("round", "steps", "reached", "reward sum", "avg reward"):
+        table.add_column(col, justify="right")
+    for r in rounds:
+        table.add_row(str(r["round"]), str(r["steps"]), "yes" if r["reached"] else "no", f"{r['reward_sum']:.2f}",
+                      f"{r['reward_sum'] / max(1, r['steps']):.3f}")
+    console.print(table)
+    console.print(f"{steps} steps in {elapsed:.1f} s including start-up ({steps / elapsed:.0f} steps/s); "
+                  f"robot exit codes {codes}")
+    return 0 if all(c == 0 for c in codes) and len(rounds) == args.rounds else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sqkf", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -212,6 +257,39 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--rounds", type=int, default=100)
     world_opts(ev)
     ev.set_defaults(func=cmd_evaluate)
+
+    def zenoh_opts(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--world", default="default", help="namespace: experiments sharing a LAN use different ones")
+        sp.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
+
+    en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
+    zenoh_opts(en)
+    en.add_argument("--listen", action="append", default=[], help="endpoint to listen on, e.g. tcp/0.0.0.0:7447")
+    en.add_argument("--mode", default="router", choices=["router", "peer"])
+    en.add_argument("--events", help="also append every step/round event to this JSONL file")
+    en.add_argument("--trace", action="store_true", help="publish one trace event per RPC served")
+    world_opts(en)
+    en.set_defaults(func=cmd_env)
+
+    ro = sub.add_parser("robot", help="one robot agent process")
+    zenoh_opts(ro)
+    ro.add_argument("--id", type=int, required=True, help="position in the sequence, 0-based")
+    ro.add_argument("--learner", default="sqkf")
+    ro.add_argument("--rounds", type=int, default=1)
+    ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
+    ro.add_argument("--save", help="write this robot's tables here when done")
+    ro.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
+    world_opts(ro)
+    ro.set_defaults(func=cmd_robot)
+
+    ru = sub.add_parser("run", help="env + N robots as separate processes on loopback; K rounds; a summary")
+    ru.add_argument("--learner", default="sqkf")
+    ru.add_argument("--rounds", type=int, default=2)
+    ru.add_argument("--world", default=None)
+    ru.add_argument("--tables")
+    ru.add_argument("--timeout", type=float, default=600.0)
+    world_opts(ru)
+    ru.set_defaults(func=cmd_run, robots=3)
 
     de = sub.add_parser("demo", help="short seeded training + evaluation of every learner")
     de.add_argument("--train", type=int, default=300)

@@ -45,14 +45,18 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def save_team(path: Path, config: LearnerConfig, robots: list[dict[str, np.ndarray]], meta: dict[str, Any]) -> None:
-    """Write every robot's arrays (``r<i>.<name>``) and the metadata to ``path``."""
+def save_team(path: Path, config: LearnerConfig, robots: list[dict[str, np.ndarray]] | dict[int, dict[str, np.ndarray]],
+              meta: dict[str, Any]) -> None:
+    """Write robots' arrays (``r<i>.<name>``) and the metadata to ``path``; ``robots`` is
+    every robot in order, or {robot id: arrays} for a file holding only some (a robot
+    process saving its own tables)."""
     path = Path(path)
+    robots = dict(enumerate(robots)) if isinstance(robots, list) else robots
     if path.suffix != ".npz":
         raise ValueError(f"path: table files end in .npz, got {path.name!r}")
     full_meta = {"format_version": FORMAT_VERSION, "learner": config.kind, "config": config.model_dump(),
-                 "n_robots": len(robots), **meta}
-    arrays = {f"r{i}.{name}": arr for i, robot in enumerate(robots) for name, arr in robot.items()}
+                 "robots": sorted(robots), **meta}
+    arrays = {f"r{i}.{name}": arr for i, robot in robots.items() for name, arr in robot.items()}
     arrays[_META_KEY] = np.frombuffer(json.dumps(full_meta).encode(), dtype=np.uint8)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.npz", dir=path.parent if path.parent.exists()
                                else _mkdir(path.parent))
@@ -119,4 +123,6 @@ def load_robot_arrays(path: Path, config: LearnerConfig, robot: int) -> dict[str
     if not 0 <= robot < config.n_robots:
         raise TableFileError(f"robot: {robot} outside 0..{config.n_robots - 1}")
     robots, _ = load_team_arrays(path, config)
+    if not robots[robot]:
+        raise TableFileError(f"{path}: holds no tables for robot {robot}")
     return robots[robot]

@@ -1,0 +1,129 @@
+"""Start the env and N robots as separate OS processes on loopback and tear them down:
+the "run everything locally in one harness" of the design card, for `sqkf run`, the
+tests (`tests/conftest.py`'s fixture) and user code.
+
+Processes are all started before this process opens any Zenoh session (never fork
+after a session exists); the env writes its step and round events to a JSONL file so
+nothing is missed while the harness connects.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Sequence
+
+from protocol.interfaces import ENV_INTERFACE
+from protocol.keys import ENV, Keys
+from protocol.rpc import Client
+
+__all__ = ["LocalSystem"]
+
+
+class LocalSystem:
+    """``with LocalSystem(n_robots=3, rounds=2) as system: ...`` — env + robots as processes."""
+
+    def __init__(self, n_robots: int = 3, *, learner: str = "sqkf", rounds: int = 1, seed: int = 0,
+                 world: str | None = None, max_steps: int | None = None, tables: Path | None = None,
+                 world_config: Path | None = None, startup_timeout: float = 60.0, connect_session: bool = True,
+                 robot_args: Sequence[str] = ()) -> None:
+        self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
+        self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
+        self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
+        self.startup_timeout, self.connect_session = startup_timeout, connect_session
+        self.robot_args = list(robot_args)
+        self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
+        self.event_log = Path(self._dir.name) / "events.jsonl"
+        self.env_proc: subprocess.Popen[str] | None = None
+        self.robot_procs: list[subprocess.Popen[str]] = []
+        self.endpoint = ""
+        self.transport: Any = None
+
+    def _cli(self, *args: str) -> list[str]:
+        return [sys.executable, "-m", "robot_agent.cli", *args]
+
+    def _world_args(self) -> list[str]:
+        out = ["--world", self.keys.world, "--seed", str(self.seed), "--robots", str(self.n_robots)]
+        if self.max_steps:
+            out += ["--max-steps", str(self.max_steps)]
+        if self.world_config:
+            out += ["--world-config", str(self.world_config)]
+        return out
+
+    def __enter__(self) -> "LocalSystem":
+        try:
+            self.env_proc = subprocess.Popen(self._cli("env", "--listen", "tcp/127.0.0.1:0", "--events",
+                                                       str(self.event_log), *self._world_args()),
+                                             stdout=subprocess.PIPE, text=True)
+            line = self.env_proc.stdout.readline() if self.env_proc.stdout else ""
+            if not line.startswith("READY "):
+                raise RuntimeError(f"env did not start (said {line!r}, exit {self.env_proc.poll()})")
+            self.endpoint = next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))
+            for i in range(self.n_robots):
+                args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(self.rounds),
+                        "--connect", self.endpoint, *self._world_args(), *self.robot_args]
+                if self.tables:
+                    args += ["--tables", str(self.tables)]
+                self.robot_procs.append(subprocess.Popen(self._cli(*args), text=True))
+            if self.connect_session:
+                from protocol.zenoh_transport import ZenohTransport
+
+                self.transport = ZenohTransport.open("client", connect=[self.endpoint])
+                watch = self.transport.watch(self.keys.alive_all)
+                want = {self.keys.alive(ENV), *(self.keys.alive("robot", i) for i in range(self.n_robots))}
+                ok = watch.wait_for(lambda alive: want <= alive or self._any_failed(), self.startup_timeout)
+                watch.close()
+                if not ok or self._any_failed():
+                    raise RuntimeError(f"system did not come up within {self.startup_timeout:.0f} s")
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def _any_failed(self) -> bool:
+        return any(p.poll() not in (None, 0) for p in [self.env_proc, *self.robot_procs] if p is not None)
+
+    def env_client(self, timeout: float = 2.0) -> Client:
+        if self.transport is None:
+            raise RuntimeError("no session: LocalSystem(connect_session=True) gives typed clients")
+        return Client(self.transport, ENV_INTERFACE, self.keys.env_rpc, timeout=timeout)
+
+    def wait_robots(self, timeout: float) -> list[int]:
+        """Wait for every robot process to finish its rounds; returns their exit codes."""
+        deadline = time.monotonic() + timeout
+        codes = []
+        for p in self.robot_procs:
+            codes.append(p.wait(max(0.1, deadline - time.monotonic())))
+        return codes
+
+    def events(self, schema: str | None = None) -> list[dict[str, Any]]:
+        """The env's events so far (``schema`` 'StepEvent' / 'RoundEvent' to filter)."""
+        if not self.event_log.exists():
+            return []
+        rows = [json.loads(line) for line in self.event_log.read_text().splitlines() if line.strip()]
+        return [r["data"] for r in rows if schema is None or r["schema"] == schema]
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if self.transport is not None:
+            self.transport.close()
+            self.transport = None
+        for p in [*self.robot_procs, self.env_proc]:
+            if p is not None and p.poll() is None:
+                p.terminate()
+        for p in [*self.robot_procs, self.env_proc]:
+            if p is None:
+                continue
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+            if p.stdout:
+                p.stdout.close()
+        self._dir.cleanup()

@@ -1,0 +1,36 @@
+"""``sqkf env``: the env service as its own process. Its session is the rendezvous
+(router mode, listening); robots, vision and monitor connect to it (DESIGN.md §5)."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from pathlib import Path
+
+from env_service.config import WorldConfig
+from env_service.runtime import EnvRuntime
+from env_service.world import World
+from protocol.keys import Keys
+from protocol.zenoh_transport import ZenohTransport
+
+__all__ = ["run_env"]
+
+
+def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connect: list[str],
+            mode: str = "router", trace: bool = False, event_log: Path | None = None) -> int:
+    """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    transport = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True)
+    try:
+        runtime = EnvRuntime(transport, keys, World(world), seed=seed, trace=trace, event_log=event_log)
+        locators = transport.router_locators() if mode == "router" else []
+        print("READY " + (" ".join(locators) or "-"), flush=True)
+        stop.wait()
+        runtime.close()
+    finally:
+        transport.close()
+    return 0
+
+

@@ -1,0 +1,57 @@
+"""``sqkf robot --id N``: one robot agent as its own process. It connects to the env's
+session, serves robotServerInterface, announces itself, registers, waits for the
+team, plays its rounds and (optionally) saves its tables."""
+
+from __future__ import annotations
+
+import signal
+import sys
+from pathlib import Path
+
+from protocol.interfaces import ROBOT_INTERFACE
+from protocol.keys import Keys
+from protocol.rpc import RemoteError, serve_interface
+from protocol.zenoh_transport import ZenohTransport
+from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.learners import LearnerConfig, make_learner, team_seeds
+from robot_agent.learners.persistence import load_robot_arrays, read_metadata, save_team
+
+__all__ = ["run_robot", "robot_learner"]
+
+
+def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path | None):
+    """This robot's learner: seeded as in the trainer, or loaded from `sqkf train` tables (§6.4)."""
+    if tables is not None:
+        meta = read_metadata(tables)
+        config = LearnerConfig(**meta["config"])
+    learner = make_learner(config, robot_id, team_seeds(config, seed)[robot_id])
+    if tables is not None:
+        learner.load_arrays(load_robot_arrays(tables, config, robot_id))
+    return learner
+
+
+def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, connect: list[str], rounds: int,
+              tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
+              team_timeout: float = 60.0) -> int:
+    learner = robot_learner(config, robot_id, seed, tables)
+    transport = ZenohTransport.open("client", connect=connect)
+    agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout)
+    signal.signal(signal.SIGTERM, lambda *_: agent.stop())
+    try:
+        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(robot_id, m),
+                        service=f"robot/{robot_id}")
+        transport.declare_token(keys.alive("robot", robot_id))
+        agent.register()
+        agent.wait_for_team(team_timeout)
+        stats = agent.run(rounds)
+        if save is not None:
+            save_team(save, learner.config, {robot_id: learner.arrays()},
+                      {"seed": seed, "robot": robot_id, "rounds_trained": stats.rounds})
+        print(f"robot {robot_id}: {stats.rounds} rounds, {stats.steps} steps, {stats.lost_wakeups} lost wake-ups",
+              flush=True)
+        return 0
+    except (RemoteError, TimeoutError) as exc:
+        print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        transport.close()

@@ -1,0 +1,60 @@
+"""The env and every robot as separate OS processes over Zenoh on loopback (issue #3
+items 3, 5-7): liveliness-based start-up, clean teardown, no fixed ports, and with the
+same seed the same actions, box trajectory and rewards as the in-process path."""
+
+from __future__ import annotations
+
+import msgpack
+import numpy as np
+import pytest
+
+from env_service.config import WorldConfig
+from env_service.launch import LocalSystem
+from env_service.world import World
+from protocol.codec import decode
+from protocol.models import ErrorReply, RobotData, RobotId
+from protocol.rpc import RemoteError
+from robot_agent.learners import LearnerConfig, make_team
+from robot_agent.training.stepwise import run_round_stepwise
+
+
+def expected_rounds(kind: str, seed: int, rounds: int, max_steps: int):
+    cfg = WorldConfig(max_steps=max_steps)
+    world = World(cfg)
+    world.reset(seed)
+    world._round = -1
+    learners = make_team(LearnerConfig(kind=kind), seed=seed)
+    return [run_round_stepwise(world, learners) for _ in range(rounds)]
+
+
+@pytest.mark.parametrize("kind", ["sqkf", "team"])
+def test_separate_processes_reproduce_the_in_process_rounds(kind):
+    """Same seed → identical actions, box poses and rewards, robots as real subprocesses."""
+    with LocalSystem(3, learner=kind, rounds=2, seed=5, max_steps=80) as system:
+        assert system.wait_robots(120) == [0, 0, 0]
+        steps = system.events("StepEvent")
+        rounds = system.events("RoundEvent")
+    assert len(rounds) == 2
+    expected = expected_rounds(kind, 5, 2, 80)
+    np.testing.assert_array_equal([s["actions"] for s in steps], np.concatenate([e[0] for e in expected]))
+    np.testing.assert_array_equal([s["reward"] for s in steps], np.concatenate([e[1] for e in expected]))
+    np.testing.assert_array_equal([[s["box"]["x"], s["box"]["y"], s["box"]["theta"]] for s in steps],
+                                  np.concatenate([e[2][1:] for e in expected]))
+
+
+def test_bad_requests_from_another_process_are_refused_and_the_env_keeps_serving():
+    """Unknown robot id, an action outside the table, a duplicate registration: error replies
+    that say what was wrong, no state change, and the env still answers."""
+    with LocalSystem(3, learner="sqkf", rounds=1, seed=2, max_steps=40) as system:
+        env = system.env_client()
+        with pytest.raises(RemoteError, match="unknown_robot"):
+            env.call("set_robot_ready", RobotId(robot_id=7))
+        action_9 = msgpack.packb({"schema": "SetRobotAction", "v": 1, "data": {"robot_id": 0, "action": 9}})
+        reply = system.transport.request(system.keys.env_rpc("set_robot_action"), action_9, 2.0)
+        assert reply is not None and not reply.ok
+        assert "action" in decode(reply.payload, ErrorReply).message
+        with pytest.raises(RemoteError, match="duplicate"):
+            env.call("add_robot", RobotData(robot_id=0, url="impostor"))
+        assert "impostor" not in env.call("get_robot_url_list").urls
+        assert system.wait_robots(60) == [0, 0, 0]
+        assert len(system.events("RoundEvent")) == 1
