@@ -31,12 +31,14 @@ class LocalSystem:
     def __init__(self, n_robots: int = 3, *, learner: str = "sqkf", rounds: int = 1, seed: int = 0,
                  world: str | None = None, max_steps: int | None = None, tables: Path | None = None,
                  world_config: Path | None = None, startup_timeout: float = 60.0, connect_session: bool = True,
-                 robot_args: Sequence[str] = ()) -> None:
+                 robot_args: Sequence[str] = (), standalone_router: bool = False) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
         self.startup_timeout, self.connect_session = startup_timeout, connect_session
         self.robot_args = list(robot_args)
+        self.standalone_router = standalone_router
+        self.router_proc: subprocess.Popen[str] | None = None
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
         self.env_proc: subprocess.Popen[str] | None = None
@@ -55,15 +57,28 @@ class LocalSystem:
             out += ["--world-config", str(self.world_config)]
         return out
 
+    @staticmethod
+    def _ready_endpoint(proc: subprocess.Popen[str], what: str) -> str:
+        line = proc.stdout.readline() if proc.stdout else ""
+        if not line.startswith("READY "):
+            raise RuntimeError(f"{what} did not start (said {line!r}, exit {proc.poll()})")
+        return next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))
+
     def __enter__(self) -> "LocalSystem":
         try:
-            self.env_proc = subprocess.Popen(self._cli("env", "--listen", "tcp/127.0.0.1:0", "--events",
-                                                       str(self.event_log), *self._world_args()),
-                                             stdout=subprocess.PIPE, text=True)
-            line = self.env_proc.stdout.readline() if self.env_proc.stdout else ""
-            if not line.startswith("READY "):
-                raise RuntimeError(f"env did not start (said {line!r}, exit {self.env_proc.poll()})")
-            self.endpoint = next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))
+            if self.standalone_router:  # the router set-up: a hub, the env as one of its clients
+                self.router_proc = subprocess.Popen(self._cli("router", "--listen", "tcp/127.0.0.1:0"),
+                                                    stdout=subprocess.PIPE, text=True)
+                self.endpoint = self._ready_endpoint(self.router_proc, "router")
+                env_net = ["--mode", "client", "--connect", self.endpoint]
+            else:
+                env_net = ["--listen", "tcp/127.0.0.1:0"]
+            self.env_proc = subprocess.Popen(self._cli("env", *env_net, "--events", str(self.event_log),
+                                                       *self._world_args()), stdout=subprocess.PIPE, text=True)
+            if self.standalone_router:
+                self.env_proc.stdout.readline() if self.env_proc.stdout else None
+            else:
+                self.endpoint = self._ready_endpoint(self.env_proc, "env")
             for i in range(self.n_robots):
                 args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(self.rounds),
                         "--connect", self.endpoint, *self._world_args(), *self.robot_args]
@@ -86,7 +101,8 @@ class LocalSystem:
         return self
 
     def _any_failed(self) -> bool:
-        return any(p.poll() not in (None, 0) for p in [self.env_proc, *self.robot_procs] if p is not None)
+        return any(p.poll() not in (None, 0) for p in [self.router_proc, self.env_proc, *self.robot_procs]
+                   if p is not None)
 
     def env_client(self, timeout: float = 2.0) -> Client:
         if self.transport is None:
@@ -113,10 +129,11 @@ class LocalSystem:
         if self.transport is not None:
             self.transport.close()
             self.transport = None
-        for p in [*self.robot_procs, self.env_proc]:
+        procs = [*self.robot_procs, self.env_proc, self.router_proc]
+        for p in procs:
             if p is not None and p.poll() is None:
                 p.terminate()
-        for p in [*self.robot_procs, self.env_proc]:
+        for p in procs:
             if p is None:
                 continue
             try:

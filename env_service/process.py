@@ -17,15 +17,16 @@ __all__ = ["run_env"]
 
 
 def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connect: list[str],
-            mode: str = "router", trace: bool = False, event_log: Path | None = None) -> int:
+            mode: str = "router", trace: bool = False, event_log: Path | None = None,
+            zenoh_config: str | None = None) -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    transport = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True)
+    transport = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
     try:
         runtime = EnvRuntime(transport, keys, World(world), seed=seed, trace=trace, event_log=event_log)
-        locators = transport.router_locators() if mode == "router" else []
+        locators = transport.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
         stop.wait()
         runtime.close()

@@ -20,10 +20,26 @@ __all__ = ["make_config", "ZenohTransport", "LivelinessWatch"]
 
 
 def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
-                lease_ms: int | None = None, admin: bool = False) -> zenoh.Config:
-    """A session config with scouting off and explicit endpoints only."""
+                lease_ms: int | None = None, admin: bool = False, config_file: str | None = None) -> zenoh.Config:
+    """A session config with scouting off and explicit endpoints only.
+
+    With ``config_file`` (a Zenoh JSON5 file, e.g. from ``deploy/``) that file is the base
+    and only the endpoints given here are overridden.
+    """
     if mode not in ("client", "peer", "router"):
         raise ValueError(f"mode: {mode!r} is not one of client, peer, router")
+    if config_file is not None:
+        try:
+            cfg = zenoh.Config.from_file(config_file)
+        except Exception as exc:
+            raise ValueError(f"zenoh config {config_file}: {exc}") from None
+        if listen:
+            cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
+        if connect:
+            cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        if admin:
+            cfg.insert_json5("adminspace/enabled", "true")
+        return cfg
     cfg = zenoh.Config()
     cfg.insert_json5("mode", json.dumps(mode))
     cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
@@ -100,8 +116,8 @@ class ZenohTransport(Transport):
 
     @classmethod
     def open(cls, mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
-             lease_ms: int | None = None, admin: bool = False) -> "ZenohTransport":
-        return cls(zenoh.open(make_config(mode, listen, connect, lease_ms, admin)))
+             lease_ms: int | None = None, admin: bool = False, config_file: str | None = None) -> "ZenohTransport":
+        return cls(zenoh.open(make_config(mode, listen, connect, lease_ms, admin, config_file)))
 
     def serve(self, key: str, handler: Handler) -> Handle:
         def on_query(query: zenoh.Query) -> None:

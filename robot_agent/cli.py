@@ -182,7 +182,8 @@ def cmd_env(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
 
     return run_env(_world(args), args.seed, Keys(args.world), args.listen, args.connect, mode=args.mode,
-                   trace=args.trace, event_log=Path(args.events) if args.events else None)
+                   trace=args.trace, event_log=Path(args.events) if args.events else None,
+                   zenoh_config=args.zenoh_config)
 
 
 def cmd_robot(args: argparse.Namespace) -> int:
@@ -193,7 +194,28 @@ def cmd_robot(args: argparse.Namespace) -> int:
     world = _world(args)
     return run_robot(args.id, learner_config(args.learner, world.n_robots), args.seed, Keys(args.world),
                      args.connect, args.rounds, tables=Path(args.tables) if args.tables else None,
-                     save=Path(args.save) if args.save else None, wait_timeout=args.wait_timeout)
+                     save=Path(args.save) if args.save else None, wait_timeout=args.wait_timeout,
+                     zenoh_config=args.zenoh_config)
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    """A bare Zenoh router session (zenohd is not on PyPI): the hub of a larger site."""
+    import signal
+    import threading
+
+    from protocol.zenoh_transport import ZenohTransport
+
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    transport = ZenohTransport.open("router", listen=args.listen or ["tcp/0.0.0.0:7447"], connect=args.connect,
+                                    admin=True, config_file=args.zenoh_config)
+    try:
+        print("READY " + " ".join(transport.router_locators()), flush=True)
+        stop.wait()
+    finally:
+        transport.close()
+    return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -261,15 +283,23 @@ def build_parser() -> argparse.ArgumentParser:
     def zenoh_opts(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("--world", default="default", help="namespace: experiments sharing a LAN use different ones")
         sp.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
+        sp.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (see deploy/); --listen/--connect override")
 
     en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
     zenoh_opts(en)
     en.add_argument("--listen", action="append", default=[], help="endpoint to listen on, e.g. tcp/0.0.0.0:7447")
-    en.add_argument("--mode", default="router", choices=["router", "peer"])
+    en.add_argument("--mode", default="router", choices=["router", "peer", "client"],
+                    help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")
     en.add_argument("--events", help="also append every step/round event to this JSONL file")
     en.add_argument("--trace", action="store_true", help="publish one trace event per RPC served")
     world_opts(en)
     en.set_defaults(func=cmd_env)
+
+    rt = sub.add_parser("router", help="a standalone Zenoh router (for the router set-up in deploy/)")
+    rt.add_argument("--listen", action="append", default=[])
+    rt.add_argument("--connect", action="append", default=[])
+    rt.add_argument("--zenoh-config")
+    rt.set_defaults(func=cmd_router)
 
     ro = sub.add_parser("robot", help="one robot agent process")
     zenoh_opts(ro)

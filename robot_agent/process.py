@@ -32,9 +32,9 @@ def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path 
 
 def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, connect: list[str], rounds: int,
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
-              team_timeout: float = 60.0) -> int:
+              team_timeout: float = 60.0, zenoh_config: str | None = None) -> int:
     learner = robot_learner(config, robot_id, seed, tables)
-    transport = ZenohTransport.open("client", connect=connect)
+    transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout)
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
     try:

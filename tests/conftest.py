@@ -13,3 +13,21 @@ import pytest  # noqa: E402
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20080301)
+
+
+@pytest.fixture
+def local_system():
+    """Factory fixture: ``with local_system(3, rounds=1) as system`` starts the env and robots
+    as real processes (env_service.launch.LocalSystem) and tears them down."""
+    from env_service.launch import LocalSystem
+
+    started: list[LocalSystem] = []
+
+    def make(n_robots: int = 3, **kwargs):  # type: ignore[no-untyped-def]
+        system = LocalSystem(n_robots, **kwargs)
+        started.append(system)
+        return system
+
+    yield make
+    for system in started:
+        system.__exit__(None, None, None)

@@ -58,3 +58,22 @@ def test_bad_requests_from_another_process_are_refused_and_the_env_keeps_serving
         assert "impostor" not in env.call("get_robot_url_list").urls
         assert system.wait_robots(60) == [0, 0, 0]
         assert len(system.events("RoundEvent")) == 1
+
+
+def test_router_setup_runs_a_round_with_the_env_as_a_client(local_system):
+    """deploy/: the router set-up — a standalone `sqkf router`, the env and robots its clients
+    (started through the `local_system` fixture)."""
+    with local_system(3, learner="independent", rounds=1, seed=4, max_steps=30, standalone_router=True) as system:
+        assert system.wait_robots(90) == [0, 0, 0]
+        assert len(system.events("RoundEvent")) == 1
+
+
+def test_deploy_configs_are_valid_zenoh_configs():
+    from pathlib import Path
+
+    from protocol.zenoh_transport import make_config
+
+    configs = sorted((Path(__file__).resolve().parent.parent / "deploy").glob("*.json5"))
+    assert len(configs) == 3
+    for path in configs:
+        make_config(config_file=str(path))

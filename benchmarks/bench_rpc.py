@@ -1,0 +1,130 @@
+"""RPC round trip across two processes on loopback for getPose and receiveRobotActionList,
+beside raw zenoh-python get/queryable measured in the same run; then distributed steps/s
+of the SQKF sequential protocol with each robot its own process (issue #3, Performance).
+
+    python benchmarks/bench_rpc.py [--calls 3000] [--robots 3,10,20]
+"""
+
+from __future__ import annotations
+
+from robot_agent.threads import single_thread_blas
+
+single_thread_blas()  # before numpy loads
+
+import argparse  # noqa: E402
+import socket  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import machine  # noqa: E402
+
+SERVER = r"""
+import sys, threading, signal
+from protocol.interfaces import ROBOT_INTERFACE
+from protocol.keys import Keys
+from protocol.models import BoolReply, Empty, Pose, PoseReply
+from protocol.rpc import serve_interface
+from protocol.zenoh_transport import ZenohTransport
+
+class Robot:
+    def receive_robot_action_list(self, req): return Empty()
+    def get_pose(self, req): return PoseReply(pose=Pose(x=1.0, y=2.0, theta=0.3))
+    def awake_me(self, req): return BoolReply(value=False)
+    def is_sleeping(self, req): return BoolReply(value=False)
+
+stop = threading.Event()
+signal.signal(signal.SIGTERM, lambda *_: stop.set())
+t = ZenohTransport.open("client", connect=[sys.argv[1]])
+keys = Keys("bench")
+serve_interface(t, ROBOT_INTERFACE, Robot(), lambda m: keys.robot_rpc(1, m))
+t.session.declare_queryable("bench/raw", lambda q: q.reply("bench/raw", q.payload.to_bytes() if q.payload else b""))
+t.declare_token("bench/alive/server")
+stop.wait()
+t.close()
+"""
+
+
+def percentiles(samples: list[float]) -> tuple[float, float]:
+    s = sorted(samples)
+    return statistics.median(s) * 1e6, s[int(0.99 * (len(s) - 1))] * 1e6
+
+
+def rpc_figures(calls: int) -> None:
+    from protocol.interfaces import ROBOT_INTERFACE
+    from protocol.keys import Keys
+    from protocol.models import ActionList
+    from protocol.rpc import Client
+    from protocol.zenoh_transport import ZenohTransport
+
+    with socket.socket() as sock:  # a free port; the server is spawned before any session exists here
+        sock.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{sock.getsockname()[1]}"
+    server = subprocess.Popen([sys.executable, "-c", SERVER, endpoint])
+    hub = ZenohTransport.open("router", listen=[endpoint])
+    try:
+        watch = hub.watch("bench/alive/**")
+        assert watch.wait_for(lambda a: bool(a), 30), "server did not start"
+        keys = Keys("bench")
+        client = Client(hub, ROBOT_INTERFACE, lambda m: keys.robot_rpc(1, m), timeout=2.0)
+        payload = b"x" * 64
+        cases = {
+            "raw zenoh get/queryable (64-byte payload)": lambda: list(hub.session.get("bench/raw", payload=payload,
+                                                                                        timeout=2.0)),
+            "getPose (typed RPC)": lambda: client.call("get_pose"),
+            "receiveRobotActionList (typed RPC)": lambda: client.call(
+                "receive_robot_action_list", ActionList(actions=(0, 3), is_initial_action=False, step=7)),
+        }
+        results = {}
+        for name, fn in cases.items():
+            for _ in range(200):
+                fn()
+            samples = []
+            for _ in range(calls):
+                t0 = time.perf_counter()
+                fn()
+                samples.append(time.perf_counter() - t0)
+            results[name] = percentiles(samples)
+        raw = results["raw zenoh get/queryable (64-byte payload)"][0]
+        for name, (med, p99) in results.items():
+            print(f"{name:<45} median {med:7.0f} µs   p99 {p99:7.0f} µs   ({med / raw - 1:+.0%} vs raw)")
+    finally:
+        server.terminate()
+        server.wait(10)
+        hub.close()
+
+
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--calls", type=int, default=3000)
+    ap.add_argument("--robots", default="3,10,20")
+    ap.add_argument("--steps", type=int, default=400)
+    args = ap.parse_args()
+    print(f"machine: {machine()}")
+    rpc_figures(args.calls)
+    from env_service.launch import LocalSystem
+
+    for n in [int(x) for x in args.robots.split(",")]:
+        learner = "sqkf" if n <= 6 else "independent"
+        with LocalSystem(n, learner=learner, rounds=1, max_steps=args.steps, connect_session=False) as system:
+            t0 = time.monotonic()
+            first = None
+            while first is None and time.monotonic() - t0 < 120:
+                events = system.events("StepEvent")
+                if events:
+                    first = (time.monotonic(), len(events))
+                time.sleep(0.01)
+            system.wait_robots(1200)
+            t1 = time.monotonic()
+            total = len(system.events("StepEvent"))
+        rate = (total - first[1]) / (t1 - first[0]) if first else 0.0
+        print(f"{n:>2} robots ({learner}, each its own process): {rate:6.0f} steps/s over {total} steps")
+
+
+if __name__ == "__main__":
+    main()
