@@ -23,6 +23,7 @@ experiment: $(BIN)/sqkf
 bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_kalman.py
 	$(BIN)/python benchmarks/bench_trainer.py
+	$(BIN)/python benchmarks/bench_rpc.py
 
 clean:
 	rm -rf $(VENV) results

@@ -14,7 +14,7 @@ from env_service.world import World
 from protocol.codec import encode
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
-from protocol.models import Message, TraceEvent
+from protocol.models import Message, RobotStatus, TraceEvent
 from protocol.rpc import Client, RemoteError, serve_interface
 from protocol.transport import Transport
 
@@ -35,8 +35,19 @@ class EnvRuntime:
                                         trace=tracer)
         self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
         self._worker.start()
+        watch = getattr(transport, "watch", None)
+        self._presence = watch(keys.alive("robot", None) + "/*", self._on_presence) if watch else None
         declare = getattr(transport, "declare_token", None)
         self._token = declare(keys.alive(ENV)) if declare else None  # last: after the queryables (zenoh#588)
+
+    def _on_presence(self, key: str, alive: bool) -> None:
+        """A robot's liveliness token came or went: its status follows (runs on a Zenoh thread)."""
+        try:
+            robot_id = int(key.rsplit("/", 1)[1])
+        except ValueError:
+            return
+        if self.service.mark_presence(robot_id, alive):
+            self._notices.put(("publish", RobotStatus(robot_id=robot_id, alive=alive)))
 
     def _work(self) -> None:
         while True:
@@ -66,5 +77,7 @@ class EnvRuntime:
             h.close()
         if self._token is not None:
             self._token.close()
+        if self._presence is not None:
+            self._presence.close()
         if self._log is not None:
             self._log.close()

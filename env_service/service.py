@@ -88,6 +88,14 @@ class EnvService:
             self.poses[req.robot_id] = req.pose
             return Empty()
 
+    def mark_presence(self, robot_id: int, alive: bool) -> bool:
+        """Liveliness says robot ``robot_id`` came or went; True if a registered robot's status changed."""
+        with self._lock:
+            if robot_id not in self.robots or self.status[robot_id] == alive:
+                return False
+            self.status[robot_id] = alive
+            return True
+
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
         with self._lock:
             self._known(req.robot_id)

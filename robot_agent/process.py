@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from protocol.interfaces import ROBOT_INTERFACE
-from protocol.keys import Keys
+from protocol.keys import ENV, Keys
 from protocol.rpc import RemoteError, serve_interface
 from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import RobotAgent, RobotServer
@@ -37,13 +37,25 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout)
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
+    env_lost = []
+
+    def on_env(key: str, alive: bool) -> None:
+        if not alive:  # the env's token went away: it crashed or shut down
+            env_lost.append(key)
+            agent.stop()
+
     try:
+        watch = transport.watch(keys.alive(ENV), on_env)
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(robot_id, m),
                         service=f"robot/{robot_id}")
         transport.declare_token(keys.alive("robot", robot_id))
         agent.register()
         agent.wait_for_team(team_timeout)
         stats = agent.run(rounds)
+        watch.close()
+        if env_lost:
+            print(f"robot {robot_id}: lost the env ({env_lost[0]} went away); stopping", file=sys.stderr, flush=True)
+            return 1
         if save is not None:
             save_team(save, learner.config, {robot_id: learner.arrays()},
                       {"seed": seed, "robot": robot_id, "rounds_trained": stats.rounds})
