@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import queue
+from concurrent.futures import ThreadPoolExecutor
 import threading
 from pathlib import Path
 
@@ -33,6 +34,8 @@ class EnvRuntime:
         tracer = (lambda ev: self._notices.put(("trace", ev))) if trace else None
         self._handles = serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc, service=ENV,
                                         trace=tracer)
+        # wake-ups go out in parallel: one round trip for the team, not one per robot
+        self._wakers = ThreadPoolExecutor(max_workers=min(8, world.config.n_robots), thread_name_prefix="env-wake")
         self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
         self._worker.start()
         watch = getattr(transport, "watch", None)
@@ -49,6 +52,12 @@ class EnvRuntime:
         if self.service.mark_presence(robot_id, alive):
             self._notices.put(("publish", RobotStatus(robot_id=robot_id, alive=alive)))
 
+    def _wake(self, robot_id: int) -> None:
+        try:
+            self._robots[robot_id].call("awake_me")
+        except RemoteError:
+            pass  # a robot that misses a wake-up recovers by asking get_round_state
+
     def _work(self) -> None:
         while True:
             notice = self._notices.get()
@@ -56,11 +65,7 @@ class EnvRuntime:
                 return
             kind, data = notice
             if kind == "wake":
-                for robot_id in data:  # type: ignore[union-attr]
-                    try:
-                        self._robots[robot_id].call("awake_me")
-                    except RemoteError:
-                        pass  # a robot that misses a wake-up recovers by asking get_round_state
+                list(self._wakers.map(self._wake, data))  # type: ignore[arg-type]
             elif kind == "publish" and isinstance(data, Message):
                 self.transport.publish(self.keys.env_events, encode(data))
                 if self._log is not None:
@@ -73,6 +78,7 @@ class EnvRuntime:
     def close(self) -> None:
         self._notices.put(None)
         self._worker.join(timeout=5)
+        self._wakers.shutdown(wait=True)
         for h in self._handles:
             h.close()
         if self._token is not None:
