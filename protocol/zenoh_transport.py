@@ -107,6 +107,7 @@ class ZenohTransport(Transport):
         self._lock = threading.Lock()
         self._closed = False
         self._entities: list[_Undeclare] = []  # dropping a token undeclares it: keep them until close
+        self._encoding = zenoh.Encoding(ENCODING)  # parsed once, not per message
 
     def _keep(self, entity: object) -> "_Undeclare":
         handle = _Undeclare(entity)
@@ -124,14 +125,14 @@ class ZenohTransport(Transport):
             payload = query.payload.to_bytes() if query.payload is not None else b""
             reply = handler(payload)
             if reply.ok:
-                query.reply(key, reply.payload, encoding=ENCODING)
+                query.reply(key, reply.payload, encoding=self._encoding)
             else:
-                query.reply_err(reply.payload, encoding=ENCODING)
+                query.reply_err(reply.payload, encoding=self._encoding)
 
         return self._keep(self.session.declare_queryable(key, on_query))
 
     def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
-        replies = list(self.session.get(key, payload=payload, encoding=ENCODING, timeout=timeout))
+        replies = list(self.session.get(key, payload=payload, encoding=self._encoding, timeout=timeout))
         if not replies:
             return None
         r = replies[0]
@@ -145,7 +146,7 @@ class ZenohTransport(Transport):
             with self._lock:
                 pub = self._publishers.get(key)
                 if pub is None:
-                    pub = self.session.declare_publisher(key, encoding=ENCODING,
+                    pub = self.session.declare_publisher(key, encoding=self._encoding,
                                                          congestion_control=zenoh.CongestionControl.BLOCK)
                     self._publishers[key] = pub
         pub.put(payload)
