@@ -31,13 +31,14 @@ class LocalSystem:
     def __init__(self, n_robots: int = 3, *, learner: str = "sqkf", rounds: int = 1, seed: int = 0,
                  world: str | None = None, max_steps: int | None = None, tables: Path | None = None,
                  world_config: Path | None = None, startup_timeout: float = 60.0, connect_session: bool = True,
-                 robot_args: Sequence[str] = (), standalone_router: bool = False) -> None:
+                 robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
         self.startup_timeout, self.connect_session = startup_timeout, connect_session
         self.robot_args = list(robot_args)
         self.standalone_router = standalone_router
+        self.start_robots = start_robots  # False: only the env (a test or user code plays the robots)
         self.router_proc: subprocess.Popen[str] | None = None
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
@@ -79,7 +80,7 @@ class LocalSystem:
                 self.env_proc.stdout.readline() if self.env_proc.stdout else None
             else:
                 self.endpoint = self._ready_endpoint(self.env_proc, "env")
-            for i in range(self.n_robots):
+            for i in range(self.n_robots if self.start_robots else 0):
                 args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(self.rounds),
                         "--connect", self.endpoint, *self._world_args(), *self.robot_args]
                 if self.tables:
@@ -90,7 +91,8 @@ class LocalSystem:
 
                 self.transport = ZenohTransport.open("client", connect=[self.endpoint])
                 watch = self.transport.watch(self.keys.alive_all)
-                want = {self.keys.alive(ENV), *(self.keys.alive("robot", i) for i in range(self.n_robots))}
+                want = {self.keys.alive(ENV),
+                        *(self.keys.alive("robot", i) for i in range(self.n_robots if self.start_robots else 0))}
                 ok = watch.wait_for(lambda alive: want <= alive or self._any_failed(), self.startup_timeout)
                 watch.close()
                 if not ok or self._any_failed():

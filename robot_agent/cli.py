@@ -194,7 +194,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
     world = _world(args)
     return run_robot(args.id, learner_config(args.learner, world.n_robots), args.seed, Keys(args.world),
                      args.connect, args.rounds, tables=Path(args.tables) if args.tables else None,
-                     save=Path(args.save) if args.save else None, wait_timeout=args.wait_timeout,
+                     save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
+                     wait_timeout=args.wait_timeout,
                      zenoh_config=args.zenoh_config)
 
 
@@ -307,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--learner", default="sqkf")
     ro.add_argument("--rounds", type=int, default=1)
     ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
-    ro.add_argument("--save", help="write this robot's tables here when done")
+    ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
     ro.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
     world_opts(ro)
     ro.set_defaults(func=cmd_robot)

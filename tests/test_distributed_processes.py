@@ -114,3 +114,40 @@ def test_robots_stop_when_the_env_is_lost(local_system):
         system.env_proc.send_signal(signal.SIGKILL)
         codes = system.wait_robots(30)
     assert codes == [1, 1, 1]
+
+
+def test_robot_processes_load_trained_tables_and_save_their_own(local_system, tmp_path):
+    """§6.4: robots start from tables exported by `sqkf train` and write back what they learned."""
+    from robot_agent.cli import main
+    from robot_agent.learners.persistence import load_robot_arrays, read_metadata
+
+    trained = tmp_path / "trained.npz"
+    assert main(["train", "--learner", "independent", "--rounds", "3", "--max-steps", "200", "--out", str(trained)]) == 0
+    save = str(tmp_path / "robot{id}.npz")
+    with local_system(3, learner="independent", rounds=1, seed=0, max_steps=50, tables=trained,
+                      robot_args=["--save", save]) as system:
+        assert system.wait_robots(90) == [0, 0, 0]
+    config = LearnerConfig(**read_metadata(trained)["config"])
+    for i in range(3):
+        path = tmp_path / f"robot{i}.npz"
+        meta = read_metadata(path)
+        assert meta["robot"] == i and meta["rounds_trained"] == 1
+        mine = load_robot_arrays(path, config, i)["q"]
+        start = load_robot_arrays(trained, config, i)["q"]
+        assert mine.shape == start.shape and not np.array_equal(mine, start)  # it kept learning
+
+
+def test_wrong_phase_and_wrong_schema_version_from_another_process_change_nothing(local_system):
+    """Bad input to the env process: readiness without an action (wrong phase), a payload of
+    an unsupported schema version: clear error replies, no state change, still serving."""
+    with local_system(3, start_robots=False, seed=9) as system:
+        env = system.env_client()
+        env.call("add_robot", RobotData(robot_id=0, url="sqkf/test/robot/0"))
+        with pytest.raises(RemoteError, match="without an action"):
+            env.call("set_robot_ready", RobotId(robot_id=0))
+        assert env.call("get_round_state").ready == ()
+        v9 = msgpack.packb({"schema": "RobotId", "v": 9, "data": {"robot_id": 0}})
+        reply = system.transport.request(system.keys.env_rpc("set_robot_ready"), v9, 2.0)
+        assert "version 9" in decode(reply.payload, ErrorReply).message
+        assert env.call("get_round_state").ready == ()
+        assert env.call("get_robot_url_list").urls == ("sqkf/test/robot/0",)
