@@ -16,6 +16,7 @@ from protocol.models import ErrorReply, RobotData, RobotId
 from protocol.rpc import RemoteError
 from robot_agent.learners import LearnerConfig, make_team
 from robot_agent.training.stepwise import run_round_stepwise
+from waiting import wait_until
 
 
 def expected_rounds(kind: str, seed: int, rounds: int, max_steps: int):
@@ -79,30 +80,19 @@ def test_deploy_configs_are_valid_zenoh_configs():
         make_config(config_file=str(path))
 
 
-def _wait(predicate, timeout: float) -> bool:
-    import time
-
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return predicate()
-
-
 def test_env_marks_a_dead_robot_not_alive(local_system):
     """Presence: when a robot's liveliness token goes away the env sets its status false."""
     import signal
 
     with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000) as system:
         env = system.env_client()
-        assert _wait(lambda: len(env.call("get_robot_status_list").statuses) == 3, 20)
+        assert wait_until(lambda: len(env.call("get_robot_status_list").statuses) == 3, 20)
         system.robot_procs[2].send_signal(signal.SIGKILL)
         system.robot_procs[2].wait(10)
 
         def robot2_down() -> bool:
             return {s.robot_id: s.alive for s in env.call("get_robot_status_list").statuses}[2] is False
-        assert _wait(robot2_down, 15)
+        assert wait_until(robot2_down, 15)
 
 
 def test_robots_stop_when_the_env_is_lost(local_system):
@@ -110,7 +100,7 @@ def test_robots_stop_when_the_env_is_lost(local_system):
     import signal
 
     with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000) as system:
-        assert _wait(lambda: len(system.events("StepEvent")) > 5, 30)
+        assert wait_until(lambda: len(system.events("StepEvent")) > 5, 30)
         system.env_proc.send_signal(signal.SIGKILL)
         codes = system.wait_robots(30)
     assert codes == [1, 1, 1]

@@ -36,6 +36,14 @@ def register_all(client: Client, n: int = 3) -> None:
         assert client.call("add_robot", RobotData(robot_id=i, url=f"sqkf/t/robot/{i}")).robot_id == i
 
 
+def play_to_the_cap(client: Client) -> None:
+    """Every robot pushes with its own action until the round's step cap."""
+    for _ in range(CFG.max_steps):
+        for i in range(3):
+            client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
+            client.call("set_robot_ready", RobotId(robot_id=i))
+
+
 def test_add_robot_returns_the_id_and_lists_the_robot(env):
     _, client, _ = env
     register_all(client)
@@ -101,10 +109,7 @@ def test_round_end_is_published(env):
     """§3.4.4: the round ends at the step cap; a RoundEvent reports it."""
     service, client, notices = env
     register_all(client)
-    for _ in range(CFG.max_steps):
-        for i in range(3):
-            client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
-            client.call("set_robot_ready", RobotId(robot_id=i))
+    play_to_the_cap(client)
     rounds = [n[1] for n in notices if n[0] == "publish" and isinstance(n[1], RoundEvent)]
     assert len(rounds) == 1 and rounds[0].steps == CFG.max_steps
     assert client.call("get_round_state").done
@@ -115,10 +120,7 @@ def test_next_round_starts_when_every_robot_has_acknowledged_the_end(env):
     step; readiness while the round is over is that acknowledgement."""
     service, client, notices = env
     register_all(client)
-    for _ in range(CFG.max_steps):
-        for i in range(3):
-            client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
-            client.call("set_robot_ready", RobotId(robot_id=i))
+    play_to_the_cap(client)
     goal_before = client.call("get_goal").point
     for i in range(2):
         client.call("set_robot_ready", RobotId(robot_id=i))
