@@ -59,11 +59,15 @@ class LocalSystem:
         return out
 
     @staticmethod
-    def _ready_endpoint(proc: subprocess.Popen[str], what: str) -> str:
+    def _ready_endpoint(proc: subprocess.Popen[str], what: str, need_locator: bool = True) -> str:
+        """Wait for the process's ``READY <locators>`` line; its TCP locator."""
         line = proc.stdout.readline() if proc.stdout else ""
-        if not line.startswith("READY "):
+        if not line.startswith("READY"):
             raise RuntimeError(f"{what} did not start (said {line!r}, exit {proc.poll()})")
-        return next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))
+        locators = [loc for loc in line.split()[1:] if loc.startswith("tcp/")]
+        if need_locator and not locators:
+            raise RuntimeError(f"{what} reported no TCP locator ({line.strip()!r})")
+        return locators[0] if locators else ""
 
     def __enter__(self) -> "LocalSystem":
         try:
@@ -77,7 +81,7 @@ class LocalSystem:
             self.env_proc = subprocess.Popen(self._cli("env", *env_net, "--events", str(self.event_log),
                                                        *self._world_args()), stdout=subprocess.PIPE, text=True)
             if self.standalone_router:
-                self.env_proc.stdout.readline() if self.env_proc.stdout else None
+                self._ready_endpoint(self.env_proc, "env", need_locator=False)
             else:
                 self.endpoint = self._ready_endpoint(self.env_proc, "env")
             for i in range(self.n_robots if self.start_robots else 0):

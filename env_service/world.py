@@ -6,7 +6,7 @@ all randomness flows from the seed given to `reset` (or to the constructor).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -45,7 +45,6 @@ class StepResult:
     truncated: bool
     distance: float
     obstacles_changed: int = 0
-    info: dict[str, float] = field(default_factory=dict)
 
     @property
     def done(self) -> bool:
@@ -75,8 +74,7 @@ class World:
     def reset(self, seed: int | None = None) -> Observation:
         """Start a new round with a new layout; ``seed`` restarts the round sequence."""
         if seed is not None:
-            self._seq = np.random.SeedSequence(seed)
-            self._round = -1
+            self.seed_rounds(seed)
         self._round += 1
         round_seq = np.random.SeedSequence(self._seq.entropy, spawn_key=(*self._seq.spawn_key, self._round))
         layout_seq, dyn_seq = round_seq.spawn(2)
@@ -89,6 +87,11 @@ class World:
         self.rng_state = prng.new_state(dyn_seq)
         self.steps = 0
         return self.observation()
+
+    def seed_rounds(self, seed: int | None, first_round: int = 0) -> None:
+        """Restart the layout sequence: the next `reset()` draws round ``first_round`` of ``seed``."""
+        self._seq = np.random.SeedSequence(seed)
+        self._round = first_round - 1
 
     def observation(self) -> Observation:
         return Observation(self.pose.copy(), self.goal.copy(), self.obstacles[self.active].copy(),

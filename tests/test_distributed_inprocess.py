@@ -52,9 +52,8 @@ def run_distributed(kind: str, rounds: int, seed: int) -> list[StepEvent]:
 def test_distributed_rounds_equal_in_process_rounds(kind):
     seed = 17
     events = run_distributed(kind, rounds=2, seed=seed)
-    world = World(CFG, seed=None)
-    world.reset(seed)
-    world._round = -1  # the env's first round is round 0 of the same seed
+    world = World(CFG)
+    world.seed_rounds(seed)  # the env's first round is round 0 of the same seed
     learners = make_team(LearnerConfig(kind=kind), seed=seed)
     expected_actions, expected_rewards, expected_poses = [], [], []
     for _ in range(2):

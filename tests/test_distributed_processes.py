@@ -22,8 +22,7 @@ from waiting import wait_until
 def expected_rounds(kind: str, seed: int, rounds: int, max_steps: int):
     cfg = WorldConfig(max_steps=max_steps)
     world = World(cfg)
-    world.reset(seed)
-    world._round = -1
+    world.seed_rounds(seed)
     learners = make_team(LearnerConfig(kind=kind), seed=seed)
     return [run_round_stepwise(world, learners) for _ in range(rounds)]
 

@@ -121,7 +121,7 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
                 trainer.team.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"],
                                       "taus": data["taus"],
                                       "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields))})
-                trainer.world._round = int(data["world_round"])
+                trainer.reseed_world(protocol.seed, first_round=int(data["world_round"]) + 1)
                 trainer.rounds_trained = len(train_done)
                 progress("untrained", len(untrained))
                 progress("train", len(train_done))
@@ -138,7 +138,7 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
         buf = io.BytesIO()
         np.savez(buf, fingerprint=np.frombuffer(fingerprint.encode(), dtype=np.uint8), untrained=_rows(untrained),
                  train=_rows(done), tables=snap["tables"], visits=snap["visits"], rngs=snap["rngs"], taus=snap["taus"],
-                 world_round=np.array(trainer.world._round), **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])})
+                 world_round=np.array(trainer.world.round_index), **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])})
         atomic_write_bytes(ckpt, buf.getvalue())
 
     train = run_training(trainer, protocol.train, progress, checkpoint, protocol.checkpoint_every, train_done)

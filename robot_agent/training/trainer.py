@@ -57,8 +57,7 @@ class Trainer:
 
     def reseed_world(self, seed: int, first_round: int = 0) -> None:
         """Restart the round-layout sequence: the next round is round ``first_round`` of ``seed``."""
-        self.world._seq = np.random.SeedSequence(seed)
-        self.world._round = first_round - 1
+        self.world.seed_rounds(seed, first_round)
 
     def run_round(self, record: bool = False, goal_moves: np.ndarray | None = None) -> RoundResult:
         w = self.world
