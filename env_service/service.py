@@ -44,6 +44,7 @@ class EnvService:
         self.last_step: StepResult | None = None
         self.round_done = False
         self.last_actions: tuple[int, ...] = ()
+        self.world_version = 0  # bumped when the goal or the obstacles change, so robots may cache them
         self.world.reset(seed)
         self.step_index = 0
 
@@ -202,7 +203,7 @@ class EnvService:
                               phase="round_over" if self.round_done else "choosing",
                               ready=tuple(sorted(self.ready)), done=self.round_done,
                               reached=bool(self.round_done and last is not None and last.reached),
-                              last_actions=self.last_actions)
+                              last_actions=self.last_actions, world_version=self.world_version)
 
     def _apply_step(self) -> None:
         """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step."""
@@ -211,6 +212,8 @@ class EnvService:
         result = w.step(joint)
         self.last_step = result
         self.last_actions = tuple(joint)
+        if result.obstacles_changed:
+            self.world_version += 1
         self.global_reward = result.reward
         self.round_reward += result.reward
         x, y, a = w.pose
@@ -233,6 +236,7 @@ class EnvService:
         """A new layout (§3.4.4); called by the wiring once the robots have learned from the last step."""
         with self._lock:
             self.world.reset()
+            self.world_version += 1
             self.round_reward = 0.0
             self.step_index = 0
             self.round_done = False

@@ -210,6 +210,7 @@ class RoundState(Message):
     done: bool
     reached: bool = False
     last_actions: tuple[int, ...] = ()
+    world_version: int = Field(0, description="changes whenever the goal or the obstacle group changes")
 
 
 class RobotState(Message):

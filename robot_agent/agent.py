@@ -77,6 +77,9 @@ class RobotAgent:
         self._early: list[ActionList] = []  # lists that arrived while waiting for the env
         self.stats = AgentStats()
         self._radius = 0.0
+        self._cached_version: int | None = None
+        self._goal: tuple[float, float] = (0.0, 0.0)
+        self._obstacles = np.zeros((0, 3))
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
     def become_waiting(self, timeout: float) -> tuple[str, object] | None:
@@ -122,12 +125,17 @@ class RobotAgent:
                                    f"within {timeout:.0f} s")
             time.sleep(0.05)
 
-    def observe(self) -> int:
+    def observe(self, world_version: int | None = None) -> int:
+        """The state code from the env's box pose, goal and obstacles. Goal and obstacles are
+        re-read only when the env's ``world_version`` says they changed."""
         box = self.env.call("get_box_pose").pose
-        goal = self.env.call("get_goal").point
-        obstacles = self.env.call("get_obstacle_group").obstacles
-        arr = np.array([[o.x, o.y, o.radius] for o in obstacles], dtype=np.float64).reshape(-1, 3)
-        return state_of((box.x, box.y, box.theta), (goal.x, goal.y), arr, self._radius)
+        if world_version is None or world_version != self._cached_version:
+            goal = self.env.call("get_goal").point
+            obstacles = self.env.call("get_obstacle_group").obstacles
+            self._goal = (goal.x, goal.y)
+            self._obstacles = np.array([[o.x, o.y, o.radius] for o in obstacles], dtype=np.float64).reshape(-1, 3)
+            self._cached_version = world_version
+        return state_of((box.x, box.y, box.theta), self._goal, self._obstacles, self._radius)
 
     def _round_state(self) -> RoundState:
         return self.env.call("get_round_state")
@@ -147,10 +155,13 @@ class RobotAgent:
                 return data
         raise InterruptedError
 
-    def _await_state(self, predicate: Callable[[RoundState], bool]) -> RoundState:
-        """Sleep until the env's round state satisfies ``predicate``; a timeout re-asks the env."""
-        state = self._round_state()
-        while not predicate(state):
+    def _await_state(self, predicate: Callable[[RoundState], bool], check_first: bool = True) -> RoundState:
+        """Sleep until the env's round state satisfies ``predicate``; a timeout re-asks the env.
+
+        ``check_first=False`` when a wake-up is sure to follow (the env wakes every robot after
+        each box response), saving one call; a lost wake-up still costs only one timeout."""
+        state = self._round_state() if check_first else None
+        while state is None or not predicate(state):
             if self._stop.is_set():
                 raise InterruptedError
             event = self.become_waiting(self.wait_timeout)
@@ -167,7 +178,7 @@ class RobotAgent:
         lr = self.learner
         lr.start_round()
         start = self._round_state()
-        s = self.observe()
+        s = self.observe(start.world_version)
         step = start.step
         while True:
             if lr.sequential:
@@ -181,9 +192,10 @@ class RobotAgent:
                 action = lr.select(s, ())
             self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action))
             self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))
-            state = self._await_state(lambda st: st.step > step or st.done or st.round != start.round)
+            state = self._await_state(lambda st: st.step > step or st.done or st.round != start.round,
+                                      check_first=False)
             reward = self.env.call("get_global_reward").value
-            s2 = self.observe()
+            s2 = self.observe(state.world_version)
             lr.learn(s, state.last_actions, reward, s2, state.reached)
             self.stats.steps += 1
             s, step = s2, step + 1

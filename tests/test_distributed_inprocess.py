@@ -22,7 +22,7 @@ from robot_agent.agent import RobotAgent, RobotServer
 from robot_agent.learners import LearnerConfig, make_team
 from robot_agent.training.stepwise import run_round_stepwise
 
-CFG = WorldConfig(max_steps=60)
+CFG = WorldConfig(max_steps=60, dynamic_rate=0.05, removable_fraction=1.0)  # obstacles come and go (§4.3)
 
 
 def run_distributed(kind: str, rounds: int, seed: int) -> list[StepEvent]:
