@@ -113,3 +113,21 @@ def test_interrupted_protocol_resumes_to_the_same_results(tmp_path: Path):
 def test_world_and_learner_robot_counts_must_agree():
     with pytest.raises(ValueError, match="n_robots"):
         Trainer(WorldConfig(n_robots=3), LearnerConfig(kind="team", n_robots=2), seed=0)
+
+
+@pytest.mark.parametrize("kind", ["independent", "team"])
+def test_training_shortens_the_rounds(kind):
+    """Fig 3.32 / 3.26: after training the robots need fewer steps per round than novices
+    on the same evaluation layouts (seeded, 150 / 2,000 / 150 rounds)."""
+    summary = run_protocol(WorldConfig(), LearnerConfig(kind=kind), Protocol(untrained=150, train=2000, trained=150,
+                                                                             seed=3))
+    assert summary["trained"]["steps_median"] < summary["untrained"]["steps_median"]
+    assert summary["trained"]["avg_reward_mean"] > summary["untrained"]["avg_reward_mean"]
+
+
+@pytest.mark.slow
+def test_thesis_protocol_full_size_sqkf_runs_to_completion(tmp_path: Path):
+    """§4.3 at full size for SQKF (500 / 10,000 / 500 rounds): experiment-scale, run with -m slow."""
+    summary = run_protocol(WorldConfig(), LearnerConfig(kind="sqkf"), Protocol(seed=0), tmp_path)
+    assert summary["untrained"]["rounds"] == 500 and summary["trained"]["rounds"] == 500
+    assert (tmp_path / "tables.npz").exists()
