@@ -1,2 +1,2 @@
-"""The contract between processes: the push-action table, the shared PRNG, and (later)
-the pydantic models, key expressions, codec and typed RPC."""
+"""The contract between processes: the push-action table, shared geometry and PRNG, the
+pydantic wire models, codec, key expressions, the RMI interface tables and typed RPC."""

@@ -192,7 +192,7 @@ class RobotAgent:
                 action = lr.select(s, ())
             self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action))
             self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))
-            state = self._await_state(lambda st: st.step > step or st.done or st.round != start.round,
+            state = self._await_state(lambda st, t=step: st.step > t or st.done or st.round != start.round,
                                       check_first=False)
             reward = self.env.call("get_global_reward").value
             s2 = self.observe(state.world_version)

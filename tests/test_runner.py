@@ -3,7 +3,6 @@ experiment leaves nothing training in the background."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys

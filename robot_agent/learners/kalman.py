@@ -13,9 +13,9 @@ States never observed keep their prior (mean 0, variance 1, uncorrelated), so th
 posterior needs a dense covariance only over the states seen so far (V of them). A
 step costs O(1) when the state is unchanged and one O(V²) rank-1 update when it
 changes; memory is O(V²) instead of (|S|+1)². The rank-1 downdates of the covariance
-are kept as a short list of vectors (Σ = Σ0 − Σ_l w_l w_lᵀ) and folded into Σ0 with one
-BLAS matrix product every ~√(V/2) changes, which costs O(V^1.5) per change instead of a
-memory-bound O(V²) pass. The estimates equal the dense filter's (tested against filterpy). μ and σ² are re-estimated from the last ``window`` values
+are kept as a short list of vectors (Σ = Σ0 − Σ_l w_l w_lᵀ, at most 64) and folded into
+Σ0 with one BLAS matrix product every ≈ √(6V) changes: still ~2V² flops per change, but
+at matrix-product speed instead of one memory-bound pass over Σ per change. The estimates equal the dense filter's (tested against filterpy). μ and σ² are re-estimated from the last ``window`` values
 of b̂ once that many steps have passed (§4.2.2.3).
 """
 
