@@ -26,21 +26,17 @@ SERVER = r"""
 import sys, threading, signal
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import BoolReply, Empty, Pose, PoseReply
 from protocol.rpc import serve_interface
 from protocol.zenoh_transport import ZenohTransport
-
-class Robot:
-    def receive_robot_action_list(self, req): return Empty()
-    def get_pose(self, req): return PoseReply(pose=Pose(x=1.0, y=2.0, theta=0.3))
-    def awake_me(self, req): return BoolReply(value=False)
-    def is_sleeping(self, req): return BoolReply(value=False)
+from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.learners import LearnerConfig, make_learner
 
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
 t = ZenohTransport.open("client", connect=[sys.argv[1]])
 keys = Keys("bench")
-serve_interface(t, ROBOT_INTERFACE, Robot(), lambda m: keys.robot_rpc(1, m))
+agent = RobotAgent(1, make_learner(LearnerConfig(kind="sqkf"), 1, 7), t, keys, 3)  # the real robot server
+serve_interface(t, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(1, m))
 t.session.declare_queryable("bench/raw", lambda q: q.reply("bench/raw", q.payload.to_bytes() if q.payload else b""))
 t.declare_token("bench/alive/server")
 stop.wait()
@@ -72,22 +68,23 @@ def rpc_figures(calls: int) -> None:
         client = Client(hub, ROBOT_INTERFACE, lambda m: keys.robot_rpc(1, m), timeout=2.0)
         payload = b"x" * 64
         cases = {
-            "raw zenoh get/queryable (64-byte payload)": lambda: list(hub.session.get("bench/raw", payload=payload,
-                                                                                        timeout=2.0)),
+            # raw: the reply's bytes in hand, as any caller needs them
+            "raw zenoh get/queryable (64-byte payload)": lambda: [
+                r.ok.payload.to_bytes() for r in hub.session.get("bench/raw", payload=payload, timeout=2.0)],
             "getPose (typed RPC)": lambda: client.call("get_pose"),
             "receiveRobotActionList (typed RPC)": lambda: client.call(
                 "receive_robot_action_list", ActionList(actions=(0, 3), is_initial_action=False, step=7)),
         }
-        results = {}
-        for name, fn in cases.items():
+        for fn in cases.values():
             for _ in range(200):
                 fn()
-            samples = []
-            for _ in range(calls):
+        samples: dict[str, list[float]] = {name: [] for name in cases}
+        for _ in range(calls):  # round-robin, so drift in the machine's load hits every case alike
+            for name, fn in cases.items():
                 t0 = time.perf_counter()
                 fn()
-                samples.append(time.perf_counter() - t0)
-            results[name] = percentiles(samples)
+                samples[name].append(time.perf_counter() - t0)
+        results = {name: percentiles(v) for name, v in samples.items()}
         raw = results["raw zenoh get/queryable (64-byte payload)"][0]
         for name, (med, p99) in results.items():
             print(f"{name:<45} median {med:7.0f} µs   p99 {p99:7.0f} µs   ({med / raw - 1:+.0%} vs raw)")
@@ -103,7 +100,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--calls", type=int, default=3000)
     ap.add_argument("--robots", default="3,10,20")
-    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--steps", type=int, default=500, help="step cap per round")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--warmup", type=int, default=50, help="first steps left out (compilation, start-up)")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     rpc_figures(args.calls)
@@ -111,19 +110,14 @@ def main() -> None:
 
     for n in [int(x) for x in args.robots.split(",")]:
         learner = "sqkf" if n <= 6 else "independent"
-        with LocalSystem(n, learner=learner, rounds=1, max_steps=args.steps, connect_session=False) as system:
-            t0 = time.monotonic()
-            first = None
-            while first is None and time.monotonic() - t0 < 120:
-                events = system.events("StepEvent")
-                if events:
-                    first = (time.monotonic(), len(events))
-                time.sleep(0.01)
-            system.wait_robots(1200)
-            t1 = time.monotonic()
-            total = len(system.events("StepEvent"))
-        rate = (total - first[1]) / (t1 - first[0]) if first else 0.0
-        print(f"{n:>2} robots ({learner}, each its own process): {rate:6.0f} steps/s over {total} steps")
+        with LocalSystem(n, learner=learner, rounds=args.rounds, max_steps=args.steps, connect_session=False) as system:
+            system.wait_robots(1800)
+            times = [row["t"] for row in system.event_rows("StepEvent")]
+        # the env's own event times, read once at the end: no polling beside the system under test
+        warm = times[args.warmup:]
+        rate = (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
+        print(f"{n:>2} robots ({learner}, each its own process): {rate:6.0f} steps/s over {len(warm)} steps "
+              f"(after {args.warmup} warm-up steps)")
 
 
 if __name__ == "__main__":

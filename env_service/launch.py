@@ -125,10 +125,14 @@ class LocalSystem:
 
     def events(self, schema: str | None = None) -> list[dict[str, Any]]:
         """The env's events so far (``schema`` 'StepEvent' / 'RoundEvent' to filter)."""
+        return [r["data"] for r in self.event_rows(schema)]
+
+    def event_rows(self, schema: str | None = None) -> list[dict[str, Any]]:
+        """The env's event log rows so far: ``{"t": wall-clock s, "schema": name, "data": fields}``."""
         if not self.event_log.exists():
             return []
         rows = [json.loads(line) for line in self.event_log.read_text().splitlines() if line.strip()]
-        return [r["data"] for r in rows if schema is None or r["schema"] == schema]
+        return [r for r in rows if schema is None or r["schema"] == schema]
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:

@@ -8,6 +8,7 @@ import json
 import queue
 from concurrent.futures import ThreadPoolExecutor
 import threading
+import time
 from pathlib import Path
 
 from env_service.service import EnvService, Notice
@@ -27,7 +28,7 @@ class EnvRuntime:
                  rpc_timeout: float = 2.0, event_log: Path | None = None) -> None:
         self.transport, self.keys = transport, keys
         self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
-        self._notices: queue.Queue[Notice | None] = queue.Queue()
+        self._notices: queue.SimpleQueue[Notice | None] = queue.SimpleQueue()
         self.service = EnvService(world, seed, notify=self._notices.put)
         self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
                                   timeout=rpc_timeout, retries=1) for i in range(world.config.n_robots)}
@@ -69,8 +70,8 @@ class EnvRuntime:
             elif kind == "publish" and isinstance(data, Message):
                 self.transport.publish(self.keys.env_events, encode(data))
                 if self._log is not None:
-                    self._log.write(json.dumps({"schema": type(data).__name__, "data": data.model_dump(mode="json")})
-                                    + "\n")
+                    self._log.write(json.dumps({"t": time.time(), "schema": type(data).__name__,
+                                                "data": data.model_dump(mode="json")}) + "\n")
                     self._log.flush()
             elif kind == "trace" and isinstance(data, TraceEvent):
                 self.transport.publish(self.keys.trace(ENV), encode(data))

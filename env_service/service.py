@@ -2,10 +2,11 @@
 envServerInterface) over a `World`.
 
 It keeps the robot registry, the readiness barrier and the global reward; when the last
-robot declares itself ready it applies the box response, publishes the step (and the
-round's end), clears readiness and wakes every robot (DESIGN.md §5). It never sees a
-Q-table. Wake-ups and events go out through ``notify``, which the process wiring runs
-off the request thread so no request handler ever calls another service.
+robot declares itself ready it applies the box response, clears readiness and publishes
+the step (and the round's end). That one publication is the step's ``awakeAllRobots``
+(DESIGN.md §5): every robot agent subscribes to the events. It never sees a Q-table.
+Wake-ups and events go out through ``notify``, which the process wiring runs off the
+request thread so no request handler ever calls another service.
 """
 
 from __future__ import annotations
@@ -221,7 +222,7 @@ class EnvService:
                           r_distance=result.r_distance, r_rotation=result.r_rotation, r_obstacle=result.r_obstacle,
                           box=Pose(x=float(x), y=float(y), theta=float(a)),
                           goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), moved=result.moved,
-                          reached=result.reached, done=result.done)
+                          reached=result.reached, done=result.done, world_version=self.world_version)
         self.notify(("publish", event))
         self.step_index += 1
         if result.done:
@@ -230,7 +231,7 @@ class EnvService:
                                                reward_sum=self.round_reward)))
         self.ready.clear()
         self.actions.clear()
-        self.notify(("wake", tuple(sorted(self.robots))))
+        # the published StepEvent is this step's awakeAllRobots: one message reaches the team
 
     def start_next_round(self) -> None:
         """A new layout (§3.4.4); called by the wiring once the robots have learned from the last step."""

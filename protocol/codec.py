@@ -1,9 +1,15 @@
 """msgpack codec for the wire models: every payload carries its schema name and version,
-so a receiver can refuse a message of the wrong type or version with a clear error."""
+so a receiver can refuse a message of the wrong type or version with a clear error.
+
+The envelope is ``{"schema": name, "v": version, "data": fields}``. This sits on every
+RPC's path, so it calls pydantic-core's validator and serializer directly and reuses a
+per-thread msgpack packer; a field-less model (``Empty``) has one encoding, kept ready.
+"""
 
 from __future__ import annotations
 
-from typing import TypeVar
+import threading
+from typing import Any, NamedTuple, TypeVar
 
 import msgpack
 from pydantic import ValidationError
@@ -20,10 +26,45 @@ class DecodeError(ValueError):
     """A payload that is not a valid message of the expected schema and version."""
 
 
+class _Spec(NamedTuple):
+    name: str
+    version: int
+    serializer: Any
+    validator: Any
+    constant: tuple[bytes, Message] | None  # the encoding and instance of a field-less model
+
+
+_SPECS: dict[type[Message], _Spec] = {}
+_local = threading.local()
+
+
+def _packer() -> msgpack.Packer:
+    packer = getattr(_local, "packer", None)
+    if packer is None:  # a Packer is not thread-safe: one per thread
+        packer = _local.packer = msgpack.Packer(use_bin_type=True)
+    return packer
+
+
+def _spec(cls: type[Message]) -> _Spec:
+    spec = _SPECS.get(cls)
+    if spec is None:
+        spec = _Spec(cls.__name__, cls.schema_version, cls.__pydantic_serializer__, cls.__pydantic_validator__, None)
+        if not cls.model_fields:
+            instance = cls()
+            spec = spec._replace(constant=(_pack(spec, instance), instance))
+        _SPECS[cls] = spec
+    return spec
+
+
+def _pack(spec: _Spec, message: Message) -> bytes:
+    # python mode keeps tuples (packed as arrays); our field types need no JSON conversion
+    return _packer().pack({"schema": spec.name, "v": spec.version, "data": spec.serializer.to_python(message)})
+
+
 def encode(message: Message) -> bytes:
     """``{"schema": name, "v": version, "data": fields}`` as msgpack."""
-    return msgpack.packb({"schema": type(message).__name__, "v": type(message).schema_version,
-                          "data": message.model_dump(mode="json")}, use_bin_type=True)
+    spec = _spec(type(message))
+    return spec.constant[0] if spec.constant is not None else _pack(spec, message)
 
 
 def _envelope(payload: bytes) -> dict:
@@ -44,14 +85,16 @@ def peek_schema(payload: bytes) -> tuple[str, int]:
 
 def decode(payload: bytes, expected: type[M]) -> M:
     """Validate ``payload`` as an ``expected`` message; raises `DecodeError` saying what is wrong."""
+    spec = _spec(expected)
+    if spec.constant is not None and payload == spec.constant[0]:
+        return spec.constant[1]  # type: ignore[return-value]  # frozen, so one shared instance is safe
     env = _envelope(payload)
-    if env["schema"] != expected.__name__:
-        raise DecodeError(f"schema {env['schema']!r} where {expected.__name__!r} was expected")
-    if env["v"] != expected.schema_version:
-        raise DecodeError(f"{expected.__name__} version {env['v']} is not the supported version "
-                          f"{expected.schema_version}")
+    if env["schema"] != spec.name:
+        raise DecodeError(f"schema {env['schema']!r} where {spec.name!r} was expected")
+    if env["v"] != spec.version:
+        raise DecodeError(f"{spec.name} version {env['v']} is not the supported version {spec.version}")
     try:
-        return expected.model_validate(env["data"])
+        return spec.validator.validate_python(env["data"])
     except ValidationError as exc:
         details = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or '(message)'}: {e['msg']}" for e in exc.errors())
-        raise DecodeError(f"invalid {expected.__name__}: {details}") from None
+        raise DecodeError(f"invalid {spec.name}: {details}") from None

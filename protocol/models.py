@@ -150,19 +150,19 @@ class SetBoxPose(Message):
     pose: Pose
 
 
+PushAction = Annotated[int, Field(ge=0, lt=N_ACTIONS, description="a push action of Fig 3.16")]
+
+
 class ActionList(Message):
     """``receiveRobotActionList(actionList, isInitialAction)``: the actions chosen so far this step."""
 
-    actions: tuple[int, ...] = Field(max_length=N_ACTIONS)
+    actions: tuple[PushAction, ...] = Field(max_length=N_ACTIONS)
     is_initial_action: bool
     step: int = Field(-1, description="the step these actions belong to (−1: not stated)")
 
     @field_validator("actions")
     @classmethod
-    def _valid(cls, v: tuple[int, ...]) -> tuple[int, ...]:
-        for i, a in enumerate(v):
-            if not 0 <= a < N_ACTIONS:
-                raise ValueError(f"actions[{i}]: {a} is not a push action 0..{N_ACTIONS - 1}")
+    def _distinct(cls, v: tuple[int, ...]) -> tuple[int, ...]:
         if len(set(v)) != len(v):
             raise ValueError("actions: an action appears twice; SQKF robots exclude taken actions (§4.2.1)")
         return v
@@ -175,8 +175,11 @@ class WaitRequest(Message):
 
 
 class StepEvent(Message):
-    """Published by the env after each box response."""
+    """Published by the env after each box response. It is also the step's wake-up: a robot
+    learns from it without further calls (reward, new box pose, the joint action); goal
+    and obstacles it re-reads only when ``world_version`` changed."""
 
+    schema_version: ClassVar[int] = 2
     round: int
     step: int
     actions: tuple[int, ...]
@@ -189,6 +192,7 @@ class StepEvent(Message):
     moved: bool
     reached: bool
     done: bool
+    world_version: int = Field(0, description="as in RoundState: changes with the goal or the obstacle group")
 
 
 class RoundEvent(Message):

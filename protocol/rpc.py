@@ -46,13 +46,14 @@ def _error(kind: str, message: str, method: str) -> Reply:
 
 def _handler(meth: Method, fn: Callable[[Message], Message], service: str,
              trace: Callable[[TraceEvent], None] | None) -> Callable[[bytes], Reply]:
+    request_type, reply_type = meth.request, meth.reply
+
     def handle(payload: bytes) -> Reply:
-        t0 = time.perf_counter()
+        t0 = time.perf_counter() if trace is not None else 0.0
         try:
-            request = decode(payload, meth.request)
-            result = fn(request)
-            if not isinstance(result, meth.reply):
-                raise TypeError(f"{meth.name} returned {type(result).__name__}, not {meth.reply.__name__}")
+            result = fn(decode(payload, request_type))
+            if not isinstance(result, reply_type):
+                raise TypeError(f"{meth.name} returned {type(result).__name__}, not {reply_type.__name__}")
             reply = Reply(True, encode(result))
         except DecodeError as exc:
             reply = _error("bad_request", str(exc), meth.name)
@@ -80,6 +81,9 @@ def serve_interface(transport: Transport, interface: Interface, impl: object, ke
     return handles
 
 
+_EMPTY = Empty()
+
+
 class Client:
     """Calls one remote object. Requests that found nobody are retried (they were not
     delivered); a timeout is retried only for idempotent methods."""
@@ -92,14 +96,17 @@ class Client:
             raise ValueError(f"retries: must be >= 0, got {retries}")
         self.transport, self.interface, self.key_of = transport, interface, key_of
         self.timeout, self.retries, self.backoff = timeout, retries, backoff
+        self._routes = {meth.name: (meth, key_of(meth.name)) for meth in interface.methods}
 
     def call(self, name: str, request: Message | None = None, *, timeout: float | None = None) -> Message:
-        meth = self.interface.method(name)
-        request = Empty() if request is None else request
+        route = self._routes.get(name)
+        if route is None:
+            raise KeyError(f"{self.interface.java} has no method {name!r}")
+        meth, key = route
+        request = _EMPTY if request is None else request
         if not isinstance(request, meth.request):
             raise TypeError(f"{name} takes {meth.request.__name__}, not {type(request).__name__}")
         payload = encode(request)
-        key = self.key_of(name)
         wait = self.timeout if timeout is None else timeout
         reply: Reply | None = None
         for attempt in range(self.retries + 1):

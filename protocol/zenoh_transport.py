@@ -3,11 +3,19 @@
 Requests are queryables replied on their own concrete key; events are published with
 ``CongestionControl.BLOCK`` (the default DROP loses bursts); multicast scouting is
 always off. One `ZenohTransport` owns one session and closes it.
+
+Zenoh runs its I/O on several tokio runtimes (rx, tx, acceptor, net, app); every message
+then crosses threads several times. On a small machine with a process per robot those
+hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is already set we hand all
+of them to the app runtime (zenoh-runtime's documented knob): a loopback get/queryable
+round trip fell from about 230 to 140 µs and SQKF steps/s rose by a third here
+(benchmarks/bench_rpc.py). It takes effect at the process's first session.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import threading
 from typing import Callable, Sequence
 
@@ -16,7 +24,9 @@ import zenoh
 from protocol.codec import ENCODING
 from protocol.transport import Handle, Handler, Listener, Reply, Transport
 
-__all__ = ["make_config", "ZenohTransport", "LivelinessWatch"]
+__all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
+
+RUNTIME = "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))"
 
 
 def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
@@ -28,6 +38,7 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
     """
     if mode not in ("client", "peer", "router"):
         raise ValueError(f"mode: {mode!r} is not one of client, peer, router")
+    os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)  # before the first session initialises the runtimes
     if config_file is not None:
         try:
             cfg = zenoh.Config.from_file(config_file)

@@ -2,9 +2,10 @@
 robotServerInterface), running the step protocol of DESIGN.md §5 against the env.
 
 The agent sleeps in `become_waiting(timeout)` until a peer hands it the action list
-(sequential SQKF) or the env wakes it after a box response; it never waits forever: on a
-timeout it asks the env where the round stands (`get_round_state`) and carries on, so a
-lost wake-up costs one timeout, not the run.
+(sequential SQKF) or the env's step event wakes it after a box response; the event also
+carries what it learns from. It never waits forever: on a timeout it asks the env where
+the round stands (`get_round_state`) and reads the reward and box pose itself, so a lost
+wake-up costs one timeout, not the run.
 """
 
 from __future__ import annotations
@@ -16,16 +17,29 @@ from typing import Callable
 
 import numpy as np
 
+from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId, RoundState,
-                             SetRobotAction)
+                             SetRobotAction, StepEvent)
 from protocol.rpc import Client
 from protocol.transport import Transport
 from robot_agent.learners import Learner
 from robot_agent.perception import state_of
 
 __all__ = ["RobotAgent", "RobotServer", "AgentStats"]
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """What a robot learns from after a box response (from the step event, or read back)."""
+
+    actions: tuple[int, ...]
+    reward: float
+    box: tuple[float, float, float]
+    reached: bool
+    done: bool
+    world_version: int
 
 
 @dataclass
@@ -71,7 +85,7 @@ class RobotAgent:
         self.env = Client(transport, ENV_INTERFACE, keys.env_rpc, timeout=rpc_timeout)
         self.next_robot = (Client(transport, ROBOT_INTERFACE, lambda m: keys.robot_rpc(robot_id + 1, m),
                                   timeout=rpc_timeout) if robot_id + 1 < n_robots else None)
-        self._inbox: queue.Queue[tuple[str, object]] = queue.Queue()
+        self._inbox: queue.SimpleQueue[tuple[str, object]] = queue.SimpleQueue()  # C, lock-light: on the RPC path
         self._sleeping = threading.Event()
         self._stop = threading.Event()
         self._early: list[ActionList] = []  # lists that arrived while waiting for the env
@@ -80,6 +94,7 @@ class RobotAgent:
         self._cached_version: int | None = None
         self._goal: tuple[float, float] = (0.0, 0.0)
         self._obstacles = np.zeros((0, 3))
+        self._events = transport.subscribe(keys.env_events, self._on_event)
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
     def become_waiting(self, timeout: float) -> tuple[str, object] | None:
@@ -107,6 +122,18 @@ class RobotAgent:
         self._stop.set()
         self._inbox.put(("stop", None))
 
+    def close(self) -> None:
+        self.stop()
+        self._events.close()
+
+    def _on_event(self, key: str, payload: bytes) -> None:
+        """A step event wakes this robot (the env's awakeAllRobots after a box response)."""
+        try:
+            if peek_schema(payload)[0] == StepEvent.__name__:
+                self._inbox.put(("step", decode(payload, StepEvent)))
+        except DecodeError:
+            pass  # someone else's traffic; a lost wake-up is recovered by get_round_state
+
     # -- protocol --------------------------------------------------------------------
     def register(self) -> int:
         reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
@@ -125,17 +152,21 @@ class RobotAgent:
                                    f"within {timeout:.0f} s")
             time.sleep(0.05)
 
-    def observe(self, world_version: int | None = None) -> int:
-        """The state code from the env's box pose, goal and obstacles. Goal and obstacles are
-        re-read only when the env's ``world_version`` says they changed."""
-        box = self.env.call("get_box_pose").pose
+    def observe(self, world_version: int | None = None,
+                box: tuple[float, float, float] | None = None) -> int:
+        """The state code from the box pose (read from the env unless given), goal and
+        obstacles. Goal and obstacles are re-read only when the env's ``world_version``
+        says they changed."""
+        if box is None:
+            p = self.env.call("get_box_pose").pose
+            box = (p.x, p.y, p.theta)
         if world_version is None or world_version != self._cached_version:
             goal = self.env.call("get_goal").point
             obstacles = self.env.call("get_obstacle_group").obstacles
             self._goal = (goal.x, goal.y)
             self._obstacles = np.array([[o.x, o.y, o.radius] for o in obstacles], dtype=np.float64).reshape(-1, 3)
             self._cached_version = world_version
-        return state_of((box.x, box.y, box.theta), self._goal, self._obstacles, self._radius)
+        return state_of(box, self._goal, self._obstacles, self._radius)
 
     def _round_state(self) -> RoundState:
         return self.env.call("get_round_state")
@@ -155,23 +186,41 @@ class RobotAgent:
                 return data
         raise InterruptedError
 
-    def _await_state(self, predicate: Callable[[RoundState], bool], check_first: bool = True) -> RoundState:
-        """Sleep until the env's round state satisfies ``predicate``; a timeout re-asks the env.
-
-        ``check_first=False`` when a wake-up is sure to follow (the env wakes every robot after
-        each box response), saving one call; a lost wake-up still costs only one timeout."""
-        state = self._round_state() if check_first else None
-        while state is None or not predicate(state):
+    def _next_event(self) -> tuple[str, object] | None:
+        """The next inbox event, with action lists for a later step set aside; None on a timeout."""
+        while True:
             if self._stop.is_set():
                 raise InterruptedError
             event = self.become_waiting(self.wait_timeout)
             if event is None:
                 self.stats.lost_wakeups += 1
-            elif event[0] == "list" and isinstance(event[1], ActionList):
-                self._early.append(event[1])  # the next step's list came before the env's wake-up
+                return None
+            if event[0] == "list" and isinstance(event[1], ActionList):
+                self._early.append(event[1])  # the next step's list came before this step's event
                 continue
+            return event
+
+    def _await_outcome(self, step: int, round_index: int) -> StepOutcome:
+        """Sleep until the box response of ``step``: its event, or, after a lost wake-up, the
+        round state, reward and box pose read from the env."""
+        while True:
+            event = self._next_event()
+            if event is not None and event[0] == "step":
+                ev = event[1]
+                if isinstance(ev, StepEvent) and ev.step == step and ev.round == round_index:
+                    return StepOutcome(ev.actions, ev.reward, (ev.box.x, ev.box.y, ev.box.theta), ev.reached,
+                                       ev.done, ev.world_version)
+                continue  # a stale event of an earlier step
             state = self._round_state()
-        return state
+            if state.step > step or state.done or state.round != round_index:
+                box = self.env.call("get_box_pose").pose
+                return StepOutcome(state.last_actions, self.env.call("get_global_reward").value,
+                                   (box.x, box.y, box.theta), state.reached, state.done, state.world_version)
+
+    def _await_round(self, round_index: int) -> None:
+        """Sleep until the env has started the round after ``round_index`` (it wakes every robot)."""
+        while self._round_state().round == round_index:
+            self._next_event()
 
     def play_round(self) -> None:
         """One round of the step protocol; returns after the next round has started."""
@@ -192,16 +241,14 @@ class RobotAgent:
                 action = lr.select(s, ())
             self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action))
             self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))
-            state = self._await_state(lambda st, t=step: st.step > t or st.done or st.round != start.round,
-                                      check_first=False)
-            reward = self.env.call("get_global_reward").value
-            s2 = self.observe(state.world_version)
-            lr.learn(s, state.last_actions, reward, s2, state.reached)
+            outcome = self._await_outcome(step, start.round)
+            s2 = self.observe(outcome.world_version, outcome.box)
+            lr.learn(s, outcome.actions, outcome.reward, s2, outcome.reached)
             self.stats.steps += 1
             s, step = s2, step + 1
-            if state.done:
+            if outcome.done:
                 self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))  # learned from the last step
-                self._await_state(lambda st: st.round != start.round)
+                self._await_round(start.round)
                 self.stats.rounds += 1
                 return
 

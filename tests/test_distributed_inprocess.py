@@ -25,15 +25,41 @@ from robot_agent.training.stepwise import run_round_stepwise
 CFG = WorldConfig(max_steps=60, dynamic_rate=0.05, removable_fraction=1.0)  # obstacles come and go (§4.3)
 
 
-def run_distributed(kind: str, rounds: int, seed: int) -> list[StepEvent]:
-    transport = InProcessTransport()
+class LosesStepEvents(InProcessTransport):
+    """Fault injection at the transport's edge: the first subscriber (robot 0's wake-ups)
+    misses the step event of every ``every``-th step."""
+
+    def __init__(self, every: int) -> None:
+        super().__init__()
+        self.every = every
+        self.dropped = 0
+        self._victim: object = None
+
+    def subscribe(self, key_expr, listener):
+        if self._victim is None:
+            self._victim = listener
+
+            def lossy(key: str, payload: bytes) -> None:
+                if b"StepEvent" in payload and decode(payload, StepEvent).step % self.every == 0:
+                    self.dropped += 1
+                    return
+                listener(key, payload)
+
+            return super().subscribe(key_expr, lossy)
+        return super().subscribe(key_expr, listener)
+
+
+def run_distributed(kind: str, rounds: int, seed: int, transport: InProcessTransport | None = None,
+                    wait_timeout: float = 0.5) -> tuple[list[StepEvent], list[RobotAgent]]:
+    transport = transport or InProcessTransport()
     keys = Keys("inproc")
+    env = EnvRuntime(transport, keys, World(CFG), seed=seed)
+    learners = make_team(LearnerConfig(kind=kind), seed=seed)
+    agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=wait_timeout)
+              for i, lr in enumerate(learners)]
     events: list[StepEvent] = []
     transport.subscribe(keys.env_events, lambda k, p: events.append(decode(p, StepEvent))
                         if b"StepEvent" in p else None)
-    env = EnvRuntime(transport, keys, World(CFG), seed=seed)
-    learners = make_team(LearnerConfig(kind=kind), seed=seed)
-    agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=0.5) for i, lr in enumerate(learners)]
     for agent in agents:
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m, i=agent.robot_id: keys.robot_rpc(i, m))
     for agent in agents:
@@ -44,19 +70,18 @@ def run_distributed(kind: str, rounds: int, seed: int) -> list[StepEvent]:
     for t in threads:
         t.join(120)
     env.close()
+    for agent in agents:
+        agent.close()
     assert not any(t.is_alive() for t in threads), "robots did not finish"
-    return events
+    return events, agents
 
 
-@pytest.mark.parametrize("kind", ["sqkf", "independent", "team"])
-def test_distributed_rounds_equal_in_process_rounds(kind):
-    seed = 17
-    events = run_distributed(kind, rounds=2, seed=seed)
+def assert_same_as_in_process(events: list[StepEvent], kind: str, rounds: int, seed: int) -> None:
     world = World(CFG)
     world.seed_rounds(seed)  # the env's first round is round 0 of the same seed
     learners = make_team(LearnerConfig(kind=kind), seed=seed)
     expected_actions, expected_rewards, expected_poses = [], [], []
-    for _ in range(2):
+    for _ in range(rounds):
         a, r, p = run_round_stepwise(world, learners)
         expected_actions.append(a)
         expected_rewards.append(r)
@@ -65,3 +90,19 @@ def test_distributed_rounds_equal_in_process_rounds(kind):
     np.testing.assert_array_equal(got_actions, np.concatenate(expected_actions))
     np.testing.assert_array_equal([e.reward for e in events], np.concatenate(expected_rewards))
     np.testing.assert_array_equal([[e.box.x, e.box.y, e.box.theta] for e in events], np.concatenate(expected_poses))
+
+
+@pytest.mark.parametrize("kind", ["sqkf", "independent", "team"])
+def test_distributed_rounds_equal_in_process_rounds(kind):
+    events, _ = run_distributed(kind, rounds=2, seed=17)
+    assert_same_as_in_process(events, kind, rounds=2, seed=17)
+
+
+def test_a_robot_that_misses_wakeups_recovers_them_from_the_round_state():
+    """DESIGN §5: a robot waits with a timeout, never forever, and recovers a lost wake-up
+    by asking the env where the round stands; it then learns exactly what it would have."""
+    transport = LosesStepEvents(every=7)
+    events, agents = run_distributed("sqkf", rounds=1, seed=23, transport=transport, wait_timeout=0.1)
+    assert transport.dropped > 0
+    assert agents[0].stats.lost_wakeups >= transport.dropped
+    assert_same_as_in_process(events, "sqkf", rounds=1, seed=23)

@@ -76,7 +76,8 @@ def test_ready_without_an_action_is_the_wrong_phase(env):
 
 def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
     """§6.3 / DESIGN §5: the env steps when the last robot is ready, with the global reward
-    of eq 3.18 for the joint action, then clears readiness and wakes every robot."""
+    of eq 3.18 for the joint action, then clears readiness and publishes the step event that
+    wakes every robot with the reward and new box pose."""
     service, client, notices = env
     register_all(client)
     reference = World(CFG)
@@ -92,7 +93,8 @@ def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
     assert not client.call("all_robot_ready").value
     events = [n[1] for n in notices if n[0] == "publish"]
     assert isinstance(events[0], StepEvent) and events[0].actions == (0, 2, 3)
-    assert notices[-1] == ("wake", (0, 1, 2))
+    assert events[0].reward == pytest.approx(expected.reward)
+    np.testing.assert_allclose([events[0].box.x, events[0].box.y, events[0].box.theta], reference.pose)
 
 
 def test_action_cannot_change_once_ready(env):

@@ -87,7 +87,7 @@ def test_action_list_refuses_repeated_and_unknown_actions():
     """§4.2.1: the list holds distinct actions of the table of Fig 3.16."""
     with pytest.raises(ValueError, match="appears twice"):
         ActionList(actions=(1, 1), is_initial_action=False)
-    with pytest.raises(ValueError, match=r"actions\[0\]"):
+    with pytest.raises(ValueError, match=r"actions\.0\s+Input should be less than 6"):
         ActionList(actions=(6,), is_initial_action=True)
 
 
