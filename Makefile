@@ -1,4 +1,4 @@
-# Two entry points (README): `make demo` runs the main job, `make test` the test suite.
+# Two entry points (README): `make run` runs the main job, `make test` the test suite.
 # Both create .venv on first use from pyproject.toml, with only Python >= 3.11 needed.
 PY ?= python3
 VENV := .venv
@@ -10,7 +10,10 @@ $(BIN)/sqkf: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,plots]'
 	touch $(BIN)/sqkf
 
-.PHONY: demo test experiment bench clean
+.PHONY: run demo test experiment bench clean
+run: $(BIN)/sqkf
+	$(BIN)/sqkf run
+
 demo: $(BIN)/sqkf
 	$(BIN)/sqkf demo
 

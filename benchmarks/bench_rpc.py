@@ -66,14 +66,16 @@ def rpc_figures(calls: int) -> None:
         assert watch.wait_for(lambda a: bool(a), 30), "server did not start"
         keys = Keys("bench")
         client = Client(hub, ROBOT_INTERFACE, lambda m: keys.robot_rpc(1, m), timeout=2.0)
+        # requests are built before the timed call, as the raw payload is: the layer's cost is
+        # encoding, dispatch, validation at both ends and decoding, not the caller's own message
         payload = b"x" * 64
+        action_list = ActionList(actions=(0, 3), is_initial_action=False, step=7)
         cases = {
             # raw: the reply's bytes in hand, as any caller needs them
             "raw zenoh get/queryable (64-byte payload)": lambda: [
                 r.ok.payload.to_bytes() for r in hub.session.get("bench/raw", payload=payload, timeout=2.0)],
             "getPose (typed RPC)": lambda: client.call("get_pose"),
-            "receiveRobotActionList (typed RPC)": lambda: client.call(
-                "receive_robot_action_list", ActionList(actions=(0, 3), is_initial_action=False, step=7)),
+            "receiveRobotActionList (typed RPC)": lambda: client.call("receive_robot_action_list", action_list),
         }
         for fn in cases.values():
             for _ in range(200):

@@ -17,8 +17,8 @@ from typing import Callable
 
 from env_service.dynamics import pose_is_free
 from env_service.world import StepResult, World
-from protocol.models import (BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point, PointReply,
-                             Pose, PoseList, PoseReply, RobotData, RobotDataList, RobotId, RobotIdReply,
+from protocol.models import (EMPTY, BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point,
+                             PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList, RobotId, RobotIdReply,
                              RobotStatus, RobotStatusList, RoundEvent, RoundState, SetBoxPose, SetRobotAction,
                              SetRobotPose, SetRobotStatus, StepEvent, UrlList)
 from protocol.rpc import ServiceError
@@ -88,7 +88,7 @@ class EnvService:
         with self._lock:
             self._known(req.robot_id)
             self.poses[req.robot_id] = req.pose
-            return Empty()
+            return EMPTY
 
     def mark_presence(self, robot_id: int, alive: bool) -> bool:
         """Liveliness says robot ``robot_id`` came or went; True if a registered robot's status changed."""
@@ -102,7 +102,7 @@ class EnvService:
         with self._lock:
             self._known(req.robot_id)
             self.status[req.robot_id] = req.status
-            return Empty()
+            return EMPTY
 
     # -- world ---------------------------------------------------------------------
     def get_goal(self, req: Empty) -> PointReply:
@@ -142,7 +142,7 @@ class EnvService:
                 raise ServiceError("bad_request", f"box pose ({p.x:.1f}, {p.y:.1f}, {p.theta:.3f}) overlaps an "
                                    "obstacle or leaves the world")
             w.pose[:] = (p.x, p.y, p.theta)
-            return Empty()
+            return EMPTY
 
     # -- barrier -------------------------------------------------------------------
     def set_robot_action(self, req: SetRobotAction) -> Empty:
@@ -152,7 +152,7 @@ class EnvService:
                 raise ServiceError("wrong_phase", f"robot {req.robot_id} is already ready for step {self.step_index}; "
                                    "its action cannot change")
             self.actions[req.robot_id] = req.action
-            return Empty()
+            return EMPTY
 
     def set_robot_ready(self, req: RobotId) -> Empty:
         """Ready with an action: part of the step barrier. Ready while the round is over:
@@ -166,7 +166,7 @@ class EnvService:
                     self.ready.clear()
                     self.actions.clear()
                     self.notify(("wake", tuple(sorted(self.robots))))
-                return Empty()
+                return EMPTY
             if req.robot_id not in self.actions:
                 raise ServiceError("wrong_phase", f"robot {req.robot_id} is ready without an action (set_robot_action "
                                    "first)")
@@ -176,7 +176,7 @@ class EnvService:
             self.ready.add(req.robot_id)
             if len(self.ready) == self.n_robots:
                 self._apply_step()
-            return Empty()
+            return EMPTY
 
     def all_robot_ready(self, req: Empty) -> BoolReply:
         with self._lock:
@@ -186,16 +186,16 @@ class EnvService:
         with self._lock:
             self.ready.clear()
             self.actions.clear()
-            return Empty()
+            return EMPTY
 
     def awake_robot(self, req: RobotId) -> Empty:
         self._known(req.robot_id)
         self.notify(("wake", (req.robot_id,)))
-        return Empty()
+        return EMPTY
 
     def awake_all_robots(self, req: Empty) -> Empty:
         self.notify(("wake", tuple(sorted(self.robots))))
-        return Empty()
+        return EMPTY
 
     def get_round_state(self, req: Empty) -> RoundState:
         with self._lock:

@@ -14,7 +14,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validat
 
 from protocol.actions import N_ACTIONS
 
-__all__ = [
+__all__ = ["EMPTY", 
     "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
@@ -32,6 +32,9 @@ class Message(BaseModel):
 
 class Empty(Message):
     """A request or reply that carries nothing (Java ``void`` / no arguments)."""
+
+
+EMPTY = Empty()  # frozen: one shared instance for the many calls that reply with nothing
 
 
 def _finite(v: float) -> float:

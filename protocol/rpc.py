@@ -9,7 +9,7 @@ from typing import Callable
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.interfaces import Interface, Method
-from protocol.models import Empty, ErrorReply, Message, TraceEvent
+from protocol.models import EMPTY, ErrorReply, Message, TraceEvent
 from protocol.transport import Handle, Reply, Transport
 
 __all__ = ["ServiceError", "RemoteError", "Unreachable", "serve_interface", "Client"]
@@ -81,9 +81,6 @@ def serve_interface(transport: Transport, interface: Interface, impl: object, ke
     return handles
 
 
-_EMPTY = Empty()
-
-
 class Client:
     """Calls one remote object. Requests that found nobody are retried (they were not
     delivered); a timeout is retried only for idempotent methods."""
@@ -103,7 +100,7 @@ class Client:
         if route is None:
             raise KeyError(f"{self.interface.java} has no method {name!r}")
         meth, key = route
-        request = _EMPTY if request is None else request
+        request = EMPTY if request is None else request
         if not isinstance(request, meth.request):
             raise TypeError(f"{name} takes {meth.request.__name__}, not {type(request).__name__}")
         payload = encode(request)

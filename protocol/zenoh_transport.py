@@ -133,8 +133,8 @@ class ZenohTransport(Transport):
 
     def serve(self, key: str, handler: Handler) -> Handle:
         def on_query(query: zenoh.Query) -> None:
-            payload = query.payload.to_bytes() if query.payload is not None else b""
-            reply = handler(payload)
+            body = query.payload
+            reply = handler(body.to_bytes() if body is not None else b"")
             if reply.ok:
                 query.reply(key, reply.payload, encoding=self._encoding)
             else:
@@ -147,8 +147,9 @@ class ZenohTransport(Transport):
         if not replies:
             return None
         r = replies[0]
-        if r.ok is not None:
-            return Reply(True, r.ok.payload.to_bytes())
+        ok = r.ok
+        if ok is not None:
+            return Reply(True, ok.payload.to_bytes())
         return Reply(False, r.err.payload.to_bytes())
 
     def publish(self, key: str, payload: bytes) -> None:

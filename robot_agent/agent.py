@@ -20,7 +20,7 @@ import numpy as np
 from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import (ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId, RoundState,
+from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId, RoundState,
                              SetRobotAction, StepEvent)
 from protocol.rpc import Client
 from protocol.transport import Transport
@@ -57,7 +57,7 @@ class RobotServer:
 
     def receive_robot_action_list(self, req: ActionList) -> Empty:
         self.agent.modi_robot_action_list(req)
-        return Empty()
+        return EMPTY
 
     def get_pose(self, req: Empty) -> PoseReply:
         return PoseReply(pose=self.agent.pose)
