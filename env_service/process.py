@@ -17,7 +17,7 @@ __all__ = ["run_env"]
 
 
 def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connect: list[str],
-            mode: str = "router", trace: bool = False, event_log: Path | None = None,
+            mode: str = "router", trace: bool = True, event_log: Path | None = None,
             zenoh_config: str | None = None) -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
     stop = threading.Event()

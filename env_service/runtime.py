@@ -16,29 +16,38 @@ from env_service.world import World
 from protocol.codec import encode
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
-from protocol.models import Message, RobotStatus, TraceEvent
+from protocol.models import Message, RobotStatus, TraceBatch
 from protocol.rpc import Client, RemoteError, serve_interface
+from protocol.ticker import Ticker
+from protocol.trace import TraceBuffer
 from protocol.transport import Transport
 
 __all__ = ["EnvRuntime"]
 
 
 class EnvRuntime:
-    def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = False,
-                 rpc_timeout: float = 2.0, event_log: Path | None = None) -> None:
+    """``trace`` publishes a `TraceBatch` of the calls served every ``tick`` seconds; the
+    world snapshot (`WorldEvent`) goes out at every change and every ``world_every`` s."""
+
+    def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = True,
+                 rpc_timeout: float = 2.0, event_log: Path | None = None, tick: float = 0.25,
+                 world_every: float = 2.0) -> None:
         self.transport, self.keys = transport, keys
         self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
         self._notices: queue.SimpleQueue[Notice | None] = queue.SimpleQueue()
         self.service = EnvService(world, seed, notify=self._notices.put)
         self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
                                   timeout=rpc_timeout, retries=1) for i in range(world.config.n_robots)}
-        tracer = (lambda ev: self._notices.put(("trace", ev))) if trace else None
-        self._handles = serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc, service=ENV,
-                                        trace=tracer)
+        self._traces = TraceBuffer(ENV, lambda b: self._notices.put(("trace", b))) if trace else None
+        self._handles = serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc,
+                                        trace=self._traces.record if self._traces else None)
         # wake-ups go out in parallel: one round trip for the team, not one per robot
         self._wakers = ThreadPoolExecutor(max_workers=min(8, world.config.n_robots), thread_name_prefix="env-wake")
         self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
         self._worker.start()
+        self._notices.put(("publish", self.service.world_event()))
+        self._world_every, self._last_world = world_every, time.monotonic()
+        self._ticker = Ticker(tick, self._tick, name="env-ticks")
         watch = getattr(transport, "watch", None)
         self._presence = watch(keys.alive("robot", None) + "/*", self._on_presence) if watch else None
         declare = getattr(transport, "declare_token", None)
@@ -52,6 +61,13 @@ class EnvRuntime:
             return
         if self.service.mark_presence(robot_id, alive):
             self._notices.put(("publish", RobotStatus(robot_id=robot_id, alive=alive)))
+
+    def _tick(self) -> None:
+        if self._traces is not None:
+            self._traces.flush()
+        if time.monotonic() - self._last_world >= self._world_every:
+            self._last_world = time.monotonic()
+            self._notices.put(("publish", self.service.world_event()))  # for observers that joined late
 
     def _wake(self, robot_id: int) -> None:
         try:
@@ -73,10 +89,11 @@ class EnvRuntime:
                     self._log.write(json.dumps({"t": time.time(), "schema": type(data).__name__,
                                                 "data": data.model_dump(mode="json")}) + "\n")
                     self._log.flush()
-            elif kind == "trace" and isinstance(data, TraceEvent):
+            elif kind == "trace" and isinstance(data, TraceBatch):
                 self.transport.publish(self.keys.trace(ENV), encode(data))
 
     def close(self) -> None:
+        self._ticker.close()
         self._notices.put(None)
         self._worker.join(timeout=5)
         self._wakers.shutdown(wait=True)

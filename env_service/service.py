@@ -20,7 +20,7 @@ from env_service.world import StepResult, World
 from protocol.models import (EMPTY, BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point,
                              PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList, RobotId, RobotIdReply,
                              RobotStatus, RobotStatusList, RoundEvent, RoundState, SetBoxPose, SetRobotAction,
-                             SetRobotPose, SetRobotStatus, StepEvent, UrlList)
+                             SetRobotPose, SetRobotStatus, StepEvent, UrlList, WorldEvent)
 from protocol.rpc import ServiceError
 
 __all__ = ["EnvService", "Notice"]
@@ -197,6 +197,18 @@ class EnvService:
         self.notify(("wake", tuple(sorted(self.robots))))
         return EMPTY
 
+    def world_event(self) -> WorldEvent:
+        """The world as an observer joining now needs it (goal, obstacles, sizes, box)."""
+        with self._lock:
+            w, cfg = self.world, self.world.config
+            x, y, a = w.pose
+            return WorldEvent(round=w.round_index, step=self.step_index, world_version=self.world_version,
+                              width=cfg.width, height=cfg.height, box_length=cfg.box_length,
+                              box_width=cfg.box_width, detection_radius=cfg.detection_radius,
+                              box=Pose(x=float(x), y=float(y), theta=float(a)),
+                              goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), goal_tolerance=cfg.goal_tolerance,
+                              obstacles=self.get_obstacle_group(EMPTY).obstacles)
+
     def get_round_state(self, req: Empty) -> RoundState:
         with self._lock:
             last = self.last_step
@@ -215,6 +227,7 @@ class EnvService:
         self.last_actions = tuple(joint)
         if result.obstacles_changed:
             self.world_version += 1
+            self.notify(("publish", self.world_event()))
         self.global_reward = result.reward
         self.round_reward += result.reward
         x, y, a = w.pose
@@ -241,5 +254,6 @@ class EnvService:
             self.round_reward = 0.0
             self.step_index = 0
             self.round_done = False
+            self.notify(("publish", self.world_event()))
 
 

@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from protocol.models import Message
 
-__all__ = ["encode", "decode", "DecodeError", "ENCODING", "peek_schema"]
+__all__ = ["encode", "decode", "decode_any", "DecodeError", "ENCODING", "peek_schema", "schemas"]
 
 ENCODING = "application/msgpack"
 M = TypeVar("M", bound=Message)
@@ -98,3 +98,23 @@ def decode(payload: bytes, expected: type[M]) -> M:
     except ValidationError as exc:
         details = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or '(message)'}: {e['msg']}" for e in exc.errors())
         raise DecodeError(f"invalid {spec.name}: {details}") from None
+
+
+def schemas() -> dict[str, type[Message]]:
+    """Every wire model by schema name (for observers that take whatever is on the bus)."""
+    found: dict[str, type[Message]] = {}
+    todo = list(Message.__subclasses__())
+    while todo:
+        cls = todo.pop()
+        found[cls.__name__] = cls
+        todo.extend(cls.__subclasses__())
+    return found
+
+
+def decode_any(payload: bytes) -> Message:
+    """Decode a payload of any known schema; `DecodeError` names what is wrong."""
+    name, _ = peek_schema(payload)
+    cls = schemas().get(name)
+    if cls is None:
+        raise DecodeError(f"unknown schema {name!r}")
+    return decode(payload, cls)

@@ -14,12 +14,12 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validat
 
 from protocol.actions import N_ACTIONS
 
-__all__ = ["EMPTY", 
-    "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
+__all__ = [
+    "EMPTY", "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundState",
-    "RobotState", "TraceEvent", "ErrorReply",
+    "RobotState", "TraceEvent", "TraceBatch", "WorldEvent", "ErrorReply",
 ]
 
 
@@ -221,7 +221,10 @@ class RoundState(Message):
 
 
 class RobotState(Message):
-    """Published by each robot: status, pose, sleeping flag, last action."""
+    """Published by each robot a few times a second: status, pose, sleeping flag, last action.
+
+    In the kinematic world a robot stands at the contact point of its last push, facing
+    the push direction (Fig 3.16)."""
 
     robot_id: int
     alive: bool
@@ -229,15 +232,44 @@ class RobotState(Message):
     pose: Pose
     last_action: int = -1
     force: float = 0.0
+    round: int = -1
+    step: int = -1
+
+
+class WorldEvent(Message):
+    """The env's world as a late joiner (monitor, recorder) needs it: published at each
+    change of goal or obstacles and every couple of seconds."""
+
+    round: int
+    step: int
+    world_version: int
+    width: float = Field(gt=0)
+    height: float = Field(gt=0)
+    box_length: float = Field(gt=0)
+    box_width: float = Field(gt=0)
+    detection_radius: float = Field(ge=0)
+    box: Pose
+    goal: Point
+    goal_tolerance: float = Field(ge=0)
+    obstacles: tuple[Obstacle, ...]
 
 
 class TraceEvent(Message):
-    """One RPC served, for the monitor."""
+    """One RPC served (DESIGN §5 trace key), for the monitor."""
 
-    service: str
+    schema_version: ClassVar[int] = 2
     method: str
     ok: bool
     latency_us: float
+    at: float = Field(description="wall-clock time the call was served, seconds since the epoch")
+
+
+class TraceBatch(Message):
+    """The trace events of one service over a short interval, published together so that
+    tracing costs a list append per call rather than a publication."""
+
+    service: str
+    events: tuple[TraceEvent, ...]
 
 
 class ErrorReply(Message):

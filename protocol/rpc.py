@@ -9,7 +9,8 @@ from typing import Callable
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.interfaces import Interface, Method
-from protocol.models import EMPTY, ErrorReply, Message, TraceEvent
+from protocol.models import EMPTY, ErrorReply, Message
+from protocol.trace import Tracer
 from protocol.transport import Handle, Reply, Transport
 
 __all__ = ["ServiceError", "RemoteError", "Unreachable", "serve_interface", "Client"]
@@ -44,8 +45,7 @@ def _error(kind: str, message: str, method: str) -> Reply:
     return Reply(False, encode(ErrorReply(kind=kind, message=message, method=method)))
 
 
-def _handler(meth: Method, fn: Callable[[Message], Message], service: str,
-             trace: Callable[[TraceEvent], None] | None) -> Callable[[bytes], Reply]:
+def _handler(meth: Method, fn: Callable[[Message], Message], trace: Tracer | None) -> Callable[[bytes], Reply]:
     request_type, reply_type = meth.request, meth.reply
 
     def handle(payload: bytes) -> Reply:
@@ -62,22 +62,21 @@ def _handler(meth: Method, fn: Callable[[Message], Message], service: str,
         except Exception as exc:  # a service bug must not kill the server; the caller is told
             reply = _error("internal", f"{type(exc).__name__}: {exc}", meth.name)
         if trace is not None:
-            trace(TraceEvent(service=service, method=meth.name, ok=reply.ok,
-                             latency_us=(time.perf_counter() - t0) * 1e6))
+            trace(meth.name, reply.ok, (time.perf_counter() - t0) * 1e6, time.time())
         return reply
 
     return handle
 
 
 def serve_interface(transport: Transport, interface: Interface, impl: object, key_of: Callable[[str], str],
-                    service: str = "", trace: Callable[[TraceEvent], None] | None = None) -> list[Handle]:
+                    trace: Tracer | None = None) -> list[Handle]:
     """Serve every method of ``interface`` from ``impl`` (methods named as in the table)."""
     handles = []
     for meth in interface.methods:
         fn = getattr(impl, meth.name, None)
         if fn is None:
             raise TypeError(f"{type(impl).__name__} does not implement {interface.java}.{meth.java} ({meth.name})")
-        handles.append(transport.serve(key_of(meth.name), _handler(meth, fn, service or interface.java, trace)))
+        handles.append(transport.serve(key_of(meth.name), _handler(meth, fn, trace)))
     return handles
 
 

@@ -10,6 +10,7 @@ wake-up costs one timeout, not the run.
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 from dataclasses import dataclass
@@ -17,11 +18,12 @@ from typing import Callable
 
 import numpy as np
 
+from protocol.actions import contact_point_world, push_direction_world
 from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId, RoundState,
-                             SetRobotAction, StepEvent)
+from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId, RobotState,
+                             RoundState, SetRobotAction, StepEvent)
 from protocol.rpc import Client
 from protocol.transport import Transport
 from robot_agent.learners import Learner
@@ -94,6 +96,10 @@ class RobotAgent:
         self._cached_version: int | None = None
         self._goal: tuple[float, float] = (0.0, 0.0)
         self._obstacles = np.zeros((0, 3))
+        self._box: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.last_action = -1
+        self.round = -1
+        self.step = -1
         self._events = transport.subscribe(keys.env_events, self._on_event)
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
@@ -125,6 +131,12 @@ class RobotAgent:
     def close(self) -> None:
         self.stop()
         self._events.close()
+
+    def state(self) -> RobotState:
+        """What this robot publishes for observers (DESIGN §5 ``robot/<id>/state``)."""
+        return RobotState(robot_id=self.robot_id, alive=not self._stop.is_set(), sleeping=self.am_sleeping(),
+                          pose=self.pose, last_action=self.last_action, force=self.force, round=self.round,
+                          step=self.step)
 
     def _on_event(self, key: str, payload: bytes) -> None:
         """A step event wakes this robot (the env's awakeAllRobots after a box response)."""
@@ -160,6 +172,7 @@ class RobotAgent:
         if box is None:
             p = self.env.call("get_box_pose").pose
             box = (p.x, p.y, p.theta)
+        self._box = box
         if world_version is None or world_version != self._cached_version:
             goal = self.env.call("get_goal").point
             obstacles = self.env.call("get_obstacle_group").obstacles
@@ -185,6 +198,13 @@ class RobotAgent:
             if kind == "list" and isinstance(data, ActionList) and data.step == step:
                 return data
         raise InterruptedError
+
+    def _took(self, action: int, round_index: int, step: int) -> None:
+        """Where this robot now stands: at the contact point of its push, facing along it (Fig 3.16)."""
+        x, y = contact_point_world(self._box, action)
+        dx, dy = push_direction_world(self._box, action)
+        self.pose = Pose(x=x, y=y, theta=math.atan2(dy, dx))
+        self.last_action, self.round, self.step = action, round_index, step
 
     def _next_event(self) -> tuple[str, object] | None:
         """The next inbox event, with action lists for a later step set aside; None on a timeout."""
@@ -239,6 +259,7 @@ class RobotAgent:
                                                     step=step))
             else:
                 action = lr.select(s, ())
+            self._took(action, start.round, step)
             self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action))
             self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))
             outcome = self._await_outcome(step, start.round)

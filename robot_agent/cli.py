@@ -182,7 +182,7 @@ def cmd_env(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
 
     return run_env(_world(args), args.seed, Keys(args.world), args.listen, args.connect, mode=args.mode,
-                   trace=args.trace, event_log=Path(args.events) if args.events else None,
+                   trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
                    zenoh_config=args.zenoh_config)
 
 
@@ -195,7 +195,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
     return run_robot(args.id, learner_config(args.learner, world.n_robots), args.seed, Keys(args.world),
                      args.connect, args.rounds, tables=Path(args.tables) if args.tables else None,
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
-                     wait_timeout=args.wait_timeout,
+                     wait_timeout=args.wait_timeout, trace=not args.no_trace,
                      zenoh_config=args.zenoh_config)
 
 
@@ -292,7 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--mode", default="router", choices=["router", "peer", "client"],
                     help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")
     en.add_argument("--events", help="also append every step/round event to this JSONL file")
-    en.add_argument("--trace", action="store_true", help="publish one trace event per RPC served")
+    en.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     world_opts(en)
     en.set_defaults(func=cmd_env)
 
@@ -310,6 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
     ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
     ro.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
+    ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     world_opts(ro)
     ro.set_defaults(func=cmd_robot)
 

@@ -9,8 +9,10 @@ import pytest
 from protocol.codec import DecodeError, decode, encode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import ActionList, BoolReply, Empty, ErrorReply, Pose, PoseReply, RobotData, TraceEvent
+from protocol.models import (ActionList, BoolReply, Empty, ErrorReply, Pose, PoseReply, RobotData, TraceBatch,
+                             TraceEvent)
 from protocol.rpc import Client, RemoteError, ServiceError, Unreachable, serve_interface
+from protocol.trace import TraceBuffer
 from protocol.transport import InProcessTransport, key_matches
 
 
@@ -45,8 +47,14 @@ def robot_link():
     transport = InProcessTransport()
     keys = Keys("t")
     robot = FakeRobot()
-    traces: list[TraceEvent] = []
-    serve_interface(transport, ROBOT_INTERFACE, robot, lambda m: keys.robot_rpc(3, m), trace=traces.append)
+    batches: list[TraceBatch] = []
+    buffer = TraceBuffer("robot/3", batches.append)
+
+    def traces() -> list[TraceEvent]:
+        buffer.flush()
+        return [e for b in batches for e in b.events]
+
+    serve_interface(transport, ROBOT_INTERFACE, robot, lambda m: keys.robot_rpc(3, m), trace=buffer.record)
     client = Client(transport, ROBOT_INTERFACE, lambda m: keys.robot_rpc(3, m), timeout=0.5, retries=1,
                     backoff=0.0)
     return transport, keys, robot, client, traces
@@ -113,7 +121,7 @@ def test_typed_call_returns_the_reply_model(robot_link):
     *_, client, traces = robot_link
     reply = client.call("get_pose")
     assert reply == PoseReply(pose=Pose(x=1.0, y=2.0, theta=0.5))
-    assert traces[-1].method == "get_pose" and traces[-1].ok
+    assert traces()[-1].method == "get_pose" and traces()[-1].ok
 
 
 def test_action_list_passing_wakes_the_receiver(robot_link):
@@ -129,7 +137,7 @@ def test_refusal_arrives_as_remote_error_and_changes_nothing(robot_link):
         client.call("receive_robot_action_list", ActionList(actions=(0, 1, 2), is_initial_action=False))
     assert err.value.kind == "wrong_phase" and "at most 2" in err.value.remote_message
     assert robot.lists == [] and robot.sleeping
-    assert not traces[-1].ok
+    assert not traces()[-1].ok
 
 
 def test_malformed_payload_gets_an_error_reply_and_the_service_keeps_serving(robot_link):
