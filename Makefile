@@ -27,6 +27,7 @@ bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_kalman.py
 	$(BIN)/python benchmarks/bench_trainer.py
 	$(BIN)/python benchmarks/bench_rpc.py
+	$(BIN)/python benchmarks/bench_monitor.py
 
 clean:
 	rm -rf $(VENV) results

@@ -108,17 +108,12 @@ def main() -> None:
     args = ap.parse_args()
     print(f"machine: {machine()}")
     rpc_figures(args.calls)
-    from env_service.launch import LocalSystem
+    from distributed import steps_per_second
 
     for n in [int(x) for x in args.robots.split(",")]:
         learner = "sqkf" if n <= 6 else "independent"
-        with LocalSystem(n, learner=learner, rounds=args.rounds, max_steps=args.steps, connect_session=False) as system:
-            system.wait_robots(1800)
-            times = [row["t"] for row in system.event_rows("StepEvent")]
-        # the env's own event times, read once at the end: no polling beside the system under test
-        warm = times[args.warmup:]
-        rate = (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
-        print(f"{n:>2} robots ({learner}, each its own process): {rate:6.0f} steps/s over {len(warm)} steps "
+        rate, measured = steps_per_second(n, learner, args.rounds, args.steps, args.warmup)
+        print(f"{n:>2} robots ({learner}, each its own process): {rate:6.0f} steps/s over {measured} steps "
               f"(after {args.warmup} warm-up steps)")
 
 

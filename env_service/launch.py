@@ -10,6 +10,7 @@ nothing is missed while the harness connects.
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 import tempfile
@@ -31,7 +32,8 @@ class LocalSystem:
     def __init__(self, n_robots: int = 3, *, learner: str = "sqkf", rounds: int = 1, seed: int = 0,
                  world: str | None = None, max_steps: int | None = None, tables: Path | None = None,
                  world_config: Path | None = None, startup_timeout: float = 60.0, connect_session: bool = True,
-                 robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True) -> None:
+                 robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True,
+                 observers: Sequence[Sequence[str]] = ()) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -39,6 +41,10 @@ class LocalSystem:
         self.robot_args = list(robot_args)
         self.standalone_router = standalone_router
         self.start_robots = start_robots  # False: only the env (a test or user code plays the robots)
+        # sqkf sub-commands (monitor, record) started once the env serves and before the robots,
+        # each given --world and --connect; started when they say they are subscribed
+        self.observers = [list(o) for o in observers]
+        self.observer_procs: list[subprocess.Popen[str]] = []
         self.router_proc: subprocess.Popen[str] | None = None
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
@@ -84,6 +90,13 @@ class LocalSystem:
                 self._ready_endpoint(self.env_proc, "env", need_locator=False)
             else:
                 self.endpoint = self._ready_endpoint(self.env_proc, "env")
+            for i, args in enumerate(self.observers):
+                out = self.observer_output(i)
+                with open(out, "w") as f:
+                    self.observer_procs.append(subprocess.Popen(
+                        self._cli(*args, "--world", self.keys.world, "--connect", self.endpoint),
+                        stdout=f, stderr=subprocess.STDOUT, text=True))
+                self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING"))
             for i in range(self.n_robots if self.start_robots else 0):
                 args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(self.rounds),
                         "--connect", self.endpoint, *self._world_args(), *self.robot_args]
@@ -105,6 +118,24 @@ class LocalSystem:
             self.__exit__(None, None, None)
             raise
         return self
+
+    def observer_output(self, i: int) -> Path:
+        """What observer ``i`` printed (its stdout and stderr)."""
+        return Path(self._dir.name) / f"observer-{i}.out"
+
+    def _await_line(self, proc: subprocess.Popen[str], out: Path, prefixes: tuple[str, ...]) -> None:
+        deadline = time.monotonic() + self.startup_timeout
+        while not any(line.startswith(prefixes) for line in out.read_text().splitlines()):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"observer {proc.args} did not start: {out.read_text()[-500:]!r}")
+            time.sleep(0.02)
+
+    def stop_observers(self, timeout: float = 20.0) -> list[int]:
+        """SIGINT every observer (a recorder then finishes its file) and wait; their exit codes."""
+        for p in self.observer_procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        return [p.wait(timeout) for p in self.observer_procs]
 
     def _any_failed(self) -> bool:
         return any(p.poll() not in (None, 0) for p in [self.router_proc, self.env_proc, *self.robot_procs]
@@ -139,7 +170,11 @@ class LocalSystem:
         if self.transport is not None:
             self.transport.close()
             self.transport = None
-        procs = [*self.robot_procs, self.env_proc, self.router_proc]
+        try:
+            self.stop_observers()
+        except subprocess.TimeoutExpired:
+            pass
+        procs = [*self.robot_procs, *self.observer_procs, self.env_proc, self.router_proc]
         for p in procs:
             if p is not None and p.poll() is None:
                 p.terminate()

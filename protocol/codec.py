@@ -100,9 +100,14 @@ def decode(payload: bytes, expected: type[M]) -> M:
         raise DecodeError(f"invalid {spec.name}: {details}") from None
 
 
+_ALL: dict[str, type[Message]] = {}
+
+
 def schemas() -> dict[str, type[Message]]:
     """Every wire model by schema name (for observers that take whatever is on the bus)."""
-    found: dict[str, type[Message]] = {}
+    if _ALL:
+        return _ALL
+    found = _ALL
     todo = list(Message.__subclasses__())
     while todo:
         cls = todo.pop()

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, ClassVar
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from protocol.actions import N_ACTIONS
 
@@ -19,7 +19,7 @@ __all__ = [
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundState",
-    "RobotState", "TraceEvent", "TraceBatch", "WorldEvent", "ErrorReply",
+    "RobotState", "TraceBatch", "WorldEvent", "ErrorReply",
 ]
 
 
@@ -254,22 +254,28 @@ class WorldEvent(Message):
     obstacles: tuple[Obstacle, ...]
 
 
-class TraceEvent(Message):
-    """One RPC served (DESIGN §5 trace key), for the monitor."""
-
-    schema_version: ClassVar[int] = 2
-    method: str
-    ok: bool
-    latency_us: float
-    at: float = Field(description="wall-clock time the call was served, seconds since the epoch")
-
-
 class TraceBatch(Message):
-    """The trace events of one service over a short interval, published together so that
-    tracing costs a list append per call rather than a publication."""
+    """The RPCs one service served over a short interval (DESIGN §5 trace key): one entry per
+    call, in columns (``methods[calls[i]]`` took ``latency_us[i]`` and succeeded if ``ok[i]``,
+    served at wall-clock ``at[i]``), published together so that tracing costs a call a few
+    list appends rather than a publication, and a batch stays small."""
 
     service: str
-    events: tuple[TraceEvent, ...]
+    methods: tuple[str, ...]
+    calls: tuple[int, ...]
+    ok: tuple[bool, ...]
+    latency_us: tuple[float, ...]
+    at: tuple[float, ...]
+
+    @model_validator(mode="after")
+    def _columns(self) -> "TraceBatch":
+        n = len(self.calls)
+        for name in ("ok", "latency_us", "at"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"{name}: {len(getattr(self, name))} entries for {n} calls")
+        if any(not 0 <= c < len(self.methods) for c in self.calls):
+            raise ValueError(f"calls: an index outside methods (0..{len(self.methods) - 1})")
+        return self
 
 
 class ErrorReply(Message):

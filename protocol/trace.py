@@ -1,13 +1,13 @@
-"""RPC tracing (DESIGN §5, ``sqkf/<world>/trace/<service>``): one `TraceEvent` per call
-served, gathered by a `TraceBuffer` and published as a `TraceBatch` a few times a second,
-so a call pays a tuple append, not a publication."""
+"""RPC tracing (DESIGN §5, ``sqkf/<world>/trace/<service>``): one entry per call served,
+gathered by a `TraceBuffer` and published as a `TraceBatch` a few times a second, so a
+call pays a tuple append, not a publication."""
 
 from __future__ import annotations
 
 import threading
 from typing import Callable
 
-from protocol.models import TraceBatch, TraceEvent
+from protocol.models import TraceBatch
 
 __all__ = ["TraceBuffer", "Tracer"]
 
@@ -32,7 +32,9 @@ class TraceBuffer:
         with self._lock:
             events, self._events = self._events, []
         if events:
+            index: dict[str, int] = {}
+            calls = tuple(index.setdefault(m, len(index)) for m, _, _, _ in events)
             # our own measurements: built unvalidated off the request path; receivers validate
-            batch = TraceBatch.model_construct(service=self.service, events=tuple(
-                TraceEvent.model_construct(method=m, ok=ok, latency_us=lat, at=at) for m, ok, lat, at in events))
-            self.publish(batch)
+            self.publish(TraceBatch.model_construct(
+                service=self.service, methods=tuple(index), calls=calls, ok=tuple(e[1] for e in events),
+                latency_us=tuple(e[2] for e in events), at=tuple(e[3] for e in events)))

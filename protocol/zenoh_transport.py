@@ -152,7 +152,7 @@ class ZenohTransport(Transport):
             return Reply(True, ok.payload.to_bytes())
         return Reply(False, r.err.payload.to_bytes())
 
-    def publish(self, key: str, payload: bytes) -> None:
+    def _publisher(self, key: str) -> zenoh.Publisher:
         pub = self._publishers.get(key)
         if pub is None:
             with self._lock:
@@ -161,7 +161,20 @@ class ZenohTransport(Transport):
                     pub = self.session.declare_publisher(key, encoding=self._encoding,
                                                          congestion_control=zenoh.CongestionControl.BLOCK)
                     self._publishers[key] = pub
-        pub.put(payload)
+        return pub
+
+    def publish(self, key: str, payload: bytes) -> None:
+        self._publisher(key).put(payload)
+
+    def wait_for_subscribers(self, key: str, timeout: float) -> bool:
+        """Block until some subscriber matches ``key`` or ``timeout`` s pass (a replay waits for its audience)."""
+        pub = self._publisher(key)
+        matched = threading.Event()
+        listener = pub.declare_matching_listener(lambda status: matched.set() if status.matching else None)
+        try:
+            return pub.matching_status.matching or matched.wait(timeout)
+        finally:
+            listener.undeclare()
 
     def subscribe(self, key_expr: str, listener: Listener) -> Handle:
         def on_sample(sample: zenoh.Sample) -> None:

@@ -330,6 +330,10 @@ def build_parser() -> argparse.ArgumentParser:
     de.add_argument("--out", default="results/demo")
     de.add_argument("--quiet", action="store_true")
     de.set_defaults(func=cmd_demo)
+
+    from robot_agent.cli_observe import add_observer_commands
+
+    add_observer_commands(sub, zenoh_opts)
     return p
 
 

@@ -8,14 +8,12 @@ import signal
 import sys
 from pathlib import Path
 
-from protocol.codec import encode
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
 from protocol.rpc import RemoteError, serve_interface
-from protocol.ticker import Ticker
-from protocol.trace import TraceBuffer
 from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.broadcast import RobotBroadcast
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
 from robot_agent.learners.persistence import load_robot_arrays, read_metadata, save_team
 
@@ -43,7 +41,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout)
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
     env_lost = []
-    ticker: Ticker | None = None
+    broadcast: RobotBroadcast | None = None
 
     def on_env(key: str, alive: bool) -> None:
         if not alive:  # the env's token went away: it crashed or shut down
@@ -52,23 +50,15 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
 
     try:
         watch = transport.watch(keys.alive(ENV), on_env)
-        service = f"robot/{robot_id}"
-        traces = TraceBuffer(service, lambda b: transport.publish(keys.trace(service), encode(b))) if trace else None
+        broadcast = RobotBroadcast(transport, keys, agent, tick=tick, trace=trace)
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(robot_id, m),
-                        trace=traces.record if traces else None)
-
-        def publish_state() -> None:
-            transport.publish(keys.robot_state(robot_id), encode(agent.state()))
-            if traces is not None:
-                traces.flush()
-
-        ticker = Ticker(tick, publish_state, name="robot-ticks")
+                        trace=broadcast.tracer)
         transport.declare_token(keys.alive("robot", robot_id))
         agent.register()
         agent.wait_for_team(team_timeout)
         stats = agent.run(rounds)
         agent.stop()
-        ticker.close()  # a last state (alive: false) and the last traces
+        broadcast.close()
         watch.close()
         if env_lost:
             print(f"robot {robot_id}: lost the env ({env_lost[0]} went away); stopping", file=sys.stderr, flush=True)
@@ -83,6 +73,6 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
         return 1
     finally:
-        if ticker is not None:
-            ticker.close()
+        if broadcast is not None:
+            broadcast.close()
         transport.close()

@@ -31,3 +31,13 @@ def local_system():
     yield make
     for system in started:
         system.__exit__(None, None, None)
+
+
+@pytest.fixture(scope="session")
+def recording_path(tmp_path_factory):
+    """An MCAP recording of a real in-process run of the step protocol (tests/recorded.py)."""
+    from recorded import record_inprocess_run
+
+    path = tmp_path_factory.mktemp("rec") / "run.mcap"
+    record_inprocess_run(path)
+    return path

@@ -9,8 +9,7 @@ import pytest
 from protocol.codec import DecodeError, decode, encode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import (ActionList, BoolReply, Empty, ErrorReply, Pose, PoseReply, RobotData, TraceBatch,
-                             TraceEvent)
+from protocol.models import ActionList, BoolReply, Empty, ErrorReply, Pose, PoseReply, RobotData, TraceBatch
 from protocol.rpc import Client, RemoteError, ServiceError, Unreachable, serve_interface
 from protocol.trace import TraceBuffer
 from protocol.transport import InProcessTransport, key_matches
@@ -50,9 +49,9 @@ def robot_link():
     batches: list[TraceBatch] = []
     buffer = TraceBuffer("robot/3", batches.append)
 
-    def traces() -> list[TraceEvent]:
+    def traces() -> list[tuple[str, bool]]:
         buffer.flush()
-        return [e for b in batches for e in b.events]
+        return [(b.methods[c], ok) for b in batches for c, ok in zip(b.calls, b.ok)]
 
     serve_interface(transport, ROBOT_INTERFACE, robot, lambda m: keys.robot_rpc(3, m), trace=buffer.record)
     client = Client(transport, ROBOT_INTERFACE, lambda m: keys.robot_rpc(3, m), timeout=0.5, retries=1,
@@ -121,7 +120,7 @@ def test_typed_call_returns_the_reply_model(robot_link):
     *_, client, traces = robot_link
     reply = client.call("get_pose")
     assert reply == PoseReply(pose=Pose(x=1.0, y=2.0, theta=0.5))
-    assert traces()[-1].method == "get_pose" and traces()[-1].ok
+    assert traces()[-1] == ("get_pose", True)
 
 
 def test_action_list_passing_wakes_the_receiver(robot_link):
@@ -137,7 +136,7 @@ def test_refusal_arrives_as_remote_error_and_changes_nothing(robot_link):
         client.call("receive_robot_action_list", ActionList(actions=(0, 1, 2), is_initial_action=False))
     assert err.value.kind == "wrong_phase" and "at most 2" in err.value.remote_message
     assert robot.lists == [] and robot.sleeping
-    assert not traces()[-1].ok
+    assert traces()[-1] == ("receive_robot_action_list", False)
 
 
 def test_malformed_payload_gets_an_error_reply_and_the_service_keeps_serving(robot_link):

@@ -1,0 +1,169 @@
+"""The observers as processes: ``sqkf monitor``, ``sqkf record`` and ``sqkf replay``.
+
+Each opens a client session to the world's rendezvous and subscribes to everything
+under ``sqkf/<world>/`` (publications: events, robot states, traces; RPC queries are not
+visible to subscribers, which is what the services' traces are for). Zenoh callbacks
+only queue or fold in what arrives; drawing and file writing happen on other threads.
+"""
+
+from __future__ import annotations
+
+import queue
+import signal
+import threading
+import time
+from pathlib import Path
+from typing import Callable
+
+from rich.console import Console
+from rich.live import Live
+
+from protocol.keys import Keys
+from protocol.observe.mcap_log import Recorder, read_log, replay
+from protocol.observe.screen import screen
+from protocol.observe.world_view import WorldView
+from protocol.transport import Transport
+
+__all__ = ["Tap", "run_monitor", "monitor_file", "view_of_recording", "run_record", "run_replay",
+           "stop_on_signals"]
+
+
+def stop_on_signals() -> threading.Event:
+    """An event set by SIGINT or SIGTERM, so a command finishes its file and closes its session."""
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    return stop
+
+
+class Tap:
+    """Feeds a `WorldView` from a transport: all publications of a world and its liveliness."""
+
+    def __init__(self, transport: Transport, view: WorldView) -> None:
+        self.view = view
+        self.lock = threading.Lock()
+        keys = view.keys
+        self._sub = transport.subscribe(keys.everything, self._sample)
+        watch = getattr(transport, "watch", None)
+        self._watch = watch(keys.alive_all, self._alive) if watch else None
+
+    def _sample(self, key: str, payload: bytes) -> None:
+        with self.lock:
+            self.view.ingest(key, payload, time.time())
+
+    def _alive(self, key: str, alive: bool) -> None:
+        with self.lock:
+            self.view.liveliness(key, alive, time.time())
+
+    def close(self) -> None:
+        self._sub.close()
+        if self._watch is not None:
+            self._watch.close()
+
+
+def run_monitor(transport: Transport, world: str, refresh: float, stop: threading.Event,
+                console: Console | None = None, duration: float | None = None,
+                announce: Callable[[str], None] = print) -> WorldView:
+    """Show the live screen until ``stop`` is set (or ``duration`` s pass); returns the view."""
+    view = WorldView(world)
+    tap = Tap(transport, view)
+    announce(f"MONITORING {view.keys.everything} (Ctrl-C to stop)")
+    deadline = None if duration is None else time.monotonic() + duration
+    try:
+        with Live(console=console, refresh_per_second=refresh, screen=False, auto_refresh=False) as live:
+            while not stop.wait(1.0 / refresh):
+                with tap.lock:
+                    live.update(screen(view, time.time(), width=live.console.width), refresh=True)
+                if deadline is not None and time.monotonic() > deadline:
+                    break
+    finally:
+        tap.close()
+    return view
+
+
+def view_of_recording(path: Path, world: str, view: WorldView | None = None,
+                      lock: threading.Lock | None = None, stop: threading.Event | None = None) -> WorldView:
+    """Fold a whole recording into a view at its recorded times."""
+    view = view or WorldView(world)
+    for m in read_log(path):
+        if stop is not None and stop.is_set():
+            break
+        if lock is None:
+            view.ingest(m.key, m.payload, m.log_time_ns / 1e9)
+        else:
+            with lock:
+                view.ingest(m.key, m.payload, m.log_time_ns / 1e9)
+    return view
+
+
+def monitor_file(path: Path, world: str, speed: float, refresh: float, stop: threading.Event,
+                 console: Console | None = None) -> WorldView:
+    """The monitor fed from a recording instead of the bus (``speed`` ≤ 0: all at once)."""
+    view = WorldView(world)
+    lock = threading.Lock()
+
+    def feed(key: str, payload: bytes) -> None:
+        with lock:
+            view.ingest(key, payload, time.time())
+
+    def play() -> None:
+        if speed > 0:
+            replay((m for m in read_log(path) if not stop.is_set()), feed, speed=speed)
+        else:
+            view_of_recording(path, world, view, lock, stop)
+
+    worker = threading.Thread(target=play, name="monitor-file", daemon=True)
+    worker.start()
+    with Live(console=console, refresh_per_second=refresh, auto_refresh=False) as live:
+        while worker.is_alive() and not stop.wait(1.0 / refresh):
+            with lock:
+                live.update(screen(view, width=live.console.width), refresh=True)
+        worker.join()
+        with lock:
+            live.update(screen(view, width=live.console.width), refresh=True)
+    return view
+
+
+def run_record(transport: Transport, world: str, path: Path, stop: threading.Event, duration: float | None = None,
+               announce: Callable[[str], None] = print) -> int:
+    """Record every publication of ``world`` into ``path`` until stopped; returns the count."""
+    keys = Keys(world)
+    inbox: queue.SimpleQueue[tuple[str, bytes, int] | None] = queue.SimpleQueue()
+    recorder = Recorder(path, metadata={"world": world})
+
+    def write_all() -> None:
+        while (item := inbox.get()) is not None:
+            recorder.write(*item)
+
+    writer = threading.Thread(target=write_all, name="mcap-writer")
+    writer.start()
+    sub = transport.subscribe(keys.everything, lambda k, p: inbox.put((k, p, time.time_ns())))
+    announce(f"RECORDING {keys.everything} -> {path}")
+    try:
+        stop.wait(duration)
+    finally:
+        sub.close()
+        inbox.put(None)
+        writer.join()
+        recorder.close()
+    return recorder.count
+
+
+def run_replay(transport: Transport, path: Path, speed: float, world: str | None = None,
+               wait_subscribers: float = 0.0) -> int:
+    """Republish a recording; ``world`` moves it into another namespace (so a live system
+    of the recorded world is not fed old events)."""
+    messages = list(read_log(path))
+    if not messages:
+        return 0
+
+    def rename(key: str) -> str:
+        if world is None:
+            return key
+        parts = key.split("/", 2)
+        return "/".join([parts[0], world, *parts[2:]]) if len(parts) == 3 and parts[0] == "sqkf" else key
+
+    wait = getattr(transport, "wait_for_subscribers", None)
+    if wait_subscribers > 0 and wait is not None and not wait(rename(messages[0].key), wait_subscribers):
+        raise TimeoutError(f"nobody subscribed to {rename(messages[0].key)} within {wait_subscribers:.0f} s")
+    return replay(iter(messages), transport.publish, speed=speed, rename=rename)

@@ -1,0 +1,170 @@
+"""Draw a recorded round (box, robots, obstacles, goal, trajectory) with OpenCV: the
+last frame as a PNG, or every step as a GIF or MP4.
+
+A step's picture shows the box where it ends the step and the robots where they pushed
+(the contact points of their actions on the box before the step, Fig 3.16)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+import cv2
+import numpy as np
+
+from protocol.actions import ACTIONS, box_to_world, contact_point_world, push_direction_world
+from protocol.codec import decode
+from protocol.models import StepEvent, WorldEvent
+from protocol.observe.mcap_log import LoggedMessage
+
+__all__ = ["RoundRecord", "round_from_log", "draw_frame", "write_round", "FORMATS"]
+
+FORMATS = (".png", ".gif", ".mp4")
+_BG, _INK = (255, 255, 255), (40, 40, 40)
+_OBSTACLE, _REMOVABLE = (120, 120, 120), (190, 190, 190)
+_GOAL, _BOX, _PATH, _ROBOT = (60, 170, 60), (40, 140, 240), (200, 90, 30), (30, 30, 160)  # BGR
+
+
+@dataclass(frozen=True)
+class RoundRecord:
+    round: int
+    world: WorldEvent  # the snapshot at the round's start
+    worlds: tuple[WorldEvent, ...]  # every snapshot of the round, for obstacles that come and go
+    steps: tuple[StepEvent, ...]
+
+
+def round_from_log(messages: Iterable[LoggedMessage], round_index: int | None = None) -> RoundRecord:
+    """The recorded round ``round_index`` (default: the first round with steps and a snapshot)."""
+    worlds: dict[int, list[WorldEvent]] = {}
+    steps: dict[int, list[StepEvent]] = {}
+    for m in messages:
+        if m.schema == "WorldEvent":
+            w = decode(m.payload, WorldEvent)
+            worlds.setdefault(w.round, []).append(w)
+        elif m.schema == "StepEvent":
+            s = decode(m.payload, StepEvent)
+            steps.setdefault(s.round, []).append(s)
+    candidates = sorted(r for r in steps if r in worlds)
+    if round_index is None:
+        if not candidates:
+            raise ValueError("the recording holds no round with both steps and a world snapshot")
+        round_index = candidates[0]
+    if round_index not in candidates:
+        raise ValueError(f"round {round_index} is not in the recording (rounds with steps and a world snapshot: "
+                         f"{candidates})")
+    by_step: dict[int, StepEvent] = {}
+    for s in steps[round_index]:  # a replayed or repeated event counts once
+        by_step.setdefault(s.step, s)
+    ws = tuple(sorted(worlds[round_index], key=lambda w: (w.world_version, w.step)))
+    return RoundRecord(round_index, ws[0], ws, tuple(by_step[k] for k in sorted(by_step)))
+
+
+class _Canvas:
+    def __init__(self, world: WorldEvent, max_side: int) -> None:
+        self.scale = max_side / max(world.width, world.height)
+        self.w, self.h = int(round(world.width * self.scale)), int(round(world.height * self.scale))
+
+    def px(self, x: float, y: float) -> tuple[int, int]:
+        return int(round(x * self.scale)), int(round(self.h - y * self.scale))  # y up
+
+
+def _world_at(rec: RoundRecord, step: int) -> WorldEvent:
+    current = rec.world
+    for w in rec.worlds:
+        if w.step <= step:
+            current = w
+    return current
+
+
+def draw_frame(rec: RoundRecord, upto: int, max_side: int = 720) -> np.ndarray:
+    """The picture after the first ``upto`` steps (0: the start), as a BGR image."""
+    world = _world_at(rec, upto)
+    cv = _Canvas(world, max_side)
+    img = np.full((cv.h, cv.w, 3), _BG, dtype=np.uint8)
+    cv2.rectangle(img, (0, 0), (cv.w - 1, cv.h - 1), _INK, 1)
+    for o in world.obstacles:
+        cv2.circle(img, cv.px(o.x, o.y), max(1, int(o.radius * cv.scale)), _REMOVABLE if o.removable else _OBSTACLE,
+                   -1, cv2.LINE_AA)
+    gx, gy = world.goal.x, world.goal.y
+    cv2.circle(img, cv.px(gx, gy), max(2, int(world.goal_tolerance * cv.scale)), _GOAL, 2, cv2.LINE_AA)
+    cv2.drawMarker(img, cv.px(gx, gy), _GOAL, cv2.MARKER_CROSS, 12, 2)
+    poses = [(rec.world.box.x, rec.world.box.y, rec.world.box.theta)]
+    poses += [(s.box.x, s.box.y, s.box.theta) for s in rec.steps[:upto]]
+    hl, hw = world.box_length / 2, world.box_width / 2
+
+    def outline(pose: tuple[float, float, float]) -> np.ndarray:
+        return np.array([cv.px(*box_to_world(pose, c)) for c in ((-hl, -hw), (hl, -hw), (hl, hw), (-hl, hw))],
+                        dtype=np.int32)
+
+    cv2.polylines(img, [outline(poses[0])], True, _REMOVABLE, 1, cv2.LINE_AA)  # where the round started
+    box = poses[-1]
+    corners = outline(box)
+    cv2.fillPoly(img, [corners], _BOX, cv2.LINE_AA)
+    cv2.polylines(img, [corners], True, _INK, 1, cv2.LINE_AA)
+    cv2.arrowedLine(img, cv.px(box[0], box[1]), cv.px(*box_to_world(box, (hl, 0.0))), _INK, 1, cv2.LINE_AA)
+    if len(poses) > 1:  # the centre's path, over the box so it stays visible
+        pts = np.array([cv.px(p[0], p[1]) for p in poses], dtype=np.int32)
+        cv2.polylines(img, [pts], False, _PATH, 2, cv2.LINE_AA)
+    if upto > 0:
+        step = rec.steps[upto - 1]
+        before = poses[-2]
+        for rid, k in enumerate(step.actions):
+            if not 0 <= k < len(ACTIONS):
+                continue
+            cx, cy = contact_point_world(before, k)
+            dx, dy = push_direction_world(before, k)
+            tail = cv.px(cx - 25 * dx, cy - 25 * dy)
+            cv2.arrowedLine(img, tail, cv.px(cx, cy), _ROBOT, 2, cv2.LINE_AA, tipLength=0.35)
+            cv2.circle(img, tail, 6, _ROBOT, -1, cv2.LINE_AA)
+            cv2.putText(img, str(rid), (tail[0] + 7, tail[1] - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.4, _ROBOT, 1,
+                        cv2.LINE_AA)
+        label = f"round {rec.round}  step {step.step + 1}/{len(rec.steps)}  reward {step.reward:+.3f}"
+        if step.reached:
+            label += "  goal reached"
+    else:
+        label = f"round {rec.round}  start"
+    cv2.putText(img, label, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, _INK, 1, cv2.LINE_AA)
+    return img
+
+
+def _frame_indices(n_steps: int, max_frames: int) -> list[int]:
+    if n_steps + 1 <= max_frames:
+        return list(range(n_steps + 1))
+    idx = np.linspace(0, n_steps, max_frames).round().astype(int)
+    return sorted(set(idx.tolist()))
+
+
+def write_round(rec: RoundRecord, out: Path | str, fps: float = 20.0, max_frames: int = 300,
+                max_side: int = 720) -> Path:
+    """Write ``out`` (.png: the whole round in one picture; .gif / .mp4: step by step), atomically."""
+    out = Path(out)
+    if out.suffix not in FORMATS:
+        raise ValueError(f"{out}: the output must end in one of {', '.join(FORMATS)}")
+    if fps <= 0:
+        raise ValueError(f"fps: must be > 0, got {fps}")
+    tmp = out.with_name(f"{out.stem}.part{out.suffix}")
+    if out.suffix == ".png":
+        if not cv2.imwrite(str(tmp), draw_frame(rec, len(rec.steps), max_side)):
+            raise OSError(f"{out}: OpenCV could not write the PNG")
+    else:
+        frames = [draw_frame(rec, i, max_side) for i in _frame_indices(len(rec.steps), max_frames)]
+        frames += [frames[-1]] * int(fps)  # hold the end for a second
+        if out.suffix == ".gif":
+            from PIL import Image
+
+            images = [Image.fromarray(cv2.cvtColor(f, cv2.COLOR_BGR2RGB)) for f in frames]
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0,
+                           optimize=False)
+        else:
+            h, w = frames[0].shape[:2]
+            writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+            if not writer.isOpened():
+                raise OSError(f"{out}: OpenCV has no MP4 encoder here")
+            for f in frames:
+                writer.write(f)
+            writer.release()
+    os.replace(tmp, out)
+    return out
+

@@ -1,0 +1,163 @@
+"""The monitor's screen: rich renderables drawn from a `WorldView`. Pure functions of the
+view, so a test can render them into a recording console and read the text."""
+
+from __future__ import annotations
+
+import math
+
+from rich.console import Group, RenderableType
+from rich.panel import Panel
+from rich.table import Table
+from rich.text import Text
+
+from protocol.actions import ACTIONS, box_to_world
+from protocol.observe.world_view import WorldView
+
+__all__ = ["screen", "sparkline", "world_map"]
+
+_BLOCKS = "▁▂▃▄▅▆▇█"
+_STATUS_WIDTH = 60
+
+
+def sparkline(values: list[float], width: int = 40) -> str:
+    """The last ``width`` values as block characters scaled between their min and max."""
+    vals = [v for v in values[-width:] if math.isfinite(v)]
+    if not vals:
+        return ""
+    lo, hi = min(vals), max(vals)
+    if hi - lo < 1e-12:
+        return _BLOCKS[len(_BLOCKS) // 2] * len(vals)
+    return "".join(_BLOCKS[min(len(_BLOCKS) - 1, int((v - lo) / (hi - lo) * len(_BLOCKS)))] for v in vals)
+
+
+def world_map(view: WorldView, cols: int = 64, rows: int = 20) -> list[str]:
+    """A top-down character map: ``o`` obstacle, ``G`` goal, ``#`` box, ``0``–``9`` robots, y up."""
+    if view.world is None:
+        return ["(waiting for the env's world snapshot)"]
+    w = view.world
+    grid = [[" "] * cols for _ in range(rows)]
+
+    def cell(x: float, y: float) -> tuple[int, int] | None:
+        c, r = int(x / w.width * cols), rows - 1 - int(y / w.height * rows)
+        return (r, c) if 0 <= c < cols and 0 <= r < rows else None
+
+    def put(x: float, y: float, ch: str) -> None:
+        rc = cell(x, y)
+        if rc is not None:
+            grid[rc[0]][rc[1]] = ch
+
+    cw, ch = w.width / cols, w.height / rows
+    for o in w.obstacles:  # discs, filled at cell resolution (at least their centre's cell)
+        reach = max(o.radius, 0.5 * cw)
+        for r in range(max(0, int((w.height - o.y - reach) / ch)), min(rows, int((w.height - o.y + reach) / ch) + 1)):
+            for c in range(max(0, int((o.x - reach) / cw)), min(cols, int((o.x + reach) / cw) + 1)):
+                if math.hypot((c + 0.5) * cw - o.x, (rows - r - 0.5) * ch - o.y) <= reach:
+                    grid[r][c] = "o"
+    box = view.box
+    if box is not None:
+        hl, hw = w.box_length / 2, w.box_width / 2
+        steps = 12
+        for i in range(steps + 1):
+            for j in range(steps + 1):
+                put(*box_to_world(box, (-hl + 2 * hl * i / steps, -hw + 2 * hw * j / steps)), "#")
+    goal = view.goal
+    if goal is not None:
+        put(goal[0], goal[1], "G")
+    if box is not None:
+        for rid, rv in sorted(view.robots.items()):
+            st = rv.state
+            if st is not None and 0 <= st.last_action < len(ACTIONS):
+                put(*box_to_world(box, ACTIONS[st.last_action].contact), str(rid % 10))
+    border = "+" + "-" * cols + "+"
+    return [border, *("|" + "".join(row) + "|" for row in grid), border]
+
+
+def _fmt(v: float | None, spec: str = ".1f", none: str = "–") -> str:
+    return none if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _status(view: WorldView) -> RenderableType:
+    s, w = view.last_step, view.world
+    box, goal = view.box, view.goal
+    t = Table.grid(padding=(0, 2))
+    t.add_column(style="bold")
+    t.add_column()
+    if w is not None and (s is None or w.round > s.round):  # a new round, no step yet
+        round_index, step = w.round, None
+    else:
+        round_index, step = (s.round, s.step) if s is not None else (None, None)
+    t.add_row("round / step", f"{_fmt(round_index, 'd')} / {_fmt(step, 'd')}")
+    t.add_row("box (x, y, θ°)", "–" if box is None else f"({box[0]:.1f}, {box[1]:.1f}, {math.degrees(box[2]):.1f})")
+    t.add_row("goal", "–" if goal is None else f"({goal[0]:.1f}, {goal[1]:.1f})")
+    t.add_row("distance to goal", _fmt(view.distance_to_goal))
+    t.add_row("obstacles", "–" if w is None else str(len(w.obstacles)))
+    t.add_row("reward: last", _fmt(s.reward if s else None, ".3f"))
+    t.add_row("reward: round average", _fmt(view.average_reward, ".3f"))
+    t.add_row("reward", Text(sparkline(list(view.rewards), width=_STATUS_WIDTH - 29), style="cyan"))
+    if view.rounds:
+        r = view.rounds[-1]
+        t.add_row("last round", f"{r.round}: {r.steps} steps, {'reached' if r.reached else 'not reached'}, "
+                                f"reward {r.reward_sum:.2f}")
+    return Panel(t, title="world", border_style="blue", width=_STATUS_WIDTH)
+
+
+def _robots(view: WorldView) -> RenderableType:
+    t = Table(title="robots", expand=False)
+    for col in ("id", "alive", "state", "last action", "pose (x, y, θ°)", "force"):
+        t.add_column(col, justify="right" if col in ("id", "force") else "left")
+    for rid, rv in sorted(view.robots.items()):
+        st = rv.state
+        alive = rv.alive if rv.alive is not None else (st.alive if st is not None else None)
+        action = ACTIONS[st.last_action].name if st is not None and 0 <= st.last_action < len(ACTIONS) else "–"
+        t.add_row(str(rid), {True: "[green]yes[/]", False: "[red]no[/]", None: "?"}[alive],
+                  "–" if st is None else ("sleeping" if st.sleeping else "awake"), action,
+                  "–" if st is None else f"({st.pose.x:.1f}, {st.pose.y:.1f}, {math.degrees(st.pose.theta):.0f})",
+                  "–" if st is None else f"{st.force:g}")
+    return t
+
+
+def _calls(view: WorldView) -> RenderableType:
+    t = Table(title="RPC calls (from the services' traces)")
+    for col in ("service", "method", "calls/s", "p50 µs", "p90 µs", "p99 µs", "errors", "total"):
+        t.add_column(col, justify="left" if col in ("service", "method") else "right",
+                     no_wrap=True, min_width=25 if col == "method" else None)  # method names whole
+    for c in view.calls():
+        t.add_row(c.service, c.method, f"{c.rate:.1f}", _fmt(c.p50_us, ".0f"), _fmt(c.p90_us, ".0f"),
+                  _fmt(c.p99_us, ".0f"), str(c.errors), str(c.calls))
+    return t
+
+
+def _traffic(view: WorldView, now: float) -> RenderableType:
+    t = Table(title="traffic per key expression")
+    for col in ("key", "msgs/s", "KiB/s", "last seen", "count", "errors"):
+        t.add_column(col, justify="left" if col == "key" else "right")
+    prefix = view.keys.root + "/"
+    for r in view.traffic.rows(now):
+        t.add_row(r.key.removeprefix(prefix), f"{r.rate:.1f}", f"{r.bandwidth / 1024:.2f}", f"{r.age:.1f} s ago",
+                  str(r.count), f"[red]{r.errors}[/]" if r.errors else "0")
+    return t
+
+
+def _errors(view: WorldView) -> RenderableType:
+    t = Table(title=f"undecodable messages ({view.error_count})", border_style="red")
+    t.add_column("key")
+    t.add_column("error")
+    prefix = view.keys.root + "/"
+    for e in list(view.errors)[-5:]:
+        t.add_row(e.key.removeprefix(prefix), e.reason)
+    return t
+
+
+def screen(view: WorldView, now: float | None = None, width: int = 120, map_rows: int = 18) -> RenderableType:
+    """The whole monitor screen for ``view`` at time ``now`` (default: the view's latest time),
+    laid out for a terminal ``width`` columns wide."""
+    now = view.now if now is None else now
+    map_cols = max(16, min(72, width - _STATUS_WIDTH - 7))
+    top = Table.grid(padding=(0, 1))
+    top.add_row(_status(view), Panel(Text("\n".join(world_map(view, map_cols, map_rows)), no_wrap=True,
+                                          overflow="crop"), title="map (y up)", border_style="blue"))
+    parts: list[RenderableType] = [Text(f"sqkf monitor — world {view.keys.world!r}", style="bold"), top,
+                                   _robots(view), _calls(view), _traffic(view, now)]
+    if view.error_count:
+        parts.append(_errors(view))
+    return Group(*parts)

@@ -1,0 +1,38 @@
+"""What a robot tells observers, a few times a second: its `RobotState` on
+``robot/<id>/state`` and the trace of the calls its server answered on
+``trace/robot/<id>`` (DESIGN §5)."""
+
+from __future__ import annotations
+
+from protocol.codec import encode
+from protocol.keys import Keys
+from protocol.ticker import Ticker
+from protocol.trace import TraceBuffer, Tracer
+from protocol.transport import Transport
+from robot_agent.agent import RobotAgent
+
+__all__ = ["RobotBroadcast"]
+
+
+class RobotBroadcast:
+    def __init__(self, transport: Transport, keys: Keys, agent: RobotAgent, *, tick: float = 0.25,
+                 trace: bool = True) -> None:
+        self.transport, self.keys, self.agent = transport, keys, agent
+        service = f"robot/{agent.robot_id}"
+        trace_key = keys.trace(service)
+        self.traces = TraceBuffer(service, lambda b: transport.publish(trace_key, encode(b))) if trace else None
+        self._ticker = Ticker(tick, self._publish, name=f"robot-{agent.robot_id}-ticks")
+
+    @property
+    def tracer(self) -> Tracer | None:
+        """What the robot's server records each call with (None: not traced)."""
+        return self.traces.record if self.traces is not None else None
+
+    def _publish(self) -> None:
+        self.transport.publish(self.keys.robot_state(self.agent.robot_id), encode(self.agent.state()))
+        if self.traces is not None:
+            self.traces.flush()
+
+    def close(self) -> None:
+        """Stop, after a last state (alive: false once the agent stopped) and the last traces."""
+        self._ticker.close()

@@ -1,0 +1,127 @@
+"""The observer sub-commands of ``sqkf``: monitor, record, replay, render (the
+implementations are in `protocol.observe`; this module is argument parsing)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Callable
+
+__all__ = ["add_observer_commands", "DEFAULT_CONNECT"]
+
+DEFAULT_CONNECT = "tcp/127.0.0.1:7447"  # `sqkf env`'s default listen endpoint, on this host
+
+
+def _session(args: argparse.Namespace):
+    import os
+
+    from protocol.zenoh_transport import ZenohTransport
+
+    if getattr(args, "nice", 0):
+        os.nice(args.nice)  # an observer yields the CPU to the system it watches
+
+    return ZenohTransport.open("client", connect=args.connect or [DEFAULT_CONNECT], config_file=args.zenoh_config)
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from protocol.observe.live import monitor_file, run_monitor, stop_on_signals, view_of_recording
+    from protocol.observe.screen import screen
+
+    stop = stop_on_signals()
+    console = Console()
+    if args.from_file:
+        path = Path(args.from_file)
+        if args.once:
+            console.print(screen(view_of_recording(path, args.world), width=console.width))
+        else:
+            monitor_file(path, args.world, args.speed, args.refresh, stop, console)
+        return 0
+    transport = _session(args)
+    try:
+        run_monitor(transport, args.world, args.refresh, stop, console, duration=args.duration,
+                    announce=lambda line: console.print(line, markup=False, highlight=False))
+    finally:
+        transport.close()
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from protocol.observe.live import run_record, stop_on_signals
+
+    stop = stop_on_signals()
+    transport = _session(args)
+    try:
+        n = run_record(transport, args.world, Path(args.file), stop, duration=args.duration,
+                       announce=lambda line: print(line, flush=True))
+    finally:
+        transport.close()
+    print(f"recorded {n} messages to {args.file}", flush=True)
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from protocol.observe.live import run_replay
+
+    if not Path(args.file).is_file():
+        raise ValueError(f"{args.file}: no such recording")
+    transport = _session(args)
+    try:
+        n = run_replay(transport, Path(args.file), args.speed, world=args.into, wait_subscribers=args.wait_subscribers)
+    except TimeoutError as exc:
+        print(f"replay: {exc}", flush=True)
+        return 1
+    finally:
+        transport.close()
+    print(f"replayed {n} messages from {args.file}", flush=True)
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from protocol.observe.mcap_log import read_log
+    from protocol.observe.render import round_from_log, write_round
+
+    if not Path(args.file).is_file():
+        raise ValueError(f"{args.file}: no such recording")
+    rec = round_from_log(read_log(args.file), args.round)
+    out = write_round(rec, args.out, fps=args.fps, max_frames=args.max_frames)
+    print(f"round {rec.round} ({len(rec.steps)} steps) -> {out}", flush=True)
+    return 0
+
+
+def add_observer_commands(sub: argparse._SubParsersAction,
+                          zenoh_opts: Callable[[argparse.ArgumentParser], None]) -> None:
+    mo = sub.add_parser("monitor", help="live console view of a world's traffic, robots, box and RPC latencies")
+    zenoh_opts(mo)
+    mo.add_argument("--refresh", type=float, default=2.0, help="screen updates per second")
+    mo.add_argument("--duration", type=float, help="stop after this many seconds")
+    mo.add_argument("--from", dest="from_file", help="watch a recording (.mcap) instead of the bus")
+    mo.add_argument("--speed", type=float, default=1.0, help="with --from: replay speed (0: all at once)")
+    mo.add_argument("--once", action="store_true", help="with --from: print the final screen once and exit")
+    mo.add_argument("--nice", type=int, default=10, help="scheduling niceness increment (0: none)")
+    mo.set_defaults(func=cmd_monitor)
+
+    rec = sub.add_parser("record", help="record every publication of a world to an MCAP file")
+    zenoh_opts(rec)
+    rec.add_argument("file", help="output .mcap file")
+    rec.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    rec.add_argument("--nice", type=int, default=10, help="scheduling niceness increment (0: none)")
+    rec.set_defaults(func=cmd_record)
+
+    rp = sub.add_parser("replay", help="republish a recording")
+    zenoh_opts(rp)
+    rp.add_argument("file", help="an .mcap recording")
+    rp.add_argument("--speed", type=float, default=1.0, help="1: as recorded, 10: ten times faster, 0: no pauses")
+    rp.add_argument("--into", help="republish under this world name instead of the recorded one")
+    rp.add_argument("--wait-subscribers", type=float, default=0.0,
+                    help="first wait up to this many seconds for a subscriber (e.g. a recorder)")
+    rp.set_defaults(func=cmd_replay)
+
+    rn = sub.add_parser("render", help="draw a recorded round as .png, .gif or .mp4")
+    rn.add_argument("file", help="an .mcap recording")
+    rn.add_argument("--out", required=True, help="round.png | round.gif | round.mp4")
+    rn.add_argument("--round", type=int, help="which round (default: the first recorded)")
+    rn.add_argument("--fps", type=float, default=20.0)
+    rn.add_argument("--max-frames", type=int, default=300)
+    rn.set_defaults(func=cmd_render)

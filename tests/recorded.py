@@ -1,0 +1,62 @@
+"""A real run of the step protocol (env, three SQKF robot agents with their broadcasts,
+DESIGN §5) over the in-process transport, recorded to MCAP: the material the observer
+tests read."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+from env_service.config import WorldConfig
+from env_service.runtime import EnvRuntime
+from env_service.world import World
+from protocol.interfaces import ROBOT_INTERFACE
+from protocol.keys import Keys
+from protocol.observe.mcap_log import Recorder
+from protocol.rpc import serve_interface
+from protocol.transport import InProcessTransport
+from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.broadcast import RobotBroadcast
+from robot_agent.learners import LearnerConfig, make_team
+
+WORLD = "obs"
+CFG = WorldConfig(max_steps=80)
+
+
+def record_inprocess_run(path: Path) -> list[tuple[str, bytes]]:
+    """Record 2 rounds to ``path``; returns every (key, payload) published, collected
+    independently of the recorder."""
+    transport, keys = InProcessTransport(), Keys(WORLD)
+    seen: list[tuple[str, bytes]] = []
+    lock = threading.Lock()
+    recorder = Recorder(path)
+
+    def tap(key: str, payload: bytes) -> None:
+        with lock:  # one order for both
+            seen.append((key, payload))
+            recorder.write(key, payload)
+
+    transport.subscribe(keys.everything, tap)
+    env = EnvRuntime(transport, keys, World(CFG), seed=4, tick=0.02)
+    agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=0.5)
+              for i, lr in enumerate(make_team(LearnerConfig(kind="sqkf"), seed=4))]
+    casts = [RobotBroadcast(transport, keys, a, tick=0.02) for a in agents]
+    for agent, cast in zip(agents, casts):
+        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent),
+                        lambda m, i=agent.robot_id: keys.robot_rpc(i, m), trace=cast.tracer)
+        agent.register()
+    threads = [threading.Thread(target=a.run, args=(2,)) for a in agents]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    for agent, cast in zip(agents, casts):
+        agent.stop()
+        cast.close()
+    env.close()
+    for agent in agents:
+        agent.close()
+    recorder.close()
+    return seen
+
+

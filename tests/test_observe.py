@@ -1,0 +1,185 @@
+"""The traffic monitor, recorder, replay and renderer (issue #4), on a recording of a real
+run of the step protocol (DESIGN §5: env and robots as agents exchanging the protocol's
+messages), made once per session over the in-process transport (tests/recorded.py)."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+from PIL import Image
+from rich.console import Console
+
+from protocol.codec import decode, encode, peek_schema
+from protocol.models import Pose, RobotState, StepEvent, WorldEvent
+from protocol.observe.live import view_of_recording
+from protocol.observe.mcap_log import Recorder, read_log, replay
+from protocol.observe.render import draw_frame, round_from_log, write_round
+from protocol.observe.screen import screen, sparkline, world_map
+from protocol.observe.traffic import TrafficStats
+from protocol.observe.world_view import WorldView
+
+from recorded import WORLD, record_inprocess_run
+
+
+@pytest.fixture(scope="session")
+def recording(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "run.mcap"
+    return path, record_inprocess_run(path)
+
+
+def _text(renderable, width: int = 140) -> str:
+    console = Console(record=True, width=width, file=open("/dev/null", "w"))
+    console.print(renderable)
+    return console.export_text()
+
+
+def _cells(text: str, needle: str) -> list[str]:
+    """The cells of the first table row containing ``needle``."""
+    line = next(line for line in text.splitlines() if needle in line)
+    return [c.strip() for c in line.split("│")[1:-1]]
+
+
+def test_recording_keeps_every_payload_byte_for_byte_with_its_schema(recording):
+    """Issue #4 item 2: all traffic of a world, messages with their schema."""
+    path, seen = recording
+    logged = list(read_log(path))
+    assert [(m.key, m.payload) for m in logged] == seen
+    assert all(m.schema == peek_schema(m.payload)[0] for m in logged)
+    assert {"StepEvent", "RoundEvent", "WorldEvent", "RobotState", "TraceBatch"} <= {m.schema for m in logged}
+
+
+def test_recording_is_a_standard_mcap_file_with_json_schemas(recording):
+    """The file opens with the MCAP reader's summary: channels named by key, jsonschema schemas."""
+    from mcap.reader import make_reader
+
+    path, _ = recording
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    schemas = {s.name: s for s in summary.schemas.values()}
+    assert schemas["StepEvent"].encoding == "jsonschema"
+    assert b'"reward"' in schemas["StepEvent"].data
+    topics = {c.topic for c in summary.channels.values()}
+    assert f"sqkf/{WORLD}/env/events" in topics and f"sqkf/{WORLD}/robot/0/state" in topics
+    assert all(c.message_encoding == "msgpack" for c in summary.channels.values())
+
+
+def test_monitor_screen_from_a_replayed_recording_shows_world_robots_reward_and_calls(recording):
+    """Issue #4 item 1, rendered into a recording console: the box and its distance to the
+    goal, the robots, the reward and the RPC table of the barrier (§6.3: each robot sets
+    its action and readiness once per step)."""
+    path, seen = recording
+    text = _text(screen(view_of_recording(path, WORLD), width=140))
+    steps = [decode(p, StepEvent) for k, p in seen if peek_schema(p)[0] == "StepEvent"]
+    worlds = [decode(p, WorldEvent) for k, p in seen if peek_schema(p)[0] == "WorldEvent"]
+    last, goal = steps[-1], worlds[-1].goal
+    if worlds[-1].round > last.round:  # the env already drew the next round's layout
+        box = worlds[-1].box
+        assert f"round / step           {worlds[-1].round} / –" in text
+    else:
+        box = last.box
+    assert f"({box.x:.1f}, {box.y:.1f}" in text
+    assert f"{math.hypot(box.x - goal.x, box.y - goal.y):.1f}" in text
+    for rid in range(3):
+        assert f"│  {rid} │" in text
+    rounds = len({s.round for s in steps})
+    assert _cells(text, "set_robot_action")[-1] == str(3 * len(steps))  # each robot, each step
+    assert _cells(text, "set_robot_ready")[-1] == str(3 * len(steps) + 3 * rounds)  # + each round's acknowledgement
+    assert _cells(text, "env/events")[4] == str(sum(1 for k, _ in seen if k.endswith("/env/events")))
+    assert "robot/1/state" in text and "trace/env" in text
+    assert "undecodable" not in text
+
+
+def test_a_malformed_message_shows_as_an_error_row_not_a_crash():
+    """Issue #4: undecodable traffic is reported, and the view keeps working."""
+    view = WorldView(WORLD)
+    view.ingest(f"sqkf/{WORLD}/env/events", b"\xc1 not msgpack", 10.0)
+    view.ingest(f"sqkf/{WORLD}/robot/0/state", encode(RobotState(robot_id=0, alive=True, sleeping=False,
+                                                                  pose=Pose(x=1, y=2))), 10.5)
+    text = _text(screen(view))
+    assert "undecodable messages (1)" in text and "payload is not msgpack" in text
+    assert "│  0 │" in text  # the good message after it was taken
+    assert view.traffic.keys[f"sqkf/{WORLD}/env/events"].errors == 1
+
+
+def test_traffic_rate_is_the_messages_of_the_last_window_over_its_length():
+    """ros2-topic-hz-like: 10 Hz for 10 s reads 10 msgs/s and 10×size B/s; a silent key decays."""
+    stats = TrafficStats(window=5.0)
+    for i in range(100):
+        stats.add("k", 50, i * 0.1)
+    row = stats.rows(9.95)[0]
+    assert row.rate == pytest.approx(10.0, rel=0.03) and row.bandwidth == pytest.approx(500.0, rel=0.03)
+    assert row.count == 100 and row.age == pytest.approx(0.05)
+    assert stats.rows(30.0)[0].rate == 0.0
+
+
+def test_sparkline_scales_between_min_and_max():
+    assert sparkline([0.0, 1.0, 0.5]) == "▁█▅"
+    assert sparkline([]) == ""
+
+
+def test_world_map_marks_goal_box_obstacles_and_robots(recording):
+    path, _ = recording
+    view = view_of_recording(path, WORLD)
+    lines = world_map(view, 60, 20)
+    body = "".join(lines[1:-1])
+    assert len(lines) == 22 and all(len(line) == 62 for line in lines)
+    assert "G" in body and "#" in body and "o" in body
+
+
+def test_replay_keeps_the_recorded_spacing_divided_by_the_speed(recording):
+    """`sqkf replay --speed X`: message i goes out (t_i − t_0) / X after the first."""
+    path, _ = recording
+    messages = list(read_log(path))[:50]
+    clock = [0.0]
+    sent: list[tuple[float, str]] = []
+
+    def sleep(dt: float) -> None:
+        clock[0] += dt
+
+    replay(iter(messages), lambda k, p: sent.append((clock[0], k)), speed=4.0, sleep=sleep, clock=lambda: clock[0])
+    expected = [(m.log_time_ns - messages[0].log_time_ns) / 1e9 / 4.0 for m in messages]
+    np.testing.assert_allclose([t for t, _ in sent], expected, atol=1e-9)
+    assert [k for _, k in sent] == [m.key for m in messages]
+
+
+def test_render_writes_png_gif_and_mp4_of_a_recorded_round(recording, tmp_path):
+    """Issue #4 item 3: the round drawn; the goal and the final box are where the events say."""
+    path, _ = recording
+    rec = round_from_log(read_log(path), 0)
+    assert [s.step for s in rec.steps] == list(range(len(rec.steps)))
+    png = write_round(rec, tmp_path / "round.png", max_side=720)
+    img = cv2.imread(str(png))
+    scale = 720 / max(rec.world.width, rec.world.height)
+    assert img.shape == (round(rec.world.height * scale), 720, 3)
+    end = rec.steps[-1].box
+    bx, by = int(end.x * scale), int(img.shape[0] - end.y * scale)
+    assert tuple(img[by + 3, bx + 3]) == (40, 140, 240) or tuple(img[by - 3, bx - 3]) == (40, 140, 240)  # box fill
+    gif = write_round(rec, tmp_path / "round.gif", fps=10, max_frames=40)
+    with Image.open(gif) as im:
+        assert im.n_frames >= 40  # the frames plus a second held at the end
+    mp4 = write_round(rec, tmp_path / "round.mp4", fps=10, max_frames=40)
+    cap = cv2.VideoCapture(str(mp4))
+    frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    cap.release()
+    assert frames >= 40
+    assert not list(tmp_path.glob("*.part*"))
+
+
+def test_render_refuses_an_unknown_round_or_format_and_writes_nothing(recording, tmp_path):
+    path, _ = recording
+    with pytest.raises(ValueError, match="round 99 is not in the recording"):
+        round_from_log(read_log(path), 99)
+    rec = round_from_log(read_log(path), 0)
+    with pytest.raises(ValueError, match="must end in one of"):
+        write_round(rec, tmp_path / "round.bmp")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_first_frame_shows_the_start_and_no_robots(recording):
+    path, _ = recording
+    rec = round_from_log(read_log(path), 0)
+    first, last = draw_frame(rec, 0), draw_frame(rec, len(rec.steps))
+    assert first.shape == last.shape and not np.array_equal(first, last)

@@ -1,0 +1,130 @@
+"""The observers as real processes on a real Zenoh bus (issue #4): record a distributed
+run, replay it into another recorder byte for byte, see malformed traffic as an error
+row, and run the monitor in a real terminal (tmux)."""
+
+from __future__ import annotations
+
+import shutil
+import signal
+import subprocess
+import sys
+from collections import defaultdict
+
+import pytest
+
+from protocol.keys import Keys
+from protocol.models import StepEvent
+from protocol.codec import decode
+from protocol.observe.live import Tap
+from protocol.observe.mcap_log import read_log
+from protocol.observe.screen import screen
+from protocol.observe.world_view import WorldView
+from recorded import WORLD
+from test_observe import _text
+from waiting import wait_until
+
+
+def cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "robot_agent.cli", *args]
+
+
+def start_router() -> tuple[subprocess.Popen[str], str]:
+    proc = subprocess.Popen(cli("router", "--listen", "tcp/127.0.0.1:0"), stdout=subprocess.PIPE, text=True)
+    line = proc.stdout.readline() if proc.stdout else ""
+    assert line.startswith("READY"), line
+    return proc, next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))
+
+
+def stop(proc: subprocess.Popen[str], sig: int = signal.SIGTERM) -> int:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    code = proc.wait(30)
+    if proc.stdout:
+        proc.stdout.close()
+    return code
+
+
+def by_key(path) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = defaultdict(list)
+    for m in read_log(path):
+        out[m.key].append(m.payload)
+    return dict(out)
+
+
+def test_record_replay_record_round_trips_byte_identical_payloads(local_system, tmp_path):
+    """A distributed SQKF round (§6.3) recorded by `sqkf record`, replayed by `sqkf replay`
+    and recorded again: the same payloads on the same keys in the same order."""
+    first, second = tmp_path / "first.mcap", tmp_path / "second.mcap"
+    with local_system(3, rounds=1, max_steps=30, connect_session=False, observers=[["record", str(first)]]) as system:
+        assert system.wait_robots(120) == [0, 0, 0]
+        assert system.stop_observers() == [0]
+        env_steps = len(system.events("StepEvent"))
+    recorded = by_key(first)
+    events_key = f"sqkf/{system.keys.world}/env/events"
+    steps = [decode(p, StepEvent) for p in recorded[events_key] if b"StepEvent" in p]
+    assert len(steps) == env_steps == 30  # the recorder missed nothing the env published
+
+    router, endpoint = start_router()
+    try:
+        recorder = subprocess.Popen(cli("record", str(second), "--world", system.keys.world, "--connect", endpoint),
+                                    stdout=subprocess.PIPE, text=True)
+        assert recorder.stdout is not None and recorder.stdout.readline().startswith("RECORDING")
+        replayer = subprocess.run(cli("replay", str(first), "--connect", endpoint, "--speed", "0",
+                                      "--wait-subscribers", "30"), capture_output=True, text=True, timeout=120)
+        assert replayer.returncode == 0, replayer.stdout + replayer.stderr
+        assert stop(recorder, signal.SIGINT) == 0
+    finally:
+        stop(router)
+    assert by_key(second) == recorded
+
+
+def test_a_malformed_message_on_the_bus_shows_as_an_error_row(tmp_path):
+    """Undecodable traffic from another process is reported by the monitor's view, which keeps running."""
+    router, endpoint = start_router()
+    script = (
+        "import sys, time, zenoh\n"
+        "from protocol.zenoh_transport import make_config\n"
+        "s = zenoh.open(make_config('client', connect=[sys.argv[1]]))\n"
+        "try:\n"
+        "    while True:\n"
+        "        s.put(sys.argv[2], b'\\xc1 not a message'); time.sleep(0.05)\n"
+        "finally:\n"
+        "    s.close()\n")
+    keys = Keys("badworld")
+    bad = subprocess.Popen([sys.executable, "-c", script, endpoint, keys.env_events])
+    from protocol.zenoh_transport import ZenohTransport  # the session opens after every process has started
+
+    transport = ZenohTransport.open("client", connect=[endpoint])
+    try:
+        view = WorldView("badworld")
+        tap = Tap(transport, view)
+        assert wait_until(lambda: view.error_count >= 3, 30)
+        with tap.lock:
+            text = _text(screen(view))
+        tap.close()
+    finally:
+        transport.close()
+        stop(bad)
+        stop(router)
+    assert "undecodable messages" in text and "payload is not msgpack" in text
+    assert "env/events" in text
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
+def test_the_monitor_draws_in_a_real_terminal(recording_path):
+    """`sqkf monitor` in a tmux pane (a real terminal): its screen appears and updates."""
+    session = f"sqkf-monitor-test-{abs(hash(str(recording_path))) % 10**6}"  # the pane is tmux's default size
+    command = " ".join([sys.executable, "-m", "robot_agent.cli", "monitor", "--from", str(recording_path),
+                        "--world", WORLD, "--speed", "0.5", "--refresh", "4", ";", "sleep", "120"])
+    subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "150", "-y", "80", command], check=True)
+
+    def pane() -> str:
+        return subprocess.run(["tmux", "capture-pane", "-p", "-t", session], capture_output=True,
+                              text=True).stdout
+
+    try:
+        assert wait_until(lambda: "RPC calls" in pane() and "robots" in pane(), 60)
+        assert wait_until(lambda: "set_robot_action" in pane() and "env/events" in pane(), 30), pane()
+        assert "map (y up)" in pane() and "round / step           2 / –" in pane()
+    finally:
+        subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
