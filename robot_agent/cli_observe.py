@@ -17,7 +17,9 @@ def _session(args: argparse.Namespace):
 
     from protocol.zenoh_transport import ZenohTransport
 
-    if getattr(args, "nice", 0):
+    if getattr(args, "idle", False) and hasattr(os, "SCHED_IDLE"):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))  # runs only on CPU nobody else wants
+    elif getattr(args, "nice", 0):
         os.nice(args.nice)  # an observer yields the CPU to the system it watches
 
     return ZenohTransport.open("client", connect=args.connect or [DEFAULT_CONNECT], config_file=args.zenoh_config)
@@ -100,6 +102,7 @@ def add_observer_commands(sub: argparse._SubParsersAction,
     mo.add_argument("--speed", type=float, default=1.0, help="with --from: replay speed (0: all at once)")
     mo.add_argument("--once", action="store_true", help="with --from: print the final screen once and exit")
     mo.add_argument("--nice", type=int, default=10, help="scheduling niceness increment (0: none)")
+    mo.add_argument("--idle", action="store_true", help="Linux SCHED_IDLE: run only on otherwise idle CPU")
     mo.set_defaults(func=cmd_monitor)
 
     rec = sub.add_parser("record", help="record every publication of a world to an MCAP file")
@@ -107,6 +110,7 @@ def add_observer_commands(sub: argparse._SubParsersAction,
     rec.add_argument("file", help="output .mcap file")
     rec.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     rec.add_argument("--nice", type=int, default=10, help="scheduling niceness increment (0: none)")
+    rec.add_argument("--idle", action="store_true", help="Linux SCHED_IDLE: run only on otherwise idle CPU")
     rec.set_defaults(func=cmd_record)
 
     rp = sub.add_parser("replay", help="republish a recording")

@@ -183,3 +183,20 @@ def test_first_frame_shows_the_start_and_no_robots(recording):
     rec = round_from_log(read_log(path), 0)
     first, last = draw_frame(rec, 0), draw_frame(rec, len(rec.steps))
     assert first.shape == last.shape and not np.array_equal(first, last)
+
+
+def test_zenoh_cli_codec_prints_and_sends_our_messages():
+    """Issue #4 item 4: the `sqkf` codec of the independent zenoh-cli client, registered as an entry point."""
+    import json
+    from importlib.metadata import entry_points
+
+    from protocol.observe.zenoh_cli_codec import decode as cli_decode, encode_json
+
+    assert "sqkf" in {e.name for e in entry_points(group="zenoh_cli.codecs.decoders")}
+    payload = encode(RobotState(robot_id=2, alive=True, sleeping=True, pose=Pose(x=3.0, y=4.0)))
+    shown = json.loads(cli_decode("k", payload))
+    assert shown["schema"] == "RobotState" and shown["data"]["pose"] == {"x": 3.0, "y": 4.0, "theta": 0.0}
+    assert encode_json("k", json.dumps({"schema": "RobotState", "data": shown["data"]})) == payload
+    assert "not msgpack" in json.loads(cli_decode("k", b"\xc1"))["error"]
+    with pytest.raises(ValueError, match="robot_id"):
+        encode_json("k", '{"schema": "RobotId", "data": {"robot_id": -1}}')
