@@ -7,7 +7,31 @@ from typing import Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["WorldConfig"]
+__all__ = ["WorldConfig", "PhysicsParams"]
+
+
+class PhysicsParams(BaseModel):
+    """The pymunk world's constants (``backend="physics"``); units as the world's, seconds, mass units."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    dt: float = Field(1 / 60, gt=0, le=0.1, description="simulation step")
+    box_mass: float = Field(10.0, gt=0)
+    ground_friction: float = Field(1.5, ge=0, description="μ·g: friction force per unit mass (one robot's "
+                                   "F = 10 cannot move the 10-mass box alone: 15 > 10)")
+    robot_mass: float = Field(1.0, gt=0)
+    motor_force: float = Field(200.0, gt=0, description="a robot's drive force limit while moving to its site")
+    robot_speed: float = Field(60.0, gt=0, description="top speed, units per second")
+    robot_turn_rate: float = Field(3.0, gt=0, description="top turn rate, rad/s")
+    contact_friction: float = Field(0.6, ge=0)
+    standoff: float = Field(15.0, gt=0, description="clearance of the path around the box beyond its corners")
+    gap: float = Field(0.5, ge=0, description="distance from the box face at a push site")
+    site_tolerance: float = Field(2.0, gt=0)
+    touch_speed: float = Field(5.0, gt=0, description="speed of the last approach until the robot touches the box")
+    touch_force: float = Field(2.0, gt=0, description="drive force while touching: too weak to move the box")
+    approach_timeout: float = Field(20.0, gt=0, description="simulated seconds to reach the sites")
+    push_time: float = Field(1.5, gt=0, description="Δt of the constant-force push")
+    settle_time: float = Field(2.0, ge=0, description="simulated seconds for the box to come to rest")
 
 
 class WorldConfig(BaseModel):
@@ -38,6 +62,9 @@ class WorldConfig(BaseModel):
     c_d: float = Field(0.5, ge=0, description="eq 3.15 distance coefficient")
     weights: tuple[float, float, float] = Field((0.7, 0.05, 0.25), description="w1..w3 of eq 3.18")
     random_heading: bool = Field(False, description="draw the start heading of the box uniformly")
+    backend: str = Field("kinematic", pattern="^(kinematic|physics)$",
+                         description="kinematic: eq 3.12-3.14 (training); physics: the pymunk world")
+    physics: PhysicsParams = PhysicsParams()
 
     @model_validator(mode="after")
     def _check(self) -> Self:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from env_service.config import WorldConfig
 from env_service.runtime import EnvRuntime
-from env_service.world import World
+from env_service.backends import make_world
 from protocol.keys import Keys
 from protocol.zenoh_transport import ZenohTransport
 
@@ -25,7 +25,7 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     transport = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
     try:
-        runtime = EnvRuntime(transport, keys, World(world), seed=seed, trace=trace, event_log=event_log)
+        runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log)
         locators = transport.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
         stop.wait()

@@ -132,6 +132,27 @@ class World:
             obstacles_changed=changed,
         )
 
+    def set_layout(self, box: Sequence[float], goal: Sequence[float], obstacles: Sequence[Sequence[float]],
+                   removable: Sequence[bool] | None = None) -> None:
+        """Replace the current round's layout (a constructed scenario, e.g. the trap of Fig 2.3).
+        Checked first: the box must be free of the obstacles and inside the world."""
+        from env_service.dynamics import pose_is_free
+
+        if self.layout is None:
+            raise RuntimeError("set_layout() before reset()")
+        obs = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+        rem = np.zeros(len(obs), dtype=np.bool_) if removable is None else np.asarray(removable, dtype=np.bool_)
+        if rem.shape != (len(obs),):
+            raise ValueError(f"removable: {len(rem)} flags for {len(obs)} obstacles")
+        cfg = self.config
+        b = np.asarray(box, dtype=np.float64).reshape(3)
+        if not pose_is_free(b[0], b[1], b[2], cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height, obs,
+                            np.ones(len(obs), dtype=np.bool_)):
+            raise ValueError(f"box {tuple(b)}: overlaps an obstacle or leaves the world")
+        self.pose, self.goal = b.copy(), np.asarray(goal, dtype=np.float64).reshape(2).copy()
+        self.obstacles, self.removable = obs.copy(), rem
+        self.active = np.ones(len(obs), dtype=np.bool_)
+
     def move_goal(self, x: float, y: float) -> None:
         """Move the goal mid-round (thesis Fig 3.11); the round goes on towards the new goal."""
         if not (0.0 <= x <= self.config.width and 0.0 <= y <= self.config.height):

@@ -1,0 +1,316 @@
+"""The physics world backend (pymunk): the box as a rigid body with mass and ground
+friction, static disc obstacles, walls, and robots as bodies that drive and push.
+
+Top-down, so friction with the ground is modelled as pymunk's examples do it: a pivot
+and a gear joint to the static body with no bias and a force / torque cap of μ·m·g
+(the friction force can never exceed what is needed to stop the body). A robot drives by
+a kinematic control body that it follows through a force-limited pivot (its motors) and
+gear (its heading); the control body moves with the (v, ω) of the Siegwart controller
+(§2.7.2) along waypoints that keep clear of the box. Then it pushes: the two-step
+strategy of §6.5, move to the pose, then a constant force F along the push normal for
+``push_time`` seconds, the heading held.
+
+A learner's action k therefore means what it means on the physical robots: go to
+contact point k, push along its normal with force F for Δt (DESIGN §6). The reward is
+the same eq 3.15–3.18 as in the kinematic world, from the box poses before and after.
+Each robot's group behaviour is tracked by the transport FSA (Fig 2.10).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import pymunk
+
+from env_service.config import WorldConfig
+from env_service.dynamics import net_push
+from env_service.reward import distance_term, obstacle_term, rotation_term
+from env_service.world import StepResult, World
+from protocol.actions import box_to_world, push_direction_world
+from robot_agent.behaviours.fsa import FsaRun
+from robot_agent.behaviours.transport import TRANSPORT_FSA
+from robot_agent.control.position import PositionController
+
+__all__ = ["PhysicsWorld", "StepTrace"]
+
+_BOX, _OBSTACLE, _ROBOT, _WALL = 1, 2, 3, 4
+
+
+@dataclass
+class StepTrace:
+    """What happened inside one physics step, for tests and the monitor."""
+
+    sim_time: float = 0.0
+    substeps: int = 0
+    reached_sites: list[bool] = field(default_factory=list)
+    collided: bool = False  # the box touched an obstacle while being carried
+
+
+class PhysicsWorld(World):
+    """A `World` whose box response is simulated; layouts, rounds and rewards as in `World`.
+
+    This module composes the robots' control and behaviour code (robot_agent.control,
+    robot_agent.behaviours) with the env's world: the simulated robots run them here."""
+
+    def __init__(self, config: WorldConfig | None = None, seed: int | None = None) -> None:
+        super().__init__(config, seed)
+        p = self.config.physics
+        self.p = p
+        self.controller = PositionController(k_rho=1.0, k_alpha=3.0, k_beta=-1.0, v_max=p.robot_speed,
+                                             w_max=p.robot_turn_rate, arrive=0.5)
+        self.space: pymunk.Space | None = None
+        self.last_trace = StepTrace()
+        self.fsa: list[FsaRun] = []
+
+    # -- building the space ----------------------------------------------------------
+    def reset(self, seed: int | None = None):  # type: ignore[no-untyped-def]
+        obs = super().reset(seed)
+        self._build()
+        return obs
+
+    def _friction(self, body: pymunk.Body, mass: float, reach: float) -> None:
+        space = self.space
+        assert space is not None
+        pivot = pymunk.PivotJoint(space.static_body, body, (0, 0), (0, 0))
+        pivot.max_bias, pivot.max_force = 0.0, self.p.ground_friction * mass
+        gear = pymunk.GearJoint(space.static_body, body, 0.0, 1.0)
+        gear.max_bias, gear.max_force = 0.0, self.p.ground_friction * mass * reach
+        space.add(pivot, gear)
+
+    def _build(self) -> None:
+        cfg, p = self.config, self.p
+        space = self.space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = 20
+        w, h = cfg.width, cfg.height
+        for a, b in (((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))):
+            seg = pymunk.Segment(space.static_body, a, b, 1.0)
+            seg.collision_type, seg.friction = _WALL, 0.5
+            space.add(seg)
+        self._obstacle_shapes: list[pymunk.Circle] = []
+        for (ox, oy, r) in self.obstacles:
+            c = pymunk.Circle(space.static_body, float(r), (float(ox), float(oy)))
+            c.collision_type, c.friction = _OBSTACLE, 0.5
+            self._obstacle_shapes.append(c)
+        self._sync_obstacles()
+        hl, hw = cfg.box_length / 2, cfg.box_width / 2
+        self.box = pymunk.Body(p.box_mass, pymunk.moment_for_box(p.box_mass, (cfg.box_length, cfg.box_width)))
+        self.box.position, self.box.angle = (float(self.pose[0]), float(self.pose[1])), float(self.pose[2])
+        shape = pymunk.Poly.create_box(self.box, (cfg.box_length, cfg.box_width))
+        shape.collision_type, shape.friction = _BOX, p.contact_friction
+        space.add(self.box, shape)
+        self._friction(self.box, p.box_mass, 0.5 * math.hypot(hl, hw))
+        self.robots: list[pymunk.Body] = []
+        self.controls: list[pymunk.Body] = []
+        self._motors: list[tuple[pymunk.PivotJoint, pymunk.GearJoint]] = []
+        ring = math.hypot(hl, hw) + p.standoff + cfg.robot_radius
+        for i in range(cfg.n_robots):  # start spread on a ring around the box
+            ang = 2 * math.pi * i / cfg.n_robots
+            body = pymunk.Body(p.robot_mass, pymunk.moment_for_circle(p.robot_mass, 0, cfg.robot_radius))
+            body.position = (float(self.pose[0] + ring * math.cos(ang)), float(self.pose[1] + ring * math.sin(ang)))
+            body.angle = ang + math.pi
+            circle = pymunk.Circle(body, cfg.robot_radius)
+            circle.collision_type, circle.friction = _ROBOT, p.contact_friction
+            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            control.position, control.angle = body.position, body.angle
+            pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+            pivot.max_bias, pivot.max_force = 0.0, p.motor_force
+            gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+            gear.error_bias, gear.max_bias, gear.max_force = 0.0, 10.0, p.motor_force * 10.0
+            space.add(body, circle, control, pivot, gear)
+            self.robots.append(body)
+            self.controls.append(control)
+            self._motors.append((pivot, gear))
+        self._box_hit = False
+
+        def box_hits(arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+            self._box_hit = True
+
+        space.on_collision(_BOX, _OBSTACLE, begin=box_hits)
+        space.on_collision(_BOX, _WALL, begin=box_hits)
+        self.fsa = [FsaRun(TRANSPORT_FSA) for _ in range(cfg.n_robots)]
+        for run in self.fsa:  # the box is in view from the start ring: found and measured
+            run.feed_all(["blobs_seen", "object_located"])
+
+    def set_layout(self, box, goal, obstacles, removable=None) -> None:  # type: ignore[no-untyped-def]
+        super().set_layout(box, goal, obstacles, removable)
+        self._build()
+
+    def _sync_obstacles(self) -> None:
+        """Obstacles that come and go (§4.3) join or leave the space."""
+        assert self.space is not None
+        present = set(self.space.shapes)
+        for c, on in zip(self._obstacle_shapes, self.active):
+            if on and c not in present:
+                self.space.add(c)
+            elif not on and c in present:
+                self.space.remove(c)
+
+    # -- one learning step ----------------------------------------------------------
+    def _site(self, k: int) -> tuple[tuple[float, float, float], tuple[float, float]]:
+        """The pose to push from for action k (off the contact point along the normal), and the normal."""
+        pose = (self.box.position.x, self.box.position.y, self.box.angle)
+        cx, cy = box_to_world(pose, tuple(self.contacts[k]))
+        nx, ny = push_direction_world(pose, k)
+        back = self.config.robot_radius + self.p.gap
+        return (cx - back * nx, cy - back * ny, math.atan2(ny, nx)), (nx, ny)
+
+    def _waypoints(self, i: int, site: tuple[float, float, float]) -> list[tuple[float, float, float]]:
+        """Around the box on a safe ring to the site's bearing, then in (the box stays untouched)."""
+        cfg = self.config
+        bx, by = self.box.position
+        ring = math.hypot(cfg.box_length / 2, cfg.box_width / 2) + self.p.standoff + cfg.robot_radius
+        rx, ry = self.robots[i].position
+        if math.hypot(site[0] - rx, site[1] - ry) < self.p.standoff:  # already at that face: straight in
+            return [site]
+        ring += 4 * cfg.robot_radius + 6.0  # a lane outside where robots wait at the start
+        a0, a1 = math.atan2(ry - by, rx - bx), math.atan2(site[1] - by, site[0] - bx)
+        sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
+        pts = []
+        n = max(1, int(abs(sweep) / (math.pi / 6)))
+        for j in range(1, n + 1):
+            a = a0 + sweep * j / n
+            heading = a + math.copysign(math.pi / 2, sweep) if sweep else a + math.pi
+            pts.append((bx + ring * math.cos(a), by + ring * math.sin(a), heading))
+        pts.append((bx + ring * math.cos(a1), by + ring * math.sin(a1), site[2]))
+        pts.append(site)
+        return pts
+
+    def _drive(self, i: int, goal: tuple[float, float, float], final: bool) -> bool:
+        """Set robot i's control body from the controller; True once at the goal (a waypoint
+        on the way needs only its position, the site its heading too)."""
+        body, control = self.robots[i], self.controls[i]
+        pose = (body.position.x, body.position.y, body.angle)
+        v, w = self.controller.command(pose, goal)
+        control.velocity = (v * math.cos(body.angle), v * math.sin(body.angle))
+        control.angular_velocity = w
+        control.position = body.position  # the motors act on velocity, not on a drifting target
+        control.angle = body.angle
+        off = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+        if not final:
+            return off < 3 * self.p.site_tolerance
+        return off < self.p.site_tolerance and abs((goal[2] - pose[2] + math.pi) % (2 * math.pi) - math.pi) < 0.1
+
+    def _touching_box(self, i: int) -> bool:
+        touching = []
+        self.robots[i].each_arbiter(lambda arb: touching.append(self.box in (arb.bodies[0], arb.bodies[1])))
+        return any(touching)
+
+    def _touch(self, arr: np.ndarray, trace: StepTrace) -> None:
+        p = self.p
+        for i in range(self.config.n_robots):
+            self._motors[i][0].max_force = p.touch_force
+        t = 0.0
+        while t < 2.0:
+            moving = False
+            for i, k in enumerate(arr):
+                site, (nx, ny) = self._site(int(k))
+                c = self.controls[i]
+                c.position, c.angle = self.robots[i].position, site[2]
+                if self._touching_box(i):
+                    c.velocity = (0.0, 0.0)
+                else:
+                    c.velocity, moving = (p.touch_speed * nx, p.touch_speed * ny), True
+            if not moving:
+                break
+            self._simulate(p.dt, trace)
+            t += p.dt
+
+    def _simulate(self, dt: float, trace: StepTrace) -> None:
+        assert self.space is not None
+        self.space.step(dt)
+        trace.sim_time += dt
+        trace.substeps += 1
+
+    def step(self, actions: Sequence[int]) -> StepResult:
+        if self.layout is None or self.space is None:
+            raise RuntimeError("step() before reset()")
+        arr = self.validate_actions(actions)
+        cfg, p = self.config, self.p
+        dt = p.dt
+        trace = StepTrace()
+        x0, y0, a0 = float(self.box.position.x), float(self.box.position.y), float(self.box.angle)
+        # 1. assume formation (Move to a Location, Fig 2.10): routes planned together, robots
+        #    moved one at a time, nearest first, so that they never meet on the way (§5.5)
+        plans = [self._waypoints(i, self._site(int(k))[0]) for i, k in enumerate(arr)]
+        order = sorted(range(cfg.n_robots), key=lambda i: math.dist(self.robots[i].position, plans[i][-1][:2]))
+        done = [False] * cfg.n_robots
+        for i in order:
+            t = 0.0
+            while not done[i] and t < p.approach_timeout:
+                for j, c in enumerate(self.controls):
+                    if j != i:
+                        c.velocity, c.angular_velocity = (0.0, 0.0), 0.0
+                        c.position, c.angle = self.robots[j].position, self.robots[j].angle
+                if self._drive(i, plans[i][0], final=len(plans[i]) == 1):
+                    plans[i].pop(0)
+                    done[i] = not plans[i]
+                self._simulate(dt, trace)
+                t += dt
+            self.controls[i].velocity, self.controls[i].angular_velocity = (0.0, 0.0), 0.0
+        trace.reached_sites = list(done)
+        for i, run in enumerate(self.fsa):
+            run.feed("at_location")
+            run.feed("all_in_formation")  # Signal: the team is synchronised by the env's barrier
+        # 2. carry: close the last gap gently until touching (too weakly to move the box), then a
+        #    constant force F along each push normal, heading held
+        self._touch(arr, trace)
+        self._box_hit = False
+        for i in range(cfg.n_robots):
+            self._motors[i][0].max_force = 0.0  # the pivot lets go; the gear still holds the heading
+            self.controls[i].velocity, self.controls[i].angular_velocity = (0.0, 0.0), 0.0
+        t = 0.0
+        while t < p.push_time:
+            for i, k in enumerate(arr):
+                body = self.robots[i]
+                _, (nx, ny) = self._site(int(k))
+                body.apply_force_at_world_point((self.forces[i] * nx, self.forces[i] * ny), body.position)
+                self.controls[i].position, self.controls[i].angle = body.position, self._site(int(k))[0][2]
+            self._simulate(dt, trace)
+            t += dt
+        for i in range(cfg.n_robots):
+            self._motors[i][0].max_force = p.motor_force
+        t = 0.0  # 3. let the box come to rest on its friction
+        while t < p.settle_time and self.box.velocity.length > 1e-3:
+            for c in self.controls:
+                c.velocity, c.angular_velocity = (0.0, 0.0), 0.0
+            self._simulate(dt, trace)
+            t += dt
+        trace.collided = self._box_hit
+        x1, y1, a1 = float(self.box.position.x), float(self.box.position.y), float(self.box.angle)
+        self.pose[:] = (x1, y1, a1)
+        self.steps += 1
+        # the reward of eq 3.15-3.18, as in the kinematic world
+        fx, fy, _ = net_push(arr, self.forces, self.contacts, self.directions)
+        c, s = math.cos(a0), math.sin(a0)
+        d_old = math.hypot(self.goal[0] - x0, self.goal[1] - y0)
+        d_new = math.hypot(self.goal[0] - x1, self.goal[1] - y1)
+        r_d = distance_term(d_old, d_new, cfg.c_d)
+        r_r = rotation_term(a1 - a0)
+        r_o = obstacle_term(x0, y0, c * fx - s * fy, s * fx + c * fy, cfg.detection_radius, self.obstacles,
+                            self.active)
+        w1, w2, w3 = cfg.weights
+        reached = d_new <= cfg.goal_tolerance
+        changed = self._toggle()
+        for run in self.fsa:
+            run.feed("collision" if trace.collided else "goal_reached" if reached else "push_done")
+        self.last_trace = trace
+        return StepResult(
+            observation=self.observation(), reward=w1 * r_d + w2 * r_r + w3 * r_o, r_distance=r_d, r_rotation=r_r,
+            r_obstacle=r_o, moved=math.hypot(x1 - x0, y1 - y0) > 1e-6 or abs(a1 - a0) > 1e-6, reached=reached,
+            truncated=(not reached) and self.steps >= cfg.max_steps, distance=d_new, obstacles_changed=changed)
+
+    def _toggle(self) -> int:
+        from env_service.kernel import toggle_obstacles
+
+        changed = toggle_obstacles(self.pose, self.obstacles, self.active, self.removable, self.goal, self.params,
+                                   self.rng_state)
+        if changed:
+            self._sync_obstacles()
+        return changed
+
+    def robot_poses(self) -> list[tuple[float, float, float]]:
+        return [(b.position.x, b.position.y, b.angle) for b in self.robots]

@@ -1,0 +1,90 @@
+"""The pymunk physics world (DESIGN §6): a box with mass and ground friction, robots that
+drive to their contact points and push with constant force F for Δt (§6.5's two-step
+strategy), the transport FSA (Fig 2.10) walked by each robot."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from pydantic import ValidationError
+
+from env_service.backends import make_world
+from env_service.config import WorldConfig
+from env_service.physics import PhysicsWorld
+from env_service.world import World
+from robot_agent.behaviours.transport import CARRY, MEASURE, MOVE, SEARCH, SIGNAL
+
+
+def physics(n_robots: int = 3, **kw) -> PhysicsWorld:
+    world = make_world(WorldConfig(backend="physics", n_robots=n_robots, max_steps=20, **kw))
+    assert isinstance(world, PhysicsWorld)
+    world.reset(1)
+    return world
+
+
+def test_configuration_selects_the_backend_and_kinematic_stays_the_default():
+    assert type(make_world(WorldConfig())) is World
+    with pytest.raises(ValidationError, match="backend"):
+        WorldConfig(backend="quantum")
+
+
+def test_two_robots_pushing_from_below_move_the_box_up_and_one_alone_cannot():
+    """Ground friction μ·m·g = 15 exceeds one robot's F = 10 (a heavy box needs the team);
+    two pushes along +y (a3, a4 of Fig 3.16) move it up without turning it."""
+    two = physics(2)
+    two.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [])
+    r = two.step([2, 3])
+    x, y, a = two.pose
+    assert y - 300.0 > 0.5 and abs(x - 400.0) < 0.2 and abs(a) < 0.01
+    assert r.r_distance > 0 and r.moved
+    one = physics(1)
+    one.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [])
+    one.step([2])
+    assert math.dist(one.pose[:2], (400.0, 300.0)) < 0.05  # only the nudge of touching it
+
+
+def test_robots_go_round_the_box_to_their_sites_without_touching_it():
+    """Move to a Location: from the start ring, every robot reaches its site, and the box
+    only moves because of the pushes (its heading stays put for a symmetric push)."""
+    world = physics(2)
+    world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [])
+    world.step([4, 5])  # both from the top: one robot starts on the far side
+    assert world.last_trace.reached_sites == [True, True]
+    assert world.pose[1] < 300.0 and abs(world.pose[2]) < 0.01  # pushed down, not turned
+
+
+def test_each_step_walks_formation_signal_carry_and_a_collision_cancels_carry():
+    """Fig 2.10 in a physics round: Move to a Location → Signal → Carry, and when the box
+    hits an obstacle during Carry the robot reports it and re-plans its formation."""
+    world = physics(2)
+    hw = world.config.box_width / 2
+    world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [(400.0, 300.0 + hw + 20.0 + 0.3, 20.0)])
+    world.step([2, 3])
+    assert world.last_trace.collided
+    for run in world.fsa:
+        assert run.visited[:6] == [SEARCH, MEASURE, MOVE, SIGNAL, CARRY, MOVE]
+        assert run.outputs == ["report_collision"]
+    world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [])
+    world.step([2, 3])
+    assert not world.last_trace.collided and all(run.outputs == ["next_action"] for run in world.fsa)
+
+
+def test_set_layout_refuses_a_box_inside_an_obstacle_and_changes_nothing():
+    world = physics(2)
+    before = world.pose.copy()
+    with pytest.raises(ValueError, match="overlaps an obstacle"):
+        world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [(400.0, 300.0, 30.0)])
+    assert (world.pose == before).all()
+
+
+def test_a_round_in_the_physics_world_completes_with_robots_in_separate_processes(local_system, tmp_path):
+    """The distributed runtime (§6.3) over the physics backend: env and robots as processes."""
+    cfg = tmp_path / "physics.json"
+    cfg.write_text(json.dumps({"backend": "physics", "max_steps": 6}))
+    with local_system(3, rounds=1, world_config=cfg, connect_session=False) as system:
+        assert system.wait_robots(300) == [0, 0, 0]
+        steps = system.events("StepEvent")
+    assert 1 <= len(steps) <= 6 and all(len(s["actions"]) == 3 for s in steps)
+    assert any(s["moved"] for s in steps)
