@@ -28,6 +28,7 @@ bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_trainer.py
 	$(BIN)/python benchmarks/bench_rpc.py
 	$(BIN)/python benchmarks/bench_monitor.py
+	$(BIN)/python benchmarks/bench_physics.py
 
 clean:
 	rm -rf $(VENV) results

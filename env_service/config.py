@@ -29,7 +29,7 @@ class PhysicsParams(BaseModel):
     site_tolerance: float = Field(2.0, gt=0)
     touch_speed: float = Field(5.0, gt=0, description="speed of the last approach until the robot touches the box")
     touch_force: float = Field(2.0, gt=0, description="drive force while touching: too weak to move the box")
-    approach_timeout: float = Field(20.0, gt=0, description="simulated seconds to reach the sites")
+    approach_timeout: float = Field(20.0, gt=0, description="simulated seconds for each robot to reach its site")
     push_time: float = Field(1.5, gt=0, description="Δt of the constant-force push")
     settle_time: float = Field(2.0, ge=0, description="simulated seconds for the box to come to rest")
 

@@ -168,16 +168,31 @@ class PhysicsWorld(World):
             return [site]
         ring += 4 * cfg.robot_radius + 6.0  # a lane outside where robots wait at the start
         a0, a1 = math.atan2(ry - by, rx - bx), math.atan2(site[1] - by, site[0] - bx)
-        sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
-        pts = []
-        n = max(1, int(abs(sweep) / (math.pi / 6)))
-        for j in range(1, n + 1):
-            a = a0 + sweep * j / n
-            heading = a + math.copysign(math.pi / 2, sweep) if sweep else a + math.pi
-            pts.append((bx + ring * math.cos(a), by + ring * math.sin(a), heading))
-        pts.append((bx + ring * math.cos(a1), by + ring * math.sin(a1), site[2]))
-        pts.append(site)
-        return pts
+        short = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
+        best: list[tuple[float, float, float]] = []
+        best_blocked = math.inf
+        for sweep in (short, short - math.copysign(2 * math.pi, short) if short else 0.0):  # either way round
+            pts = []
+            n = max(1, int(abs(sweep) / (math.pi / 6)))
+            for j in range(1, n + 1):
+                a = a0 + sweep * j / n
+                pts.append((bx + ring * math.cos(a), by + ring * math.sin(a), a + math.copysign(math.pi / 2, sweep)))
+            free = [q for q in pts if self._free_point(q[0], q[1])]
+            blocked = len(pts) - len(free)
+            if blocked < best_blocked:  # the way with fewer waypoints in walls or obstacles, those left out
+                best, best_blocked = free, blocked
+        if self._free_point(bx + ring * math.cos(a1), by + ring * math.sin(a1)):
+            best.append((bx + ring * math.cos(a1), by + ring * math.sin(a1), site[2]))
+        best.append(site)
+        return best
+
+    def _free_point(self, x: float, y: float) -> bool:
+        """Room for a robot at (x, y): inside the walls and clear of every present obstacle."""
+        r = self.config.robot_radius + 1.0
+        if not (r <= x <= self.config.width - r and r <= y <= self.config.height - r):
+            return False
+        return all(math.hypot(x - ox, y - oy) > orad + r
+                   for (ox, oy, orad), on in zip(self.obstacles, self.active) if on)
 
     def _drive(self, i: int, goal: tuple[float, float, float], final: bool) -> bool:
         """Set robot i's control body from the controller; True once at the goal (a waypoint
