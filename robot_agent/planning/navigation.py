@@ -20,7 +20,17 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["LocalEnvironment", "potential", "gradient", "descend", "DescentResult", "LocalMinimumDetector"]
+__all__ = ["LocalEnvironment", "clearance", "potential", "gradient", "descend", "DescentResult", "LocalMinimumDetector"]
+
+
+def clearance(centre: Sequence[float], radius: float, obstacles: Sequence[Sequence[float]],
+              q: Sequence[float]) -> float:
+    """Distance from ``q`` to the nearest boundary of a disc environment with disc obstacles."""
+    x, y = q[0], q[1]
+    d = radius - math.hypot(x - centre[0], y - centre[1])
+    for ox, oy, r in obstacles:
+        d = min(d, math.hypot(x - ox, y - oy) - r)
+    return d
 
 
 @dataclass(frozen=True)
@@ -44,11 +54,7 @@ class LocalEnvironment:
 
     def clearance(self, q: Sequence[float]) -> float:
         """Distance from ``q`` to the nearest boundary (an obstacle's edge or the outer circle)."""
-        x, y = q[0], q[1]
-        d = self.radius - math.hypot(x - self.centre[0], y - self.centre[1])
-        for ox, oy, r in self.obstacles:
-            d = min(d, math.hypot(x - ox, y - oy) - r)
-        return d
+        return clearance(self.centre, self.radius, self.obstacles, q)
 
     def free(self, q: Sequence[float]) -> bool:
         return self.clearance(q) > 0

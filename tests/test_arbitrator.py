@@ -1,0 +1,97 @@
+"""Learning with planning (thesis §2.4–2.5, Fig 2.3): in a trap where pushing for reward
+stalls, the arbitrator detects the local minimum and hands the decisions to the leader's
+navigation-function planner until the box has escaped."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from env_service.config import WorldConfig
+from env_service.kernel import step_box
+from env_service.world import World
+from robot_agent.planning.arbitrator import LEARNING, PLANNING, Arbitrator
+from robot_agent.planning.box_planner import BoxPlanner, local_environment
+from robot_agent.planning.navigation import LocalMinimumDetector
+
+CFG = WorldConfig(max_steps=1500, n_obstacles=0)
+BOX, GOAL = (300.0, 350.0, 0.0), (800.0, 350.0)
+# Fig 2.3's situation: a cup of obstacles between the box and the goal, open away from it
+CUP = [(300 + 130 * math.cos(math.radians(a)), 350 + 130 * math.sin(math.radians(a)), 20.0) for a in range(-90, 91, 18)]
+
+
+def trap() -> World:
+    world = World(CFG)
+    world.reset(0)
+    world.set_layout(BOX, GOAL, CUP)
+    return world
+
+
+def reward_greedy(world: World) -> tuple[int, ...]:
+    """Stands in for a learner converged to pushing for reward (eq 3.18), as Fig 2.3's did:
+    the joint push of distinct actions with the best one-step reward."""
+    out = np.zeros(7)
+    best, best_r = (0, 1, 2), -math.inf
+    for joint in itertools.permutations(range(6), CFG.n_robots):
+        pose = world.pose.copy()
+        step_box(pose, world.obstacles, world.active, world.goal, np.array(joint), world.forces, world.contacts,
+                 world.directions, world.params, out)
+        if out[0] > best_r:
+            best, best_r = joint, out[0]
+    return best
+
+
+def run(world: World, arbitrator: Arbitrator | None, steps: int = 600) -> tuple[bool, int]:
+    planner = BoxPlanner(CFG)
+    for step in range(steps):
+        if arbitrator is None:
+            joint = reward_greedy(world)
+        else:
+            joint = arbitrator.decide(lambda: reward_greedy(world),
+                                      lambda: planner.plan(world.pose, world.goal, world.obstacles[world.active]))
+        result = world.step(list(joint))
+        if arbitrator is not None:
+            arbitrator.observe(world.pose, world.goal)
+        if result.reached:
+            return True, step + 1
+    return False, steps
+
+
+def test_pushing_for_reward_alone_stalls_in_the_trap():
+    """Fig 2.3: without planning the box stays in the cup (the goal is never reached)."""
+    world = trap()
+    reached, _ = run(world, None)
+    assert not reached
+    assert math.hypot(world.pose[0] - BOX[0], world.pose[1] - BOX[1]) < 130  # still inside the cup
+
+
+def test_the_arbitrator_and_planner_escape_the_trap_and_hand_back_to_learning():
+    """§2.5: a local minimum is detected, the leader's planner takes the team out, and the
+    learners decide again once the box is nearer the goal than where it was trapped."""
+    arbitrator = Arbitrator()
+    reached, steps = run(trap(), arbitrator)
+    assert reached
+    modes = [m for _, m in arbitrator.switches]
+    assert modes[:2] == [PLANNING, LEARNING]
+
+
+def test_arbitrator_switches_after_n_still_positions_and_back_after_escape():
+    arb = Arbitrator(detector=LocalMinimumDetector(n=3, eps=1.0), escape_margin=10.0)
+    goal = (100.0, 0.0)
+    assert [arb.observe((0.0, 0.0, 0.0), goal) for _ in range(4)] == [LEARNING, LEARNING, LEARNING, PLANNING]
+    assert arb.observe((5.0, 0.0, 0.0), goal) == PLANNING  # 95 from the goal: not yet 10 better than 100
+    assert arb.observe((11.0, 0.0, 0.0), goal) == LEARNING
+    assert arb.switches == [(4, PLANNING), (6, LEARNING)]
+
+
+def test_planner_follows_the_descent_direction_and_refuses_a_closed_environment():
+    planner = BoxPlanner(CFG)
+    joint = planner.plan((300.0, 350.0, 0.0), (800.0, 350.0), np.zeros((0, 3)))
+    assert len(set(joint)) == 3 and planner.direction((300.0, 350.0, 0.0), (800.0, 350.0), np.zeros((0, 3)))[0] > 0.99
+    ring = np.array([(300 + 200 * math.cos(a), 350 + 200 * math.sin(a), 60.0) for a in np.linspace(0, 2 * math.pi, 12,
+                                                                                                     endpoint=False)])
+    with pytest.raises(ValueError, match="closed"):
+        local_environment((300.0, 350.0), (800.0, 350.0), ring, 260.0, 45.0)
