@@ -32,6 +32,9 @@ class PhysicsParams(BaseModel):
     approach_timeout: float = Field(20.0, gt=0, description="simulated seconds for each robot to reach its site")
     push_time: float = Field(1.5, gt=0, description="Δt of the constant-force push")
     settle_time: float = Field(2.0, ge=0, description="simulated seconds for the box to come to rest")
+    search: bool = Field(False, description="§3.3.3: robots start scattered and wander until one sees the box")
+    sight: float = Field(150.0, gt=0, description="how far a robot's camera sees the box (search)")
+    search_timeout: float = Field(300.0, gt=0, description="simulated seconds of wandering at most")
 
 
 class WorldConfig(BaseModel):

@@ -31,6 +31,7 @@ from env_service.reward import distance_term, obstacle_term, rotation_term
 from env_service.world import StepResult, World
 from protocol.actions import box_to_world, push_direction_world
 from robot_agent.behaviours.fsa import FsaRun
+from robot_agent.behaviours.search import Wander
 from robot_agent.behaviours.transport import TRANSPORT_FSA
 from robot_agent.control.position import PositionController
 
@@ -64,6 +65,8 @@ class PhysicsWorld(World):
         self.space: pymunk.Space | None = None
         self.last_trace = StepTrace()
         self.fsa: list[FsaRun] = []
+        self.leader: int | None = None  # the robot that found the box (§3.3.3)
+        self.search_time = 0.0
 
     # -- building the space ----------------------------------------------------------
     def reset(self, seed: int | None = None):  # type: ignore[no-untyped-def]
@@ -132,12 +135,50 @@ class PhysicsWorld(World):
         space.on_collision(_BOX, _OBSTACLE, begin=box_hits)
         space.on_collision(_BOX, _WALL, begin=box_hits)
         self.fsa = [FsaRun(TRANSPORT_FSA) for _ in range(cfg.n_robots)]
-        for run in self.fsa:  # the box is in view from the start ring: found and measured
-            run.feed_all(["blobs_seen", "object_located"])
+        if p.search:
+            self._search()
+        else:
+            self.leader, self.search_time = 0, 0.0
+            for run in self.fsa:  # the box is in view from the start ring: found and measured
+                run.feed_all(["blobs_seen", "object_located"])
 
     def set_layout(self, box, goal, obstacles, removable=None) -> None:  # type: ignore[no-untyped-def]
         super().set_layout(box, goal, obstacles, removable)
         self._build()
+
+    def _search(self) -> None:
+        """§3.3.3: scatter the robots, wander until one sees the box; it broadcasts, it leads."""
+        cfg, p = self.config, self.p
+        rng = np.random.default_rng([int(x) for x in np.atleast_1d(self._seq.entropy)] + [self._round, 33])
+        far = math.hypot(cfg.box_length, cfg.box_width) / 2 + p.sight  # start out of sight of the box
+        for body, control in zip(self.robots, self.controls):
+            for _ in range(1000):
+                x, y = rng.uniform(10, cfg.width - 10), rng.uniform(10, cfg.height - 10)
+                if self._free_point(x, y) and math.hypot(x - self.pose[0], y - self.pose[1]) > far:
+                    break
+            body.position = control.position = (float(x), float(y))
+            body.angle = control.angle = float(rng.uniform(-math.pi, math.pi))
+        walkers = [Wander(rng, 0.5 * p.robot_speed, p.robot_turn_rate) for _ in self.robots]
+        t, trace = 0.0, StepTrace()
+        self.leader = None
+        while self.leader is None and t < p.search_timeout:
+            for i, (body, control) in enumerate(zip(self.robots, self.controls)):
+                bumped = []
+                body.each_arbiter(lambda arb: bumped.append(True))
+                v, w = walkers[i].command(body.angle, bool(bumped))
+                control.position, control.angle = body.position, body.angle
+                control.velocity, control.angular_velocity = (v * math.cos(body.angle), v * math.sin(body.angle)), w
+            self._simulate(p.dt, trace)
+            t += p.dt
+            seen = [i for i, b in enumerate(self.robots) if math.dist(b.position, self.box.position) < p.sight]
+            if seen:
+                self.leader = seen[0]
+        self.search_time = t
+        for c in self.controls:
+            c.velocity, c.angular_velocity = (0.0, 0.0), 0.0
+        if self.leader is not None:  # the finder broadcasts the box's pose: every robot has it
+            for run in self.fsa:
+                run.feed_all(["blobs_seen", "object_located"])
 
     def _sync_obstacles(self) -> None:
         """Obstacles that come and go (§4.3) join or leave the space."""

@@ -195,7 +195,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
     return run_robot(args.id, learner_config(args.learner, world.n_robots), args.seed, Keys(args.world),
                      args.connect, args.rounds, tables=Path(args.tables) if args.tables else None,
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
-                     wait_timeout=args.wait_timeout, trace=not args.no_trace,
+                     wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
                      zenoh_config=args.zenoh_config)
 
 
@@ -311,6 +311,8 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
     ro.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
     ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
+    ro.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
+                    help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
     world_opts(ro)
     ro.set_defaults(func=cmd_robot)
 

@@ -15,6 +15,7 @@ from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import RobotAgent, RobotServer
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
+from robot_agent.learners.keep_policy import KeepUnlessPoorReward
 from robot_agent.learners.persistence import load_robot_arrays, read_metadata, save_team
 
 __all__ = ["run_robot", "robot_learner"]
@@ -34,9 +35,11 @@ def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path 
 def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, connect: list[str], rounds: int,
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
-              tick: float = 0.25) -> int:
+              tick: float = 0.25, keep_threshold: float | None = None) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s."""
     learner = robot_learner(config, robot_id, seed, tables)
+    if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
+        learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
     transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout)
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())

@@ -80,11 +80,31 @@ def test_set_layout_refuses_a_box_inside_an_obstacle_and_changes_nothing():
 
 
 def test_a_round_in_the_physics_world_completes_with_robots_in_separate_processes(local_system, tmp_path):
-    """The distributed runtime (§6.3) over the physics backend: env and robots as processes."""
+    """The distributed runtime (§6.3) over the physics backend: env and robots as processes,
+    with the physical system's policy (§6.4) — here every reward clears the threshold, so
+    after the first step every robot keeps its push."""
     cfg = tmp_path / "physics.json"
     cfg.write_text(json.dumps({"backend": "physics", "max_steps": 6}))
-    with local_system(3, rounds=1, world_config=cfg, connect_session=False) as system:
+    with local_system(3, rounds=1, world_config=cfg, connect_session=False,
+                      robot_args=["--keep-actions=-100"]) as system:
         assert system.wait_robots(300) == [0, 0, 0]
         steps = system.events("StepEvent")
     assert 1 <= len(steps) <= 6 and all(len(s["actions"]) == 3 for s in steps)
     assert any(s["moved"] for s in steps)
+    assert all(s["actions"] == steps[0]["actions"] for s in steps)
+
+
+def test_robots_wander_until_one_sees_the_box_and_that_one_leads():
+    """§3.3.3: scattered out of sight, the robots wander; the first to see the box broadcasts
+    it (every robot's FSA leaves Find Object) and takes the leader role."""
+    from env_service.config import PhysicsParams
+
+    world = make_world(WorldConfig(backend="physics", max_steps=5, physics=PhysicsParams(search=True)))
+    world.reset(2)
+    assert isinstance(world, PhysicsWorld) and world.leader is not None and world.search_time > 0
+    sight = world.config.physics.sight
+    dists = [math.dist(b.position, world.box.position) for b in world.robots]
+    assert dists[world.leader] < sight
+    assert all(run.visited == [SEARCH, MEASURE, MOVE] for run in world.fsa)
+    result = world.step([0, 2, 3])  # then the team pushes as usual
+    assert result.moved
