@@ -27,6 +27,7 @@ class PhysicsParams(BaseModel):
     standoff: float = Field(15.0, gt=0, description="clearance of the path around the box beyond its corners")
     gap: float = Field(0.5, ge=0, description="distance from the box face at a push site")
     site_tolerance: float = Field(2.0, gt=0)
+    avoid_reach: float = Field(12.0, gt=0, description="an obstacle this close ahead triggers Obstacle Avoidance")
     touch_speed: float = Field(5.0, gt=0, description="speed of the last approach until the robot touches the box")
     touch_force: float = Field(2.0, gt=0, description="drive force while touching: too weak to move the box")
     approach_timeout: float = Field(20.0, gt=0, description="simulated seconds for each robot to reach its site")

@@ -31,6 +31,7 @@ from env_service.reward import distance_term, obstacle_term, rotation_term
 from env_service.world import StepResult, World
 from protocol.actions import box_to_world, push_direction_world
 from robot_agent.behaviours.fsa import FsaRun
+from robot_agent.behaviours.navigate import AVOIDING, navigation, stimuli
 from robot_agent.behaviours.search import Wander
 from robot_agent.behaviours.transport import TRANSPORT_FSA
 from robot_agent.control.position import PositionController
@@ -66,6 +67,7 @@ class PhysicsWorld(World):
         self.last_trace = StepTrace()
         self.fsa: list[FsaRun] = []
         self.leader: int | None = None  # the robot that found the box (§3.3.3)
+        self.navigators = [navigation() for _ in range(self.config.n_robots)]
         self.search_time = 0.0
 
     # -- building the space ----------------------------------------------------------
@@ -218,18 +220,18 @@ class PhysicsWorld(World):
             for j in range(1, n + 1):
                 a = a0 + sweep * j / n
                 pts.append((bx + ring * math.cos(a), by + ring * math.sin(a), a + math.copysign(math.pi / 2, sweep)))
-            free = [q for q in pts if self._free_point(q[0], q[1])]
+            free = [q for q in pts if self._free_point(q[0], q[1], self.p.avoid_reach)]
             blocked = len(pts) - len(free)
             if blocked < best_blocked:  # the way with fewer waypoints in walls or obstacles, those left out
                 best, best_blocked = free, blocked
-        if self._free_point(bx + ring * math.cos(a1), by + ring * math.sin(a1)):
+        if self._free_point(bx + ring * math.cos(a1), by + ring * math.sin(a1), self.p.avoid_reach):
             best.append((bx + ring * math.cos(a1), by + ring * math.sin(a1), site[2]))
         best.append(site)
         return best
 
-    def _free_point(self, x: float, y: float) -> bool:
-        """Room for a robot at (x, y): inside the walls and clear of every present obstacle."""
-        r = self.config.robot_radius + 1.0
+    def _free_point(self, x: float, y: float, margin: float = 1.0) -> bool:
+        """Room for a robot at (x, y), ``margin`` to spare: inside the walls, clear of every present obstacle."""
+        r = self.config.robot_radius + margin
         if not (r <= x <= self.config.width - r and r <= y <= self.config.height - r):
             return False
         return all(math.hypot(x - ox, y - oy) > orad + r
@@ -241,6 +243,19 @@ class PhysicsWorld(World):
         body, control = self.robots[i], self.controls[i]
         pose = (body.position.x, body.position.y, body.angle)
         v, w = self.controller.command(pose, goal)
+        if not final:  # on the way: Obstacle Avoidance subsumes Move to a Location (Fig 2.10)
+            others = [(o[0], o[1], o[2]) for o, on in zip(self.obstacles, self.active) if on]
+            others += [(b.position.x, b.position.y, self.config.robot_radius) for j, b in enumerate(self.robots) if j != i]
+            nav = self.navigators[i]
+            response = nav.respond(stimuli(pose[:2], pose[2], goal, others, self.p.avoid_reach))
+            fsa = self.fsa[i]
+            if nav.winner == AVOIDING and response is not None:
+                fsa.feed("obstacle_near")
+                err = (math.atan2(response.y, response.x) - pose[2] + math.pi) % (2 * math.pi) - math.pi
+                v, w = 0.5 * self.p.robot_speed * max(0.0, math.cos(err)), self.controller.k_alpha * err
+                w = max(-self.p.robot_turn_rate, min(self.p.robot_turn_rate, w))
+            else:
+                fsa.feed("path_clear")
         control.velocity = (v * math.cos(body.angle), v * math.sin(body.angle))
         control.angular_velocity = w
         control.position = body.position  # the motors act on velocity, not on a drifting target
@@ -309,6 +324,7 @@ class PhysicsWorld(World):
             self.controls[i].velocity, self.controls[i].angular_velocity = (0.0, 0.0), 0.0
         trace.reached_sites = list(done)
         for i, run in enumerate(self.fsa):
+            run.feed("path_clear")
             run.feed("at_location")
             run.feed("all_in_formation")  # Signal: the team is synchronised by the env's barrier
         # 2. carry: close the last gap gently until touching (too weakly to move the box), then a

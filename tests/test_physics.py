@@ -14,7 +14,7 @@ from env_service.backends import make_world
 from env_service.config import WorldConfig
 from env_service.physics import PhysicsWorld
 from env_service.world import World
-from robot_agent.behaviours.transport import CARRY, MEASURE, MOVE, SEARCH, SIGNAL
+from robot_agent.behaviours.transport import AVOID, CARRY, MEASURE, MOVE, SEARCH, SIGNAL
 
 
 def physics(n_robots: int = 3, **kw) -> PhysicsWorld:
@@ -108,3 +108,18 @@ def test_robots_wander_until_one_sees_the_box_and_that_one_leads():
     assert all(run.visited == [SEARCH, MEASURE, MOVE] for run in world.fsa)
     result = world.step([0, 2, 3])  # then the team pushes as usual
     assert result.moved
+
+
+@pytest.mark.parametrize("bearing", [80.0, 90.0, 100.0])
+def test_an_obstacle_on_the_way_round_triggers_avoidance_and_the_robots_still_reach_their_sites(bearing):
+    """Fig 2.10: Move to a Location ⇄ Obstacle Avoidance (a competitive composite, Fig 2.7)."""
+    world = physics(2)
+    ring = math.hypot(60, 40) + world.config.physics.standoff + world.config.robot_radius + 4 * world.config.robot_radius + 6
+    posts = [(400 + ring * math.cos(math.radians(a)), 300 + ring * math.sin(math.radians(a)), 8.0)
+             for a in (bearing, bearing + 180)]  # either way round passes one
+    world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), posts)
+    world.step([0, 1])  # the two robots change sides
+    assert world.last_trace.reached_sites == [True, True]
+    for run in world.fsa:
+        assert AVOID in run.visited and run.visited[run.visited.index(AVOID) + 1] == MOVE
+        assert run.visited[-3:] == [SIGNAL, CARRY, MOVE]
