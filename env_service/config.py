@@ -7,7 +7,7 @@ from typing import Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["WorldConfig", "PhysicsParams"]
+__all__ = ["WorldConfig", "PhysicsParams", "FixedLayout"]
 
 
 class PhysicsParams(BaseModel):
@@ -36,6 +36,16 @@ class PhysicsParams(BaseModel):
     search: bool = Field(False, description="§3.3.3: robots start scattered and wander until one sees the box")
     sight: float = Field(150.0, gt=0, description="how far a robot's camera sees the box (search)")
     search_timeout: float = Field(300.0, gt=0, description="simulated seconds of wandering at most")
+
+
+class FixedLayout(BaseModel):
+    """A constructed scenario every round starts from (e.g. the trap of Fig 2.3)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    box: tuple[float, float, float]
+    goal: tuple[float, float]
+    obstacles: tuple[tuple[float, float, float], ...] = ()
 
 
 class WorldConfig(BaseModel):
@@ -69,6 +79,7 @@ class WorldConfig(BaseModel):
     backend: str = Field("kinematic", pattern="^(kinematic|physics)$",
                          description="kinematic: eq 3.12-3.14 (training); physics: the pymunk world")
     physics: PhysicsParams = PhysicsParams()
+    fixed_layout: FixedLayout | None = Field(None, description="start every round from this layout")
 
     @model_validator(mode="after")
     def _check(self) -> Self:

@@ -86,6 +86,9 @@ class World:
         self.active = np.ones(len(self.obstacles), dtype=np.bool_)
         self.rng_state = prng.new_state(dyn_seq)
         self.steps = 0
+        fixed = self.config.fixed_layout
+        if fixed is not None:  # the seeded draws above still happen, so round seeds stay aligned
+            World.set_layout(self, fixed.box, fixed.goal, fixed.obstacles)
         return self.observation()
 
     def seed_rounds(self, seed: int | None, first_round: int = 0) -> None:

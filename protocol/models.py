@@ -157,11 +157,17 @@ PushAction = Annotated[int, Field(ge=0, lt=N_ACTIONS, description="a push action
 
 
 class ActionList(Message):
-    """``receiveRobotActionList(actionList, isInitialAction)``: the actions chosen so far this step."""
+    """``receiveRobotActionList(actionList, isInitialAction)``: the actions chosen so far this step.
+
+    ``planned``: the leader's planner holds the decision rights (§2.5) and the list is the
+    whole team's joint action; robot i takes ``actions[i]`` and hands the list on."""
+
+    schema_version: ClassVar[int] = 2
 
     actions: tuple[PushAction, ...] = Field(max_length=N_ACTIONS)
     is_initial_action: bool
     step: int = Field(-1, description="the step these actions belong to (−1: not stated)")
+    planned: bool = False
 
     @field_validator("actions")
     @classmethod

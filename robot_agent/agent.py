@@ -14,7 +14,7 @@ import math
 import queue
 import threading
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -28,6 +28,10 @@ from protocol.rpc import Client
 from protocol.transport import Transport
 from robot_agent.learners import Learner
 from robot_agent.perception import state_of
+from robot_agent.planning.arbitrator import PLANNING, Arbitrator
+
+if TYPE_CHECKING:
+    from robot_agent.planning.box_planner import BoxPlanner
 
 __all__ = ["RobotAgent", "RobotServer", "AgentStats"]
 
@@ -75,7 +79,12 @@ class RobotAgent:
     """One robot: registers, then plays rounds with its learner until told to stop."""
 
     def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
-                 force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0) -> None:
+                 force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0,
+                 arbitrator: "Arbitrator | None" = None, planner: "BoxPlanner | None" = None) -> None:
+        """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
+        protocol only); ``planner``: given to the leader (robot 0), who plans for the team."""
+        if arbitrator is not None and not learner.sequential:
+            raise ValueError("arbitrator: the learning/planning switch runs on the sequential (SQKF) protocol")
         self.robot_id = robot_id
         self.learner = learner
         self.transport = transport
@@ -100,6 +109,8 @@ class RobotAgent:
         self.last_action = -1
         self.round = -1
         self.step = -1
+        self.arbitrator, self.planner = arbitrator, planner
+        self.planned_steps = 0
         self._events = transport.subscribe(keys.env_events, self._on_event)
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
@@ -206,6 +217,18 @@ class RobotAgent:
         self.pose = Pose(x=x, y=y, theta=math.atan2(dy, dx))
         self.last_action, self.round, self.step = action, round_index, step
 
+    def _plan(self, received: ActionList | None) -> tuple[int, ...] | None:
+        """The team's planned joint action this step, if planning holds the decision rights."""
+        if received is not None:
+            return tuple(received.actions) if received.planned else None
+        if self.arbitrator is None or self.arbitrator.mode != PLANNING:
+            return None
+        if self.planner is None:
+            raise RuntimeError(f"robot {self.robot_id}: planning was switched on but this robot has no planner "
+                               "(the leader, robot 0, plans)")
+        # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
+        return self.planner.plan(self._box, self._goal, self._obstacles)
+
     def _next_event(self) -> tuple[str, object] | None:
         """The next inbox event, with action lists for a later step set aside; None on a timeout."""
         while True:
@@ -251,12 +274,18 @@ class RobotAgent:
         step = start.step
         while True:
             if lr.sequential:
-                prefix = self._await_list(step).actions if self.robot_id > 0 else ()
-                action = lr.select(s, prefix)
+                received = self._await_list(step) if self.robot_id > 0 else None
+                plan = self._plan(received)
+                if plan is not None:  # the leader decides for the team (§2.5): take my place in its plan
+                    action = plan[self.robot_id]
+                    self.planned_steps += 1
+                    handed = ActionList(actions=plan, is_initial_action=self.robot_id == 0, step=step, planned=True)
+                else:
+                    prefix = received.actions if received is not None else ()
+                    action = lr.select(s, prefix)
+                    handed = ActionList(actions=(*prefix, action), is_initial_action=self.robot_id == 0, step=step)
                 if self.next_robot is not None:
-                    self.next_robot.call("receive_robot_action_list",
-                                         ActionList(actions=(*prefix, action), is_initial_action=self.robot_id == 0,
-                                                    step=step))
+                    self.next_robot.call("receive_robot_action_list", handed)
             else:
                 action = lr.select(s, ())
             self._took(action, start.round, step)
@@ -264,6 +293,8 @@ class RobotAgent:
             self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))
             outcome = self._await_outcome(step, start.round)
             s2 = self.observe(outcome.world_version, outcome.box)
+            if self.arbitrator is not None:
+                self.arbitrator.observe(outcome.box, self._goal)
             lr.learn(s, outcome.actions, outcome.reward, s2, outcome.reached)
             self.stats.steps += 1
             s, step = s2, step + 1

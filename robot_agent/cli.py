@@ -196,6 +196,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      args.connect, args.rounds, tables=Path(args.tables) if args.tables else None,
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
                      wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
+                     arbitrate=world if args.arbitrate else None,
                      zenoh_config=args.zenoh_config)
 
 
@@ -313,6 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     ro.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
                     help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
+    ro.add_argument("--arbitrate", action="store_true",
+                    help="§2.5: hand decisions to the leader's planner (robot 0) when a local minimum is detected")
     world_opts(ro)
     ro.set_defaults(func=cmd_robot)
 

@@ -8,6 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
+from env_service.config import WorldConfig
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
 from protocol.rpc import RemoteError, serve_interface
@@ -35,13 +36,21 @@ def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path 
 def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, connect: list[str], rounds: int,
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
-              tick: float = 0.25, keep_threshold: float | None = None) -> int:
+              tick: float = 0.25, keep_threshold: float | None = None, arbitrate: WorldConfig | None = None) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s."""
     learner = robot_learner(config, robot_id, seed, tables)
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
         learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
+    arbitrator = planner = None
+    if arbitrate is not None:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
+        from robot_agent.planning.arbitrator import Arbitrator
+        from robot_agent.planning.box_planner import BoxPlanner
+
+        arbitrator = Arbitrator()
+        planner = BoxPlanner(arbitrate) if robot_id == 0 else None
     transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
-    agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout)
+    agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
+                       arbitrator=arbitrator, planner=planner)
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
     env_lost = []
     broadcast: RobotBroadcast | None = None
@@ -69,8 +78,9 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         if save is not None:
             save_team(save, learner.config, {robot_id: learner.arrays()},
                       {"seed": seed, "robot": robot_id, "rounds_trained": stats.rounds})
-        print(f"robot {robot_id}: {stats.rounds} rounds, {stats.steps} steps, {stats.lost_wakeups} lost wake-ups",
-              flush=True)
+        planned = f", {agent.planned_steps} planned by the leader" if arbitrator is not None else ""
+        print(f"robot {robot_id}: {stats.rounds} rounds, {stats.steps} steps, {stats.lost_wakeups} lost wake-ups"
+              f"{planned}", flush=True)
         return 0
     except (RemoteError, TimeoutError) as exc:
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)

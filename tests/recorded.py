@@ -10,14 +10,14 @@ from pathlib import Path
 from env_service.config import WorldConfig
 from env_service.runtime import EnvRuntime
 from env_service.world import World
-from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.observe.mcap_log import Recorder
-from protocol.rpc import serve_interface
 from protocol.transport import InProcessTransport
-from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.agent import RobotAgent
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.learners import LearnerConfig, make_team
+
+from inprocess import play
 
 WORLD = "obs"
 CFG = WorldConfig(max_steps=80)
@@ -41,21 +41,8 @@ def record_inprocess_run(path: Path) -> list[tuple[str, bytes]]:
     agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=0.5)
               for i, lr in enumerate(make_team(LearnerConfig(kind="sqkf"), seed=4))]
     casts = [RobotBroadcast(transport, keys, a, tick=0.02) for a in agents]
-    for agent, cast in zip(agents, casts):
-        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent),
-                        lambda m, i=agent.robot_id: keys.robot_rpc(i, m), trace=cast.tracer)
-        agent.register()
-    threads = [threading.Thread(target=a.run, args=(2,)) for a in agents]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
-    for agent, cast in zip(agents, casts):
-        agent.stop()
-        cast.close()
-    env.close()
-    for agent in agents:
-        agent.close()
+    play(transport, keys, env, agents, 2, tracers=[c.tracer for c in casts],
+         before_close=lambda: [c.close() for c in casts])
     recorder.close()
     return seen
 

@@ -95,3 +95,63 @@ def test_planner_follows_the_descent_direction_and_refuses_a_closed_environment(
                                                                                                      endpoint=False)])
     with pytest.raises(ValueError, match="closed"):
         local_environment((300.0, 350.0), (800.0, 350.0), ring, 260.0, 45.0)
+
+
+def test_in_the_distributed_protocol_the_team_takes_the_leaders_plan_once_planning_holds_the_rights():
+    """§2.5 over the step protocol (DESIGN §5): once the arbitrators switch to planning, the
+    leader (robot 0) plans the joint push and hands it down the action list; every robot
+    takes its place in the plan. Here the detector fires after 3 steps whatever happens."""
+    from env_service.runtime import EnvRuntime
+    from protocol.codec import decode
+    from inprocess import play
+    from protocol.keys import Keys
+    from protocol.models import StepEvent
+    from protocol.transport import InProcessTransport
+    from robot_agent.agent import RobotAgent
+    from robot_agent.learners import LearnerConfig, make_team
+
+    cfg = WorldConfig(max_steps=12, n_obstacles=0, fixed_layout={"box": BOX, "goal": GOAL, "obstacles": CUP})
+    transport, keys = InProcessTransport(), Keys("arb")
+    events: list[StepEvent] = []
+    transport.subscribe(keys.env_events, lambda k, p: events.append(decode(p, StepEvent)) if b"StepEvent" in p else None)
+    env = EnvRuntime(transport, keys, World(cfg), seed=5)
+    never_escape = dict(escape_margin=1e9, max_planning_steps=10**6)
+    agents = [RobotAgent(i, lr, transport, keys, 3, wait_timeout=0.5,
+                         arbitrator=Arbitrator(detector=LocalMinimumDetector(n=3, eps=1e6), **never_escape),
+                         planner=BoxPlanner(cfg) if i == 0 else None)
+              for i, lr in enumerate(make_team(LearnerConfig(kind="sqkf"), seed=5))]
+    play(transport, keys, env, agents, 1)
+    assert len(events) == 12
+    planner = BoxPlanner(cfg)
+    before = [BOX] + [(e.box.x, e.box.y, e.box.theta) for e in events]
+    obstacles = np.array(CUP)
+    for step, e in enumerate(events):
+        if step < 4:  # learning: the detector needs n + 1 = 4 positions
+            continue
+        assert e.actions == planner.plan(before[step], GOAL, obstacles), f"step {step}"
+    assert [a.planned_steps for a in agents] == [8, 8, 8]
+
+
+def test_only_the_sequential_protocol_takes_an_arbitrator():
+    from protocol.keys import Keys
+    from protocol.transport import InProcessTransport
+    from robot_agent.agent import RobotAgent
+    from robot_agent.learners import LearnerConfig, make_learner
+
+    with pytest.raises(ValueError, match="sequential"):
+        RobotAgent(0, make_learner(LearnerConfig(kind="team"), 0, 1), InProcessTransport(), Keys("x"), 3,
+                   arbitrator=Arbitrator())
+
+
+def test_robot_processes_run_the_trap_with_arbitration_on(local_system, tmp_path):
+    """`sqkf robot --arbitrate` in separate processes, on a constructed layout (`fixed_layout`)."""
+    import json
+
+    cfg = tmp_path / "trap.json"
+    cfg.write_text(json.dumps({"max_steps": 40, "n_obstacles": 0,
+                               "fixed_layout": {"box": BOX, "goal": GOAL, "obstacles": CUP}}))
+    with local_system(3, rounds=1, world_config=cfg, connect_session=False, robot_args=["--arbitrate"]) as system:
+        assert system.wait_robots(120) == [0, 0, 0]
+        steps = system.events("StepEvent")
+    assert len(steps) == 40 or steps[-1]["reached"]
+    assert all(len(set(s["actions"])) == 3 for s in steps)

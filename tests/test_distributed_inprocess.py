@@ -4,8 +4,6 @@ rewards as the in-process trainer path (issue #3 item 7, in one process)."""
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import pytest
 
@@ -13,14 +11,14 @@ from env_service.config import WorldConfig
 from env_service.runtime import EnvRuntime
 from env_service.world import World
 from protocol.codec import decode
-from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import StepEvent
-from protocol.rpc import serve_interface
 from protocol.transport import InProcessTransport
-from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.agent import RobotAgent
 from robot_agent.learners import LearnerConfig, make_team
 from robot_agent.training.stepwise import run_round_stepwise
+
+from inprocess import play
 
 CFG = WorldConfig(max_steps=60, dynamic_rate=0.05, removable_fraction=1.0)  # obstacles come and go (§4.3)
 
@@ -60,19 +58,7 @@ def run_distributed(kind: str, rounds: int, seed: int, transport: InProcessTrans
     events: list[StepEvent] = []
     transport.subscribe(keys.env_events, lambda k, p: events.append(decode(p, StepEvent))
                         if b"StepEvent" in p else None)
-    for agent in agents:
-        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m, i=agent.robot_id: keys.robot_rpc(i, m))
-    for agent in agents:
-        agent.register()
-    threads = [threading.Thread(target=a.run, args=(rounds,)) for a in agents]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
-    env.close()
-    for agent in agents:
-        agent.close()
-    assert not any(t.is_alive() for t in threads), "robots did not finish"
+    play(transport, keys, env, agents, rounds)
     return events, agents
 
 
