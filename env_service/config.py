@@ -32,6 +32,7 @@ class PhysicsParams(BaseModel):
     touch_force: float = Field(2.0, gt=0, description="drive force while touching: too weak to move the box")
     approach_timeout: float = Field(20.0, gt=0, description="simulated seconds for each robot to reach its site")
     push_time: float = Field(1.5, gt=0, description="Δt of the constant-force push")
+    force_gain: float = Field(0.5, ge=0, description="K_f of the hybrid controller's force loop (§6.5)")
     settle_time: float = Field(2.0, ge=0, description="simulated seconds for the box to come to rest")
     search: bool = Field(False, description="§3.3.3: robots start scattered and wander until one sees the box")
     sight: float = Field(150.0, gt=0, description="how far a robot's camera sees the box (search)")

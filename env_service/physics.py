@@ -34,6 +34,7 @@ from robot_agent.behaviours.fsa import FsaRun
 from robot_agent.behaviours.navigate import AVOIDING, navigation, stimuli
 from robot_agent.behaviours.search import Wander
 from robot_agent.behaviours.transport import TRANSPORT_FSA
+from robot_agent.control.hybrid import PUSH, HybridController
 from robot_agent.control.position import PositionController
 
 __all__ = ["PhysicsWorld", "StepTrace"]
@@ -49,6 +50,7 @@ class StepTrace:
     substeps: int = 0
     reached_sites: list[bool] = field(default_factory=list)
     collided: bool = False  # the box touched an obstacle while being carried
+    contact_force: list[float] = field(default_factory=list)  # each robot's mean push force on the box
 
 
 class PhysicsWorld(World):
@@ -63,6 +65,7 @@ class PhysicsWorld(World):
         self.p = p
         self.controller = PositionController(k_rho=1.0, k_alpha=3.0, k_beta=-1.0, v_max=p.robot_speed,
                                              w_max=p.robot_turn_rate, arrive=0.5)
+        self.hybrid = HybridController(kp=(0.0, 2.0, 1.0), kf=p.force_gain)
         self.space: pymunk.Space | None = None
         self.last_trace = StepTrace()
         self.fsa: list[FsaRun] = []
@@ -265,6 +268,41 @@ class PhysicsWorld(World):
             return off < 3 * self.p.site_tolerance
         return off < self.p.site_tolerance and abs((goal[2] - pose[2] + math.pi) % (2 * math.pi) - math.pi) < 0.1
 
+    def _box_frame(self, point) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+        local = self.box.world_to_local(point)
+        return float(local.x), float(local.y)
+
+    def _contact_force(self, i: int, normal: tuple[float, float], dt: float) -> float:
+        """The force robot i exerts on the box along ``normal``, from the last step's contact impulses."""
+        total = [0.0]
+
+        def add(arb: pymunk.Arbiter) -> None:
+            if self.box in (arb.bodies[0], arb.bodies[1]):
+                j = arb.total_impulse
+                total[0] += abs(j.x * normal[0] + j.y * normal[1]) / dt
+
+        self.robots[i].each_arbiter(add)
+        return total[0]
+
+    def _push(self, i: int, k: int, hold_along_face: float, dt: float) -> float:
+        """One control tick of the push: the hybrid controller's (n, t, θ) command as a force
+        along the normal, a force along the face and the heading the gear holds."""
+        body = self.robots[i]
+        site, (nx, ny) = self._site(k)
+        tx, ty = -ny, nx
+        side_face = abs(self.directions[k][0]) > 0.5  # pushing along the box's x: the face runs along its y
+        local = self._box_frame(body.position)
+        err_face = hold_along_face - (local[1] if side_face else local[0])
+        axis = self.box.local_to_world((0.0, 1.0) if side_face else (1.0, 0.0)) - self.box.position
+        err_t = err_face * (axis.x * tx + axis.y * ty)  # the face's axis and t may point opposite ways
+        err_th = (site[2] - body.angle + math.pi) % (2 * math.pi) - math.pi
+        measured = self._contact_force(i, (nx, ny), dt)
+        u = self.hybrid.command(PUSH, np.array([0.0, err_t, err_th]), float(self.forces[i]), measured)
+        u_n = min(max(u[0], 0.0), 2.0 * float(self.forces[i]))  # a robot pushes, never pulls, within its motors
+        body.apply_force_at_world_point((u_n * nx + u[1] * tx, u_n * ny + u[1] * ty), body.position)
+        self.controls[i].position, self.controls[i].angle = body.position, body.angle + u[2]
+        return measured
+
     def _touching_box(self, i: int) -> bool:
         touching = []
         self.robots[i].each_arbiter(lambda arb: touching.append(self.box in (arb.bodies[0], arb.bodies[1])))
@@ -327,22 +365,25 @@ class PhysicsWorld(World):
             run.feed("path_clear")
             run.feed("at_location")
             run.feed("all_in_formation")  # Signal: the team is synchronised by the env's barrier
-        # 2. carry: close the last gap gently until touching (too weakly to move the box), then a
-        #    constant force F along each push normal, heading held
+        # 2. carry: close the last gap gently until touching (too weakly to move the box), then
+        #    hybrid force/position control (§6.5, L = PUSH): the contact force held at F along
+        #    the push normal, the position along the face and the heading held where they were
         self._touch(arr, trace)
         self._box_hit = False
         for i in range(cfg.n_robots):
             self._motors[i][0].max_force = 0.0  # the pivot lets go; the gear still holds the heading
             self.controls[i].velocity, self.controls[i].angular_velocity = (0.0, 0.0), 0.0
-        t = 0.0
+        holds = [self._box_frame(self.robots[i].position)[1 if abs(self.directions[int(k)][0]) > 0.5 else 0]
+                 for i, k in enumerate(arr)]  # where on its face each robot pushes
+        t, felt = 0.0, [[] for _ in range(cfg.n_robots)]
         while t < p.push_time:
             for i, k in enumerate(arr):
-                body = self.robots[i]
-                _, (nx, ny) = self._site(int(k))
-                body.apply_force_at_world_point((self.forces[i] * nx, self.forces[i] * ny), body.position)
-                self.controls[i].position, self.controls[i].angle = body.position, self._site(int(k))[0][2]
+                force = self._push(i, int(k), holds[i], dt)
+                if t > p.push_time / 2:  # once the box is under way
+                    felt[i].append(force)
             self._simulate(dt, trace)
             t += dt
+        trace.contact_force = [float(np.mean(f)) if f else 0.0 for f in felt]
         for i in range(cfg.n_robots):
             self._motors[i][0].max_force = p.motor_force
         t = 0.0  # 3. let the box come to rest on its friction

@@ -123,3 +123,13 @@ def test_an_obstacle_on_the_way_round_triggers_avoidance_and_the_robots_still_re
     for run in world.fsa:
         assert AVOID in run.visited and run.visited[run.visited.index(AVOID) + 1] == MOVE
         assert run.visited[-3:] == [SIGNAL, CARRY, MOVE]
+
+
+def test_hybrid_control_holds_each_push_at_the_robots_force_F():
+    """§6.5: with L = diag(0, 1, 1) the contact force along the normal is servoed to F
+    (= 10, §3.5.3.4) while the box is under way."""
+    world = physics(2)
+    world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [])
+    world.step([2, 3])
+    for force in world.last_trace.contact_force:
+        assert force == pytest.approx(10.0, rel=0.25)
