@@ -32,7 +32,9 @@ from env_service.world import StepResult, World
 from protocol.actions import box_to_world, push_direction_world
 from robot_agent.behaviours.fsa import FsaRun
 from robot_agent.behaviours.navigate import AVOIDING, navigation, stimuli
+from robot_agent.behaviours.core import Status
 from robot_agent.behaviours.search import Wander
+from robot_agent.behaviours.signal import Signal, TeamBoard
 from robot_agent.behaviours.transport import TRANSPORT_FSA
 from robot_agent.control.hybrid import PUSH, HybridController
 from robot_agent.control.position import PositionController
@@ -361,10 +363,16 @@ class PhysicsWorld(World):
                 t += dt
             self.controls[i].velocity, self.controls[i].angular_velocity = (0.0, 0.0), 0.0
         trace.reached_sites = list(done)
-        for i, run in enumerate(self.fsa):
+        board, team = TeamBoard(), frozenset(range(cfg.n_robots))
+        signals = [Signal(i, team, board) for i in range(cfg.n_robots)]
+        for run in self.fsa:
             run.feed("path_clear")
             run.feed("at_location")
-            run.feed("all_in_formation")  # Signal: the team is synchronised by the env's barrier
+        for sig in signals:  # each signals it is in place (one that timed out waits where it stands)
+            sig.tick()
+        if all(sig.tick() is Status.SUCCESS for sig in signals):  # then all see the whole formation
+            for run in self.fsa:
+                run.feed("all_in_formation")
         # 2. carry: close the last gap gently until touching (too weakly to move the box), then
         #    hybrid force/position control (§6.5, L = PUSH): the contact force held at F along
         #    the push normal, the position along the face and the heading held where they were

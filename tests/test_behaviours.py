@@ -119,3 +119,16 @@ def test_fsa_is_printable_and_shows_the_hierarchy():
 def test_fsa_declarations_are_checked(transitions, message):
     with pytest.raises(ValueError, match=message):
         Fsa("t", ("a", "b"), "a", ("b",), transitions)
+
+
+def test_signal_succeeds_only_once_every_robot_of_the_team_has_signalled():
+    """Fig 2.9's Signal (a communication behaviour): RUNNING until the whole formation is in place."""
+    from robot_agent.behaviours.signal import Signal, TeamBoard
+
+    board, team = TeamBoard(), frozenset({0, 1, 2})
+    s0, s1, s2 = (Signal(i, team, board) for i in range(3))
+    assert s0.tick() == Status.RUNNING and s1.tick() == Status.RUNNING
+    assert s2.tick() == Status.SUCCESS
+    assert s0.tick() == Status.SUCCESS and board.signalled() == team
+    with pytest.raises(ValueError, match="not in the team"):
+        Signal(7, team, board)
