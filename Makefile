@@ -29,6 +29,7 @@ bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_rpc.py
 	$(BIN)/python benchmarks/bench_monitor.py
 	$(BIN)/python benchmarks/bench_physics.py
+	$(BIN)/python benchmarks/bench_vision.py
 
 clean:
 	rm -rf $(VENV) results

@@ -13,9 +13,10 @@ import cv2
 import numpy as np
 
 from vision_service.camera import FloorCamera
+from vision_service.colours import ColourClass, calibrate
 from vision_service.markers import MarkedObject
 
-__all__ = ["HUES", "SceneObject", "Camera", "bgr_of_hue", "default_camera"]
+__all__ = ["HUES", "SceneObject", "Camera", "bgr_of_hue", "default_camera", "random_scene", "sample_classes"]
 
 # COLOR_BGR2HSV_FULL hue of each blob colour (0..255 for 0..360°)
 HUES = {"red": 0, "orange": 21, "yellow": 43, "lime": 64, "green": 85, "cyan": 128, "blue": 170, "violet": 191,
@@ -91,3 +92,39 @@ class Camera:
             gen = rng if rng is not None else np.random.default_rng(0)
             frame += gen.normal(0.0, self.noise, frame.shape).astype(np.float32)
         return np.clip(frame, 0, 255).astype(np.uint8)
+
+
+BOX_BODY, ROBOT_BODY = (120.0, 80.0), (40.0, 40.0)  # the box; a robot's marker plate
+
+
+def _reach(body: tuple[float, float]) -> float:
+    return math.hypot(*body) / 2
+
+
+def random_scene(rng: np.random.Generator, layout: Sequence[MarkedObject],
+                 world: tuple[float, float] = (950.0, 700.0), margin: float = 100.0) -> list[SceneObject]:
+    """The layout's objects ("box" first, then robots) at random poses, not overlapping."""
+    objs: list[SceneObject] = []
+    for marker in layout:
+        body = BOX_BODY if marker.name == "box" else ROBOT_BODY
+        for _ in range(10_000):
+            pose = (rng.uniform(margin, world[0] - margin), rng.uniform(margin, world[1] - margin),
+                    rng.uniform(-math.pi, math.pi))
+            if all(math.dist(pose[:2], o.pose[:2]) > _reach(body) + _reach(o.body) + 10 for o in objs):
+                objs.append(SceneObject(marker, pose, body))
+                break
+        else:
+            raise ValueError("random_scene: no room for every object")
+    return objs
+
+
+def sample_classes(camera: "Camera", objects: Sequence[SceneObject], frame: np.ndarray,
+                   patch: int = 6) -> list[ColourClass]:
+    """§5.4.2's off-line step on a synthetic frame: a patch at every blob of each colour."""
+    regions: dict[str, list[tuple[int, int, int, int]]] = {}
+    for o in objects:
+        px = camera.blob_pixels(o)
+        for part, colour in (("front", o.marker.front), ("back", o.marker.back)):
+            x, y = px[part]
+            regions.setdefault(colour, []).append((int(x) - patch // 2, int(y) - patch // 2, patch, patch))
+    return [calibrate(c, frame, r) for c, r in regions.items()]
