@@ -33,7 +33,7 @@ class LocalSystem:
                  world: str | None = None, max_steps: int | None = None, tables: Path | None = None,
                  world_config: Path | None = None, startup_timeout: float = 60.0, connect_session: bool = True,
                  robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True,
-                 observers: Sequence[Sequence[str]] = ()) -> None:
+                 observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = ()) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -45,6 +45,7 @@ class LocalSystem:
         # each given --world and --connect; started when they say they are subscribed
         self.observers = [list(o) for o in observers]
         self.observer_procs: list[subprocess.Popen[str]] = []
+        self.env_args = list(env_args)
         self.router_proc: subprocess.Popen[str] | None = None
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
@@ -85,7 +86,8 @@ class LocalSystem:
             else:
                 env_net = ["--listen", "tcp/127.0.0.1:0"]
             self.env_proc = subprocess.Popen(self._cli("env", *env_net, "--events", str(self.event_log),
-                                                       *self._world_args()), stdout=subprocess.PIPE, text=True)
+                                                       *self._world_args(), *self.env_args),
+                                             stdout=subprocess.PIPE, text=True)
             if self.standalone_router:
                 self._ready_endpoint(self.env_proc, "env", need_locator=False)
             else:
@@ -96,7 +98,7 @@ class LocalSystem:
                     self.observer_procs.append(subprocess.Popen(
                         self._cli(*args, "--world", self.keys.world, "--connect", self.endpoint),
                         stdout=f, stderr=subprocess.STDOUT, text=True))
-                self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING"))
+                self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING", "VISION"))
             for i in range(self.n_robots if self.start_robots else 0):
                 args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(self.rounds),
                         "--connect", self.endpoint, *self._world_args(), *self.robot_args]

@@ -18,17 +18,21 @@ __all__ = ["run_env"]
 
 def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connect: list[str],
             mode: str = "router", trace: bool = True, event_log: Path | None = None,
-            zenoh_config: str | None = None) -> int:
+            zenoh_config: str | None = None, observed: bool = False) -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     transport = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
     try:
-        runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log)
+        runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log,
+                             observed=observed)
         locators = transport.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
         stop.wait()
+        if runtime.vision is not None:
+            print(f"observed mode: {runtime.vision.received} estimates, {runtime.vision.misses} steps without one",
+                  flush=True)
         runtime.close()
     finally:
         transport.close()

@@ -16,7 +16,8 @@ from env_service.world import World
 from protocol.codec import encode
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
-from protocol.models import Message, RobotStatus, TraceBatch
+from env_service.observed import VisionGate
+from protocol.models import Message, Pose, RobotStatus, StepEvent, TraceBatch
 from protocol.rpc import Client, RemoteError, serve_interface
 from protocol.ticker import Ticker
 from protocol.trace import TraceBuffer
@@ -31,7 +32,7 @@ class EnvRuntime:
 
     def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = True,
                  rpc_timeout: float = 2.0, event_log: Path | None = None, tick: float = 0.25,
-                 world_every: float = 2.0) -> None:
+                 world_every: float = 2.0, observed: bool = False, vision_timeout: float = 2.0) -> None:
         self.transport, self.keys = transport, keys
         self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
         self._notices: queue.SimpleQueue[Notice | None] = queue.SimpleQueue()
@@ -43,6 +44,8 @@ class EnvRuntime:
                                         trace=self._traces.record if self._traces else None)
         # wake-ups go out in parallel: one round trip for the team, not one per robot
         self._wakers = ThreadPoolExecutor(max_workers=min(8, world.config.n_robots), thread_name_prefix="env-wake")
+        self.vision = VisionGate(transport, keys) if observed else None
+        self.vision_timeout = vision_timeout
         self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
         self._worker.start()
         self._notices.put(("publish", self.service.world_event()))
@@ -69,6 +72,16 @@ class EnvRuntime:
             self._last_world = time.monotonic()
             self._notices.put(("publish", self.service.world_event()))  # for observers that joined late
 
+    def _through_the_camera(self, event: StepEvent) -> StepEvent:
+        """Observed mode: show the camera the simulated truth of this step, take its box pose."""
+        assert self.vision is not None
+        truth = self.service.world_event().model_copy(update={"round": event.round, "step": event.step})
+        self.transport.publish(self.keys.sim_truth, encode(truth))
+        seen = self.vision.wait(event.round, event.step, self.vision_timeout)
+        if seen is None or not self.service.observe_box(seen.x, seen.y, seen.theta):
+            return event
+        return event.model_copy(update={"box": Pose(x=seen.x, y=seen.y, theta=seen.theta)})
+
     def _wake(self, robot_id: int) -> None:
         try:
             self._robots[robot_id].call("awake_me")
@@ -84,6 +97,8 @@ class EnvRuntime:
             if kind == "wake":
                 list(self._wakers.map(self._wake, data))  # type: ignore[arg-type]
             elif kind == "publish" and isinstance(data, Message):
+                if isinstance(data, StepEvent) and self.vision is not None:
+                    data = self._through_the_camera(data)
                 self.transport.publish(self.keys.env_events, encode(data))
                 if self._log is not None:
                     self._log.write(json.dumps({"t": time.time(), "schema": type(data).__name__,
@@ -94,6 +109,8 @@ class EnvRuntime:
 
     def close(self) -> None:
         self._ticker.close()
+        if self.vision is not None:
+            self.vision.close()
         self._notices.put(None)
         self._worker.join(timeout=5)
         self._wakers.shutdown(wait=True)

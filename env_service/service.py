@@ -209,6 +209,16 @@ class EnvService:
                               goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), goal_tolerance=cfg.goal_tolerance,
                               obstacles=self.get_obstacle_group(EMPTY).obstacles)
 
+    def observe_box(self, x: float, y: float, theta: float) -> bool:
+        """Observed mode: the camera's box pose replaces the env's own, if it is a possible one."""
+        with self._lock:
+            cfg, w = self.world.config, self.world
+            if not pose_is_free(x, y, theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
+                                w.obstacles, w.active):
+                return False
+            w.pose[:] = (x, y, theta)
+            return True
+
     def get_round_state(self, req: Empty) -> RoundState:
         with self._lock:
             last = self.last_step

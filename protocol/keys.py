@@ -48,6 +48,11 @@ class Keys:
     def vision_poses(self) -> str:
         return f"{self.root}/vision/poses"
 
+    @property
+    def sim_truth(self) -> str:
+        """The simulated world's own state, for the synthetic camera (observed mode)."""
+        return f"{self.root}/sim/truth"
+
     def trace(self, service: str = "*") -> str:
         return f"{self.root}/trace/{service}"
 

@@ -19,7 +19,7 @@ __all__ = [
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundState",
-    "RobotState", "TraceBatch", "WorldEvent", "ErrorReply",
+    "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "ErrorReply",
 ]
 
 
@@ -282,6 +282,26 @@ class TraceBatch(Message):
         if any(not 0 <= c < len(self.methods) for c in self.calls):
             raise ValueError(f"calls: an index outside methods (0..{len(self.methods) - 1})")
         return self
+
+
+class VisionPose(Message):
+    """One object's pose as the camera saw it (world units, radians)."""
+
+    name: str = Field(min_length=1, description='"box" or "robot/<id>"')
+    x: Finite
+    y: Finite
+    theta: Finite
+    confidence: float = Field(ge=0, le=1)
+
+
+class VisionPoses(Message):
+    """Published by the vision agent for every frame it processed (DESIGN §5 vision/poses)."""
+
+    stamp: float = Field(description="wall-clock time of the frame, seconds since the epoch")
+    frame: int = Field(ge=0)
+    round: int = Field(-1, description="with the synthetic camera: the env round the frame shows")
+    step: int = Field(-1, description="with the synthetic camera: the env step the frame shows")
+    poses: tuple[VisionPose, ...]
 
 
 class ErrorReply(Message):

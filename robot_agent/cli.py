@@ -183,7 +183,7 @@ def cmd_env(args: argparse.Namespace) -> int:
 
     return run_env(_world(args), args.seed, Keys(args.world), args.listen, args.connect, mode=args.mode,
                    trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
-                   zenoh_config=args.zenoh_config)
+                   zenoh_config=args.zenoh_config, observed=args.observed)
 
 
 def cmd_robot(args: argparse.Namespace) -> int:
@@ -294,6 +294,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")
     en.add_argument("--events", help="also append every step/round event to this JSONL file")
     en.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
+    en.add_argument("--observed", action="store_true",
+                    help="take the box pose from the vision agent (vision/poses) instead of the env's own state")
     world_opts(en)
     en.set_defaults(func=cmd_env)
 

@@ -133,3 +133,92 @@ def test_calibration_round_trips_through_json_and_refuses_a_grey_patch(classes, 
         calibrate("grey", grey, [(10, 10, 8, 8)])
     with pytest.raises(ValueError, match="not a colour calibration"):
         load_classes(tmp_path / "missing.json")
+
+
+def test_markers_of_different_colours_that_touch_are_told_apart(classes):
+    """Robots pushing stand against the box: their blobs touch the box's, yet all four poses come out."""
+    from protocol.actions import contact_point_world, push_direction_world
+    from vision_service.synthetic import BOX_BODY, ROBOT_BODY
+
+    rng = np.random.default_rng(4)
+    tracker = Tracker(classes)
+    for actions in [(5, 1, 0), (0, 2, 3), (4, 5, 1), (2, 3, 4)]:
+        box = (500.0, 350.0, float(rng.uniform(-math.pi, math.pi)))
+        objs = [SceneObject(LAYOUT[0], box, BOX_BODY)]
+        for i, k in enumerate(actions):
+            x, y = contact_point_world(box, k)
+            dx, dy = push_direction_world(box, k)
+            objs.append(SceneObject(LAYOUT[i + 1], (x, y, math.atan2(dy, dx)), ROBOT_BODY))
+        est = {p.name: p for p in reconstruct(tracker.detect(CAM.render(objs, rng=rng)), LAYOUT, FLOOR)}
+        assert set(est) == {"box", "robot/0", "robot/1", "robot/2"}
+        assert math.dist((est["box"].x, est["box"].y), box[:2]) < 2.0
+
+
+def test_a_stray_blob_of_a_robot_colour_makes_no_extra_pose(classes):
+    """Domain knowledge (§5.4): a blob without a partner at the known spacing is rejected."""
+    from vision_service.markers import MarkedObject
+
+    rng = np.random.default_rng(8)
+    objs = scene(rng)
+    lone = SceneObject(MarkedObject("stray", "green", "green", 1.0), (120.0, 620.0, 0.0), (1.0, 1.0))
+    est = reconstruct(Tracker(classes).detect(CAM.render(objs + [lone], rng=rng)), LAYOUT, FLOOR)
+    assert sorted(p.name for p in est) == ["box", "robot/0", "robot/1", "robot/2"]
+    assert all(math.dist((p.x, p.y), (120.0, 620.0)) > 50 for p in est)
+
+
+def test_sqkf_vision_calibrate_writes_classes_a_tracker_can_use(tmp_path):
+    """The off-line step (§5.4.2) from a real image file and pixel regions, plus the floor homography."""
+    import subprocess
+    import sys
+
+    rng = np.random.default_rng(21)
+    objs = scene(rng)
+    image = tmp_path / "calib.png"
+    cv2.imwrite(str(image), CAM.render(objs, rng=rng))
+    patches = []
+    for o in objs:
+        for part, colour in (("front", o.marker.front), ("back", o.marker.back)):
+            x, y = CAM.blob_pixels(o)[part]
+            patches += ["--patch", f"{colour}:{int(x) - 3},{int(y) - 3},6,6"]
+    world = [(0, 0), (950, 0), (950, 700), (0, 700)]
+    floor_args = [a for w, p in zip(world, FLOOR.to_pixel(world))
+                  for a in ("--floor-point", f"{p[0]:.3f},{p[1]:.3f}={w[0]},{w[1]}")]
+    out = tmp_path / "colours.json"
+    run = subprocess.run([sys.executable, "-m", "robot_agent.cli", "vision", "calibrate", str(image), *patches,
+                          *floor_args, "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    loaded = load_classes(out)
+    assert {c.name for c in loaded} == {"red", "yellow", "green", "cyan", "magenta", "blue"}
+    floor = FloorCamera.load(tmp_path / "colours.floor.json")
+    pos, _, missing = errors(Tracker(loaded), 5, seed=9)
+    assert missing == 0 and np.median(pos) <= 1.5
+    np.testing.assert_allclose(floor.to_world(FLOOR.to_pixel([(300.0, 200.0)])), [[300.0, 200.0]], atol=1e-3)
+
+
+def test_a_video_file_source_feeds_the_vision_agent(classes, tmp_path):
+    """cv2.VideoCapture on a real file: every frame becomes a VisionPoses message."""
+    from protocol.codec import decode
+    from protocol.keys import Keys
+    from protocol.models import VisionPoses
+    from protocol.transport import InProcessTransport
+    from vision_service.service import CameraVision
+    from vision_service.sources import open_source
+
+    rng = np.random.default_rng(12)
+    path = tmp_path / "clip.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, CAM.size)
+    for _ in range(6):
+        writer.write(CAM.render(scene(rng), rng=rng))
+    writer.release()
+    transport, keys = InProcessTransport(), Keys("v")
+    got: list[VisionPoses] = []
+    transport.subscribe(keys.vision_poses, lambda k, p: got.append(decode(p, VisionPoses)))
+    import threading
+
+    source = open_source(f"file:{path}")
+    n = CameraVision(transport, keys, source, Tracker(classes), LAYOUT, FLOOR).run(threading.Event())
+    source.close()
+    assert n == 6 and [m.frame for m in got] == list(range(6))
+    assert sum(len(m.poses) == 4 for m in got) >= 5  # JPEG-compressed frames, still found
+    with pytest.raises(ValueError, match="cannot be opened"):
+        open_source(f"file:{tmp_path / 'missing.avi'}")

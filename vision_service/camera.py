@@ -6,6 +6,11 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import json
+import os
+import tempfile
+from pathlib import Path
+
 import cv2
 import numpy as np
 
@@ -42,3 +47,18 @@ class FloorCamera:
 
     def to_world(self, pixels: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
         return self._apply(self.H_inv, np.asarray(pixels))
+
+    def save(self, path: Path | str) -> None:
+        """Write the homography as JSON, atomically."""
+        path = Path(path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
+        with os.fdopen(fd, "w") as f:
+            json.dump({"world_to_pixel": self.H.tolist()}, f)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: Path | str) -> "FloorCamera":
+        try:
+            return cls(np.array(json.loads(Path(path).read_text())["world_to_pixel"], dtype=np.float64))
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise ValueError(f"{path}: not a floor calibration ({type(exc).__name__}: {exc})") from None

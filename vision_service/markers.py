@@ -38,7 +38,7 @@ def default_layout(n_robots: int = 3) -> list[MarkedObject]:
     fronts = ["green", "cyan", "magenta", "orange", "violet", "lime"]
     if n_robots > len(fronts):
         raise ValueError(f"n_robots: at most {len(fronts)} distinguishable robots")
-    return [MarkedObject("box", "red", "yellow", 80.0)] + [
+    return [MarkedObject("box", "red", "yellow", 50.0)] + [
         MarkedObject(f"robot/{i}", fronts[i], "blue", 30.0) for i in range(n_robots)]
 
 

@@ -94,7 +94,7 @@ class Camera:
         return np.clip(frame, 0, 255).astype(np.uint8)
 
 
-BOX_BODY, ROBOT_BODY = (120.0, 80.0), (40.0, 40.0)  # the box; a robot's marker plate
+BOX_BODY, ROBOT_BODY = (120.0, 80.0), (30.0, 30.0)  # the box; a robot's marker plate
 
 
 def _reach(body: tuple[float, float]) -> float:

@@ -75,7 +75,8 @@ class Tracker:
     def _ours(self, hsv: np.ndarray, hue: np.ndarray) -> dict[str, list[Blob]]:
         bits = self._bits(hsv, hue)
         mask = cv2.morphologyEx(cv2.compare(bits, 0, cv2.CMP_GT), cv2.MORPH_OPEN, _OPEN)
-        # one labelling for every colour at once; each component takes its pixels' commonest class
+        # one labelling for every colour at once; a component where blobs of different colours
+        # touch (a robot's marker against the box's) is split by class inside its bounding box
         n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
         out: dict[str, list[Blob]] = {c.name: [] for c in self.classes}
         for i in range(1, n):
@@ -84,16 +85,19 @@ class Tracker:
                 continue
             x, y = int(stats[i, cv2.CC_STAT_LEFT]), int(stats[i, cv2.CC_STAT_TOP])
             w, h = int(stats[i, cv2.CC_STAT_WIDTH]), int(stats[i, cv2.CC_STAT_HEIGHT])
-            values = bits[y:y + h, x:x + w][labels[y:y + h, x:x + w] == i]
-            counts = np.bincount(values, minlength=256)
-            counts[0] = 0
-            value = int(counts.argmax())
-            if value & (value - 1):  # not a single class's bit: overlapping bands, ambiguous
-                continue
-            bit = value.bit_length() - 1
-            blob = self._confirm(hue, bit, float(centroids[i, 0]), float(centroids[i, 1]), area)
-            if blob is not None:
-                out[self.classes[bit].name].append(blob)
+            sub_bits = bits[y:y + h, x:x + w]
+            mine = labels[y:y + h, x:x + w] == i
+            counts = np.bincount(sub_bits[mine], minlength=256)
+            present = [b for b in range(len(self.classes)) if counts[1 << b] >= self.min_area]
+            for bit in present:
+                if len(present) == 1:
+                    cx, cy, n_px = float(centroids[i, 0]), float(centroids[i, 1]), area
+                else:
+                    ys, xs = np.nonzero(mine & (sub_bits == (1 << bit)))
+                    cx, cy, n_px = x + float(xs.mean()), y + float(ys.mean()), int(len(xs))
+                blob = self._confirm(hue, bit, cx, cy, n_px)
+                if blob is not None:
+                    out[self.classes[bit].name].append(blob)
         return out
 
     def _confirm(self, hue: np.ndarray, bit: int, cx: float, cy: float, area: int) -> Blob | None:

@@ -1,0 +1,105 @@
+"""``sqkf vision``: the vision agent as its own process, and ``sqkf vision calibrate``,
+the off-line step that samples each blob colour (§5.4.2) and fits the floor homography."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from protocol.keys import Keys
+from vision_service.camera import FloorCamera
+from vision_service.colours import ColourClass, calibrate, load_classes, save_classes
+from vision_service.markers import default_layout
+from vision_service.synthetic import Camera, default_camera, random_scene, sample_classes
+from vision_service.tracker import Tracker
+
+__all__ = ["run_vision", "run_calibrate", "parse_patch", "parse_floor_point"]
+
+
+def parse_patch(text: str) -> tuple[str, tuple[int, int, int, int]]:
+    """``name:x,y,w,h`` → (name, region)."""
+    name, _, rest = text.partition(":")
+    try:
+        x, y, w, h = (int(v) for v in rest.split(","))
+    except ValueError:
+        raise ValueError(f"--patch {text!r}: expected name:x,y,w,h") from None
+    return name, (x, y, w, h)
+
+
+def parse_floor_point(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``px,py=wx,wy`` → (pixel, world)."""
+    try:
+        px, wd = text.split("=")
+        p = tuple(float(v) for v in px.split(","))
+        w = tuple(float(v) for v in wd.split(","))
+        assert len(p) == 2 and len(w) == 2
+    except (ValueError, AssertionError):
+        raise ValueError(f"--floor-point {text!r}: expected px,py=wx,wy") from None
+    return p, w  # type: ignore[return-value]
+
+
+def run_calibrate(image: Path, patches: Sequence[str], out: Path, floor_points: Sequence[str] = (),
+                  floor_out: Path | None = None, k: float = 1.2) -> list[ColourClass]:
+    frame = cv2.imread(str(image), cv2.IMREAD_COLOR)
+    if frame is None:
+        raise ValueError(f"{image}: not a readable image")
+    regions: dict[str, list[tuple[int, int, int, int]]] = {}
+    for text in patches:
+        name, region = parse_patch(text)
+        regions.setdefault(name, []).append(region)
+    if not regions:
+        raise ValueError("--patch: give at least one name:x,y,w,h")
+    classes = [calibrate(name, frame, rs, k=k) for name, rs in regions.items()]
+    save_classes(out, classes)
+    if floor_points:
+        pairs = [parse_floor_point(t) for t in floor_points]
+        FloorCamera.fit([p for p, _ in pairs], [w for _, w in pairs]).save(floor_out or out.with_suffix(".floor.json"))
+    return classes
+
+
+def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path | None, floor_file: Path | None,
+               seed: int, n_robots: int, zenoh_config: str | None = None) -> int:
+    from protocol.observe.live import stop_on_signals
+    from protocol.zenoh_transport import ZenohTransport
+
+    stop = stop_on_signals()
+    layout = default_layout(n_robots)
+    floor = FloorCamera.load(floor_file) if floor_file else default_camera()
+    rng = np.random.default_rng(seed)
+    if classes_file is not None:
+        classes = load_classes(classes_file)
+    elif source == "synthetic":  # calibrate on a synthetic frame, as the off-line step would
+        camera = Camera(floor)
+        objs = random_scene(rng, layout)
+        classes = sample_classes(camera, objs, camera.render(objs, rng=rng))
+    else:
+        raise ValueError("--classes: a real camera needs a colour calibration (sqkf vision calibrate)")
+    tracker = Tracker(classes)
+    transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
+    try:
+        if source == "synthetic":
+            from vision_service.service import SyntheticVision
+
+            vision = SyntheticVision(transport, keys, Camera(floor), tracker, layout, rng)
+            print(f"VISION synthetic camera on {keys.sim_truth} -> {keys.vision_poses}", flush=True)
+            stop.wait()
+            vision.close()
+            print(f"vision: {vision.frames} frames", flush=True)
+        else:
+            from vision_service.service import CameraVision
+            from vision_service.sources import open_source
+
+            src = open_source(source)
+            print(f"VISION {source} -> {keys.vision_poses}", flush=True)
+            try:
+                n = CameraVision(transport, keys, src, tracker, layout, floor).run(stop)
+            finally:
+                src.close()
+            print(f"vision: {n} frames", flush=True)
+    finally:
+        transport.close()
+    return 0
+

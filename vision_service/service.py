@@ -1,0 +1,104 @@
+"""The vision agent on the bus: it turns frames into `VisionPoses` on ``vision/poses``.
+
+`SyntheticVision` renders the simulated truth the env shows it (``sim/truth``, observed
+mode) with the robots where their `RobotState` says, through the synthetic camera, and
+answers each step with the estimate of that step. `CameraVision` reads a real source."""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from typing import Sequence
+
+import numpy as np
+
+from protocol.codec import DecodeError, decode, encode
+from protocol.keys import Keys
+from protocol.models import RobotState, VisionPose, VisionPoses, WorldEvent
+from protocol.transport import Transport
+from vision_service.camera import FloorCamera
+from vision_service.markers import MarkedObject, PoseEstimate, reconstruct
+from vision_service.sources import FrameSource
+from vision_service.synthetic import BOX_BODY, ROBOT_BODY, Camera, SceneObject
+from vision_service.tracker import Tracker
+
+__all__ = ["SyntheticVision", "CameraVision", "poses_message"]
+
+
+def poses_message(estimates: Sequence[PoseEstimate], frame: int, round_index: int = -1,
+                  step: int = -1) -> VisionPoses:
+    return VisionPoses(stamp=time.time(), frame=frame, round=round_index, step=step,
+                       poses=tuple(VisionPose(name=p.name, x=p.x, y=p.y, theta=p.theta,
+                                              confidence=min(1.0, max(0.0, p.confidence))) for p in estimates))
+
+
+class SyntheticVision:
+    def __init__(self, transport: Transport, keys: Keys, camera: Camera, tracker: Tracker,
+                 layout: Sequence[MarkedObject], rng: np.random.Generator) -> None:
+        self.transport, self.keys, self.camera, self.tracker = transport, keys, camera, tracker
+        self.layout, self.rng = list(layout), rng
+        self.frames = 0
+        self._robots: dict[int, RobotState] = {}
+        self._inbox: queue.SimpleQueue[WorldEvent | None] = queue.SimpleQueue()
+        self._subs = [transport.subscribe(keys.sim_truth, self._on_truth),
+                      transport.subscribe(keys.robot_state("*"), self._on_robot)]
+        self._worker = threading.Thread(target=self._work, name="vision", daemon=True)
+        self._worker.start()
+
+    def _on_truth(self, key: str, payload: bytes) -> None:
+        try:
+            self._inbox.put(decode(payload, WorldEvent))
+        except DecodeError:
+            pass
+
+    def _on_robot(self, key: str, payload: bytes) -> None:
+        try:
+            st = decode(payload, RobotState)
+        except DecodeError:
+            return
+        self._robots[st.robot_id] = st
+
+    def scene(self, truth: WorldEvent) -> list[SceneObject]:
+        objs = []
+        for m in self.layout:
+            if m.name == "box":
+                objs.append(SceneObject(m, (truth.box.x, truth.box.y, truth.box.theta), BOX_BODY))
+            else:
+                st = self._robots.get(int(m.name.split("/")[1]))
+                if st is not None and st.last_action >= 0:
+                    objs.append(SceneObject(m, (st.pose.x, st.pose.y, st.pose.theta), ROBOT_BODY))
+        return objs
+
+    def _work(self) -> None:
+        while (truth := self._inbox.get()) is not None:
+            frame = self.camera.render(self.scene(truth), [(o.x, o.y, o.radius) for o in truth.obstacles], self.rng)
+            estimates = reconstruct(self.tracker.detect(frame), self.layout, self.camera.floor)
+            self.transport.publish(self.keys.vision_poses, encode(poses_message(estimates, self.frames, truth.round,
+                                                                                truth.step)))
+            self.frames += 1
+
+    def close(self) -> None:
+        for s in self._subs:
+            s.close()
+        self._inbox.put(None)
+        self._worker.join(timeout=5)
+
+
+class CameraVision:
+    """A real camera (or a video, a stream, a folder of images): every frame's poses, stamped."""
+
+    def __init__(self, transport: Transport, keys: Keys, source: FrameSource, tracker: Tracker,
+                 layout: Sequence[MarkedObject], floor: FloorCamera) -> None:
+        self.transport, self.keys, self.source = transport, keys, source
+        self.tracker, self.layout, self.floor = tracker, list(layout), floor
+        self.frames = 0
+
+    def run(self, stop: threading.Event) -> int:
+        for frame in self.source.frames():
+            if stop.is_set():
+                break
+            estimates = reconstruct(self.tracker.detect(frame), self.layout, self.floor)
+            self.transport.publish(self.keys.vision_poses, encode(poses_message(estimates, self.frames)))
+            self.frames += 1
+        return self.frames
