@@ -181,19 +181,26 @@ def cmd_env(args: argparse.Namespace) -> int:
     from env_service.process import run_env
     from protocol.keys import Keys
 
-    return run_env(_world(args), args.seed, Keys(args.world), args.listen, args.connect, mode=args.mode,
+    from robot_agent.cli_observe import DEFAULT_CONNECT
+
+    listen = args.listen
+    if not listen and not args.zenoh_config and args.mode == "router":
+        listen = [DEFAULT_CONNECT]  # this host only, unless told otherwise (--listen tcp/0.0.0.0:7447 for a LAN)
+    return run_env(_world(args), args.seed, Keys(args.world), listen, args.connect, mode=args.mode,
                    trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
                    zenoh_config=args.zenoh_config, observed=args.observed)
 
 
 def cmd_robot(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
+    from robot_agent.cli_observe import DEFAULT_CONNECT
     from robot_agent.process import run_robot
     from robot_agent.training.variants import learner_config
 
     world = _world(args)
     return run_robot(args.id, learner_config(args.learner, world.n_robots), args.seed, Keys(args.world),
-                     args.connect, args.rounds, tables=Path(args.tables) if args.tables else None,
+                     args.connect or ([] if args.zenoh_config else [DEFAULT_CONNECT]), args.rounds,
+                     tables=Path(args.tables) if args.tables else None,
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
                      wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
                      arbitrate=world if args.arbitrate else None,
@@ -289,7 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
     zenoh_opts(en)
-    en.add_argument("--listen", action="append", default=[], help="endpoint to listen on, e.g. tcp/0.0.0.0:7447")
+    en.add_argument("--listen", action="append", default=[],
+                    help="endpoint to listen on (default tcp/127.0.0.1:7447; tcp/0.0.0.0:7447 for a LAN)")
     en.add_argument("--mode", default="router", choices=["router", "peer", "client"],
                     help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")
     en.add_argument("--events", help="also append every step/round event to this JSONL file")
