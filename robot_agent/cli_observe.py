@@ -143,7 +143,8 @@ def add_observer_commands(sub: argparse._SubParsersAction,
     vi.add_argument("action", nargs="?", default="serve", choices=["serve", "calibrate"])
     vi.add_argument("image", nargs="?", help="calibrate: the image to sample")
     vi.add_argument("--source", default="synthetic",
-                    help="synthetic (renders the env's sim/truth), device:N, file:PATH, url:URL or folder:DIR")
+                    help="synthetic (renders the env's sim/truth), recording:FILE.mcap (renders a recorded world), "
+                         "device:N, file:PATH, url:URL or folder:DIR")
     vi.add_argument("--classes", help="colour calibration JSON (sqkf vision calibrate)")
     vi.add_argument("--floor", help="floor homography JSON (written by calibrate with --floor-point)")
     vi.add_argument("--robots", type=int, default=3)

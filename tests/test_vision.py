@@ -222,3 +222,31 @@ def test_a_video_file_source_feeds_the_vision_agent(classes, tmp_path):
     assert sum(len(m.poses) == 4 for m in got) >= 5  # JPEG-compressed frames, still found
     with pytest.raises(ValueError, match="cannot be opened"):
         open_source(f"file:{tmp_path / 'missing.avi'}")
+
+
+def test_the_synthetic_camera_draws_a_recorded_world_and_finds_its_box(recording_path):
+    """Issue #6 item 4: the recorded world (an MCAP of a real run) drawn step by step; each
+    step's estimate puts the box where the recording says it was."""
+    from protocol.codec import decode
+    from protocol.keys import Keys
+    from protocol.models import StepEvent, VisionPoses
+    from protocol.observe.mcap_log import read_log
+    from protocol.transport import InProcessTransport
+    from vision_service.service import SyntheticVision
+
+    transport, keys = InProcessTransport(), Keys("obs")
+    got: list[VisionPoses] = []
+    transport.subscribe(keys.vision_poses, lambda k, p: got.append(decode(p, VisionPoses)))
+    classes = calibrated(np.random.default_rng(100))
+    vision = SyntheticVision(transport, keys, CAM, Tracker(classes), LAYOUT, np.random.default_rng(1))
+    shown = vision.replay(read_log(recording_path))
+    vision.close()
+    steps = {(e.round, e.step): e for e in (decode(m.payload, StepEvent) for m in read_log(recording_path)
+                                             if m.schema == "StepEvent")}
+    assert shown == len(steps) == len(got) > 0
+    errors_px = []
+    for msg in got:
+        box = next(p for p in msg.poses if p.name == "box")
+        truth = steps[(msg.round, msg.step)].box
+        errors_px.append(math.dist(FLOOR.to_pixel([(box.x, box.y)])[0], FLOOR.to_pixel([(truth.x, truth.y)])[0]))
+    assert np.median(errors_px) <= 1.5

@@ -71,7 +71,7 @@ def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path |
     rng = np.random.default_rng(seed)
     if classes_file is not None:
         classes = load_classes(classes_file)
-    elif source == "synthetic":  # calibrate on a synthetic frame, as the off-line step would
+    elif source == "synthetic" or source.startswith("recording:"):  # calibrate on a synthetic frame
         camera = Camera(floor)
         objs = random_scene(rng, layout)
         classes = sample_classes(camera, objs, camera.render(objs, rng=rng))
@@ -80,12 +80,18 @@ def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path |
     tracker = Tracker(classes)
     transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
     try:
-        if source == "synthetic":
+        if source == "synthetic" or source.startswith("recording:"):
             from vision_service.service import SyntheticVision
 
             vision = SyntheticVision(transport, keys, Camera(floor), tracker, layout, rng)
-            print(f"VISION synthetic camera on {keys.sim_truth} -> {keys.vision_poses}", flush=True)
-            stop.wait()
+            if source == "synthetic":
+                print(f"VISION synthetic camera on {keys.sim_truth} -> {keys.vision_poses}", flush=True)
+                stop.wait()
+            else:  # the recorded world, drawn step by step
+                from protocol.observe.mcap_log import read_log
+
+                print(f"VISION {source} -> {keys.vision_poses}", flush=True)
+                vision.replay(read_log(source.partition(":")[2]))
             vision.close()
             print(f"vision: {vision.frames} frames", flush=True)
         else:

@@ -1,21 +1,23 @@
 """The vision agent on the bus: it turns frames into `VisionPoses` on ``vision/poses``.
 
 `SyntheticVision` renders the simulated truth the env shows it (``sim/truth``, observed
-mode) with the robots where their `RobotState` says, through the synthetic camera, and
-answers each step with the estimate of that step. `CameraVision` reads a real source."""
+mode), or a recorded world (`replay`), with the robots where their `RobotState` says,
+through the synthetic camera, and answers each step with the estimate of that step.
+`CameraVision` reads a real source."""
 
 from __future__ import annotations
 
 import queue
 import threading
 import time
-from typing import Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
-from protocol.models import RobotState, VisionPose, VisionPoses, WorldEvent
+from protocol.models import RobotState, StepEvent, VisionPose, VisionPoses, WorldEvent
+from protocol.observe.mcap_log import LoggedMessage
 from protocol.transport import Transport
 from vision_service.camera import FloorCamera
 from vision_service.markers import MarkedObject, PoseEstimate, reconstruct
@@ -59,6 +61,22 @@ class SyntheticVision:
             return
         self._robots[st.robot_id] = st
 
+    def replay(self, messages: Iterable[LoggedMessage]) -> int:
+        """Draw a recorded world: each recorded step's box, with the obstacles of the latest
+        world snapshot and the robots where their recorded states put them."""
+        world: WorldEvent | None = None
+        shown = 0
+        for m in messages:
+            if m.schema == "WorldEvent":
+                world = decode(m.payload, WorldEvent)
+            elif m.schema == "RobotState":
+                self._on_robot(m.key, m.payload)
+            elif m.schema == "StepEvent" and world is not None:
+                step = decode(m.payload, StepEvent)
+                self._inbox.put(world.model_copy(update={"round": step.round, "step": step.step, "box": step.box}))
+                shown += 1
+        return shown
+
     def scene(self, truth: WorldEvent) -> list[SceneObject]:
         objs = []
         for m in self.layout:
@@ -79,10 +97,11 @@ class SyntheticVision:
             self.frames += 1
 
     def close(self) -> None:
+        """Stop listening; every frame already queued is still processed and published."""
         for s in self._subs:
             s.close()
         self._inbox.put(None)
-        self._worker.join(timeout=5)
+        self._worker.join(timeout=60)
 
 
 class CameraVision:
