@@ -1,0 +1,140 @@
+"""The ARCOS client against the protocol-faithful emulator on a real pseudo-terminal
+(arcos.md §2, §6): handshake, the stale-session case, motors and sonar, odometry, and the
+safety the firmware does not give."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from robot_agent.pioneer.client import ArcosClient, ArcosError
+from robot_agent.pioneer.emulator import ArcosEmulator
+from robot_agent.pioneer.packets import Cmd, packet
+from waiting import wait_until
+
+
+@pytest.fixture
+def emulator():
+    emu = ArcosEmulator("p3dx", name="unit-7")
+    yield emu
+    emu.close()
+
+
+def test_handshake_opens_a_session_and_sips_stream(emulator):
+    """§2: SYNC0/1/2 (the third answered with name, class, subclass), OPEN, a SIP every 100 ms."""
+    client = ArcosClient(emulator.port)
+    try:
+        assert client.connect() == ("unit-7", "Pioneer", "p3dx-sh")
+        first = client.wait_sip(lambda s: True, 2.0)
+        assert first is not None and not first.motors_enabled
+        client.enable()
+        assert client.wait_sip(lambda s: s.motors_enabled and (s.flags & 0b11110), 2.0) is not None
+    finally:
+        client.close()
+    assert wait_until(lambda: not emulator.opened, 5)  # CLOSE ended the session
+
+
+def test_a_stale_session_is_closed_and_the_handshake_restarted(emulator):
+    """§2.3: a client that vanished left the session open; SYNC0 meets a SIP; CLOSE, flush, again."""
+    first = ArcosClient(emulator.port)
+    first.connect()
+    first.serial.close()  # gone without CLOSE
+    first.serial = None
+    assert emulator.opened
+    second = ArcosClient(emulator.port)
+    try:
+        assert second.connect()[0] == "unit-7" and second.stale_sessions >= 1
+        assert second.wait_sip(lambda s: True, 2.0) is not None
+    finally:
+        second.close()
+        first._stop.set()
+
+
+def test_velocity_commands_move_the_robot_and_odometry_follows(emulator):
+    """VEL 200 mm/s for about a second: the emulated body and the client's odometry agree."""
+    client = ArcosClient(emulator.port, command_timeout=5.0)
+    try:
+        client.connect()
+        client.enable()
+        client.set_velocity(200, 0)
+        assert client.wait_sip(lambda s: s.moving, 2.0) is not None
+        assert wait_until(lambda: emulator.x > 150, 5)
+        client.set_velocity(0, 0)
+        assert client.wait_sip(lambda s: not s.moving, 2.0) is not None
+        x_emu = emulator.x
+        assert wait_until(lambda: abs(client.pose()[0] - x_emu) < 2.0, 3)
+    finally:
+        client.close()
+
+
+def test_the_command_timeout_stops_the_robot_although_pulses_keep_flowing(emulator):
+    """§6.7: the firmware keeps executing the last VEL while pulses arrive; our client stops it."""
+    client = ArcosClient(emulator.port, command_timeout=0.4, pulse_every=0.2)
+    try:
+        client.connect()
+        client.enable()
+        client.set_velocity(300, 10)
+        assert wait_until(lambda: emulator.v == 300, 2)
+        assert wait_until(lambda: emulator.v == 0 and emulator.w == 0, 3)
+        assert client.command_timeouts == 1 and emulator.watchdog_stops == 0  # it was us, not the firmware
+    finally:
+        client.close()
+
+
+def test_the_firmware_watchdog_stops_a_robot_whose_client_went_silent(emulator):
+    """§2.6: no client packet for 2 s and the robot stops (emulated as ARCOS does)."""
+    import serial
+
+    port = serial.Serial(emulator.port, 9600, timeout=0.2)
+    try:
+        for cmd in (Cmd.SYNC0, Cmd.SYNC1, Cmd.SYNC2, Cmd.OPEN):
+            port.write(packet(cmd))
+            wait_until(lambda c=cmd: emulator.packets[-1:] == [c], 2)
+        port.write(packet(Cmd.ENABLE, 1) + packet(Cmd.VEL, 250))
+        assert wait_until(lambda: emulator.v == 250, 2)
+        assert wait_until(lambda: emulator.v == 0, 4) and emulator.watchdog_stops == 1
+    finally:
+        port.close()
+
+
+def test_an_estop_is_reported_clearly_when_enabling_the_motors(emulator):
+    client = ArcosClient(emulator.port)
+    try:
+        client.connect()
+        client.estop()
+        assert client.wait_sip(lambda s: s.estop, 2.0) is not None
+        with pytest.raises(ArcosError, match="E-stop pressed"):
+            client.enable(retries=1)
+    finally:
+        client.close()
+
+
+def test_nothing_on_the_port_is_a_clear_error(tmp_path):
+    import os
+    import pty
+
+    master, slave = pty.openpty()
+    try:
+        client = ArcosClient(os.ttyname(slave), reply_timeout=0.1)
+        with pytest.raises(ArcosError, match="no ARCOS robot answered"):
+            client.connect(attempts=2)
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_vel2_sets_each_wheel(emulator):
+    """§3 VEL2: high byte left, low byte right, in 20 mm/s units."""
+    client = ArcosClient(emulator.port)
+    try:
+        client.connect()
+        client.enable()
+        left, right = 5, 10
+        raw = ((left & 0xFF) << 8) | (right & 0xFF)
+        client._write(packet(Cmd.VEL2, raw))
+        assert wait_until(lambda: emulator.v == pytest.approx(150.0), 2)
+        expected_w = math.degrees((right - left) * 20 / 2 * emulator.model.diff_conv)
+        assert emulator.w == pytest.approx(expected_w)
+    finally:
+        client.close()
