@@ -33,7 +33,8 @@ class LocalSystem:
                  world: str | None = None, max_steps: int | None = None, tables: Path | None = None,
                  world_config: Path | None = None, startup_timeout: float = 60.0, connect_session: bool = True,
                  robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True,
-                 observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = ()) -> None:
+                 observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
+                 robot_extra: dict[int, Sequence[str]] | None = None) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -46,6 +47,7 @@ class LocalSystem:
         self.observers = [list(o) for o in observers]
         self.observer_procs: list[subprocess.Popen[str]] = []
         self.env_args = list(env_args)
+        self.robot_extra = {i: list(a) for i, a in (robot_extra or {}).items()}  # per-robot arguments
         self.router_proc: subprocess.Popen[str] | None = None
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
@@ -101,7 +103,8 @@ class LocalSystem:
                 self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING", "VISION"))
             for i in range(self.n_robots if self.start_robots else 0):
                 args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(self.rounds),
-                        "--connect", self.endpoint, *self._world_args(), *self.robot_args]
+                        "--connect", self.endpoint, *self._world_args(), *self.robot_args,
+                        *self.robot_extra.get(i, [])]
                 if self.tables:
                     args += ["--tables", str(self.tables)]
                 self.robot_procs.append(subprocess.Popen(self._cli(*args), text=True))

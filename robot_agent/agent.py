@@ -31,6 +31,7 @@ from robot_agent.perception import state_of
 from robot_agent.planning.arbitrator import PLANNING, Arbitrator
 
 if TYPE_CHECKING:
+    from robot_agent.bodies import Body
     from robot_agent.planning.box_planner import BoxPlanner
 
 __all__ = ["RobotAgent", "RobotServer", "AgentStats"]
@@ -80,7 +81,8 @@ class RobotAgent:
 
     def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
                  force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0,
-                 arbitrator: "Arbitrator | None" = None, planner: "BoxPlanner | None" = None) -> None:
+                 arbitrator: "Arbitrator | None" = None, planner: "BoxPlanner | None" = None,
+                 body: "Body | None" = None) -> None:
         """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
         protocol only); ``planner``: given to the leader (robot 0), who plans for the team."""
         if arbitrator is not None and not learner.sequential:
@@ -110,6 +112,7 @@ class RobotAgent:
         self.round = -1
         self.step = -1
         self.arbitrator, self.planner = arbitrator, planner
+        self.body = body  # None or a SimBody: the env's world carries out the push
         self.planned_steps = 0
         self._events = transport.subscribe(keys.env_events, self._on_event)
 
@@ -211,10 +214,16 @@ class RobotAgent:
         raise InterruptedError
 
     def _took(self, action: int, round_index: int, step: int) -> None:
-        """Where this robot now stands: at the contact point of its push, facing along it (Fig 3.16)."""
-        x, y = contact_point_world(self._box, action)
-        dx, dy = push_direction_world(self._box, action)
-        self.pose = Pose(x=x, y=y, theta=math.atan2(dy, dx))
+        """Carry the push out (a real body drives there and pushes); then where this robot
+        stands: its body's odometry, or the contact point of its push, facing along it (Fig 3.16)."""
+        if self.body is not None:
+            self.body.carry_out(action, self._box)
+        where = self.body.pose() if self.body is not None else None
+        if where is None:
+            x, y = contact_point_world(self._box, action)
+            dx, dy = push_direction_world(self._box, action)
+            where = (x, y, math.atan2(dy, dx))
+        self.pose = Pose(x=where[0], y=where[1], theta=where[2])
         self.last_action, self.round, self.step = action, round_index, step
 
     def _plan(self, received: ActionList | None) -> tuple[int, ...] | None:

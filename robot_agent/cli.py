@@ -191,6 +191,35 @@ def cmd_env(args: argparse.Namespace) -> int:
                    zenoh_config=args.zenoh_config, observed=args.observed)
 
 
+def _triple(text: str, what: str) -> tuple[float, float, float]:
+    try:
+        x, y, t = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"{what} {text!r}: expected x,y,theta") from None
+    return x, y, t
+
+
+def _pioneer(args: argparse.Namespace) -> dict | None:
+    if args.backend == "sim":
+        return None
+    if not args.port:
+        raise ValueError("--backend pioneer needs --port (a serial device, or the pty sqkf pioneer-emulator prints)")
+    return {"port": args.port, "model": args.model, "mm_per_unit": args.mm_per_unit,
+            "origin": _triple(args.origin, "--origin")}
+
+
+def cmd_pioneer_emulator(args: argparse.Namespace) -> int:
+    from protocol.observe.live import stop_on_signals
+    from robot_agent.pioneer.emulator import ArcosEmulator
+
+    stop = stop_on_signals()
+    emu = ArcosEmulator(args.model, name=args.name, pose=_triple(args.pose, "--pose"))
+    print(f"PTY {emu.port}", flush=True)
+    stop.wait()
+    emu.close()
+    return 0
+
+
 def cmd_robot(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
     from robot_agent.cli_observe import DEFAULT_CONNECT
@@ -203,7 +232,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      tables=Path(args.tables) if args.tables else None,
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
                      wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
-                     arbitrate=world if args.arbitrate else None,
+                     arbitrate=world if args.arbitrate else None, pioneer=_pioneer(args),
                      zenoh_config=args.zenoh_config)
 
 
@@ -324,6 +353,11 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     ro.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
                     help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
+    ro.add_argument("--backend", default="sim", choices=["sim", "pioneer"], help="who carries out the pushes")
+    ro.add_argument("--port", help="pioneer: the serial port (e.g. /dev/ttyUSB0, or an emulator's pty)")
+    ro.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"])
+    ro.add_argument("--mm-per-unit", type=float, default=10.0, help="pioneer: millimetres per world unit")
+    ro.add_argument("--origin", default="0,0,0", help="pioneer: world pose x,y,theta of the odometry origin")
     ro.add_argument("--arbitrate", action="store_true",
                     help="§2.5: hand decisions to the leader's planner (robot 0) when a local minimum is detected")
     world_opts(ro)
@@ -345,6 +379,12 @@ def build_parser() -> argparse.ArgumentParser:
     de.add_argument("--out", default="results/demo")
     de.add_argument("--quiet", action="store_true")
     de.set_defaults(func=cmd_demo)
+
+    pe = sub.add_parser("pioneer-emulator", help="an ARCOS robot emulator on a pty (prints PTY <path>)")
+    pe.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"])
+    pe.add_argument("--name", default="sqkf-emulator")
+    pe.add_argument("--pose", default="0,0,0", help="start pose x,y (mm), theta (rad)")
+    pe.set_defaults(func=cmd_pioneer_emulator)
 
     from robot_agent.cli_observe import add_observer_commands
 

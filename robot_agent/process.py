@@ -36,7 +36,8 @@ def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path 
 def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, connect: list[str], rounds: int,
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
-              tick: float = 0.25, keep_threshold: float | None = None, arbitrate: WorldConfig | None = None) -> int:
+              tick: float = 0.25, keep_threshold: float | None = None, arbitrate: WorldConfig | None = None,
+              pioneer: dict | None = None) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s."""
     learner = robot_learner(config, robot_id, seed, tables)
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
@@ -48,9 +49,26 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
 
         arbitrator = Arbitrator()
         planner = BoxPlanner(arbitrate) if robot_id == 0 else None
+    body = None
+    if pioneer is not None:  # the hardware backend: this robot's pushes are driven on a Pioneer (§6.2)
+        from robot_agent.bodies import PioneerBody
+        from robot_agent.pioneer.client import ArcosClient, ArcosError
+
+        client = ArcosClient(pioneer["port"], pioneer.get("model", "p3dx"))
+        try:
+            client.connect()
+            client.enable()
+        except ArcosError as exc:
+            client.close()
+            print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
+            return 1
+        body = PioneerBody(client, mm_per_unit=pioneer.get("mm_per_unit", 10.0),
+                           origin=pioneer.get("origin", (0.0, 0.0, 0.0)))
     transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
-                       arbitrator=arbitrator, planner=planner)
+                       arbitrator=arbitrator, planner=planner, body=body)
+    if body is not None:
+        body.client.on_link_lost = agent.stop  # a lost serial link stops the robot's part in the round
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
     env_lost = []
     broadcast: RobotBroadcast | None = None
@@ -79,6 +97,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
             save_team(save, learner.config, {robot_id: learner.arrays()},
                       {"seed": seed, "robot": robot_id, "rounds_trained": stats.rounds})
         planned = f", {agent.planned_steps} planned by the leader" if arbitrator is not None else ""
+        if body is not None:
+            planned += f", {sum(body.reached)}/{len(body.reached)} sites reached on the Pioneer"
         print(f"robot {robot_id}: {stats.rounds} rounds, {stats.steps} steps, {stats.lost_wakeups} lost wake-ups"
               f"{planned}", flush=True)
         return 0
@@ -88,4 +108,6 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     finally:
         if broadcast is not None:
             broadcast.close()
+        if body is not None:
+            body.close()  # STOP, motors off, CLOSE
         transport.close()

@@ -41,7 +41,7 @@ def test_a_stale_session_is_closed_and_the_handshake_restarted(emulator):
     first.connect()
     first.serial.close()  # gone without CLOSE
     first.serial = None
-    assert emulator.opened
+    assert wait_until(lambda: emulator.opened, 5)  # the emulator took the OPEN: a session is left open
     second = ArcosClient(emulator.port)
     try:
         assert second.connect()[0] == "unit-7" and second.stale_sessions >= 1
@@ -138,3 +138,34 @@ def test_vel2_sets_each_wheel(emulator):
         assert emulator.w == pytest.approx(expected_w)
     finally:
         client.close()
+
+
+def test_a_sim_round_with_one_robots_body_on_the_emulated_pioneer(local_system, tmp_path):
+    """Issue #7: robot 0 runs the same agent with `--backend pioneer` on the emulator's pty:
+    it drives to each contact point on odometry and pushes; the round completes and the
+    robot is stopped and its session closed at the end."""
+    import json
+
+    from env_service.config import WorldConfig
+    from env_service.world import World
+
+    cfg = WorldConfig(max_steps=3)
+    start = World(cfg)
+    start.seed_rounds(0)
+    start.reset()
+    bx, by, _ = start.pose  # the round's box: put the robot's odometry origin just left of it
+    config = tmp_path / "world.json"
+    config.write_text(json.dumps({"max_steps": 3}))
+    emu = ArcosEmulator("p3dx")
+    try:
+        pioneer = ["--backend", "pioneer", "--port", emu.port, "--mm-per-unit", "10",
+                   "--origin", f"{bx - 80},{by},0"]
+        with local_system(3, rounds=1, world_config=config, connect_session=False,
+                          robot_extra={0: pioneer}) as system:
+            assert system.wait_robots(180) == [0, 0, 0]
+            assert len(system.events("StepEvent")) == 3
+        assert Cmd.VEL in emu.packets and Cmd.RVEL in emu.packets
+        assert math.hypot(emu.x, emu.y) > 20  # it drove (mm)
+        assert wait_until(lambda: not emu.opened and emu.v == 0 and emu.w == 0, 5)
+    finally:
+        emu.close()

@@ -1,0 +1,89 @@
+"""Robot bodies (DESIGN §6): what carries out a learner's push. The sim body leaves it to
+the env's world (the kinematic response, or the physics world's simulated robots); the
+Pioneer body drives a real robot (or the ARCOS emulator) there: the two-step strategy of
+§6.5 on odometry: to the pose behind contact point k with the Siegwart controller, then a
+push along the normal for Δt, then stop."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Protocol
+
+from protocol.actions import contact_point_world, push_direction_world
+from robot_agent.control.kinematics import wrap_angle
+from robot_agent.control.position import PositionController
+
+__all__ = ["Body", "SimBody", "PioneerBody"]
+
+
+class Body(Protocol):
+    def carry_out(self, action: int, box: tuple[float, float, float]) -> None: ...
+
+    def pose(self) -> tuple[float, float, float] | None: ...
+
+    def close(self) -> None: ...
+
+
+class SimBody:
+    """The simulated robot: the env's world moves the box; nothing to drive here."""
+
+    def carry_out(self, action: int, box: tuple[float, float, float]) -> None:
+        pass
+
+    def pose(self) -> tuple[float, float, float] | None:
+        return None  # the agent places itself at its contact point
+
+    def close(self) -> None:
+        pass
+
+
+class PioneerBody:
+    """A Pioneer through an `ArcosClient`. World units are ``mm_per_unit`` mm; the robot's
+    odometry origin sits at world pose ``origin``."""
+
+    def __init__(self, client, *, mm_per_unit: float = 10.0,  # type: ignore[no-untyped-def]
+                 origin: tuple[float, float, float] = (0.0, 0.0, 0.0), standoff: float = 2.0,
+                 push_speed: float = 100.0, push_time: float = 1.0, approach_timeout: float = 20.0,
+                 tolerance: float = 1.0, rate: float = 10.0) -> None:
+        if mm_per_unit <= 0 or push_time <= 0 or approach_timeout <= 0 or rate <= 0:
+            raise ValueError("mm_per_unit, push_time, approach_timeout and rate must be > 0")
+        self.client, self.mm, self.origin = client, mm_per_unit, origin
+        self.standoff, self.push_speed, self.push_time = standoff, push_speed, push_time
+        self.approach_timeout, self.tolerance, self.period = approach_timeout, tolerance, 1.0 / rate
+        m = client.model
+        self.controller = PositionController(k_rho=2.0, k_alpha=5.0, k_beta=-2.0, v_max=m.max_velocity / self.mm / 3,
+                                             w_max=math.radians(m.max_rvelocity) / 3, arrive=tolerance / 2)
+        self.reached: list[bool] = []
+
+    def pose(self) -> tuple[float, float, float]:
+        """Odometry in world coordinates."""
+        x, y, th = self.client.pose()
+        ox, oy, oth = self.origin
+        c, s = math.cos(oth), math.sin(oth)
+        return ox + (c * x - s * y) / self.mm, oy + (s * x + c * y) / self.mm, wrap_angle(oth + th)
+
+    def carry_out(self, action: int, box: tuple[float, float, float]) -> None:
+        cx, cy = contact_point_world(box, action)
+        nx, ny = push_direction_world(box, action)
+        goal = (cx - self.standoff * nx, cy - self.standoff * ny, math.atan2(ny, nx))
+        deadline = time.monotonic() + self.approach_timeout
+        reached = False
+        while time.monotonic() < deadline:  # step 1: move to the pose (L = I)
+            pose = self.pose()
+            if math.hypot(goal[0] - pose[0], goal[1] - pose[1]) < self.tolerance and \
+                    abs(wrap_angle(goal[2] - pose[2])) < 0.1:
+                reached = True
+                break
+            v, w = self.controller.command(pose, goal)
+            self.client.set_velocity(v * self.mm, math.degrees(w))
+            time.sleep(self.period)
+        self.reached.append(reached)
+        end = time.monotonic() + self.push_time
+        while time.monotonic() < end:  # step 2: push along the normal (the force is the motors')
+            self.client.set_velocity(self.push_speed, 0.0)
+            time.sleep(self.period)
+        self.client.stop()
+
+    def close(self) -> None:
+        self.client.close()
