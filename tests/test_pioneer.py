@@ -130,11 +130,9 @@ def test_vel2_sets_each_wheel(emulator):
     try:
         client.connect()
         client.enable()
-        left, right = 5, 10
-        raw = ((left & 0xFF) << 8) | (right & 0xFF)
-        client._write(packet(Cmd.VEL2, raw))
-        assert wait_until(lambda: emulator.v == pytest.approx(150.0), 2)
-        expected_w = math.degrees((right - left) * 20 / 2 * emulator.model.diff_conv)
+        client.set_wheels(-100, 200)  # −5 and +10 in 20 mm/s units
+        assert wait_until(lambda: emulator.v == pytest.approx(50.0), 2)
+        expected_w = math.degrees((200 - -100) / 2 * emulator.model.diff_conv)
         assert emulator.w == pytest.approx(expected_w)
     finally:
         client.close()
@@ -169,3 +167,16 @@ def test_a_sim_round_with_one_robots_body_on_the_emulated_pioneer(local_system, 
         assert wait_until(lambda: not emu.opened and emu.v == 0 and emu.w == 0, 5)
     finally:
         emu.close()
+
+
+def test_setv_caps_what_vel_asks_for(emulator):
+    """§3: VEL is capped at the SETV maximum (and RVEL at SETRV)."""
+    client = ArcosClient(emulator.port, command_timeout=5.0)
+    try:
+        client.connect()
+        client.enable()
+        client.set_limits(max_v_mm_s=250, max_w_deg_s=20)
+        client.set_velocity(600, 50)
+        assert wait_until(lambda: emulator.v == 250 and emulator.w == 20, 2)
+    finally:
+        client.close()

@@ -210,6 +210,22 @@ class ArcosClient:
         self._write(packet(Cmd.VEL, v))
         self._write(packet(Cmd.RVEL, w))
 
+    def set_wheels(self, left_mm_s: float, right_mm_s: float) -> None:
+        """VEL2 (§3): each wheel in Vel2Divisor (20 mm/s) units, left in the high byte."""
+        left = max(-128, min(127, int(round(left_mm_s / 20.0))))
+        right = max(-128, min(127, int(round(right_mm_s / 20.0))))
+        raw = ((left & 0xFF) << 8) | (right & 0xFF)
+        self._last_command = time.monotonic()
+        self._moving_commanded = bool(left or right)
+        self._write(packet(Cmd.VEL2, raw - 0x10000 if raw & 0x8000 else raw))
+
+    def set_limits(self, max_v_mm_s: int | None = None, max_w_deg_s: int | None = None,
+                   accel_mm_s2: int | None = None) -> None:
+        """SETV, SETRV and SETA: the firmware's caps on VEL and RVEL, and its acceleration."""
+        for cmd, value in ((Cmd.SETV, max_v_mm_s), (Cmd.SETRV, max_w_deg_s), (Cmd.SETA, accel_mm_s2)):
+            if value is not None:
+                self._write(packet(cmd, int(value)))
+
     def stop(self) -> None:
         self._moving_commanded = False
         self._write(packet(Cmd.STOP))
