@@ -100,3 +100,25 @@ def test_the_arbitrator_takes_the_learner_seven_times_in_ten():
 def test_polygon_area_of_the_push_points():
     assert polygon_area([(0, 0), (2, 0), (2, 1), (0, 1)]) == pytest.approx(2.0)
     assert polygon_area([(0, 0), (1, 1)]) == 0.0
+
+
+def test_the_goal_switch_run_reaches_the_new_goal():
+    """Fig 3.11 (§3.3.3, a world without obstacles): the goal moves from (380, 370) to
+    (385, 60) mid-run; the team, steered by the learning/evolution agent, gets the box there."""
+    from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent, run
+
+    world = FirstVersionWorld()
+    result = run(world, LearningEvolutionAgent(rng=np.random.default_rng(1)), max_steps=400,
+                 goal_switch=(40, (385.0, 60.0)))
+    assert result["reached"] and world.goal == (385.0, 60.0)
+    trace = result["trace"]
+    assert math.dist(trace[40], (380.0, 370.0)) < math.dist(trace[0], (380.0, 370.0))  # it was heading for the first
+
+
+def test_a_removable_obstacle_in_the_way_is_swept_and_the_run_goes_on():
+    """Fig 3.12: sweeping clears the path, then the pushing resumes and the goal is reached."""
+    from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent, run
+
+    world = FirstVersionWorld(obstacles=np.array([[160.0, 158.0, 12.0]]), removable=np.array([True]))
+    result = run(world, LearningEvolutionAgent(rng=np.random.default_rng(2)), max_steps=400)
+    assert world.swept == 1 and result["sweeps"] >= 1 and result["reached"]
