@@ -49,6 +49,19 @@ class Keys:
         return f"{self.root}/vision/poses"
 
     @property
+    def transport_state(self) -> str:
+        """The first version's world state (thesis §3.3)."""
+        return f"{self.root}/fv/state"
+
+    @property
+    def strategy(self) -> str:
+        """The first version's cooperation strategy commands."""
+        return f"{self.root}/fv/strategy"
+
+    def assistant_done(self, robot_id: int | str = "*") -> str:
+        return f"{self.root}/fv/done/{robot_id}"
+
+    @property
     def sim_truth(self) -> str:
         """The simulated world's own state, for the synthetic camera (observed mode)."""
         return f"{self.root}/sim/truth"

@@ -19,7 +19,7 @@ __all__ = [
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundState",
-    "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "ErrorReply",
+    "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "PushCommand", "StrategyCommand", "TransportState", "ErrorReply",
 ]
 
 
@@ -302,6 +302,34 @@ class VisionPoses(Message):
     round: int = Field(-1, description="with the synthetic camera: the env round the frame shows")
     step: int = Field(-1, description="with the synthetic camera: the env step the frame shows")
     poses: tuple[VisionPose, ...]
+
+
+class PushCommand(Message):
+    """One robot's part of a first-version cooperation strategy (thesis Fig 3.6)."""
+
+    alpha: Finite = Field(description="polar angle of the push point on the box boundary, degrees")
+    beta: float = Field(ge=-90, le=90, description="push direction from the inward normal, degrees")
+    force: float = Field(ge=0)
+
+
+class StrategyCommand(Message):
+    """The learning/evolution agent's decision for one step (thesis §3.3): a push per robot,
+    or sweeping (``pushes`` empty)."""
+
+    step: int = Field(ge=0)
+    sweep: bool = False
+    pushes: tuple[PushCommand, ...] = ()
+    source: str = Field("", description='"learning" or "evolution": who the arbitrator took it from')
+
+
+class TransportState(Message):
+    """The first-version world as the vision agent reports it (thesis Fig 3.5 inputs)."""
+
+    step: int = Field(ge=0)
+    box: Pose
+    goal: Point
+    obstacles: tuple[Obstacle, ...]
+    reached: bool = False
 
 
 class ErrorReply(Message):

@@ -220,6 +220,23 @@ def cmd_pioneer_emulator(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_first_version(args: argparse.Namespace) -> int:
+    from protocol.keys import Keys
+    from robot_agent.cli_observe import DEFAULT_CONNECT
+    from robot_agent.evolution.process import run_role
+
+    switch = None
+    if args.goal_switch:
+        try:
+            step, xy = args.goal_switch.split(":")
+            x, y = (float(v) for v in xy.split(","))
+            switch = (int(step), (x, y))
+        except ValueError:
+            raise ValueError(f"--goal-switch {args.goal_switch!r}: expected STEP:X,Y") from None
+    return run_role(args.role, Keys(args.world), args.connect or [DEFAULT_CONNECT], robot_id=args.id,
+                    n_robots=args.robots, seed=args.seed, max_steps=args.max_steps, goal_switch=switch)
+
+
 def cmd_robot(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
     from robot_agent.cli_observe import DEFAULT_CONNECT
@@ -379,6 +396,16 @@ def build_parser() -> argparse.ArgumentParser:
     de.add_argument("--out", default="results/demo")
     de.add_argument("--quiet", action="store_true")
     de.set_defaults(func=cmd_demo)
+
+    fv = sub.add_parser("first-version", help="the first-version system's agents (§3.3): world, learner, assistant")
+    zenoh_opts(fv)
+    fv.add_argument("role", choices=["world", "learner", "assistant"])
+    fv.add_argument("--id", type=int, default=0, help="assistant: which robot")
+    fv.add_argument("--robots", type=int, default=3)
+    fv.add_argument("--seed", type=int, default=0)
+    fv.add_argument("--max-steps", type=int, default=400)
+    fv.add_argument("--goal-switch", help="world: STEP:X,Y moves the goal at that step (Fig 3.11: 40:385,60)")
+    fv.set_defaults(func=cmd_first_version)
 
     pe = sub.add_parser("pioneer-emulator", help="an ARCOS robot emulator on a pty (prints PTY <path>)")
     pe.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"])

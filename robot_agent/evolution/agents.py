@@ -1,0 +1,183 @@
+"""The first-version system's agents as processes over the runtime (thesis Fig 3.3): the
+world agent (the vision agent's role: it reports the world state, and here also moves the
+simulated box), the learning/evolution agent that decides each step's cooperation
+strategy for the whole team, and one robot assistant agent per robot that forwards its
+part to its robot and reports when it is done. The layered design lets the slow GA run
+at its own pace: the assistants simply wait for the next command (§3.3.2.2).
+
+    world → fv/state → learner → fv/strategy → assistants → fv/done/<id> → world …
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+
+import numpy as np
+
+from protocol.codec import DecodeError, decode, encode
+from protocol.keys import Keys
+from protocol.models import Obstacle, Point, Pose, PushCommand, RobotState, StrategyCommand, TransportState
+from protocol.transport import Transport
+from robot_agent.evolution.ga import Individual
+from robot_agent.evolution.strategy import SWEEP, Push
+from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent
+
+__all__ = ["WorldAgent", "LearnerAgent", "AssistantAgent", "to_command", "from_command"]
+
+
+def to_command(step: int, action: Individual, source: str) -> StrategyCommand:
+    if action == SWEEP:
+        return StrategyCommand(step=step, sweep=True, source=source)
+    assert not isinstance(action, str)
+    return StrategyCommand(step=step, pushes=tuple(PushCommand(alpha=p.alpha, beta=p.beta, force=p.force)
+                                                   for p in action), source=source)
+
+
+def from_command(cmd: StrategyCommand) -> Individual:
+    return SWEEP if cmd.sweep else tuple(Push(p.alpha, p.beta, p.force) for p in cmd.pushes)
+
+
+def _state(world: FirstVersionWorld, step: int) -> TransportState:
+    return TransportState(step=step, box=Pose(x=world.box[0], y=world.box[1], theta=world.box[2]),
+                          goal=Point(x=world.goal[0], y=world.goal[1]),
+                          obstacles=tuple(Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(r))
+                                          for o, r in zip(world.obstacles, world.removable)),
+                          reached=world.distance <= world.tolerance)
+
+
+class _Inbox:
+    """Zenoh callbacks only queue; the agent's own thread does the work."""
+
+    def __init__(self) -> None:
+        self.q: queue.SimpleQueue[tuple[str, bytes]] = queue.SimpleQueue()
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.q.put((key, payload))
+
+
+class WorldAgent:
+    def __init__(self, transport: Transport, keys: Keys, world: FirstVersionWorld, n_robots: int,
+                 goal_switch: tuple[int, tuple[float, float]] | None = None) -> None:
+        self.transport, self.keys, self.world, self.n = transport, keys, world, n_robots
+        self.goal_switch = goal_switch
+        self.step = 0
+        self.inbox = _Inbox()
+        self._subs = [transport.subscribe(keys.strategy, self.inbox.put),
+                      transport.subscribe(keys.assistant_done(), self.inbox.put)]
+
+    def publish(self) -> None:
+        self.transport.publish(self.keys.transport_state, encode(_state(self.world, self.step)))
+
+    def run(self, max_steps: int, stop: threading.Event, republish: float = 0.5) -> bool:
+        """Until the goal (after any switch) is reached or ``max_steps``; True if reached."""
+        command: StrategyCommand | None = None
+        done: set[int] = set()
+        self.publish()
+        last = time.monotonic()
+        while not stop.is_set() and self.step < max_steps:
+            try:
+                key, payload = self.inbox.q.get(timeout=republish)
+            except queue.Empty:
+                self.publish()  # a lost message costs one republish, not the run
+                continue
+            try:
+                if key == self.keys.strategy:
+                    msg = decode(payload, StrategyCommand)
+                    if msg.step == self.step:
+                        command = msg
+                else:
+                    st = decode(payload, RobotState)
+                    if st.step == self.step:
+                        done.add(st.robot_id)
+            except DecodeError:
+                continue
+            if command is not None and len(done) >= self.n:
+                self.world.apply(from_command(command))
+                self.step += 1
+                command, done = None, set()
+                if self.goal_switch is not None and self.step == self.goal_switch[0]:
+                    self.world.goal = self.goal_switch[1]
+                self.publish()
+                last = time.monotonic()
+                switched = self.goal_switch is None or self.step >= self.goal_switch[0]
+                if switched and self.world.distance <= self.world.tolerance:
+                    return True
+            elif time.monotonic() - last > republish:
+                self.publish()
+                last = time.monotonic()
+        return False
+
+    def close(self) -> None:
+        for s in self._subs:
+            s.close()
+
+
+class LearnerAgent:
+    def __init__(self, transport: Transport, keys: Keys, agent: LearningEvolutionAgent) -> None:
+        self.transport, self.keys, self.agent = transport, keys, agent
+        self.inbox = _Inbox()
+        self.decided = 0
+        self._picks = 0  # the arbitrator's learning picks so far: tells who the last one came from
+        self._last_command: StrategyCommand | None = None
+        self._sub = transport.subscribe(keys.transport_state, self.inbox.put)
+
+    def run(self, stop: threading.Event) -> int:
+        last: tuple[int, tuple[int, int], int | None, float] | None = None  # step, state, index, distance
+        answered = -1
+        while not stop.is_set():
+            try:
+                _, payload = self.inbox.q.get(timeout=0.2)
+                msg = decode(payload, TransportState)
+            except (queue.Empty, DecodeError):
+                continue
+            world = FirstVersionWorld(box=(msg.box.x, msg.box.y, msg.box.theta), goal=(msg.goal.x, msg.goal.y),
+                                      obstacles=np.array([[o.x, o.y, o.radius] for o in msg.obstacles]).reshape(-1, 3),
+                                      removable=np.array([o.removable for o in msg.obstacles], dtype=bool))
+            if last is not None and msg.step == last[0] + 1 and last[2] is not None:
+                self.agent.learn(last[1], last[2], last[3], world)
+            if msg.step == answered and self._last_command is not None:  # republished: the same decision again
+                self.transport.publish(self.keys.strategy, encode(self._last_command))
+                continue
+            action, index = self.agent.decide(world)
+            picks = self.agent.arbitrator.picks["learning"]
+            source, self._picks = ("learning" if picks > self._picks else "evolution"), picks
+            self._last_command = to_command(msg.step, action, source)
+            self.transport.publish(self.keys.strategy, encode(self._last_command))
+            last, answered = (msg.step, self.agent.state(world), index, world.distance), msg.step
+            self.decided += 1
+        return self.decided
+
+    def close(self) -> None:
+        self._sub.close()
+
+
+class AssistantAgent:
+    """Forwards its robot's part of each strategy and reports it done (§3.3.1). A sim robot
+    carries it out at once; a real one would drive to the push point first."""
+
+    def __init__(self, transport: Transport, keys: Keys, robot_id: int) -> None:
+        self.transport, self.keys, self.robot_id = transport, keys, robot_id
+        self.inbox = _Inbox()
+        self.executed = 0
+        self._sub = transport.subscribe(keys.strategy, self.inbox.put)
+
+    def run(self, stop: threading.Event) -> int:
+        while not stop.is_set():
+            try:
+                _, payload = self.inbox.q.get(timeout=0.2)
+                cmd = decode(payload, StrategyCommand)
+            except (queue.Empty, DecodeError):
+                continue
+            part = "sweep" if cmd.sweep else (cmd.pushes[self.robot_id] if self.robot_id < len(cmd.pushes) else None)
+            angle = math.radians(part.alpha) if isinstance(part, PushCommand) else 0.0
+            self.transport.publish(self.keys.assistant_done(self.robot_id), encode(RobotState(
+                robot_id=self.robot_id, alive=True, sleeping=False, pose=Pose(x=math.cos(angle), y=math.sin(angle)),
+                step=cmd.step)))
+            self.executed += 1
+        return self.executed
+
+    def close(self) -> None:
+        self._sub.close()
