@@ -122,3 +122,27 @@ def test_a_removable_obstacle_in_the_way_is_swept_and_the_run_goes_on():
     world = FirstVersionWorld(obstacles=np.array([[160.0, 158.0, 12.0]]), removable=np.array([True]))
     result = run(world, LearningEvolutionAgent(rng=np.random.default_rng(2)), max_steps=400)
     assert world.swept == 1 and result["sweeps"] >= 1 and result["reached"]
+
+
+def test_an_arms_push_beyond_its_reach_has_no_force():
+    """§2.7.1: a fixed-base arm only pushes inside its workspace."""
+    from robot_agent.evolution.system import FirstVersionWorld
+
+    world = FirstVersionWorld(box=(300.0, 300.0, 0.0), team=("arm",), arm_base=(0.0, 0.0), arm_links=(150.0, 100.0))
+    assert not world.reaches((270.0, 300.0)) and world.feasible((Push(180.0, 0.0, 10.0),))[0].force == 0.0
+    near = FirstVersionWorld(box=(150.0, 100.0, 0.0), team=("arm",), arm_base=(0.0, 0.0), arm_links=(150.0, 100.0))
+    assert near.feasible((Push(180.0, 0.0, 10.0),))[0].force == 10.0
+
+
+def test_in_the_mixed_team_the_mobile_robot_sweeps_while_the_arm_holds_the_box():
+    """Fig 3.12: arm + mobile robot; a removable obstacle in the path is swept by the mobile
+    robot (the arm cannot leave its base) while the box stays put, and the box reaches the goal."""
+    from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent, run
+
+    world = FirstVersionWorld(box=(100.0, 100.0, 0.0), goal=(300.0, 300.0), team=("arm", "mobile"),
+                              arm_base=(150.0, 150.0), arm_links=(220.0, 180.0),
+                              obstacles=np.array([[170.0, 170.0, 12.0]]), removable=np.array([True]))
+    result = run(world, LearningEvolutionAgent(n_robots=2, rng=np.random.default_rng(4)), max_steps=400)
+    assert world.sweepers == [1] and result["reached"]
+    only_arm = FirstVersionWorld(team=("arm",), obstacles=np.array([[160.0, 158.0, 12.0]]), removable=np.array([True]))
+    assert not only_arm.sweep_needed()  # no mobile robot: sweeping is not on offer

@@ -4,9 +4,10 @@ arbitrated 0.7 / 0.3, Fig 3.8) or sweeping, the box moved by the kinematic respo
 eq 3.12–3.14 (env_service.dynamics, composed in-process), and the goal that may move
 mid-run (Fig 3.11: from (380, 370) to (385, 60)).
 
-Sweeping: the robot nearest the blocking removable obstacle leaves the box, pushes the
-obstacle out of the path and returns while the others hold (Fig 3.12); the box stays put
-that step."""
+Sweeping: a mobile robot leaves the box, pushes the blocking removable obstacle out of
+the path and returns while the others hold (Fig 3.12); the box stays put that step. A
+team may mix fixed-base arms (§2.7.1), which push only inside their workspace and never
+sweep, with mobile robots."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from env_service.dynamics import box_response, pose_is_free
 from robot_agent.evolution.fitness import FitnessWeights, fitness, removable_in_path
 from robot_agent.evolution.ga import GeneticAlgorithm, Individual
 from robot_agent.evolution.learning import Arbitrator, StrategyQ, progress_reward
-from robot_agent.evolution.strategy import SWEEP, net_wrench, state_code
+from robot_agent.evolution.strategy import SWEEP, Push, Strategy, net_wrench, state_code
 
 __all__ = ["FirstVersionWorld", "LearningEvolutionAgent", "run"]
 
@@ -35,25 +36,46 @@ class FirstVersionWorld:
     c_t: float = 0.02
     tolerance: float = 30.0  # (385, 60) lies 15 from the wall, closer than a 60×40 box's centre can come
     swept: int = 0
+    team: tuple[str, ...] = ("mobile", "mobile", "mobile")  # "arm" or "mobile" per robot (Fig 3.12)
+    arm_base: tuple[float, float] = (0.0, 0.0)  # where a fixed-base arm stands
+    arm_links: tuple[float, float] = (220.0, 180.0)  # its two links, world units
+    sweepers: list[int] = field(default_factory=list)  # which robot left the box to sweep, each time
 
     @property
     def distance(self) -> float:
         return math.hypot(self.goal[0] - self.box[0], self.goal[1] - self.box[1])
 
     def sweep_needed(self) -> bool:
-        return removable_in_path(self.box, self.goal, self.obstacles, self.removable, reach=120.0,
-                                 clearance=self.half[1])
+        """A removable obstacle in the path, and a mobile robot to sweep it (an arm cannot leave its base)."""
+        return "mobile" in self.team and removable_in_path(self.box, self.goal, self.obstacles, self.removable,
+                                                           reach=120.0, clearance=self.half[1])
+
+    def reaches(self, point: tuple[float, float]) -> bool:
+        """Whether the arm's end effector can get to ``point`` (its annular workspace)."""
+        d = math.dist(point, self.arm_base)
+        return abs(self.arm_links[0] - self.arm_links[1]) <= d <= sum(self.arm_links)
+
+    def feasible(self, action: Strategy) -> Strategy:
+        """The strategy as the team can carry it out: an arm's push out of its reach has no force."""
+        _, _, points = net_wrench(action, self.box, *self.half)
+        return tuple(p if kind != "arm" or self.reaches(pt) else Push(p.alpha, p.beta, 0.0)
+                     for p, kind, pt in zip(action, self.team, points))
 
     def apply(self, action: Individual) -> bool:
         """Carry out one step; True if the box moved (a blocked push is not made, §3.4.3)."""
         if action == SWEEP:
+            mobiles = [i for i, kind in enumerate(self.team) if kind == "mobile"]
+            if not mobiles:
+                return False  # nobody can leave the box: nothing happens
             keep = [not (rem and removable_in_path(self.box, self.goal, o[None, :], np.array([True]), 120.0,
                                                    self.half[1])) for o, rem in zip(self.obstacles, self.removable)]
+            if not all(keep):  # a mobile robot sweeps (this world does not track where each robot stands,
+                self.sweepers.append(mobiles[0])  # so the first goes); the others, the arm too, hold the box
             self.swept += len(keep) - sum(keep)
             self.obstacles, self.removable = self.obstacles[keep], self.removable[keep]
             return False
         assert not isinstance(action, str)
-        force, torque, _ = net_wrench(action, self.box, *self.half)
+        force, torque, _ = net_wrench(self.feasible(action), self.box, *self.half)
         c, s = math.cos(self.box[2]), math.sin(self.box[2])
         fx, fy = c * force[0] + s * force[1], -s * force[0] + c * force[1]  # back to the box frame
         nx, ny, na, _, _ = box_response(*self.box, fx, fy, torque, self.c_f, self.c_t)
