@@ -146,3 +146,15 @@ def test_in_the_mixed_team_the_mobile_robot_sweeps_while_the_arm_holds_the_box()
     assert world.sweepers == [1] and result["reached"]
     only_arm = FirstVersionWorld(team=("arm",), obstacles=np.array([[160.0, 158.0, 12.0]]), removable=np.array([True]))
     assert not only_arm.sweep_needed()  # no mobile robot: sweeping is not on offer
+
+
+def test_the_robots_wander_until_one_finds_the_box_and_leads():
+    """§3.3.3 (Fig 3.9): scattered out of sight, the robots wander; the first to see the box leads."""
+    from robot_agent.evolution.system import FirstVersionWorld, search_box
+
+    world = FirstVersionWorld(box=(200.0, 200.0, 0.0))
+    for seed in range(3):
+        leader, ticks, poses = search_box(world, 3, np.random.default_rng(seed), sight=60.0)
+        assert leader is not None and ticks > 1
+        assert math.dist(poses[leader][:2], world.box[:2]) < 60.0
+        assert all(5 <= p[0] <= 395 and 5 <= p[1] <= 395 for p in poses)  # nobody left the world

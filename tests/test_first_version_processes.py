@@ -1,6 +1,7 @@
 """The first-version system (thesis §3.3, Fig 3.3) as separate processes over the runtime:
 the world agent, the learning/evolution agent and three robot assistant agents; the
-Fig 3.11 goal switch from (380, 370) to (385, 60) is reached."""
+robots wander until one finds the box (§3.3.3), then the Fig 3.11 goal switch from
+(380, 370) to (385, 60) is reached."""
 
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ def test_the_first_version_agents_as_processes_reach_the_switched_goal():
         assert line.startswith("READY"), line
         ep = next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))
         net = ["--world", "fvtest", "--connect", ep]
-        world = subprocess.Popen(cli("first-version", "world", *net, "--goal-switch", "40:385,60", "--max-steps", "400"),
+        world = subprocess.Popen(cli("first-version", "world", *net, "--goal-switch", "40:385,60", "--max-steps", "400",
+                                     "--search"),
                                  stdout=subprocess.PIPE, text=True)
         procs.append(world)
         procs.append(subprocess.Popen(cli("first-version", "learner", *net, "--seed", "1"), stdout=subprocess.DEVNULL))
@@ -30,6 +32,7 @@ def test_the_first_version_agents_as_processes_reach_the_switched_goal():
         out, _ = world.communicate(timeout=300)
         assert world.returncode == 0, out
         assert "reached" in out and "goal (385, 60)" in out
+        assert "found the box" in out and "and leads" in out  # §3.3.3: wandered to it first
     finally:
         for p in procs + [router]:
             if p.poll() is None:

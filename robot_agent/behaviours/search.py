@@ -22,7 +22,9 @@ class Wander:
         self.target: float | None = None  # the heading being turned to after a bump
 
     def command(self, heading: float, bumped: bool) -> tuple[float, float]:
-        """(v, ω): straight on, or turning in place to a fresh random heading after a bump."""
+        """(v, ω): straight on, or turning in place to a fresh random heading after a bump.
+        The turn ends within 0.05 rad of the new heading, so turn_rate × the caller's time
+        step must stay below about 0.1 rad, or the turn overshoots for ever."""
         if bumped and self.target is None:
             self.target = wrap_angle(heading + math.pi + self.rng.uniform(-math.pi / 2, math.pi / 2))
         if self.target is not None:

@@ -15,7 +15,7 @@ __all__ = ["run_role"]
 
 def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_robots: int = 3, seed: int = 0,
              max_steps: int = 400, goal_switch: tuple[int, tuple[float, float]] | None = None,
-             startup_timeout: float = 60.0) -> int:
+             startup_timeout: float = 60.0, search: bool = False) -> int:
     from protocol.observe.live import stop_on_signals
     from protocol.zenoh_transport import ZenohTransport
 
@@ -31,6 +31,11 @@ def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_
                 print("first-version world: the learner and assistants did not all come", flush=True)
                 return 1
             watch.close()
+            if search:  # §3.3.3: first find the box; the finder leads (its learning/evolution agent decides)
+                from robot_agent.evolution.system import search_box
+
+                leader, ticks, _ = search_box(agent.world, n_robots, np.random.default_rng(seed))
+                print(f"first-version world: robot {leader} found the box after {ticks} ticks and leads", flush=True)
             reached = agent.run(max_steps, stop)
             w = agent.world
             print(f"first-version world: {'reached' if reached else 'not reached'} after {agent.step} steps, box at "

@@ -147,3 +147,34 @@ def run(world: FirstVersionWorld, agent: LearningEvolutionAgent, max_steps: int 
             return {"reached": True, "steps": step + 1, "trace": trace, "sweeps": sweeps}
     return {"reached": False, "steps": max_steps, "trace": trace, "sweeps": sweeps}
 
+
+
+def search_box(world: FirstVersionWorld, n_robots: int, rng: np.random.Generator, *, sight: float = 60.0,
+               speed: float = 4.0, turn: float = 0.04, radius: float = 8.0, max_ticks: int = 20_000
+               ) -> tuple[int | None, int, list[tuple[float, float, float]]]:
+    """§3.3.3: the robots start scattered and wander (straight on, a new random heading on
+    reaching a wall or another robot) until one sees the box; it broadcasts the box's
+    position and becomes the leader. Returns (leader, ticks, the robots' poses)."""
+    from robot_agent.behaviours.search import Wander
+    from robot_agent.control.kinematics import integrate
+
+    w, h = world.size
+    poses: list[tuple[float, float, float]] = []
+    while len(poses) < n_robots:
+        p = (float(rng.uniform(radius, w - radius)), float(rng.uniform(radius, h - radius)),
+             float(rng.uniform(-math.pi, math.pi)))
+        if math.dist(p[:2], world.box[:2]) > sight + 40 and all(math.dist(p[:2], q[:2]) > 3 * radius for q in poses):
+            poses.append(p)
+    walkers = [Wander(rng, speed, turn) for _ in range(n_robots)]
+    for tick in range(max_ticks):
+        for i in range(n_robots):
+            x, y, th = poses[i]
+            ahead = (x + 2 * radius * math.cos(th), y + 2 * radius * math.sin(th))
+            bumped = not (radius <= ahead[0] <= w - radius and radius <= ahead[1] <= h - radius) or any(
+                j != i and math.dist(ahead, poses[j][:2]) < 2 * radius for j in range(n_robots))
+            v, om = walkers[i].command(th, bumped)
+            poses[i] = integrate(poses[i], v if not bumped or v == 0 else 0.0, om, 1.0)
+        seen = [i for i in range(n_robots) if math.dist(poses[i][:2], world.box[:2]) < sight]
+        if seen:
+            return seen[0], tick + 1, poses
+    return None, max_ticks, poses
