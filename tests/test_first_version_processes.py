@@ -1,38 +1,34 @@
 """The first-version system (thesis §3.3, Fig 3.3) as separate processes over the runtime:
-the world agent, the learning/evolution agent and three robot assistant agents; the
-robots wander until one finds the box (§3.3.3), then the Fig 3.11 goal switch from
-(380, 370) to (385, 60) is reached."""
+the world agent, the learning/evolution agent and three robot assistant agents."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+from typing import Sequence
 
 
 def cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "robot_agent.cli", *args]
 
 
-def test_the_first_version_agents_as_processes_reach_the_switched_goal():
+def run_first_version(world: str, world_args: Sequence[str], learner_args: Sequence[str] = ()) -> tuple[int, str]:
+    """Start a router, the world, the learner and three assistants; the world's exit code and output."""
     router = subprocess.Popen(cli("router", "--listen", "tcp/127.0.0.1:0"), stdout=subprocess.PIPE, text=True)
     procs: list[subprocess.Popen[str]] = []
     try:
         line = router.stdout.readline() if router.stdout else ""
         assert line.startswith("READY"), line
-        ep = next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))
-        net = ["--world", "fvtest", "--connect", ep]
-        world = subprocess.Popen(cli("first-version", "world", *net, "--goal-switch", "40:385,60", "--max-steps", "400",
-                                     "--search"),
-                                 stdout=subprocess.PIPE, text=True)
-        procs.append(world)
-        procs.append(subprocess.Popen(cli("first-version", "learner", *net, "--seed", "1"), stdout=subprocess.DEVNULL))
+        net = ["--world", world, "--connect", next(loc for loc in line.split()[1:] if loc.startswith("tcp/"))]
+        world_proc = subprocess.Popen(cli("first-version", "world", *net, *world_args), stdout=subprocess.PIPE,
+                                      text=True)
+        procs.append(world_proc)
+        procs.append(subprocess.Popen(cli("first-version", "learner", *net, *learner_args), stdout=subprocess.DEVNULL))
         for i in range(3):
             procs.append(subprocess.Popen(cli("first-version", "assistant", *net, "--id", str(i)),
                                           stdout=subprocess.DEVNULL))
-        out, _ = world.communicate(timeout=300)
-        assert world.returncode == 0, out
-        assert "reached" in out and "goal (385, 60)" in out
-        assert "found the box" in out and "and leads" in out  # §3.3.3: wandered to it first
+        out, _ = world_proc.communicate(timeout=300)
+        return world_proc.returncode, out
     finally:
         for p in procs + [router]:
             if p.poll() is None:
@@ -43,3 +39,22 @@ def test_the_first_version_agents_as_processes_reach_the_switched_goal():
                 p.kill()
         if router.stdout:
             router.stdout.close()
+
+
+def test_the_first_version_agents_as_processes_find_the_box_and_reach_the_switched_goal():
+    """§3.3.3: the robots wander until one finds the box (it leads); then the Fig 3.11 goal
+    switch from (380, 370) to (385, 60) is reached."""
+    code, out = run_first_version("fvtest", ["--goal-switch", "40:385,60", "--max-steps", "400", "--search"],
+                                  ["--seed", "1"])
+    assert code == 0, out
+    assert "reached" in out and "goal (385, 60)" in out
+    assert "found the box" in out and "and leads" in out
+
+
+def test_a_slow_ga_does_not_hold_the_robots_up_they_keep_the_last_command():
+    """§3.3.2.2: with the GA slower than the robots (many generations per decision), the
+    robots go on executing the last strategy until a new one arrives."""
+    _, out = run_first_version("fvslow", ["--max-steps", "60", "--hold", "0.05"], ["--generations", "400"])
+    reused = int(out.split(" steps on the last command")[0].rsplit(" ", 1)[1])
+    steps = int(out.split(" steps, box")[0].rsplit(" ", 1)[1])
+    assert reused > 0 and steps > reused  # some steps on the last command, some on fresh ones

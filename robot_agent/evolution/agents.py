@@ -60,10 +60,13 @@ class _Inbox:
 
 class WorldAgent:
     def __init__(self, transport: Transport, keys: Keys, world: FirstVersionWorld, n_robots: int,
-                 goal_switch: tuple[int, tuple[float, float]] | None = None) -> None:
+                 goal_switch: tuple[int, tuple[float, float]] | None = None, hold: float | None = None) -> None:
+        """``hold``: if no new command comes within this many seconds of a step's start, the
+        robots keep executing the last one (§3.3.2.2: the slow GA need not keep the robots' pace)."""
         self.transport, self.keys, self.world, self.n = transport, keys, world, n_robots
-        self.goal_switch = goal_switch
+        self.goal_switch, self.hold = goal_switch, hold
         self.step = 0
+        self.reused = 0
         self.inbox = _Inbox()
         self._subs = [transport.subscribe(keys.strategy, self.inbox.put),
                       transport.subscribe(keys.assistant_done(), self.inbox.put)]
@@ -74,21 +77,28 @@ class WorldAgent:
     def run(self, max_steps: int, stop: threading.Event, republish: float = 0.5) -> bool:
         """Until the goal (after any switch) is reached or ``max_steps``; True if reached."""
         command: StrategyCommand | None = None
+        previous: StrategyCommand | None = None
         done: set[int] = set()
         self.publish()
-        last = time.monotonic()
+        last = started = time.monotonic()
         while not stop.is_set() and self.step < max_steps:
+            wait = republish if self.hold is None or previous is None else min(republish, self.hold)
             try:
-                key, payload = self.inbox.q.get(timeout=republish)
+                key, payload = self.inbox.q.get(timeout=wait)
             except queue.Empty:
-                self.publish()  # a lost message costs one republish, not the run
-                continue
+                if self.hold is not None and previous is not None and time.monotonic() - started >= self.hold:
+                    command, done = previous, set(range(self.n))  # still executing the last strategy
+                    self.reused += 1
+                    key, payload = "", b""
+                else:
+                    self.publish()  # a lost message costs one republish, not the run
+                    continue
             try:
                 if key == self.keys.strategy:
                     msg = decode(payload, StrategyCommand)
                     if msg.step == self.step:
                         command = msg
-                else:
+                elif key:
                     st = decode(payload, RobotState)
                     if st.step == self.step:
                         done.add(st.robot_id)
@@ -97,7 +107,8 @@ class WorldAgent:
             if command is not None and len(done) >= self.n:
                 self.world.apply(from_command(command))
                 self.step += 1
-                command, done = None, set()
+                previous, command, done = command, None, set()
+                started = time.monotonic()
                 if self.goal_switch is not None and self.step == self.goal_switch[0]:
                     self.world.goal = self.goal_switch[1]
                 self.publish()

@@ -15,7 +15,8 @@ __all__ = ["run_role"]
 
 def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_robots: int = 3, seed: int = 0,
              max_steps: int = 400, goal_switch: tuple[int, tuple[float, float]] | None = None,
-             startup_timeout: float = 60.0, search: bool = False) -> int:
+             startup_timeout: float = 60.0, search: bool = False, hold: float | None = None,
+             generations: int = 15) -> int:
     from protocol.observe.live import stop_on_signals
     from protocol.zenoh_transport import ZenohTransport
 
@@ -23,7 +24,7 @@ def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_
     transport = ZenohTransport.open("client", connect=connect)
     try:
         if role == "world":
-            agent = WorldAgent(transport, keys, FirstVersionWorld(), n_robots, goal_switch)
+            agent = WorldAgent(transport, keys, FirstVersionWorld(), n_robots, goal_switch, hold=hold)
             want = {keys.alive("fv-learner"), *(keys.alive("fv-assistant", i) for i in range(n_robots))}
             watch = transport.watch(keys.alive_all)
             print("READY first-version world", flush=True)
@@ -39,12 +40,14 @@ def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_
             reached = agent.run(max_steps, stop)
             w = agent.world
             print(f"first-version world: {'reached' if reached else 'not reached'} after {agent.step} steps, box at "
-                  f"({w.box[0]:.1f}, {w.box[1]:.1f}), goal ({w.goal[0]:.0f}, {w.goal[1]:.0f}), {w.swept} swept",
+                  f"({w.box[0]:.1f}, {w.box[1]:.1f}), goal ({w.goal[0]:.0f}, {w.goal[1]:.0f}), {w.swept} swept, "
+                  f"{agent.reused} steps on the last command",
                   flush=True)
             agent.close()
             return 0 if reached else 1
         if role == "learner":
-            learner = LearnerAgent(transport, keys, LearningEvolutionAgent(n_robots, rng=np.random.default_rng(seed)))
+            learner = LearnerAgent(transport, keys, LearningEvolutionAgent(n_robots, rng=np.random.default_rng(seed),
+                                                                           generations=generations))
             transport.declare_token(keys.alive("fv-learner"))
             print("READY first-version learner", flush=True)
             n = learner.run(stop)
