@@ -235,7 +235,7 @@ def cmd_first_version(args: argparse.Namespace) -> int:
             raise ValueError(f"--goal-switch {args.goal_switch!r}: expected STEP:X,Y") from None
     return run_role(args.role, Keys(args.world), args.connect or [DEFAULT_CONNECT], robot_id=args.id,
                     n_robots=args.robots, seed=args.seed, max_steps=args.max_steps, goal_switch=switch,
-                    search=args.search, hold=args.hold, generations=args.generations)
+                    search=args.search, hold=args.hold, generations=args.generations, observed=args.observed)
 
 
 def cmd_robot(args: argparse.Namespace) -> int:
@@ -410,6 +410,8 @@ def build_parser() -> argparse.ArgumentParser:
     fv.add_argument("--hold", type=float, help="world: after this many seconds without a new command the robots "
                                                "keep executing the last one (§3.3.2.2)")
     fv.add_argument("--generations", type=int, default=15, help="learner: GA generations per decision")
+    fv.add_argument("--observed", action="store_true",
+                    help="world: the vision agent (sqkf vision --world-size 400,400) is the world-state source")
     fv.set_defaults(func=cmd_first_version)
 
     pe = sub.add_parser("pioneer-emulator", help="an ARCOS robot emulator on a pty (prints PTY <path>)")

@@ -105,7 +105,8 @@ def cmd_vision(args: argparse.Namespace) -> int:
         return 0
     return run_vision(Keys(args.world), args.connect or [DEFAULT_CONNECT], args.source,
                       Path(args.classes) if args.classes else None, Path(args.floor) if args.floor else None,
-                      args.seed, args.robots, args.zenoh_config)
+                      args.seed, args.robots, args.zenoh_config,
+                      tuple(float(v) for v in args.world_size.split(",")))  # type: ignore[arg-type]
 
 
 def add_observer_commands(sub: argparse._SubParsersAction,
@@ -148,6 +149,7 @@ def add_observer_commands(sub: argparse._SubParsersAction,
     vi.add_argument("--classes", help="colour calibration JSON (sqkf vision calibrate)")
     vi.add_argument("--floor", help="floor homography JSON (written by calibrate with --floor-point)")
     vi.add_argument("--robots", type=int, default=3)
+    vi.add_argument("--world-size", default="950,700", help="synthetic camera: the floor it sees, W,H world units")
     vi.add_argument("--seed", type=int, default=0)
     vi.add_argument("--patch", action="append", default=[], help="calibrate: name:x,y,w,h (repeatable)")
     vi.add_argument("--floor-point", action="append", default=[], help="calibrate: px,py=wx,wy (four or more)")

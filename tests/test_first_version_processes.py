@@ -12,8 +12,10 @@ def cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "robot_agent.cli", *args]
 
 
-def run_first_version(world: str, world_args: Sequence[str], learner_args: Sequence[str] = ()) -> tuple[int, str]:
-    """Start a router, the world, the learner and three assistants; the world's exit code and output."""
+def run_first_version(world: str, world_args: Sequence[str], learner_args: Sequence[str] = (),
+                      vision: bool = False) -> tuple[int, str]:
+    """Start a router, the world, the learner and three assistants (and the vision agent);
+    the world's exit code and output."""
     router = subprocess.Popen(cli("router", "--listen", "tcp/127.0.0.1:0"), stdout=subprocess.PIPE, text=True)
     procs: list[subprocess.Popen[str]] = []
     try:
@@ -27,6 +29,8 @@ def run_first_version(world: str, world_args: Sequence[str], learner_args: Seque
         for i in range(3):
             procs.append(subprocess.Popen(cli("first-version", "assistant", *net, "--id", str(i)),
                                           stdout=subprocess.DEVNULL))
+        if vision:
+            procs.append(subprocess.Popen(cli("vision", *net, "--world-size", "400,400"), stdout=subprocess.DEVNULL))
         out, _ = world_proc.communicate(timeout=300)
         return world_proc.returncode, out
     finally:
@@ -58,3 +62,13 @@ def test_a_slow_ga_does_not_hold_the_robots_up_they_keep_the_last_command():
     reused = int(out.split(" steps on the last command")[0].rsplit(" ", 1)[1])
     steps = int(out.split(" steps, box")[0].rsplit(" ", 1)[1])
     assert reused > 0 and steps > reused  # some steps on the last command, some on fresh ones
+
+
+def test_with_the_vision_agent_as_the_world_state_source_the_box_pose_is_the_cameras():
+    """Fig 3.3: the vision agent reports the world state; every step's box pose comes from it."""
+    _, out = run_first_version("fvcam", ["--max-steps", "60", "--observed"], ["--seed", "1"], vision=True)
+    steps = int(out.split(" steps, box")[0].rsplit(" ", 1)[1])
+    seen = int(out.split(" box poses from the camera")[0].rsplit(" ", 1)[1])
+    x, y = (float(v) for v in out.split("box at (")[1].split(")")[0].split(","))
+    assert steps == 60 and seen >= 0.9 * (steps + 1)  # the start and (nearly) every step: the camera's pose
+    assert ((380 - x) ** 2 + (370 - y) ** 2) ** 0.5 < 0.8 * ((380 - 60) ** 2 + (370 - 60) ** 2) ** 0.5  # on its way

@@ -61,19 +61,20 @@ def run_calibrate(image: Path, patches: Sequence[str], out: Path, floor_points: 
 
 
 def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path | None, floor_file: Path | None,
-               seed: int, n_robots: int, zenoh_config: str | None = None) -> int:
+               seed: int, n_robots: int, zenoh_config: str | None = None,
+               world_size: tuple[float, float] = (950.0, 700.0)) -> int:
     from protocol.observe.live import stop_on_signals
     from protocol.zenoh_transport import ZenohTransport
 
     stop = stop_on_signals()
     layout = default_layout(n_robots)
-    floor = FloorCamera.load(floor_file) if floor_file else default_camera()
+    floor = FloorCamera.load(floor_file) if floor_file else default_camera(world=world_size)
     rng = np.random.default_rng(seed)
     if classes_file is not None:
         classes = load_classes(classes_file)
     elif source == "synthetic" or source.startswith("recording:"):  # calibrate on a synthetic frame
         camera = Camera(floor)
-        objs = random_scene(rng, layout)
+        objs = random_scene(rng, layout, world=world_size, margin=min(world_size) / 6)
         classes = sample_classes(camera, objs, camera.render(objs, rng=rng))
     else:
         raise ValueError("--classes: a real camera needs a colour calibration (sqkf vision calibrate)")
@@ -84,6 +85,7 @@ def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path |
             from vision_service.service import SyntheticVision
 
             vision = SyntheticVision(transport, keys, Camera(floor), tracker, layout, rng)
+            transport.declare_token(keys.alive("vision"))  # after subscribing: whoever waits for it may send
             if source == "synthetic":
                 print(f"VISION synthetic camera on {keys.sim_truth} -> {keys.vision_poses}", flush=True)
                 stop.wait()
@@ -99,6 +101,7 @@ def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path |
             from vision_service.sources import open_source
 
             src = open_source(source)
+            transport.declare_token(keys.alive("vision"))
             print(f"VISION {source} -> {keys.vision_poses}", flush=True)
             try:
                 n = CameraVision(transport, keys, src, tracker, layout, floor).run(stop)

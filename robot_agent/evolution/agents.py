@@ -19,7 +19,10 @@ import numpy as np
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
-from protocol.models import Obstacle, Point, Pose, PushCommand, RobotState, StrategyCommand, TransportState
+from env_service.dynamics import pose_is_free
+from env_service.observed import VisionGate
+from protocol.models import (Obstacle, Point, Pose, PushCommand, RobotState, StrategyCommand, TransportState,
+                             WorldEvent)
 from protocol.transport import Transport
 from robot_agent.evolution.ga import Individual
 from robot_agent.evolution.strategy import SWEEP, Push
@@ -60,13 +63,17 @@ class _Inbox:
 
 class WorldAgent:
     def __init__(self, transport: Transport, keys: Keys, world: FirstVersionWorld, n_robots: int,
-                 goal_switch: tuple[int, tuple[float, float]] | None = None, hold: float | None = None) -> None:
+                 goal_switch: tuple[int, tuple[float, float]] | None = None, hold: float | None = None,
+                 observed: bool = False, vision_timeout: float = 2.0) -> None:
         """``hold``: if no new command comes within this many seconds of a step's start, the
         robots keep executing the last one (§3.3.2.2: the slow GA need not keep the robots' pace)."""
         self.transport, self.keys, self.world, self.n = transport, keys, world, n_robots
         self.goal_switch, self.hold = goal_switch, hold
         self.step = 0
         self.reused = 0
+        # observed: the vision agent is the world-state source; the box pose reported is the camera's
+        self.vision = VisionGate(transport, keys) if observed else None
+        self.vision_timeout, self.seen = vision_timeout, 0
         self.inbox = _Inbox()
         self._subs = [transport.subscribe(keys.strategy, self.inbox.put),
                       transport.subscribe(keys.assistant_done(), self.inbox.put)]
@@ -74,11 +81,28 @@ class WorldAgent:
     def publish(self) -> None:
         self.transport.publish(self.keys.transport_state, encode(_state(self.world, self.step)))
 
+    def _look(self) -> None:
+        """Observed mode: show the synthetic camera the simulated box, take the pose it sees."""
+        assert self.vision is not None
+        w = self.world
+        truth = WorldEvent(round=0, step=self.step, world_version=0, width=w.size[0], height=w.size[1],
+                           box_length=2 * w.half[0], box_width=2 * w.half[1], detection_radius=0.0,
+                           box=Pose(x=w.box[0], y=w.box[1], theta=w.box[2]), goal=Point(x=w.goal[0], y=w.goal[1]),
+                           goal_tolerance=w.tolerance, obstacles=())
+        self.transport.publish(self.keys.sim_truth, encode(truth))
+        seen = self.vision.wait(0, self.step, self.vision_timeout)
+        if seen is not None and pose_is_free(seen.x, seen.y, seen.theta, w.half[0], w.half[1], w.size[0], w.size[1],
+                                             w.obstacles, np.ones(len(w.obstacles), dtype=np.bool_)):
+            w.box = (seen.x, seen.y, seen.theta)  # a pose the box could really be in
+            self.seen += 1
+
     def run(self, max_steps: int, stop: threading.Event, republish: float = 0.5) -> bool:
         """Until the goal (after any switch) is reached or ``max_steps``; True if reached."""
         command: StrategyCommand | None = None
         previous: StrategyCommand | None = None
         done: set[int] = set()
+        if self.vision is not None:
+            self._look()
         self.publish()
         last = started = time.monotonic()
         while not stop.is_set() and self.step < max_steps:
@@ -111,6 +135,8 @@ class WorldAgent:
                 started = time.monotonic()
                 if self.goal_switch is not None and self.step == self.goal_switch[0]:
                     self.world.goal = self.goal_switch[1]
+                if self.vision is not None:
+                    self._look()
                 self.publish()
                 last = time.monotonic()
                 switched = self.goal_switch is None or self.step >= self.goal_switch[0]
@@ -124,6 +150,8 @@ class WorldAgent:
     def close(self) -> None:
         for s in self._subs:
             s.close()
+        if self.vision is not None:
+            self.vision.close()
 
 
 class LearnerAgent:

@@ -16,7 +16,7 @@ __all__ = ["run_role"]
 def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_robots: int = 3, seed: int = 0,
              max_steps: int = 400, goal_switch: tuple[int, tuple[float, float]] | None = None,
              startup_timeout: float = 60.0, search: bool = False, hold: float | None = None,
-             generations: int = 15) -> int:
+             generations: int = 15, observed: bool = False) -> int:
     from protocol.observe.live import stop_on_signals
     from protocol.zenoh_transport import ZenohTransport
 
@@ -24,8 +24,11 @@ def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_
     transport = ZenohTransport.open("client", connect=connect)
     try:
         if role == "world":
-            agent = WorldAgent(transport, keys, FirstVersionWorld(), n_robots, goal_switch, hold=hold)
+            agent = WorldAgent(transport, keys, FirstVersionWorld(), n_robots, goal_switch, hold=hold,
+                               observed=observed)
             want = {keys.alive("fv-learner"), *(keys.alive("fv-assistant", i) for i in range(n_robots))}
+            if observed:
+                want.add(keys.alive("vision"))
             watch = transport.watch(keys.alive_all)
             print("READY first-version world", flush=True)
             if not watch.wait_for(lambda alive: want <= alive, startup_timeout):
@@ -41,7 +44,7 @@ def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_
             w = agent.world
             print(f"first-version world: {'reached' if reached else 'not reached'} after {agent.step} steps, box at "
                   f"({w.box[0]:.1f}, {w.box[1]:.1f}), goal ({w.goal[0]:.0f}, {w.goal[1]:.0f}), {w.swept} swept, "
-                  f"{agent.reused} steps on the last command",
+                  f"{agent.reused} steps on the last command, {agent.seen} box poses from the camera",
                   flush=True)
             agent.close()
             return 0 if reached else 1
