@@ -80,7 +80,12 @@ def _envelope(payload: bytes) -> dict:
 def peek_schema(payload: bytes) -> tuple[str, int]:
     """(schema name, version) of a payload without validating its data."""
     env = _envelope(payload)
-    return str(env["schema"]), int(env["v"])
+    name, version = env["schema"], env["v"]
+    if not isinstance(name, str):
+        raise DecodeError(f"envelope: schema is {type(name).__name__}, not a name")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise DecodeError(f"envelope: v is {type(version).__name__}, not an integer version")
+    return name, version
 
 
 def decode(payload: bytes, expected: type[M]) -> M:

@@ -8,6 +8,11 @@ single_thread_blas()  # before numpy loads
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+# property tests draw their examples deterministically (same examples every run, no database)
+settings.register_profile("deterministic", derandomize=True, database=None, deadline=None)
+settings.load_profile("deterministic")
 
 
 @pytest.fixture
