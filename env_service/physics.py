@@ -27,6 +27,7 @@ import pymunk
 
 from env_service.config import WorldConfig
 from env_service.dynamics import net_push
+from env_service.kernel import toggle_obstacles
 from env_service.reward import distance_term, obstacle_term, rotation_term
 from env_service.world import StepResult, World
 from protocol.actions import box_to_world, push_direction_world
@@ -190,6 +191,8 @@ class PhysicsWorld(World):
     def _sync_obstacles(self) -> None:
         """Obstacles that come and go (§4.3) join or leave the space."""
         assert self.space is not None
+        self._present = [(float(o[0]), float(o[1]), float(o[2])) for o, on in zip(self.obstacles, self.active)
+                         if on]  # (x, y, r) of the obstacles there now, for planning and avoidance
         present = set(self.space.shapes)
         for c, on in zip(self._obstacle_shapes, self.active):
             if on and c not in present:
@@ -239,8 +242,7 @@ class PhysicsWorld(World):
         r = self.config.robot_radius + margin
         if not (r <= x <= self.config.width - r and r <= y <= self.config.height - r):
             return False
-        return all(math.hypot(x - ox, y - oy) > orad + r
-                   for (ox, oy, orad), on in zip(self.obstacles, self.active) if on)
+        return all(math.hypot(x - ox, y - oy) > orad + r for ox, oy, orad in self._present)
 
     def _drive(self, i: int, goal: tuple[float, float, float], final: bool) -> bool:
         """Set robot i's control body from the controller; True once at the goal (a waypoint
@@ -249,8 +251,8 @@ class PhysicsWorld(World):
         pose = (body.position.x, body.position.y, body.angle)
         v, w = self.controller.command(pose, goal)
         if not final:  # on the way: Obstacle Avoidance subsumes Move to a Location (Fig 2.10)
-            others = [(o[0], o[1], o[2]) for o, on in zip(self.obstacles, self.active) if on]
-            others += [(b.position.x, b.position.y, self.config.robot_radius) for j, b in enumerate(self.robots) if j != i]
+            others = self._present + [(b.position.x, b.position.y, self.config.robot_radius)
+                                      for j, b in enumerate(self.robots) if j != i]
             nav = self.navigators[i]
             response = nav.respond(stimuli(pose[:2], pose[2], goal, others, self.p.avoid_reach))
             fsa = self.fsa[i]
@@ -425,8 +427,6 @@ class PhysicsWorld(World):
             truncated=(not reached) and self.steps >= cfg.max_steps, distance=d_new, obstacles_changed=changed)
 
     def _toggle(self) -> int:
-        from env_service.kernel import toggle_obstacles
-
         changed = toggle_obstacles(self.pose, self.obstacles, self.active, self.removable, self.goal, self.params,
                                    self.rng_state)
         if changed:

@@ -15,7 +15,7 @@ from rich.console import Console
 from protocol.codec import decode, encode, peek_schema
 from protocol.models import Pose, RobotState, StepEvent, WorldEvent
 from protocol.observe.live import view_of_recording
-from protocol.observe.mcap_log import Recorder, read_log, replay
+from protocol.observe.mcap_log import read_log, replay
 from protocol.observe.render import draw_frame, round_from_log, write_round
 from protocol.observe.screen import screen, sparkline, world_map
 from protocol.observe.traffic import TrafficStats
@@ -178,7 +178,7 @@ def test_render_refuses_an_unknown_round_or_format_and_writes_nothing(recording,
     assert list(tmp_path.iterdir()) == []
 
 
-def test_first_frame_shows_the_start_and_no_robots(recording):
+def test_the_first_frame_shows_the_start_and_differs_from_the_last(recording):
     path, _ = recording
     rec = round_from_log(read_log(path), 0)
     first, last = draw_frame(rec, 0), draw_frame(rec, len(rec.steps))

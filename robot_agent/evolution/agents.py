@@ -14,6 +14,7 @@ import math
 import queue
 import threading
 import time
+from typing import TypeVar
 
 import numpy as np
 
@@ -21,12 +22,14 @@ from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
 from env_service.dynamics import pose_is_free
 from env_service.observed import VisionGate
-from protocol.models import (Obstacle, Point, Pose, PushCommand, RobotState, StrategyCommand, TransportState,
+from protocol.models import (Message, Obstacle, Point, Pose, PushCommand, RobotState, StrategyCommand, TransportState,
                              WorldEvent)
 from protocol.transport import Transport
 from robot_agent.evolution.ga import Individual
 from robot_agent.evolution.strategy import SWEEP, Push
 from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent
+
+M = TypeVar("M", bound=Message)
 
 __all__ = ["WorldAgent", "LearnerAgent", "AssistantAgent", "to_command", "from_command"]
 
@@ -59,6 +62,13 @@ class _Inbox:
 
     def put(self, key: str, payload: bytes) -> None:
         self.q.put((key, payload))
+
+    def take(self, model: type[M], timeout: float = 0.2) -> M | None:
+        """The next message, decoded as ``model``; None after ``timeout`` or for a bad payload."""
+        try:
+            return decode(self.q.get(timeout=timeout)[1], model)
+        except (queue.Empty, DecodeError):
+            return None
 
 
 class WorldAgent:
@@ -159,7 +169,6 @@ class LearnerAgent:
         self.transport, self.keys, self.agent = transport, keys, agent
         self.inbox = _Inbox()
         self.decided = 0
-        self._picks = 0  # the arbitrator's learning picks so far: tells who the last one came from
         self._last_command: StrategyCommand | None = None
         self._sub = transport.subscribe(keys.transport_state, self.inbox.put)
 
@@ -167,10 +176,8 @@ class LearnerAgent:
         last: tuple[int, tuple[int, int], int | None, float] | None = None  # step, state, index, distance
         answered = -1
         while not stop.is_set():
-            try:
-                _, payload = self.inbox.q.get(timeout=0.2)
-                msg = decode(payload, TransportState)
-            except (queue.Empty, DecodeError):
+            msg = self.inbox.take(TransportState)
+            if msg is None:
                 continue
             world = FirstVersionWorld(box=(msg.box.x, msg.box.y, msg.box.theta), goal=(msg.goal.x, msg.goal.y),
                                       obstacles=np.array([[o.x, o.y, o.radius] for o in msg.obstacles]).reshape(-1, 3),
@@ -181,9 +188,7 @@ class LearnerAgent:
                 self.transport.publish(self.keys.strategy, encode(self._last_command))
                 continue
             action, index = self.agent.decide(world)
-            picks = self.agent.arbitrator.picks["learning"]
-            source, self._picks = ("learning" if picks > self._picks else "evolution"), picks
-            self._last_command = to_command(msg.step, action, source)
+            self._last_command = to_command(msg.step, action, self.agent.arbitrator.last)
             self.transport.publish(self.keys.strategy, encode(self._last_command))
             last, answered = (msg.step, self.agent.state(world), index, world.distance), msg.step
             self.decided += 1
@@ -205,10 +210,8 @@ class AssistantAgent:
 
     def run(self, stop: threading.Event) -> int:
         while not stop.is_set():
-            try:
-                _, payload = self.inbox.q.get(timeout=0.2)
-                cmd = decode(payload, StrategyCommand)
-            except (queue.Empty, DecodeError):
+            cmd = self.inbox.take(StrategyCommand)
+            if cmd is None:
                 continue
             part = "sweep" if cmd.sweep else (cmd.pushes[self.robot_id] if self.robot_id < len(cmd.pushes) else None)
             angle = math.radians(part.alpha) if isinstance(part, PushCommand) else 0.0

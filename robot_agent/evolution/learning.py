@@ -33,9 +33,20 @@ class StrategyQ:
     q: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
 
     def values(self, state: tuple[int, int]) -> np.ndarray:
-        if state not in self.q:
-            self.q[state] = np.zeros(len(self.catalogue))
-        return self.q[state]
+        """The state's row, grown with zeros if candidates joined the catalogue since."""
+        row = self.q.get(state)
+        if row is None or len(row) < len(self.catalogue):
+            grown = np.zeros(len(self.catalogue))
+            if row is not None:
+                grown[:len(row)] = row
+            self.q[state] = row = grown
+        return row
+
+    def index(self, candidate: Individual) -> int:
+        """The candidate's place in the catalogue, adding it if it is new."""
+        if candidate not in self.catalogue:
+            self.catalogue.append(candidate)
+        return self.catalogue.index(candidate)
 
     def select(self, state: tuple[int, int], rng: np.random.Generator) -> int:
         """Boltzmann selection (eq 3.6) over the catalogue."""
@@ -55,11 +66,12 @@ class Arbitrator:
 
     p_learning: float = 0.7
     picks: defaultdict[str, int] = field(default_factory=lambda: defaultdict(int))
+    last: str = ""  # where the latest choice came from: "learning" or "evolution"
 
     def choose(self, learned: Individual, evolved: Individual, rng: np.random.Generator) -> Individual:
-        source = "learning" if rng.random() < self.p_learning else "evolution"
-        self.picks[source] += 1
-        return learned if source == "learning" else evolved
+        self.last = "learning" if rng.random() < self.p_learning else "evolution"
+        self.picks[self.last] += 1
+        return learned if self.last == "learning" else evolved
 
     @property
     def share_learning(self) -> float:

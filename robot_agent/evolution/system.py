@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from env_service.dynamics import box_response, pose_is_free
+from robot_agent.behaviours.search import Wander
+from robot_agent.control.kinematics import integrate
 from robot_agent.evolution.fitness import FitnessWeights, fitness, removable_in_path
 from robot_agent.evolution.ga import GeneticAlgorithm, Individual
 from robot_agent.evolution.learning import Arbitrator, StrategyQ, progress_reward
@@ -115,16 +117,9 @@ class LearningEvolutionAgent:
         evolved, _ = self.ga.run(lambda c: fitness(c, world.box, world.goal, world.obstacles, needed, *world.half,
                                                    self.weights), self.rng, self.generations, seed_individuals=[learned])
         choice = self.arbitrator.choose(learned, evolved, self.rng)
-        if choice == evolved and evolved not in self.q.catalogue:
-            self.q.catalogue.append(evolved)  # the GA's find becomes an action the learner can value
-            for values in self.q.q.values():
-                values.resize(len(self.q.catalogue), refcheck=False)
-        return choice, self.q.catalogue.index(choice)
+        return choice, self.q.index(choice)  # a GA find becomes an action the learner can value
 
     def learn(self, s: tuple[int, int], index: int, d_before: float, world: FirstVersionWorld) -> None:
-        self.q.values(s)  # make sure the row exists at the catalogue's current length
-        if len(self.q.q[s]) < len(self.q.catalogue):
-            self.q.q[s].resize(len(self.q.catalogue), refcheck=False)
         self.q.learn(s, index, progress_reward(d_before, world.distance), self.state(world))
 
 
@@ -155,9 +150,6 @@ def search_box(world: FirstVersionWorld, n_robots: int, rng: np.random.Generator
     """§3.3.3: the robots start scattered and wander (straight on, a new random heading on
     reaching a wall or another robot) until one sees the box; it broadcasts the box's
     position and becomes the leader. Returns (leader, ticks, the robots' poses)."""
-    from robot_agent.behaviours.search import Wander
-    from robot_agent.control.kinematics import integrate
-
     w, h = world.size
     poses: list[tuple[float, float, float]] = []
     while len(poses) < n_robots:

@@ -15,7 +15,7 @@ from typing import Callable
 import serial
 
 from robot_agent.pioneer.packets import Cmd, PacketReader, packet
-from robot_agent.pioneer.sip import MODELS, Model, Odometry, Sip, decode_sip
+from robot_agent.pioneer.sip import MODELS, Odometry, Sip, decode_sip
 
 __all__ = ["ArcosClient", "ArcosError", "BAUDS"]
 
