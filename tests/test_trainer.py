@@ -102,11 +102,11 @@ def test_interrupted_protocol_resumes_to_the_same_results(tmp_path: Path):
 
     with pytest.raises(KeyboardInterrupt):
         run_protocol(world, cfg, protocol, out, stop_after_checkpoint)
-    assert (out / "checkpoint.npz").exists()
+    assert (out / "checkpoint.ckpt").exists()
     resumed = run_protocol(world, cfg, protocol, out)
     for phase in ("untrained", "train", "trained"):
         assert [r.steps for r in resumed["_results"][phase]] == [r.steps for r in full["_results"][phase]]
-    assert not (out / "checkpoint.npz").exists()
+    assert not (out / "checkpoint.ckpt").exists()
     assert (out / "rounds.csv").read_text().count("\n") == 1 + 2 + 6 + 2
 
 
@@ -131,3 +131,79 @@ def test_thesis_protocol_full_size_sqkf_runs_to_completion(tmp_path: Path):
     summary = run_protocol(WorldConfig(), LearnerConfig(kind="sqkf"), Protocol(seed=0), tmp_path)
     assert summary["untrained"]["rounds"] == 500 and summary["trained"]["rounds"] == 500
     assert (tmp_path / "tables.npz").exists()
+
+
+def _experiment(out: Path, *extra: str) -> list[str]:
+    import sys
+
+    return [sys.executable, "-m", "robot_agent.cli", "experiment", "thesis", "--learners", "sqkf", "--untrained", "2",
+            "--train", "400", "--trained", "2", "--checkpoint-every", "20", "--max-steps", "300", "--seed", "6",
+            "--out", str(out), "--quiet", *extra]
+
+
+def test_a_trainer_killed_at_a_random_moment_resumes_to_the_same_tables(tmp_path: Path):
+    """Persistence (issue #9 item 3): SIGKILL at a seeded random moment after the first
+    checkpoint, then the same command again: the final Q-tables, visit counts and Kalman
+    filter state equal an uninterrupted run's bit for bit."""
+    import signal
+    import subprocess
+
+    import numpy as np
+
+    from robot_agent.learners.persistence import load_team_arrays, read_metadata
+    from waiting import wait_until
+
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert subprocess.run(_experiment(whole), capture_output=True).returncode == 0
+    proc = subprocess.Popen(_experiment(cut), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        ckpt = cut / "thesis" / "sqkf" / "checkpoint.ckpt"
+        assert wait_until(lambda: ckpt.exists() or proc.poll() is not None, 120, poll=0.005)
+        delay = float(np.random.default_rng(9).uniform(0.0, 0.3))
+        wait_until(lambda: proc.poll() is not None, delay, poll=0.005)  # the random moment
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait(10)
+    assert proc.returncode == -signal.SIGKILL, "the run finished before it could be killed"
+    assert subprocess.run(_experiment(cut), capture_output=True).returncode == 0
+    a_path, b_path = whole / "thesis" / "sqkf" / "tables.npz", cut / "thesis" / "sqkf" / "tables.npz"
+    config = LearnerConfig(**read_metadata(a_path)["config"])
+    a, _ = load_team_arrays(a_path, config)
+    b, _ = load_team_arrays(b_path, config)
+    for robot_a, robot_b in zip(a, b):
+        assert robot_a.keys() == robot_b.keys()
+        for name in robot_a:
+            np.testing.assert_array_equal(robot_a[name], robot_b[name], err_msg=name)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "foreign"])
+def test_a_damaged_checkpoint_is_reported_and_never_loaded(tmp_path: Path, damage: str):
+    """A truncated file, one flipped byte, or a file that is not a checkpoint: the run stops
+    with a message naming the file and the damage, and the file is left as it was."""
+    from robot_agent.training.checkpoint import CheckpointError, read_checkpoint, write_checkpoint
+
+    world = WorldConfig(max_steps=100)
+    cfg = LearnerConfig(kind="sqkf")
+    out = tmp_path / "run"
+    protocol = Protocol(untrained=1, train=4, trained=1, seed=2, checkpoint_every=2)
+
+    def stop(phase: str, n: int, seen={"n": 0}) -> None:
+        seen["n"] += n if phase == "train" else 0
+        if seen["n"] == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_protocol(world, cfg, protocol, out, stop)
+    ckpt = out / "checkpoint.ckpt"
+    read_checkpoint(ckpt)  # whole
+    raw = ckpt.read_bytes()
+    damaged = {"truncate": raw[: len(raw) // 2], "flip": raw[:-100] + bytes([raw[-100] ^ 0x40]) + raw[-99:],
+               "foreign": b"PK\x03\x04" + raw[4:]}[damage]
+    ckpt.write_bytes(damaged)
+    match = {"truncate": "truncated", "flip": "corrupt", "foreign": "not an sqkf checkpoint"}[damage]
+    with pytest.raises(CheckpointError, match=match):
+        run_protocol(world, cfg, protocol, out)
+    assert ckpt.read_bytes() == damaged
+    assert not (out / "tables.npz").exists()
+    write_checkpoint(tmp_path / "ok.ckpt", {"a": np.arange(3)})
+    np.testing.assert_array_equal(read_checkpoint(tmp_path / "ok.ckpt")["a"], np.arange(3))

@@ -21,6 +21,7 @@ from env_service.config import WorldConfig
 from robot_agent.learners import LearnerConfig
 from robot_agent.learners.kalman import FilterArrays
 from robot_agent.learners.persistence import atomic_write_bytes, save_team
+from robot_agent.training.checkpoint import read_checkpoint, write_checkpoint
 from robot_agent.training.stats import ROUND_COLUMNS, phase_summary, round_rows
 from robot_agent.training.trainer import RoundResult, Trainer
 
@@ -108,23 +109,23 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
     a re-run with the same arguments resumes from the last checkpoint.
     """
     trainer = Trainer(world, learner, seed=protocol.seed)
-    ckpt = Path(out_dir) / "checkpoint.npz" if out_dir else None
+    ckpt = Path(out_dir) / "checkpoint.ckpt" if out_dir else None
     untrained: list[RoundResult] | None = None
     train_done: list[RoundResult] = []
     fingerprint = json.dumps({"world": world.model_dump(), "learner": learner.model_dump(),
                               "protocol": protocol.__dict__}, sort_keys=True)
     if ckpt is not None and ckpt.exists():
-        with np.load(ckpt, allow_pickle=False) as data:
-            if bytes(data["fingerprint"]).decode() == fingerprint:
-                untrained = _results_from_rows(data["untrained"])
-                train_done = _results_from_rows(data["train"])
-                trainer.team.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"],
-                                      "taus": data["taus"],
-                                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields))})
-                trainer.reseed_world(protocol.seed, first_round=int(data["world_round"]) + 1)
-                trainer.rounds_trained = len(train_done)
-                progress("untrained", len(untrained))
-                progress("train", len(train_done))
+        data = read_checkpoint(ckpt)  # a damaged checkpoint raises CheckpointError: reported, never loaded
+        if bytes(data["fingerprint"]).decode() == fingerprint:  # else another configuration's: start over
+            untrained = _results_from_rows(data["untrained"])
+            train_done = _results_from_rows(data["train"])
+            trainer.team.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"],
+                                  "taus": data["taus"],
+                                  "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields))})
+            trainer.reseed_world(protocol.seed, first_round=int(data["world_round"]) + 1)
+            trainer.rounds_trained = len(train_done)
+            progress("untrained", len(untrained))
+            progress("train", len(train_done))
     if untrained is None:
         snap = trainer.team.snapshot()
         untrained = run_untrained(trainer, protocol.untrained, protocol.eval_seed, progress)
@@ -135,11 +136,11 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
         if ckpt is None:
             return
         snap = trainer.team.snapshot()
-        buf = io.BytesIO()
-        np.savez(buf, fingerprint=np.frombuffer(fingerprint.encode(), dtype=np.uint8), untrained=_rows(untrained),
-                 train=_rows(done), tables=snap["tables"], visits=snap["visits"], rngs=snap["rngs"], taus=snap["taus"],
-                 world_round=np.array(trainer.world.round_index), **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])})
-        atomic_write_bytes(ckpt, buf.getvalue())
+        write_checkpoint(ckpt, {"fingerprint": np.frombuffer(fingerprint.encode(), dtype=np.uint8),
+                                "untrained": _rows(untrained), "train": _rows(done), "tables": snap["tables"],
+                                "visits": snap["visits"], "rngs": snap["rngs"], "taus": snap["taus"],
+                                "world_round": np.array(trainer.world.round_index),
+                                **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])}})
 
     train = run_training(trainer, protocol.train, progress, checkpoint, protocol.checkpoint_every, train_done)
     trained = run_trained(trainer, protocol.trained, protocol.eval_seed, progress)
