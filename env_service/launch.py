@@ -87,13 +87,7 @@ class LocalSystem:
                 env_net = ["--mode", "client", "--connect", self.endpoint]
             else:
                 env_net = ["--listen", "tcp/127.0.0.1:0"]
-            self.env_proc = subprocess.Popen(self._cli("env", *env_net, "--events", str(self.event_log),
-                                                       *self._world_args(), *self.env_args),
-                                             stdout=subprocess.PIPE, text=True)
-            if self.standalone_router:
-                self._ready_endpoint(self.env_proc, "env", need_locator=False)
-            else:
-                self.endpoint = self._ready_endpoint(self.env_proc, "env")
+            self._start_env(env_net)
             for i, args in enumerate(self.observers):
                 out = self.observer_output(i)
                 with open(out, "w") as f:
@@ -102,12 +96,7 @@ class LocalSystem:
                         stdout=f, stderr=subprocess.STDOUT, text=True))
                 self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING", "VISION"))
             for i in range(self.n_robots if self.start_robots else 0):
-                args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(self.rounds),
-                        "--connect", self.endpoint, *self._world_args(), *self.robot_args,
-                        *self.robot_extra.get(i, [])]
-                if self.tables:
-                    args += ["--tables", str(self.tables)]
-                self.robot_procs.append(subprocess.Popen(self._cli(*args), text=True))
+                self.robot_procs.append(self._start_robot(i, self.rounds))
             if self.connect_session:
                 from protocol.zenoh_transport import ZenohTransport
 
@@ -123,6 +112,41 @@ class LocalSystem:
             self.__exit__(None, None, None)
             raise
         return self
+
+    def _start_env(self, env_net: list[str]) -> None:
+        self.env_proc = subprocess.Popen(self._cli("env", *env_net, "--events", str(self.event_log),
+                                                   *self._world_args(), *self.env_args),
+                                         stdout=subprocess.PIPE, text=True)
+        if self.standalone_router:
+            self._ready_endpoint(self.env_proc, "env", need_locator=False)
+        else:
+            self.endpoint = self._ready_endpoint(self.env_proc, "env")
+
+    def _start_robot(self, i: int, rounds: int) -> subprocess.Popen[str]:
+        args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(rounds),
+                "--connect", self.endpoint, *self._world_args(), *self.robot_args, *self.robot_extra.get(i, [])]
+        if self.tables:
+            args += ["--tables", str(self.tables)]
+        return subprocess.Popen(self._cli(*args), text=True)
+
+    def restart_robot(self, i: int, rounds: int | None = None) -> subprocess.Popen[str]:
+        """Start robot ``i`` again (after it died): it registers again and rejoins the team."""
+        old = self.robot_procs[i]
+        if old.poll() is None:
+            raise RuntimeError(f"robot {i} is still running (pid {old.pid})")
+        self.robot_procs[i] = self._start_robot(i, self.rounds if rounds is None else rounds)
+        return self.robot_procs[i]
+
+    def restart_env(self) -> None:
+        """Start the env again on the same endpoint (after it died); the robots find it and register again."""
+        if self.standalone_router:
+            raise RuntimeError("restart_env: the router set-up keeps its endpoint on the router; restart the env "
+                               "there by hand")
+        if self.env_proc is not None and self.env_proc.poll() is None:
+            raise RuntimeError(f"the env is still running (pid {self.env_proc.pid})")
+        if self.env_proc is not None and self.env_proc.stdout:
+            self.env_proc.stdout.close()
+        self._start_env(["--listen", self.endpoint])
 
     def observer_output(self, i: int) -> Path:
         """What observer ``i`` printed (its stdout and stderr)."""

@@ -10,6 +10,7 @@ from pathlib import Path
 from env_service.config import WorldConfig
 from env_service.runtime import EnvRuntime
 from env_service.backends import make_world
+from protocol.faults import FaultyTransport, LinkOptions
 from protocol.keys import Keys
 from protocol.zenoh_transport import ZenohTransport
 
@@ -18,22 +19,25 @@ __all__ = ["run_env"]
 
 def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connect: list[str],
             mode: str = "router", trace: bool = True, event_log: Path | None = None,
-            zenoh_config: str | None = None, observed: bool = False) -> int:
+            zenoh_config: str | None = None, observed: bool = False, link: LinkOptions = LinkOptions()) -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    transport = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
+    bus = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
+    transport = link.wrap(bus)
     try:
         runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log,
-                             observed=observed)
-        locators = transport.router_locators()
+                             observed=observed, rpc_timeout=link.rpc_timeout)
+        locators = bus.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
         stop.wait()
         if runtime.vision is not None:
             print(f"observed mode: {runtime.vision.received} estimates, {runtime.vision.misses} steps without one",
                   flush=True)
         runtime.close()
+        if isinstance(transport, FaultyTransport):
+            print(f"env: faults injected: {transport.counts.summary()}", flush=True)
     finally:
         transport.close()
     return 0

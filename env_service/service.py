@@ -17,7 +17,7 @@ from typing import Callable
 
 from env_service.dynamics import pose_is_free
 from env_service.world import StepResult, World
-from protocol.models import (EMPTY, BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point,
+from protocol.models import (ABSENT, EMPTY, BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point,
                              PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList, RobotId, RobotIdReply,
                              RobotStatus, RobotStatusList, RoundEvent, RoundState, SetBoxPose, SetRobotAction,
                              SetRobotPose, SetRobotStatus, StepEvent, UrlList, WorldEvent)
@@ -46,6 +46,11 @@ class EnvService:
         self.round_done = False
         self.last_actions: tuple[int, ...] = ()
         self.world_version = 0  # bumped when the goal or the obstacles change, so robots may cache them
+        # the team of the current step: once all n robots have registered, every alive robot;
+        # a robot that dies leaves it at once, one that re-registers joins at the next step
+        self.members: set[int] = set()
+        self.assembled = False
+        self.departed: set[int] = set()  # died or left; add_robot again to rejoin
         self.world.reset(seed)
         self.step_index = 0
 
@@ -55,16 +60,26 @@ class EnvService:
             raise ServiceError("unknown_robot", f"robot {robot_id} is not registered (known: {sorted(self.robots)})")
 
     def add_robot(self, req: RobotData) -> RobotIdReply:
+        """Register a robot; a robot that died or left may register again (it rejoins at the next step)."""
         with self._lock:
-            if req.robot_id in self.robots:
+            if req.robot_id in self.robots and req.robot_id not in self.departed:
                 raise ServiceError("duplicate", f"robot {req.robot_id} is already registered")
             if not 0 <= req.robot_id < self.n_robots:
                 raise ServiceError("bad_request", f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
                                    f"{self.n_robots}-robot world")
+            self.departed.discard(req.robot_id)
             self.robots[req.robot_id] = req
             self.status[req.robot_id] = req.status
             self.poses[req.robot_id] = req.pose
+            if not self.assembled and len(self.robots) == self.n_robots:
+                self.assembled = True
+                self.members = self._team()
+            elif self.assembled and not self.members:  # the whole team had gone: start again with this one
+                self.members = self._team()
             return RobotIdReply(robot_id=req.robot_id)
+
+    def _team(self) -> set[int]:
+        return {i for i in self.robots if self.status[i] and i not in self.departed}
 
     def get_robot_url_list(self, req: Empty) -> UrlList:
         with self._lock:
@@ -91,12 +106,42 @@ class EnvService:
             return EMPTY
 
     def mark_presence(self, robot_id: int, alive: bool) -> bool:
-        """Liveliness says robot ``robot_id`` came or went; True if a registered robot's status changed."""
+        """Liveliness says robot ``robot_id`` came or went; True if a registered robot's status changed.
+
+        A robot that went leaves the team at once: its slot of this step becomes absent, and
+        if every remaining member is already ready the step is applied now (the sequence
+        re-forms from the robots that remain, §2.8)."""
         with self._lock:
             if robot_id not in self.robots or self.status[robot_id] == alive:
                 return False
             self.status[robot_id] = alive
+            if not alive:
+                self.departed.add(robot_id)
+                self.members.discard(robot_id)
+                self.ready.discard(robot_id)
+                self.actions.pop(robot_id, None)
+                self._maybe_advance()
             return True
+
+    def _maybe_advance(self) -> None:
+        """Apply the step (or start the next round) once every member is ready."""
+        if not self.members or not self.members <= self.ready:
+            return
+        if self.round_done:
+            self.start_next_round()
+            self.ready.clear()
+            self.actions.clear()
+            self.notify(("wake", tuple(sorted(self.members))))
+        else:
+            self._apply_step()
+
+    def _member(self, robot_id: int) -> None:
+        if robot_id in self.departed:
+            raise ServiceError("not_member", f"robot {robot_id} left the team (it died or lost its link); "
+                               "add_robot to rejoin")
+        if robot_id not in self.members:
+            raise ServiceError("wrong_phase", f"robot {robot_id} joins the team at the next step, not step "
+                               f"{self.step_index}")
 
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
         with self._lock:
@@ -145,10 +190,28 @@ class EnvService:
             return EMPTY
 
     # -- barrier -------------------------------------------------------------------
+    def _stale(self, round_index: int, step: int) -> bool:
+        """A call stating a round or step already finished: a retry whose first attempt got through."""
+        current = self.world.round_index
+        if round_index >= 0 and round_index != current:
+            if round_index < current:
+                return True
+            raise ServiceError("wrong_phase", f"round {round_index} has not begun (the env is in round {current})")
+        if step > self.step_index:
+            raise ServiceError("wrong_phase", f"step {step} has not begun (the env is at step {self.step_index})")
+        return 0 <= step < self.step_index
+
     def set_robot_action(self, req: SetRobotAction) -> Empty:
         with self._lock:
             self._known(req.robot_id)
+            if self._stale(req.round, req.step):
+                return EMPTY
+            if not self.assembled:
+                raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
+            self._member(req.robot_id)
             if req.robot_id in self.ready:
+                if self.actions.get(req.robot_id) == req.action:
+                    return EMPTY  # the same call again (a retry)
                 raise ServiceError("wrong_phase", f"robot {req.robot_id} is already ready for step {self.step_index}; "
                                    "its action cannot change")
             self.actions[req.robot_id] = req.action
@@ -159,28 +222,28 @@ class EnvService:
         the robot has learned from the last step; when all have, the next round starts."""
         with self._lock:
             self._known(req.robot_id)
-            if self.round_done:
-                self.ready.add(req.robot_id)
-                if len(self.ready) == self.n_robots:
-                    self.start_next_round()
-                    self.ready.clear()
-                    self.actions.clear()
-                    self.notify(("wake", tuple(sorted(self.robots))))
+            if self._stale(req.round, req.step):
                 return EMPTY
-            if req.robot_id not in self.actions:
+            if not self.round_done and req.robot_id not in self.actions:
                 raise ServiceError("wrong_phase", f"robot {req.robot_id} is ready without an action (set_robot_action "
                                    "first)")
-            if len(self.robots) < self.n_robots:
+            if not self.assembled:
                 raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
-
+            if self.round_done:
+                if req.step >= 0:
+                    return EMPTY  # a retried step call; the round-end readiness states no step
+                if req.robot_id in self.members:
+                    self.ready.add(req.robot_id)
+                    self._maybe_advance()
+                return EMPTY  # a robot that joined during the round's end starts with the next round
+            self._member(req.robot_id)
             self.ready.add(req.robot_id)
-            if len(self.ready) == self.n_robots:
-                self._apply_step()
+            self._maybe_advance()
             return EMPTY
 
     def all_robot_ready(self, req: Empty) -> BoolReply:
         with self._lock:
-            return BoolReply(value=len(self.ready) == self.n_robots)
+            return BoolReply(value=bool(self.members) and self.members <= self.ready)
 
     def clear_all_robot_ready(self, req: Empty) -> Empty:
         with self._lock:
@@ -226,11 +289,13 @@ class EnvService:
                               phase="round_over" if self.round_done else "choosing",
                               ready=tuple(sorted(self.ready)), done=self.round_done,
                               reached=bool(self.round_done and last is not None and last.reached),
-                              last_actions=self.last_actions, world_version=self.world_version)
+                              last_actions=self.last_actions, world_version=self.world_version,
+                              members=tuple(sorted(self.members)),
+                              chosen=tuple(self.actions.get(i, ABSENT) for i in range(self.n_robots)))
 
     def _apply_step(self) -> None:
         """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step."""
-        joint = [self.actions[i] for i in range(self.n_robots)]
+        joint = [self.actions[i] if i in self.members else ABSENT for i in range(self.n_robots)]
         w = self.world
         result = w.step(joint)
         self.last_step = result
@@ -240,12 +305,14 @@ class EnvService:
             self.notify(("publish", self.world_event()))
         self.global_reward = result.reward
         self.round_reward += result.reward
+        self.members = self._team()  # robots that re-registered during this step join for the next
         x, y, a = w.pose
         event = StepEvent(round=w.round_index, step=self.step_index, actions=tuple(joint), reward=result.reward,
                           r_distance=result.r_distance, r_rotation=result.r_rotation, r_obstacle=result.r_obstacle,
                           box=Pose(x=float(x), y=float(y), theta=float(a)),
                           goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), moved=result.moved,
-                          reached=result.reached, done=result.done, world_version=self.world_version)
+                          reached=result.reached, done=result.done, world_version=self.world_version,
+                          members=tuple(sorted(self.members)))
         self.notify(("publish", event))
         self.step_index += 1
         if result.done:
@@ -264,6 +331,8 @@ class EnvService:
             self.round_reward = 0.0
             self.step_index = 0
             self.round_done = False
+            if self.assembled:
+                self.members = self._team()  # robots that rejoined during the round's end take part
             self.notify(("publish", self.world_event()))
 
 

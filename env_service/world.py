@@ -105,24 +105,36 @@ class World:
         return self._round
 
     # -- stepping --------------------------------------------------------------------
-    def validate_actions(self, actions: Sequence[int]) -> np.ndarray:
-        """Check a joint action before anything changes; the message names the robot."""
+    def validate_actions(self, actions: Sequence[int], allow_absent: bool = False) -> np.ndarray:
+        """Check a joint action before anything changes; the message names the robot.
+        With ``allow_absent`` a slot may be −1: that robot is out of the team and pushes nothing."""
         if len(actions) != self.config.n_robots:
             raise ValueError(f"actions: expected {self.config.n_robots} actions, got {len(actions)}")
         arr = np.empty(len(actions), dtype=np.int64)
+        low = -1 if allow_absent else 0
         for i, a in enumerate(actions):
-            if isinstance(a, bool) or not isinstance(a, (int, np.integer)) or not 0 <= int(a) < N_ACTIONS:
-                raise ValueError(f"actions[{i}]: {a!r} is not a push action 0..{N_ACTIONS - 1}")
+            if isinstance(a, bool) or not isinstance(a, (int, np.integer)) or not low <= int(a) < N_ACTIONS:
+                raise ValueError(f"actions[{i}]: {a!r} is not a push action 0..{N_ACTIONS - 1}"
+                                 + (" or −1 (absent)" if allow_absent else ""))
             arr[i] = int(a)
         return arr
 
     def step(self, actions: Sequence[int]) -> StepResult:
-        """Apply one joint push (eq 3.12-3.14), score it (eq 3.15-3.18), maybe end the round."""
+        """Apply one joint push (eq 3.12-3.14), score it (eq 3.15-3.18), maybe end the round.
+        A slot of −1 is a robot that left the team: it pushes with no force."""
         if self.layout is None:
             raise RuntimeError("step() before reset()")
-        arr = self.validate_actions(actions)
+        arr = self.validate_actions(actions, allow_absent=True)
+        absent = arr < 0
+        forces = self.forces
+        if absent.any():
+            forces = np.where(absent, 0.0, self.forces)
+            arr = np.where(absent, 0, arr)
+        return self._step(arr, forces)
+
+    def _step(self, arr: np.ndarray, forces: np.ndarray) -> StepResult:
         out = self._out
-        step_box(self.pose, self.obstacles, self.active, self.goal, arr, self.forces, self.contacts,
+        step_box(self.pose, self.obstacles, self.active, self.goal, arr, forces, self.contacts,
                  self.directions, self.params, out)
         self.steps += 1
         changed = toggle_obstacles(self.pose, self.obstacles, self.active, self.removable, self.goal,

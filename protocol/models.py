@@ -15,7 +15,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validat
 from protocol.actions import N_ACTIONS
 
 __all__ = [
-    "EMPTY", "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
+    "EMPTY", "ABSENT", "SlotAction", "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundState",
@@ -91,7 +91,13 @@ class RobotStatus(Message):
 
 
 class RobotId(Message):
+    """``round`` and ``step`` (optional) make a retried ``setRobotReady`` harmless: the env
+    ignores one for a step or round it has already finished (a lost reply is retried over a
+    lossy link)."""
+
     robot_id: int = Field(ge=0, le=999)
+    round: int = Field(-1, ge=-1, description="the round this call belongs to (−1: not stated)")
+    step: int = Field(-1, ge=-1, description="the step this call belongs to (−1: not stated, or the round's end)")
 
 
 class RobotIdReply(Message):
@@ -137,6 +143,8 @@ class UrlList(Message):
 class SetRobotAction(Message):
     robot_id: int = Field(ge=0, le=999)
     action: int = Field(ge=0, lt=N_ACTIONS)
+    round: int = Field(-1, ge=-1, description="as in RobotId: a retry for a finished round is ignored")
+    step: int = Field(-1, ge=-1, description="as in RobotId: a retry for an applied step is ignored")
 
 
 class SetRobotPose(Message):
@@ -154,6 +162,9 @@ class SetBoxPose(Message):
 
 
 PushAction = Annotated[int, Field(ge=0, lt=N_ACTIONS, description="a push action of Fig 3.16")]
+ABSENT = -1  # a robot's slot in a joint action when it is not in the team this step (it left or died)
+SlotAction = Annotated[int, Field(ge=ABSENT, lt=N_ACTIONS,
+                                  description="a push action, or −1 (ABSENT): that robot is out of the team")]
 
 
 class ActionList(Message):
@@ -162,9 +173,9 @@ class ActionList(Message):
     ``planned``: the leader's planner holds the decision rights (§2.5) and the list is the
     whole team's joint action; robot i takes ``actions[i]`` and hands the list on."""
 
-    schema_version: ClassVar[int] = 2
+    schema_version: ClassVar[int] = 3
 
-    actions: tuple[PushAction, ...] = Field(max_length=N_ACTIONS)
+    actions: tuple[SlotAction, ...] = Field(max_length=N_ACTIONS)
     is_initial_action: bool
     step: int = Field(-1, description="the step these actions belong to (−1: not stated)")
     planned: bool = False
@@ -172,7 +183,8 @@ class ActionList(Message):
     @field_validator("actions")
     @classmethod
     def _distinct(cls, v: tuple[int, ...]) -> tuple[int, ...]:
-        if len(set(v)) != len(v):
+        taken = [a for a in v if a != ABSENT]
+        if len(set(taken)) != len(taken):
             raise ValueError("actions: an action appears twice; SQKF robots exclude taken actions (§4.2.1)")
         return v
 
@@ -188,10 +200,10 @@ class StepEvent(Message):
     learns from it without further calls (reward, new box pose, the joint action); goal
     and obstacles it re-reads only when ``world_version`` changed."""
 
-    schema_version: ClassVar[int] = 2
+    schema_version: ClassVar[int] = 3
     round: int
     step: int
-    actions: tuple[int, ...]
+    actions: tuple[SlotAction, ...]
     reward: Finite
     r_distance: Finite
     r_rotation: Finite
@@ -202,6 +214,7 @@ class StepEvent(Message):
     reached: bool
     done: bool
     world_version: int = Field(0, description="as in RoundState: changes with the goal or the obstacle group")
+    members: tuple[int, ...] = Field((), description="the robots taking part in the next step, in sequence order")
 
 
 class RoundEvent(Message):
@@ -224,6 +237,8 @@ class RoundState(Message):
     reached: bool = False
     last_actions: tuple[int, ...] = ()
     world_version: int = Field(0, description="changes whenever the goal or the obstacle group changes")
+    members: tuple[int, ...] = Field((), description="the robots taking part in this step, in sequence order")
+    chosen: tuple[SlotAction, ...] = Field((), description="per robot id, its action set for this step or −1")
 
 
 class RobotState(Message):
@@ -240,6 +255,10 @@ class RobotState(Message):
     force: float = 0.0
     round: int = -1
     step: int = -1
+    retries: int = Field(0, description="RPC calls this robot had to repeat (no reply, then sent again)")
+    timeouts: int = Field(0, description="RPC calls that found no reply after every retry")
+    lost_wakeups: int = Field(0, description="waits that ran out and were recovered from the env's round state")
+    rejoins: int = Field(0, description="times this robot re-registered after losing the env")
 
 
 class WorldEvent(Message):

@@ -93,6 +93,8 @@ class Client:
         self.transport, self.interface, self.key_of = transport, interface, key_of
         self.timeout, self.retries, self.backoff = timeout, retries, backoff
         self._routes = {meth.name: (meth, key_of(meth.name)) for meth in interface.methods}
+        self.retried = 0  # attempts repeated after no reply (what a lossy link costs; the monitor shows it)
+        self.unreachable = 0  # calls that found no reply after every retry
 
     def call(self, name: str, request: Message | None = None, *, timeout: float | None = None) -> Message:
         route = self._routes.get(name)
@@ -106,13 +108,17 @@ class Client:
         wait = self.timeout if timeout is None else timeout
         reply: Reply | None = None
         for attempt in range(self.retries + 1):
+            if attempt:
+                self.retried += 1
             reply = self.transport.request(key, payload, wait)
             if reply is None:
-                time.sleep(self.backoff * (2 ** attempt))
+                if attempt < self.retries:
+                    time.sleep(min(self.backoff * (2 ** attempt), 0.5))
                 continue
             if reply.ok or not meth.idempotent or not _is_timeout(reply):
                 break
         if reply is None:
+            self.unreachable += 1
             raise Unreachable("unreachable", f"no reply on {key}", name)
         if not reply.ok:
             try:

@@ -22,9 +22,9 @@ from protocol.actions import contact_point_world, push_direction_world
 from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId, RobotState,
-                             RoundState, SetRobotAction, StepEvent)
-from protocol.rpc import Client
+from protocol.models import (ABSENT, EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId,
+                             RobotIdReply, RobotState, RobotStatus, RoundState, SetRobotAction, StepEvent)
+from protocol.rpc import Client, RemoteError, Unreachable
 from protocol.transport import Transport
 from robot_agent.learners import Learner
 from robot_agent.perception import state_of
@@ -34,7 +34,27 @@ if TYPE_CHECKING:
     from robot_agent.bodies import Body
     from robot_agent.planning.box_planner import BoxPlanner
 
-__all__ = ["RobotAgent", "RobotServer", "AgentStats"]
+__all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "fill_absent"]
+
+
+class EnvLost(Exception):
+    """The env service went away mid-round (its liveliness token was deleted)."""
+
+
+def fill_absent(actions: tuple[int, ...]) -> tuple[int, ...]:
+    """The joint action as a Q-table index sees it: each absent robot's slot (−1) takes the
+    lowest action no other robot in the tuple took, so the SQKF prefix stays a tuple of
+    distinct actions (§4.2.1). The world applied no force for that slot."""
+    if ABSENT not in actions:
+        return actions
+    used = {a for a in actions if a != ABSENT}
+    out = []
+    for a in actions:
+        if a == ABSENT:
+            a = next(k for k in range(max(used, default=0) + 2) if k not in used)
+            used.add(a)
+        out.append(a)
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -54,6 +74,8 @@ class AgentStats:
     rounds: int = 0
     steps: int = 0
     lost_wakeups: int = 0
+    recovered_lists: int = 0  # action lists rebuilt from the env's record (the sender died or the list was lost)
+    rejoins: int = 0  # re-registrations after the env came back or after being dropped from the team
 
 
 class RobotServer:
@@ -80,7 +102,7 @@ class RobotAgent:
     """One robot: registers, then plays rounds with its learner until told to stop."""
 
     def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
-                 force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0,
+                 force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0, rpc_retries: int = 2,
                  arbitrator: "Arbitrator | None" = None, planner: "BoxPlanner | None" = None,
                  body: "Body | None" = None) -> None:
         """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
@@ -95,13 +117,17 @@ class RobotAgent:
         self.force = force
         self.wait_timeout = wait_timeout
         self.pose = Pose(x=0.0, y=0.0)
-        self.env = Client(transport, ENV_INTERFACE, keys.env_rpc, timeout=rpc_timeout)
-        self.next_robot = (Client(transport, ROBOT_INTERFACE, lambda m: keys.robot_rpc(robot_id + 1, m),
-                                  timeout=rpc_timeout) if robot_id + 1 < n_robots else None)
+        self.env = Client(transport, ENV_INTERFACE, keys.env_rpc, timeout=rpc_timeout, retries=rpc_retries)
+        self._peers = {j: Client(transport, ROBOT_INTERFACE, (lambda m, j=j: keys.robot_rpc(j, m)),
+                                 timeout=rpc_timeout, retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
         self._inbox: queue.SimpleQueue[tuple[str, object]] = queue.SimpleQueue()  # C, lock-light: on the RPC path
         self._sleeping = threading.Event()
         self._stop = threading.Event()
         self._early: list[ActionList] = []  # lists that arrived while waiting for the env
+        self._members: tuple[int, ...] = tuple(range(n_robots))  # the team of the current step, in order
+        self._env_up = threading.Event()
+        self._env_up.set()
+        self._used: tuple[int, ...] = ()  # the prefix this robot chose against, plus its own action
         self.stats = AgentStats()
         self._radius = 0.0
         self._cached_version: int | None = None
@@ -148,22 +174,43 @@ class RobotAgent:
 
     def state(self) -> RobotState:
         """What this robot publishes for observers (DESIGN §5 ``robot/<id>/state``)."""
+        clients = [self.env] + list(self._peers.values())
         return RobotState(robot_id=self.robot_id, alive=not self._stop.is_set(), sleeping=self.am_sleeping(),
                           pose=self.pose, last_action=self.last_action, force=self.force, round=self.round,
-                          step=self.step)
+                          step=self.step, retries=sum(c.retried for c in clients),
+                          timeouts=sum(c.unreachable for c in clients), lost_wakeups=self.stats.lost_wakeups,
+                          rejoins=self.stats.rejoins)
 
     def _on_event(self, key: str, payload: bytes) -> None:
-        """A step event wakes this robot (the env's awakeAllRobots after a box response)."""
+        """A step event wakes this robot (the env's awakeAllRobots after a box response); a
+        teammate's status change wakes it too, so a waiting robot re-forms the sequence."""
         try:
-            if peek_schema(payload)[0] == StepEvent.__name__:
+            name = peek_schema(payload)[0]
+            if name == StepEvent.__name__:
                 self._inbox.put(("step", decode(payload, StepEvent)))
+            elif name == RobotStatus.__name__:
+                self._inbox.put(("status", decode(payload, RobotStatus)))
         except DecodeError:
             pass  # someone else's traffic; a lost wake-up is recovered by get_round_state
 
+    def env_presence(self, alive: bool) -> None:
+        """The env's liveliness token came or went (called from the process's watch)."""
+        if alive:
+            self._env_up.set()
+        else:
+            self._env_up.clear()
+            self._inbox.put(("env", False))
+
     # -- protocol --------------------------------------------------------------------
     def register(self) -> int:
-        reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
-                                                     force=self.force))
+        retried = self.env.retried
+        try:
+            reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id,
+                                                         url=self.keys.robot_prefix(self.robot_id), force=self.force))
+        except RemoteError as exc:  # our own first attempt got through and only its reply was lost
+            if exc.kind != "duplicate" or self.env.retried == retried:
+                raise
+            reply = RobotIdReply(robot_id=self.robot_id)
         self._radius = self.env.call("get_detection_radius").value
         return reply.robot_id
 
@@ -198,20 +245,64 @@ class RobotAgent:
     def _round_state(self) -> RoundState:
         return self.env.call("get_round_state")
 
-    def _await_list(self, step: int) -> ActionList:
-        """The action list of robots 0..i−1 for ``step`` (sequential protocol)."""
-        for i, early in enumerate(self._early):
-            if early.step == step:
-                return self._early.pop(i)
-        while not self._stop.is_set():
-            event = self.become_waiting(self.wait_timeout)
-            if event is None:
-                self.stats.lost_wakeups += 1
-                continue
-            kind, data = event
-            if kind == "list" and isinstance(data, ActionList) and data.step == step:
-                return data
-        raise InterruptedError
+    # -- the sequence of this step ---------------------------------------------------
+    def _set_members(self, members: tuple[int, ...]) -> None:
+        if members:  # an event from before membership existed states none: keep what we know
+            self._members = members
+
+    def _predecessor(self) -> int | None:
+        before = [m for m in self._members if m < self.robot_id]
+        return before[-1] if before else None
+
+    def _successor(self) -> int | None:
+        after = [m for m in self._members if m > self.robot_id]
+        return after[0] if after else None
+
+    def _list_from_env(self, step: int, round_index: int) -> ActionList | None:
+        """After a timeout or a teammate's death: the list rebuilt from the env's record of this
+        step, once every member before this robot has set its action; else None (wait on)."""
+        state = self._round_state()
+        if state.round != round_index or state.step != step or state.done:
+            raise _StepPassed
+        self._set_members(state.members)
+        if self.robot_id not in state.members:
+            raise _StepPassed  # dropped from the team (it thought this robot died): rejoin
+        before = [m for m in state.members if m < self.robot_id]
+        if any(state.chosen[m] == ABSENT for m in before):
+            return None
+        self.stats.recovered_lists += 1
+        prefix = tuple(state.chosen[j] if j in state.members else ABSENT for j in range(self.robot_id))
+        return ActionList(actions=prefix, is_initial_action=not before, step=step)
+
+    def _await_list(self, step: int, round_index: int) -> ActionList:
+        """The action list of the members before this robot for ``step`` (sequential protocol).
+        A lost list, or a sender that died holding it, costs one wait: then the list is rebuilt
+        from the env (each robot sets its action at the env after handing the list on)."""
+        while True:
+            self._early = [e for e in self._early if e.step < 0 or e.step >= step]  # duplicates of old lists
+            for i, early in enumerate(self._early):
+                if early.step == step:
+                    return self._early.pop(i)
+            if self._predecessor() is None:  # the leader left: this robot now starts the sequence
+                return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step)
+            event = self._next_event()
+            if event is None or event[0] in ("status", "step"):
+                rebuilt = self._list_from_env(step, round_index)
+                if rebuilt is not None:
+                    return rebuilt
+
+    def _hand_on(self, handed: ActionList) -> None:
+        """Give the list to the next member; if it is unreachable, its successor rebuilds the
+        list from the env after a wait (so a dead teammate never blocks the sequence)."""
+        nxt = self._successor()
+        if nxt is None:
+            return
+        padded = ActionList(actions=handed.actions + (ABSENT,) * (nxt - len(handed.actions)),
+                            is_initial_action=handed.is_initial_action, step=handed.step, planned=handed.planned)
+        try:
+            self._peers[nxt].call("receive_robot_action_list", handed if handed.planned else padded)
+        except RemoteError:
+            pass
 
     def _took(self, action: int, round_index: int, step: int) -> None:
         """Carry the push out (a real body drives there and pushes); then where this robot
@@ -230,27 +321,31 @@ class RobotAgent:
         """The team's planned joint action this step, if planning holds the decision rights."""
         if received is not None:
             return tuple(received.actions) if received.planned else None
-        if self.arbitrator is None or self.arbitrator.mode != PLANNING:
-            return None
-        if self.planner is None:
-            raise RuntimeError(f"robot {self.robot_id}: planning was switched on but this robot has no planner "
-                               "(the leader, robot 0, plans)")
+        if self.arbitrator is None or self.arbitrator.mode != PLANNING or self.planner is None:
+            return None  # only the leader (robot 0) carries a planner; without it the team learns
         # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
         return self.planner.plan(self._box, self._goal, self._obstacles)
 
     def _next_event(self) -> tuple[str, object] | None:
-        """The next inbox event, with action lists for a later step set aside; None on a timeout."""
-        while True:
-            if self._stop.is_set():
-                raise InterruptedError
-            event = self.become_waiting(self.wait_timeout)
-            if event is None:
-                self.stats.lost_wakeups += 1
-                return None
-            if event[0] == "list" and isinstance(event[1], ActionList):
-                self._early.append(event[1])  # the next step's list came before this step's event
-                continue
-            return event
+        """The next inbox event, with action lists set aside in ``_early``; None on a timeout."""
+        if self._stop.is_set():
+            raise InterruptedError
+        event = self.become_waiting(self.wait_timeout)
+        if event is None:
+            self.stats.lost_wakeups += 1
+            return None
+        kind, data = event
+        if kind == "stop":
+            raise InterruptedError
+        if kind == "env":
+            raise EnvLost
+        if kind == "list" and isinstance(data, ActionList):
+            self._early.append(data)  # the next step's list may come before this step's event
+        elif kind == "step" and isinstance(data, StepEvent):
+            self._set_members(data.members)
+        elif kind == "status" and isinstance(data, RobotStatus) and not data.alive:
+            self._members = tuple(m for m in self._members if m != data.robot_id)
+        return event
 
     def _await_outcome(self, step: int, round_index: int) -> StepOutcome:
         """Sleep until the box response of ``step``: its event, or, after a lost wake-up, the
@@ -263,8 +358,11 @@ class RobotAgent:
                     return StepOutcome(ev.actions, ev.reward, (ev.box.x, ev.box.y, ev.box.theta), ev.reached,
                                        ev.done, ev.world_version)
                 continue  # a stale event of an earlier step
+            if event is not None and event[0] in ("list", "status"):
+                continue
             state = self._round_state()
             if state.step > step or state.done or state.round != round_index:
+                self._set_members(state.members)
                 box = self.env.call("get_box_pose").pose
                 return StepOutcome(state.last_actions, self.env.call("get_global_reward").value,
                                    (box.x, box.y, box.theta), state.reached, state.done, state.world_version)
@@ -274,51 +372,162 @@ class RobotAgent:
         while self._round_state().round == round_index:
             self._next_event()
 
+    def _await_membership(self, round_index: int) -> StepEvent | RoundState | None:
+        """A robot that (re)joined mid-round waits for the step event that takes it into the
+        team (or a round state that shows it is in); None when the round ended first (it
+        starts with the next round)."""
+        while True:
+            event = self._next_event()
+            if event is not None and event[0] == "step" and isinstance(event[1], StepEvent):
+                ev = event[1]
+                if ev.round == round_index and ev.done:
+                    return None
+                if ev.round == round_index and self.robot_id in ev.members:
+                    return ev
+            elif event is None or event[0] == "wake":
+                state = self._round_state()
+                if state.round != round_index or state.done:
+                    return None
+                if self.robot_id in state.members:
+                    return state
+
+    def _choose(self, step: int, round_index: int, s: int) -> int:
+        """This robot's action for ``step``: its place in the leader's plan, or its learner's
+        choice given the actions before it (sequential), or on its own (independent, team)."""
+        lr = self.learner
+        if not lr.sequential:
+            self._used = ()
+            return lr.select(s, ())
+        received = self._await_list(step, round_index) if self._predecessor() is not None else None
+        plan = self._plan(received)
+        if plan is not None:  # the leader decides for the team (§2.5): take my place in its plan
+            action = plan[self.robot_id]
+            self.planned_steps += 1
+            handed = ActionList(actions=plan, is_initial_action=self._predecessor() is None, step=step,
+                                planned=True)
+            self._used = fill_absent(tuple(plan[: self.robot_id + 1]))
+        else:
+            prefix = tuple(received.actions[: self.robot_id]) if received is not None else ()
+            prefix = prefix + (ABSENT,) * (self.robot_id - len(prefix))  # members before me that left
+            action = lr.select(s, fill_absent(prefix))
+            handed = ActionList(actions=(*prefix, action), is_initial_action=self._predecessor() is None,
+                                step=step)
+            self._used = (*fill_absent(prefix), action)
+        self._hand_on(handed)
+        return action
+
+    def _joint_for_learning(self, actions: tuple[int, ...]) -> tuple[int, ...]:
+        """The step's joint action with this robot's own view of the prefix it chose against
+        (a list rebuilt after a death may differ from the env's record) and absent slots filled."""
+        joint = list(actions) if len(actions) == self.n_robots else [ABSENT] * self.n_robots
+        joint[: len(self._used)] = self._used
+        if not self._used:
+            joint[self.robot_id] = self.last_action
+        return fill_absent(tuple(joint))
+
     def play_round(self) -> None:
         """One round of the step protocol; returns after the next round has started."""
         lr = self.learner
         lr.start_round()
         start = self._round_state()
+        self._set_members(start.members)
         s = self.observe(start.world_version)
         step = start.step
-        while True:
-            if lr.sequential:
-                received = self._await_list(step) if self.robot_id > 0 else None
-                plan = self._plan(received)
-                if plan is not None:  # the leader decides for the team (§2.5): take my place in its plan
-                    action = plan[self.robot_id]
-                    self.planned_steps += 1
-                    handed = ActionList(actions=plan, is_initial_action=self.robot_id == 0, step=step, planned=True)
+        ended = start.done  # the round ended here (not moved on without this robot)
+        while not ended:
+            if self.robot_id not in self._members:
+                joined = self._await_membership(start.round)
+                if joined is None:
+                    ended = self._round_state().round == start.round
+                    break
+                if isinstance(joined, StepEvent):
+                    self._set_members(joined.members)
+                    s = self.observe(joined.world_version, (joined.box.x, joined.box.y, joined.box.theta))
+                    step = joined.step + 1
                 else:
-                    prefix = received.actions if received is not None else ()
-                    action = lr.select(s, prefix)
-                    handed = ActionList(actions=(*prefix, action), is_initial_action=self.robot_id == 0, step=step)
-                if self.next_robot is not None:
-                    self.next_robot.call("receive_robot_action_list", handed)
-            else:
-                action = lr.select(s, ())
+                    self._set_members(joined.members)
+                    s, step = self.observe(joined.world_version), joined.step
+                continue
+            try:
+                action = self._choose(step, start.round, s)
+            except _StepPassed:
+                state = self._round_state()
+                if state.round != start.round or state.done:
+                    ended = state.round == start.round
+                    break
+                self._set_members(state.members)
+                s, step = self.observe(state.world_version), state.step
+                continue
             self._took(action, start.round, step)
-            self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action))
-            self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))
+            self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action,
+                                                             round=start.round, step=step))
+            self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=start.round, step=step))
             outcome = self._await_outcome(step, start.round)
             s2 = self.observe(outcome.world_version, outcome.box)
             if self.arbitrator is not None:
                 self.arbitrator.observe(outcome.box, self._goal)
-            lr.learn(s, outcome.actions, outcome.reward, s2, outcome.reached)
+            lr.learn(s, self._joint_for_learning(outcome.actions), outcome.reward, s2, outcome.reached)
             self.stats.steps += 1
             s, step = s2, step + 1
-            if outcome.done:
-                self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id))  # learned from the last step
-                self._await_round(start.round)
-                self.stats.rounds += 1
-                return
+            ended = outcome.done
+        if ended:
+            # learned from the last step (a retry of this after the next round began is ignored)
+            self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=start.round))
+            self._await_round(start.round)
+        self.stats.rounds += 1
 
-    def run(self, rounds: int) -> AgentStats:
-        for _ in range(rounds):
-            if self._stop.is_set():
+    def _rejoin(self, env_timeout: float) -> None:
+        """Register again: after the env came back (a new env process), or after the env
+        dropped this robot from the team (its token was briefly lost)."""
+        if not self._env_up.wait(env_timeout):
+            raise TimeoutError(f"robot {self.robot_id}: the env did not come back within {env_timeout:.0f} s")
+        self._early.clear()
+        while True:  # what the old env (or the old team) sent is void now
+            try:
+                if self._inbox.get_nowait()[0] == "stop":
+                    raise InterruptedError
+            except queue.Empty:
                 break
+        self._members = tuple(range(self.n_robots))
+        try:
+            self.register()
+        except RemoteError as exc:
+            if exc.kind != "duplicate":
+                raise
+        self.stats.rejoins += 1
+        self.wait_for_team(env_timeout)
+
+    def run(self, rounds: int, env_timeout: float = 60.0) -> AgentStats:
+        """Play ``rounds`` rounds. A lost env or a lost place in the team costs the round in
+        progress, not the run: the robot registers again and plays on."""
+        while self.stats.rounds < rounds and not self._stop.is_set():
             try:
                 self.play_round()
             except InterruptedError:
                 break
+            except EnvLost:
+                self._rejoin(env_timeout)
+            except RemoteError as exc:
+                lost = exc.kind in ("not_member", "unknown_robot") or (isinstance(exc, Unreachable)
+                                                                       and exc.method in _ENV_METHODS
+                                                                       and self._env_down_soon())
+                if not lost:
+                    raise
+                self._rejoin(env_timeout)
         return self.stats
+
+    def _env_down_soon(self, grace: float = 2.0) -> bool:
+        """An env call found nobody: is the env really gone? (Its token's deletion may lag the call.)"""
+        deadline = threading.Event()
+        for _ in range(int(grace / 0.05)):
+            if not self._env_up.is_set():
+                return True
+            deadline.wait(0.05)
+        return not self._env_up.is_set()
+
+
+_ENV_METHODS = frozenset(m.name for m in ENV_INTERFACE.methods)
+
+
+class _StepPassed(Exception):
+    """The step this robot waited in was applied without it (it was out of the team)."""

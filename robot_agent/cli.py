@@ -188,7 +188,16 @@ def cmd_env(args: argparse.Namespace) -> int:
         listen = [DEFAULT_CONNECT]  # this host only, unless told otherwise (--listen tcp/0.0.0.0:7447 for a LAN)
     return run_env(_world(args), args.seed, Keys(args.world), listen, args.connect, mode=args.mode,
                    trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
-                   zenoh_config=args.zenoh_config, observed=args.observed)
+                   zenoh_config=args.zenoh_config, observed=args.observed, link=_link(args, 1000))
+
+
+def _link(args: argparse.Namespace, salt: int):
+    """The process's link options; each process draws its own faults (seed + salt)."""
+    from protocol.faults import FaultSpec, LinkOptions
+
+    base = args.seed if args.fault_seed is None else args.fault_seed
+    return LinkOptions(rpc_timeout=args.rpc_timeout, rpc_retries=args.rpc_retries,
+                       faults=FaultSpec.parse(args.faults) if args.faults else None, fault_seed=base * 7919 + salt)
 
 
 def _triple(text: str, what: str) -> tuple[float, float, float]:
@@ -251,7 +260,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
                      wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
                      arbitrate=world if args.arbitrate else None, pioneer=_pioneer(args),
-                     zenoh_config=args.zenoh_config)
+                     zenoh_config=args.zenoh_config, team_timeout=args.team_timeout, link=_link(args, args.id))
 
 
 def cmd_router(args: argparse.Namespace) -> int:
@@ -341,6 +350,14 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
         sp.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (see deploy/); --listen/--connect override")
 
+    def link_opts(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--rpc-timeout", type=float, default=2.0, help="seconds an RPC waits for its reply")
+        sp.add_argument("--rpc-retries", type=int, default=2, help="times an RPC with no reply is sent again")
+        sp.add_argument("--faults", metavar="SPEC",
+                        help="inject faults into what this process sends, e.g. drop=0.05,delay=0.1,duplicate=0.01,"
+                             "reorder=0.01,delay_ms=20 (§1.2: the channel as a disturbance)")
+        sp.add_argument("--fault-seed", type=int, default=None, help="seed of the fault draws (default: --seed)")
+
     en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
     zenoh_opts(en)
     en.add_argument("--listen", action="append", default=[],
@@ -351,6 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     en.add_argument("--observed", action="store_true",
                     help="take the box pose from the vision agent (vision/poses) instead of the env's own state")
+    link_opts(en)
     world_opts(en)
     en.set_defaults(func=cmd_env)
 
@@ -363,11 +381,14 @@ def build_parser() -> argparse.ArgumentParser:
     ro = sub.add_parser("robot", help="one robot agent process")
     zenoh_opts(ro)
     ro.add_argument("--id", type=int, required=True, help="position in the sequence, 0-based")
+    link_opts(ro)
     ro.add_argument("--learner", default="sqkf")
     ro.add_argument("--rounds", type=int, default=1)
     ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
     ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
     ro.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
+    ro.add_argument("--team-timeout", type=float, default=60.0,
+                    help="seconds to wait for the team to assemble, and for a lost env to come back")
     ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     ro.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
                     help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")

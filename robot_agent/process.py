@@ -12,6 +12,7 @@ from env_service.config import WorldConfig
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
 from protocol.rpc import RemoteError, serve_interface
+from protocol.faults import FaultyTransport, LinkOptions
 from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import RobotAgent, RobotServer
 from robot_agent.broadcast import RobotBroadcast
@@ -37,7 +38,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
               tick: float = 0.25, keep_threshold: float | None = None, arbitrate: WorldConfig | None = None,
-              pioneer: dict | None = None) -> int:
+              pioneer: dict | None = None, link: LinkOptions = LinkOptions()) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s."""
     learner = robot_learner(config, robot_id, seed, tables)
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
@@ -64,19 +65,19 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
             return 1
         body = PioneerBody(client, mm_per_unit=pioneer.get("mm_per_unit", 10.0),
                            origin=pioneer.get("origin", (0.0, 0.0, 0.0)))
-    transport = ZenohTransport.open("client", connect=connect, config_file=zenoh_config)
+    transport = link.wrap(ZenohTransport.open("client", connect=connect, config_file=zenoh_config))
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
-                       arbitrator=arbitrator, planner=planner, body=body)
+                       rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
+                       planner=planner, body=body)
     if body is not None:
         body.client.on_link_lost = agent.stop  # a lost serial link stops the robot's part in the round
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
-    env_lost = []
     broadcast: RobotBroadcast | None = None
 
     def on_env(key: str, alive: bool) -> None:
-        if not alive:  # the env's token went away: it crashed or shut down
-            env_lost.append(key)
-            agent.stop()
+        # the env's token went away (it crashed or shut down) or came back: the agent waits
+        # for it up to team_timeout s, then registers again and plays on
+        agent.env_presence(alive)
 
     try:
         watch = transport.watch(keys.alive(ENV), on_env)
@@ -86,21 +87,23 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         transport.declare_token(keys.alive("robot", robot_id))
         agent.register()
         agent.wait_for_team(team_timeout)
-        stats = agent.run(rounds)
+        stats = agent.run(rounds, env_timeout=team_timeout)
         agent.stop()
         broadcast.close()
         watch.close()
-        if env_lost:
-            print(f"robot {robot_id}: lost the env ({env_lost[0]} went away); stopping", file=sys.stderr, flush=True)
-            return 1
         if save is not None:
             save_team(save, learner.config, {robot_id: learner.arrays()},
                       {"seed": seed, "robot": robot_id, "rounds_trained": stats.rounds})
         planned = f", {agent.planned_steps} planned by the leader" if arbitrator is not None else ""
         if body is not None:
             planned += f", {sum(body.reached)}/{len(body.reached)} sites reached on the Pioneer"
+        rejoined = f", {stats.rejoins} rejoins" if stats.rejoins else ""
+        if isinstance(transport, FaultyTransport):
+            state = agent.state()
+            planned += (f"; faults injected: {transport.counts.summary()}; {state.retries} retries, "
+                        f"{state.timeouts} calls unanswered, {stats.recovered_lists} lists rebuilt")
         print(f"robot {robot_id}: {stats.rounds} rounds, {stats.steps} steps, {stats.lost_wakeups} lost wake-ups"
-              f"{planned}", flush=True)
+              f"{rejoined}{planned}", flush=True)
         return 0
     except (RemoteError, TimeoutError) as exc:
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)

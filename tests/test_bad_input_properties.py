@@ -16,7 +16,7 @@ from env_service.world import World
 from protocol.codec import DecodeError, decode, decode_any, encode, schemas
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
-from protocol.models import ErrorReply, RobotData, RoundState
+from protocol.models import ActionList, ErrorReply, RobotData, RoundState
 from protocol.rpc import Client, serve_interface
 from protocol.transport import InProcessTransport
 
@@ -109,7 +109,7 @@ def test_non_finite_poses_never_get_in(x, y):
 
 
 def test_an_oversized_list_is_refused():
-    huge = msgpack.packb({"schema": "ActionList", "v": 2,
+    huge = msgpack.packb({"schema": "ActionList", "v": ActionList.schema_version,
                           "data": {"actions": list(range(10_000)), "is_initial_action": True}})
     try:
         decode(huge, schemas()["ActionList"])

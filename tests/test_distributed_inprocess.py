@@ -92,3 +92,12 @@ def test_a_robot_that_misses_wakeups_recovers_them_from_the_round_state():
     assert transport.dropped > 0
     assert agents[0].stats.lost_wakeups >= transport.dropped
     assert_same_as_in_process(events, "sqkf", rounds=1, seed=23)
+
+
+def test_an_absent_slot_takes_the_lowest_action_nobody_took():
+    """§4.2.1: SQKF prefixes are distinct actions; a missing teammate's slot is filled so they stay so."""
+    from robot_agent.agent import fill_absent
+
+    assert fill_absent((3, -1, 0)) == (3, 1, 0)
+    assert fill_absent((-1, -1)) == (0, 1)
+    assert fill_absent((2, 5)) == (2, 5)

@@ -94,11 +94,13 @@ def test_env_marks_a_dead_robot_not_alive(local_system):
         assert wait_until(robot2_down, 15)
 
 
-def test_robots_stop_when_the_env_is_lost(local_system):
-    """A robot notices a lost env (its token goes away) and exits with an error instead of waiting."""
+def test_robots_stop_when_the_env_stays_lost(local_system):
+    """A robot notices a lost env (its token goes away), waits --team-timeout seconds for it to
+    come back and then exits with an error instead of waiting forever."""
     import signal
 
-    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000) as system:
+    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000,
+                      robot_args=["--team-timeout", "2"]) as system:
         assert wait_until(lambda: len(system.events("StepEvent")) > 5, 30)
         system.env_proc.send_signal(signal.SIGKILL)
         codes = system.wait_robots(30)

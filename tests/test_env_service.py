@@ -155,3 +155,65 @@ def test_awake_robot_asks_the_wiring_to_wake_that_robot(env):
     register_all(client)
     client.call("awake_robot", RobotId(robot_id=2))
     assert notices[-1] == ("wake", (2,))
+
+
+def _steps(notices: list) -> list[StepEvent]:
+    return [n[1] for n in notices if n[0] == "publish" and isinstance(n[1], StepEvent)]
+
+
+def test_a_robot_that_dies_with_the_rest_ready_lets_the_step_go_on_without_it(env):
+    """§2.8: the team goes on without a failed member; its slot of the joint action is absent (−1)."""
+    service, client, notices = env
+    register_all(client)
+    for i in (0, 2):
+        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
+        client.call("set_robot_ready", RobotId(robot_id=i))
+    assert _steps(notices) == []
+    assert service.mark_presence(1, False)
+    [event] = _steps(notices)
+    assert event.actions == (0, -1, 2) and event.members == (0, 2)
+    with pytest.raises(RemoteError, match="not_member"):
+        client.call("set_robot_action", SetRobotAction(robot_id=1, action=1))
+
+
+def test_a_dead_robot_may_register_again_and_joins_at_the_next_step(env):
+    """Rejoin: add_robot is accepted for a robot that left (an alive one stays a duplicate);
+    it takes part from the step after its registration."""
+    service, client, notices = env
+    register_all(client)
+    service.mark_presence(1, False)
+    client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/robot/1"))
+    with pytest.raises(RemoteError, match="duplicate"):
+        client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/robot/1"))
+    assert client.call("get_round_state").members == (0, 2)
+    with pytest.raises(RemoteError, match="joins the team at the next step"):
+        client.call("set_robot_action", SetRobotAction(robot_id=1, action=1))
+    for i in (0, 2):
+        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
+        client.call("set_robot_ready", RobotId(robot_id=i))
+    [event] = _steps(notices)
+    assert event.members == (0, 1, 2)
+    assert client.call("get_round_state").members == (0, 1, 2)
+
+
+def test_a_retried_step_call_for_an_applied_step_changes_nothing(env):
+    """A lossy link retries a call whose reply was lost: stating its step, the retry of an
+    applied step is ignored rather than counted for the next step."""
+    service, client, notices = env
+    register_all(client)
+    for i in range(3):
+        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i, step=0))
+        client.call("set_robot_ready", RobotId(robot_id=i, step=0))
+    client.call("set_robot_action", SetRobotAction(robot_id=2, action=2, step=0))
+    client.call("set_robot_ready", RobotId(robot_id=2, step=0))
+    state = client.call("get_round_state")
+    assert state.step == 1 and state.ready == () and state.chosen == (-1, -1, -1)
+    assert len(_steps(notices)) == 1
+
+
+def test_the_round_state_shows_the_actions_chosen_so_far(env):
+    """What a robot rebuilds a lost action list from (each robot sets its action after handing the list on)."""
+    _, client, _ = env
+    register_all(client)
+    client.call("set_robot_action", SetRobotAction(robot_id=0, action=4))
+    assert client.call("get_round_state").chosen == (4, -1, -1)

@@ -122,7 +122,7 @@ def test_goal_outside_the_world_is_refused_and_nothing_changes():
 
 
 @pytest.mark.parametrize("actions, match", [([0, 1], "expected 3"), ([0, 1, 6], r"actions\[2\]"),
-                                             ([0, -1, 2], r"actions\[1\]"), ([0, 1.5, 2], r"actions\[1\]")])
+                                             ([0, -2, 2], r"actions\[1\]"), ([0, 1.5, 2], r"actions\[1\]")])
 def test_bad_actions_are_refused_and_nothing_changes(actions, match):
     """Bad input: the message names the robot's slot, and the box does not move."""
     w = World(seed=4)
@@ -132,6 +132,23 @@ def test_bad_actions_are_refused_and_nothing_changes(actions, match):
         w.step(actions)
     np.testing.assert_array_equal(w.pose, pose)
     assert w.steps == 0
+
+
+def test_an_absent_robot_pushes_with_no_force():
+    """Eq 3.12-3.14 with a member gone (§2.8): slot −1 moves the box as a robot of force 0 would."""
+    from env_service.dynamics import net_push
+
+    w = World(seed=4)
+    w.reset()
+    before = w.pose.copy()
+    w.step([0, -1, 3])
+    fx, fy, torque = net_push(np.array([0, 0, 3]), np.array([10.0, 0.0, 10.0]), w.contacts, w.directions)
+    # eq 3.12-3.14: translation c_f·|ΣF| along ΣF (box frame), rotation c_t·Γ degrees
+    c, s = np.cos(before[2]), np.sin(before[2])
+    step = w.config.c_f * np.array([c * fx - s * fy, s * fx + c * fy])
+    np.testing.assert_allclose(w.pose[:2] - before[:2], step, atol=1e-9)
+    np.testing.assert_allclose(w.pose[2] - before[2], np.radians(w.config.c_t * torque), atol=1e-9)
+    assert w.steps == 1
 
 
 @pytest.mark.parametrize("kwargs, field", [({"width": -5}, "width"), ({"n_robots": 3, "forces": (10.0, 10.0)}, "forces"),

@@ -103,8 +103,10 @@ def _status(view: WorldView) -> RenderableType:
 
 def _robots(view: WorldView) -> RenderableType:
     t = Table(title="robots", expand=False)
-    for col in ("id", "alive", "state", "last action", "pose (x, y, θ°)", "force"):
-        t.add_column(col, justify="right" if col in ("id", "force") else "left")
+    numeric = ("id", "force", "retries", "unanswered", "lost wakes")
+    for col in ("id", "alive", "state", "last action", "pose (x, y, θ°)", "force", "retries", "unanswered",
+                "lost wakes"):
+        t.add_column(col, justify="right" if col in numeric else "left")
     for rid, rv in sorted(view.robots.items()):
         st = rv.state
         alive = rv.alive if rv.alive is not None else (st.alive if st is not None else None)
@@ -112,7 +114,8 @@ def _robots(view: WorldView) -> RenderableType:
         t.add_row(str(rid), {True: "[green]yes[/]", False: "[red]no[/]", None: "?"}[alive],
                   "–" if st is None else ("sleeping" if st.sleeping else "awake"), action,
                   "–" if st is None else f"({st.pose.x:.1f}, {st.pose.y:.1f}, {math.degrees(st.pose.theta):.0f})",
-                  "–" if st is None else f"{st.force:g}")
+                  "–" if st is None else f"{st.force:g}",
+                  *(("–",) * 3 if st is None else (str(st.retries), str(st.timeouts), str(st.lost_wakeups))))
     return t
 
 
