@@ -67,7 +67,12 @@ def encode(message: Message) -> bytes:
     return spec.constant[0] if spec.constant is not None else _pack(spec, message)
 
 
+MAX_PAYLOAD = 1 << 20  # 1 MiB: far above any message of ours (a TraceBatch of a busy 0.25 s is ~30 KiB)
+
+
 def _envelope(payload: bytes) -> dict:
+    if len(payload) > MAX_PAYLOAD:  # refused before parsing: an oversized message costs nothing
+        raise DecodeError(f"payload is {len(payload)} bytes, over the {MAX_PAYLOAD} byte limit")
     try:
         env = msgpack.unpackb(payload, raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types

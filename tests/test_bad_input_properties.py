@@ -132,3 +132,26 @@ def test_every_robot_endpoint_answers_garbage_with_an_error_and_takes_nothing_in
     assert reply is not None and not reply.ok
     assert decode(reply.payload, ErrorReply).kind == "bad_request"
     assert ROBOT._inbox.empty() and not ROBOT.am_sleeping()  # nothing reached the robot thread
+
+
+def test_an_oversized_message_is_refused_at_every_env_endpoint_before_parsing():
+    """A 2 MiB request (a valid envelope round a huge string, and raw bytes): refused with
+    the size in the message, at every endpoint, with the env's state unchanged."""
+    big_envelope = msgpack.packb({"schema": "RobotId", "v": 1, "data": {"robot_id": 0, "pad": "x" * (2 << 20)}})
+    for payload in (big_envelope, b"\x00" * (2 << 20)):
+        for meth in ENV_INTERFACE.methods:
+            before = snapshot(SERVICE)
+            reply = TRANSPORT.request(KEYS.env_rpc(meth.name), payload, 1.0)
+            assert reply is not None and not reply.ok
+            err = decode(reply.payload, ErrorReply)
+            assert err.kind == "bad_request" and "byte limit" in err.message
+            assert snapshot(SERVICE) == before
+
+
+@settings(max_examples=100, deadline=None)
+@given(version=st.integers(min_value=-2**31, max_value=2**31).filter(lambda v: v != 1))
+def test_an_unknown_schema_version_is_refused_naming_the_version(version):
+    payload = msgpack.packb({"schema": "RobotId", "v": version, "data": {"robot_id": 0}})
+    reply = TRANSPORT.request(KEYS.env_rpc("set_robot_ready"), payload, 1.0)
+    assert reply is not None and not reply.ok
+    assert f"version {version}" in decode(reply.payload, ErrorReply).message
