@@ -34,7 +34,8 @@ class LocalSystem:
                  world_config: Path | None = None, startup_timeout: float = 60.0, connect_session: bool = True,
                  robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True,
                  observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
-                 robot_extra: dict[int, Sequence[str]] | None = None) -> None:
+                 robot_extra: dict[int, Sequence[str]] | None = None, listen: str = "tcp/127.0.0.1:0",
+                 session_config: Path | None = None) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -49,6 +50,8 @@ class LocalSystem:
         self.env_args = list(env_args)
         self.robot_extra = {i: list(a) for i, a in (robot_extra or {}).items()}  # per-robot arguments
         self.router_proc: subprocess.Popen[str] | None = None
+        self.listen = listen  # tls/127.0.0.1:0 with a TLS env config in env_args
+        self.session_config = session_config  # the harness's own Zenoh config (e.g. a monitor's certificate)
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
         self.env_proc: subprocess.Popen[str] | None = None
@@ -73,7 +76,7 @@ class LocalSystem:
         line = proc.stdout.readline() if proc.stdout else ""
         if not line.startswith("READY"):
             raise RuntimeError(f"{what} did not start (said {line!r}, exit {proc.poll()})")
-        locators = [loc for loc in line.split()[1:] if loc.startswith("tcp/")]
+        locators = [loc for loc in line.split()[1:] if loc.startswith(("tcp/", "tls/"))]
         if need_locator and not locators:
             raise RuntimeError(f"{what} reported no TCP locator ({line.strip()!r})")
         return locators[0] if locators else ""
@@ -86,7 +89,7 @@ class LocalSystem:
                 self.endpoint = self._ready_endpoint(self.router_proc, "router")
                 env_net = ["--mode", "client", "--connect", self.endpoint]
             else:
-                env_net = ["--listen", "tcp/127.0.0.1:0"]
+                env_net = ["--listen", self.listen]
             self._start_env(env_net)
             for i, args in enumerate(self.observers):
                 out = self.observer_output(i)
@@ -100,7 +103,9 @@ class LocalSystem:
             if self.connect_session:
                 from protocol.zenoh_transport import ZenohTransport
 
-                self.transport = ZenohTransport.open("client", connect=[self.endpoint])
+                self.transport = ZenohTransport.open("client", connect=[self.endpoint],
+                                                     config_file=str(self.session_config) if self.session_config
+                                                     else None)
                 watch = self.transport.watch(self.keys.alive_all)
                 want = {self.keys.alive(ENV),
                         *(self.keys.alive("robot", i) for i in range(self.n_robots if self.start_robots else 0))}
