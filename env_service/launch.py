@@ -35,7 +35,7 @@ class LocalSystem:
                  robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True,
                  observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
                  robot_extra: dict[int, Sequence[str]] | None = None, listen: str = "tcp/127.0.0.1:0",
-                 session_config: Path | None = None) -> None:
+                 session_config: Path | None = None, quiet: bool = False) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -52,6 +52,7 @@ class LocalSystem:
         self.router_proc: subprocess.Popen[str] | None = None
         self.listen = listen  # tls/127.0.0.1:0 with a TLS env config in env_args
         self.session_config = session_config  # the harness's own Zenoh config (e.g. a monitor's certificate)
+        self.quiet = quiet  # robots' summaries to /dev/null (benchmarks with many robots)
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
         self.env_proc: subprocess.Popen[str] | None = None
@@ -98,8 +99,8 @@ class LocalSystem:
                         self._cli(*args, "--world", self.keys.world, "--connect", self.endpoint),
                         stdout=f, stderr=subprocess.STDOUT, text=True))
                 self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING", "VISION"))
-            for i in range(self.n_robots if self.start_robots else 0):
-                self.robot_procs.append(self._start_robot(i, self.rounds))
+            if self.start_robots:
+                self.start_robot_processes()
             if self.connect_session:
                 from protocol.zenoh_transport import ZenohTransport
 
@@ -132,7 +133,13 @@ class LocalSystem:
                 "--connect", self.endpoint, *self._world_args(), *self.robot_args, *self.robot_extra.get(i, [])]
         if self.tables:
             args += ["--tables", str(self.tables)]
-        return subprocess.Popen(self._cli(*args), text=True)
+        return subprocess.Popen(self._cli(*args), text=True, stdout=subprocess.DEVNULL if self.quiet else None)
+
+    def start_robot_processes(self) -> None:
+        """Start every robot (done on entry unless ``start_robots=False``: e.g. to start several worlds together)."""
+        if self.robot_procs:
+            raise RuntimeError("the robots are already started")
+        self.robot_procs = [self._start_robot(i, self.rounds) for i in range(self.n_robots)]
 
     def restart_robot(self, i: int, rounds: int | None = None) -> subprocess.Popen[str]:
         """Start robot ``i`` again (after it died): it registers again and rejoins the team."""
