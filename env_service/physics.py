@@ -312,14 +312,15 @@ class PhysicsWorld(World):
         self.robots[i].each_arbiter(lambda arb: touching.append(self.box in (arb.bodies[0], arb.bodies[1])))
         return any(touching)
 
-    def _touch(self, arr: np.ndarray, trace: StepTrace) -> None:
+    def _touch(self, arr: np.ndarray, present: list[int], trace: StepTrace) -> None:
         p = self.p
         for i in range(self.config.n_robots):
             self._motors[i][0].max_force = p.touch_force
         t = 0.0
         while t < 2.0:
             moving = False
-            for i, k in enumerate(arr):
+            for i in present:
+                k = arr[i]
                 site, (nx, ny) = self._site(int(k))
                 c = self.controls[i]
                 c.position, c.angle = self.robots[i].position, site[2]
@@ -341,16 +342,19 @@ class PhysicsWorld(World):
     def step(self, actions: Sequence[int]) -> StepResult:
         if self.layout is None or self.space is None:
             raise RuntimeError("step() before reset()")
-        arr = self.validate_actions(actions)
+        arr = self.validate_actions(actions, allow_absent=True)
+        present = [i for i, k in enumerate(arr) if k >= 0]  # a robot out of the team (−1) stays parked
+        forces = np.where(arr >= 0, self.forces, 0.0)
+        arr = np.where(arr >= 0, arr, 0)
         cfg, p = self.config, self.p
         dt = p.dt
         trace = StepTrace()
         x0, y0, a0 = float(self.box.position.x), float(self.box.position.y), float(self.box.angle)
         # 1. assume formation (Move to a Location, Fig 2.10): routes planned together, robots
         #    moved one at a time, nearest first, so that they never meet on the way (§5.5)
-        plans = [self._waypoints(i, self._site(int(k))[0]) for i, k in enumerate(arr)]
-        order = sorted(range(cfg.n_robots), key=lambda i: math.dist(self.robots[i].position, plans[i][-1][:2]))
-        done = [False] * cfg.n_robots
+        plans = {i: self._waypoints(i, self._site(int(arr[i]))[0]) for i in present}
+        order = sorted(present, key=lambda i: math.dist(self.robots[i].position, plans[i][-1][:2]))
+        done = [i not in plans for i in range(cfg.n_robots)]
         for i in order:
             t = 0.0
             while not done[i] and t < p.approach_timeout:
@@ -365,8 +369,8 @@ class PhysicsWorld(World):
                 t += dt
             self.controls[i].velocity, self.controls[i].angular_velocity = (0.0, 0.0), 0.0
         trace.reached_sites = list(done)
-        board, team = TeamBoard(), frozenset(range(cfg.n_robots))
-        signals = [Signal(i, team, board) for i in range(cfg.n_robots)]
+        board, team = TeamBoard(), frozenset(present)
+        signals = [Signal(i, team, board) for i in present]
         for run in self.fsa:
             run.feed("path_clear")
             run.feed("at_location")
@@ -378,7 +382,7 @@ class PhysicsWorld(World):
         # 2. carry: close the last gap gently until touching (too weakly to move the box), then
         #    hybrid force/position control (§6.5, L = PUSH): the contact force held at F along
         #    the push normal, the position along the face and the heading held where they were
-        self._touch(arr, trace)
+        self._touch(arr, present, trace)
         self._box_hit = False
         for i in range(cfg.n_robots):
             self._motors[i][0].max_force = 0.0  # the pivot lets go; the gear still holds the heading
@@ -387,8 +391,8 @@ class PhysicsWorld(World):
                  for i, k in enumerate(arr)]  # where on its face each robot pushes
         t, felt = 0.0, [[] for _ in range(cfg.n_robots)]
         while t < p.push_time:
-            for i, k in enumerate(arr):
-                force = self._push(i, int(k), holds[i], dt)
+            for i in present:
+                force = self._push(i, int(arr[i]), holds[i], dt)
                 if t > p.push_time / 2:  # once the box is under way
                     felt[i].append(force)
             self._simulate(dt, trace)
@@ -407,7 +411,7 @@ class PhysicsWorld(World):
         self.pose[:] = (x1, y1, a1)
         self.steps += 1
         # the reward of eq 3.15-3.18, as in the kinematic world
-        fx, fy, _ = net_push(arr, self.forces, self.contacts, self.directions)
+        fx, fy, _ = net_push(arr, forces, self.contacts, self.directions)
         c, s = math.cos(a0), math.sin(a0)
         d_old = math.hypot(self.goal[0] - x0, self.goal[1] - y0)
         d_new = math.hypot(self.goal[0] - x1, self.goal[1] - y1)

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from protocol.actions import contact_point_world, push_direction_world
+from protocol.actions import N_ACTIONS, contact_point_world, push_direction_world
 from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
@@ -51,7 +51,7 @@ def fill_absent(actions: tuple[int, ...]) -> tuple[int, ...]:
     out = []
     for a in actions:
         if a == ABSENT:
-            a = next(k for k in range(max(used, default=0) + 2) if k not in used)
+            a = next((k for k in range(N_ACTIONS) if k not in used), 0)  # all taken: only non-SQKF teams, repeats fine
             used.add(a)
         out.append(a)
     return tuple(out)

@@ -45,7 +45,9 @@ def _world(args: argparse.Namespace) -> Any:
 
 def results_table(title: str, summaries: dict[str, dict[str, Any]], thesis: dict[str, str] | None = None) -> Table:
     table = Table(title=title)
-    for col in ("case", "phase", "rounds", "steps", "median", "p90", "success", "reward"):
+    bounded = any("steps_over_optimal_median" in s.get("trained", {}) for s in summaries.values())
+    for col in ("case", "phase", "rounds", "steps", "median", "p90", "success", "reward") + (
+            ("÷ optimal",) if bounded else ()):
         table.add_column(col, justify="right" if col not in ("case", "phase") else "left")
     if thesis:
         table.add_column("thesis", style="dim")
@@ -56,6 +58,9 @@ def results_table(title: str, summaries: dict[str, dict[str, Any]], thesis: dict
                 continue
             row = [label, phase, str(s["rounds"]), f"{s['steps_mean']:.0f}", f"{s['steps_median']:.0f}",
                    f"{s['steps_p90']:.0f}", f"{s['success_rate']:.0%}", f"{s['avg_reward_mean']:.3f}"]
+            if bounded:
+                ratio = s.get("steps_over_optimal_median")
+                row.append("–" if ratio is None else f"{ratio:.1f}")
             if thesis:
                 row.append(thesis.get(label, "") if phase == "untrained" else "")
             table.add_row(*row)
@@ -100,17 +105,25 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from robot_agent.training.variants import learner_config, study_cases
 
     world = _world(args)
-    protocol = Protocol(untrained=args.untrained, train=args.train, trained=args.trained, seed=args.seed,
+    sizes = COMPARE_ROUNDS if args.which == "compare" else THESIS_ROUNDS  # what a phase defaults to
+    protocol = Protocol(untrained=sizes[0] if args.untrained is None else args.untrained,
+                        train=sizes[1] if args.train is None else args.train,
+                        trained=sizes[2] if args.trained is None else args.trained, seed=args.seed,
                         checkpoint_every=args.checkpoint_every)
-    if args.which == "thesis":
-        labels = [s.strip() for s in args.learners.split(",") if s.strip()]
+    thesis = None
+    if args.which in ("thesis", "compare"):
+        chosen = args.learners or (",".join(COMPARE_LEARNERS) if args.which == "compare"
+                                   else "independent,team,sqkf,sequential")
+        labels = [s.strip() for s in chosen.split(",") if s.strip()]
         cases = [(lbl, world, learner_config(lbl, world.n_robots)) for lbl in labels]
-        thesis = THESIS
+        thesis = THESIS if args.which == "thesis" else None
     else:
         cases = study_cases(args.which, world)
-        thesis = None
     out = Path(args.out) / args.which
-    summaries = run_cases(cases, protocol, out, jobs=args.jobs, show_progress=not args.quiet)
+    bounds = None
+    if args.which == "compare" or args.optimal:
+        bounds = _bounds(cases, protocol, out, quiet=args.quiet)
+    summaries = run_cases(cases, protocol, out, jobs=args.jobs, show_progress=not args.quiet, bounds=bounds)
     from robot_agent.learners.persistence import atomic_write_bytes
 
     index = out / "summary.json"
@@ -119,8 +132,54 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     atomic_write_bytes(index, json.dumps(merged, indent=2).encode())
     _write_figures(out, list(merged))
     console.print(results_table(f"sqkf experiment {args.which} (seed {args.seed})", summaries, thesis))
+    if args.which == "compare":
+        atomic_write_bytes(out / "comparison.md", comparison_markdown(merged, protocol).encode())  # with earlier runs
     console.print(f"results in {out}")
     return 0
+
+
+COMPARE_LEARNERS = ("independent", "team", "sqkf", "sequential", "iqkf", "hysteretic", "lenient", "distributed", "vdn")
+THESIS_ROUNDS, COMPARE_ROUNDS = (500, 10_000, 500), (100, 1000, 100)
+
+
+def _bounds(cases: Sequence[tuple[str, Any, Any]], protocol: Any, out: Path, quiet: bool
+            ) -> dict[str, list[int | None]]:
+    """The optimal-planner bound of every evaluation layout, per world configuration (cached)."""
+    from rich.progress import Progress
+
+    from robot_agent.training.optimal import layout_bounds
+
+    rounds = max(protocol.untrained, protocol.trained)
+    found: dict[str, list[int | None]] = {}
+    by_world: dict[str, list[int | None]] = {}
+    with Progress(disable=quiet) as bar:
+        for label, world, _ in cases:
+            key = world.model_dump_json()
+            if key not in by_world:
+                task = bar.add_task(f"optimal bound, {rounds} layouts", total=rounds)
+                by_world[key] = layout_bounds(world, protocol.eval_seed, rounds, cache=out / "optimal.json",
+                                              progress=lambda n, t=task: bar.advance(t, n))
+            found[label] = by_world[key]
+    return found
+
+
+def comparison_markdown(summaries: dict[str, dict[str, Any]], protocol: Any) -> str:
+    """The README's comparison table: every learner on the same seeded layouts."""
+    lines = [f"| learner | steps before (median) | steps after (median) | reached after | avg reward after | "
+             f"steps ÷ optimal after (median) |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for label, s in summaries.items():
+        u, t = s["untrained"], s["trained"]
+        ratio = t.get("steps_over_optimal_median")
+        lines.append(f"| {label} | {u.get('steps_median', 0):.0f} | {t.get('steps_median', 0):.0f} | "
+                     f"{t.get('success_rate', 0):.0%} | {t.get('avg_reward_mean', 0):.3f} | "
+                     f"{'–' if ratio is None else f'{ratio:.1f}'} |")
+    optimal = next((s["trained"].get("optimal_median") for s in summaries.values()
+                    if s["trained"].get("optimal_median")), None)
+    lines.append("")
+    lines.append(f"{protocol.untrained} untrained, {protocol.train} training and {protocol.trained} trained rounds, "
+                 f"seed {protocol.seed}; median optimal round: {optimal:.0f} steps." if optimal else "")
+    return "\n".join(lines) + "\n"
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -171,6 +230,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     args.untrained, args.train, args.trained = 30, args.train, 50
     args.learners = "independent,team,sqkf,sequential"
     args.checkpoint_every = 1000
+    args.optimal = False
     args.world_config = None
     args.robots = None
     args.max_steps = None
@@ -343,11 +403,14 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--seed", type=int, default=0)
 
     ex = sub.add_parser("experiment", help="thesis protocol or a parameter study")
-    ex.add_argument("which", choices=["thesis", "p_threshold", "detection_radius", "forces", "robots"])
-    ex.add_argument("--learners", default="independent,team,sqkf,sequential")
-    ex.add_argument("--untrained", type=int, default=500)
-    ex.add_argument("--train", type=int, default=10_000)
-    ex.add_argument("--trained", type=int, default=500)
+    ex.add_argument("which", choices=["thesis", "compare", "p_threshold", "detection_radius", "forces", "robots"])
+    ex.add_argument("--learners", default=None,
+                    help="thesis: default independent,team,sqkf,sequential; compare: all nine")
+    ex.add_argument("--untrained", type=int, default=None, help="default 500 (compare: 100)")
+    ex.add_argument("--train", type=int, default=None, help="default 10000 (compare: 1000)")
+    ex.add_argument("--trained", type=int, default=None, help="default 500 (compare: 100)")
+    ex.add_argument("--optimal", action="store_true",
+                    help="also compute each evaluation layout's optimal-planner bound (always on for compare)")
     ex.add_argument("--checkpoint-every", type=int, default=1000)
     ex.add_argument("--jobs", type=int, default=2)
     ex.add_argument("--out", default="results")

@@ -57,12 +57,12 @@ class BoxPushingEnv(ParallelEnv):
     def action_space(self, agent: str) -> spaces.Space:
         return spaces.Discrete(N_ACTIONS)
 
-    def _observation(self) -> Any:
+    def world_observation(self) -> Any:
+        """What every robot observes now (they all see the same world)."""
         w = self.world
         obstacles = w.obstacles[w.active]
         if self.observation_kind == "state":
-            s = state_of(tuple(w.pose), tuple(w.goal), obstacles, self.config.detection_radius)
-            return {a: int(s) for a in self.agents}
+            return int(state_of(tuple(w.pose), tuple(w.goal), obstacles, self.config.detection_radius))
         x, y, a = w.pose
         near = np.zeros(3)
         if len(obstacles):
@@ -72,8 +72,11 @@ class BoxPushingEnv(ParallelEnv):
                 near = np.array([obstacles[j, 0] - x, obstacles[j, 1] - y, obstacles[j, 2]])
         vec = np.array([x, y, math.cos(a), math.sin(a), w.goal[0] - x, w.goal[1] - y, *near], dtype=np.float32)
         space = self.observation_space(self.possible_agents[0])
-        vec = np.clip(vec, space.low, space.high).astype(np.float32)
-        return {agent: vec.copy() for agent in self.agents}
+        return np.clip(vec, space.low, space.high).astype(np.float32)
+
+    def _observation(self) -> dict[str, Any]:
+        obs = self.world_observation()
+        return {agent: obs.copy() if isinstance(obs, np.ndarray) else obs for agent in self.agents}
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         if seed is not None:

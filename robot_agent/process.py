@@ -28,6 +28,9 @@ def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path 
     if tables is not None:
         meta = read_metadata(tables)
         config = LearnerConfig(**meta["config"])
+    if config.kind == "vdn":
+        raise ValueError("learner: VDN trains centrally (its error needs every robot's table); train it with "
+                         "`sqkf train --learner vdn` and run its tables here with --learner independent --tables")
     learner = make_learner(config, robot_id, team_seeds(config, seed)[robot_id])
     if tables is not None:
         learner.load_arrays(load_robot_arrays(tables, config, robot_id))

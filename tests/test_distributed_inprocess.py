@@ -78,7 +78,7 @@ def assert_same_as_in_process(events: list[StepEvent], kind: str, rounds: int, s
     np.testing.assert_array_equal([[e.box.x, e.box.y, e.box.theta] for e in events], np.concatenate(expected_poses))
 
 
-@pytest.mark.parametrize("kind", ["sqkf", "independent", "team"])
+@pytest.mark.parametrize("kind", ["sqkf", "independent", "team", "hysteretic", "lenient", "distributed", "iqkf"])
 def test_distributed_rounds_equal_in_process_rounds(kind):
     events, _ = run_distributed(kind, rounds=2, seed=17)
     assert_same_as_in_process(events, kind, rounds=2, seed=17)

@@ -45,6 +45,18 @@ def test_two_robots_pushing_from_below_move_the_box_up_and_one_alone_cannot():
     assert math.dist(one.pose[:2], (400.0, 300.0)) < 0.05  # only the nudge of touching it
 
 
+def test_a_robot_out_of_the_team_stays_parked_while_the_others_push():
+    """§2.8 in the physics world: slot −1 (a robot that died) neither drives nor pushes; the
+    two that remain still move the box (2·F = 20 > μ·m·g = 15)."""
+    world = physics(3)
+    world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [])
+    parked = tuple(world.robots[1].position)
+    r = world.step([2, -1, 3])
+    assert math.dist(tuple(world.robots[1].position), parked) < 1.0
+    assert world.pose[1] - 300.0 > 0.5 and r.moved
+    assert world.last_trace.contact_force[1] == 0.0
+
+
 def test_robots_go_round_the_box_to_their_sites_without_touching_it():
     """Move to a Location: from the start ring, every robot reaches its site, and the box
     only moves because of the pushes (its heading stays put for a symmetric push)."""

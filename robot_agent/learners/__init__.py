@@ -6,13 +6,18 @@ import numpy as np
 
 from robot_agent.learners.base import Learner
 from robot_agent.learners.config import LEARNER_KINDS, LearnerConfig
+from robot_agent.learners.cooperative import DistributedQ, HystereticQ, IndependentKalmanQ, LenientQ
 from robot_agent.learners.independent import IndependentQ
 from robot_agent.learners.sqkf import SQKF
 from robot_agent.learners.team import TeamQ
+from robot_agent.learners.vdn import VDN, VDNMixer
 
-__all__ = ["Learner", "LearnerConfig", "IndependentQ", "TeamQ", "SQKF", "make_learner", "make_team", "team_seeds", "LEARNER_KINDS"]
+__all__ = ["Learner", "LearnerConfig", "IndependentQ", "TeamQ", "SQKF", "make_learner", "make_team", "team_seeds", "LEARNER_KINDS",
+           "HystereticQ", "LenientQ", "DistributedQ", "IndependentKalmanQ", "VDN"]
 
-_CLASSES: dict[str, type[Learner]] = {"independent": IndependentQ, "team": TeamQ, "sqkf": SQKF}
+_CLASSES: dict[str, type[Learner]] = {"independent": IndependentQ, "team": TeamQ, "sqkf": SQKF,
+                                      "hysteretic": HystereticQ, "lenient": LenientQ, "distributed": DistributedQ,
+                                      "vdn": VDN, "iqkf": IndependentKalmanQ}
 
 
 def make_learner(config: LearnerConfig, position: int, seed: int | np.random.SeedSequence) -> Learner:
@@ -29,5 +34,8 @@ def team_seeds(config: LearnerConfig, seed: int) -> list[np.random.SeedSequence]
 
 
 def make_team(config: LearnerConfig, seed: int) -> list[Learner]:
-    """One learner per robot, seeded from ``seed``."""
+    """One learner per robot, seeded from ``seed`` (VDN's share one mixer: centralised training)."""
+    if config.kind == "vdn":
+        mixer = VDNMixer()
+        return [VDN(config, i, s, mixer=mixer) for i, s in enumerate(team_seeds(config, seed))]
     return [make_learner(config, i, s) for i, s in enumerate(team_seeds(config, seed))]

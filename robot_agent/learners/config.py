@@ -11,7 +11,7 @@ from protocol.actions import N_ACTIONS
 
 __all__ = ["LearnerConfig", "LEARNER_KINDS"]
 
-LEARNER_KINDS = ("independent", "team", "sqkf")
+LEARNER_KINDS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf")
 
 
 class LearnerConfig(BaseModel):
@@ -19,7 +19,7 @@ class LearnerConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    kind: Literal["independent", "team", "sqkf"] = "sqkf"
+    kind: Literal["independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf"] = "sqkf"
     n_robots: int = Field(3, ge=1, le=20)
     n_states: int = Field(8192, ge=1)
     n_actions: int = Field(N_ACTIONS, ge=1)
@@ -38,6 +38,10 @@ class LearnerConfig(BaseModel):
     kalman_mu0: float = Field(0.0, description="initial μ (§4.2.2.3)")
     kalman_window: int = Field(201, ge=2, description="n > 200 steps of b̂ history (§4.2.2.3)")
     table_dtype: Literal["float64", "float32"] = "float64"
+    hysteretic_beta: float = Field(0.08, ge=0, le=1, description="hysteretic Q: the rate of negative δ (< η)")
+    lenient_t0: float = Field(20.0, gt=0, description="lenient Q: initial temperature T(s, a)")
+    lenient_k: float = Field(2.0, gt=0, description="lenient Q: leniency ℓ = 1 − exp(−K·T)")
+    lenient_decay: float = Field(0.999, gt=0, le=1, description="lenient Q: T ← decay·T on each visit")
 
     @model_validator(mode="after")
     def _check(self) -> Self:
@@ -45,6 +49,9 @@ class LearnerConfig(BaseModel):
             raise ValueError(
                 f"n_robots: SQKF excludes taken actions, so {self.n_robots} robots need at least "
                 f"{self.n_robots} actions (have {self.n_actions})")
+        if self.kind == "hysteretic" and self.hysteretic_beta >= self.learning_rate:
+            raise ValueError(f"hysteretic_beta: {self.hysteretic_beta} must be below learning_rate "
+                             f"{self.learning_rate} (β < α, or it is plain independent Q)")
         if self.kind == "team" and self.n_actions ** self.n_robots > 50_000_000:
             raise ValueError(f"n_robots: a team-Q joint table with {self.n_actions}^{self.n_robots} "
                              "actions per state is too large")

@@ -19,11 +19,10 @@ import numpy as np
 
 from env_service.config import WorldConfig
 from robot_agent.learners import LearnerConfig
-from robot_agent.learners.kalman import FilterArrays
 from robot_agent.learners.persistence import atomic_write_bytes, save_team
 from robot_agent.training.checkpoint import read_checkpoint, write_checkpoint
 from robot_agent.training.stats import ROUND_COLUMNS, phase_summary, round_rows
-from robot_agent.training.trainer import RoundResult, Trainer
+from robot_agent.training.trainer import RoundResult, Trainer, make_trainer
 
 __all__ = ["Protocol", "run_protocol", "run_untrained", "run_training", "run_trained"]
 
@@ -102,13 +101,13 @@ def _rows(results: list[RoundResult]) -> np.ndarray:
 
 
 def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol, out_dir: Path | None = None,
-                 progress: Progress = _noop) -> dict[str, object]:
+                 progress: Progress = _noop, bounds: list[int | None] | None = None) -> dict[str, object]:
     """Run the three phases for one learner; writes CSV, JSON and tables under ``out_dir``.
 
     With ``out_dir`` the training phase checkpoints every ``checkpoint_every`` rounds and
     a re-run with the same arguments resumes from the last checkpoint.
     """
-    trainer = Trainer(world, learner, seed=protocol.seed)
+    trainer = make_trainer(world, learner, seed=protocol.seed)
     ckpt = Path(out_dir) / "checkpoint.ckpt" if out_dir else None
     untrained: list[RoundResult] | None = None
     train_done: list[RoundResult] = []
@@ -119,9 +118,7 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
         if bytes(data["fingerprint"]).decode() == fingerprint:  # else another configuration's: start over
             untrained = _results_from_rows(data["untrained"])
             train_done = _results_from_rows(data["train"])
-            trainer.team.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"],
-                                  "taus": data["taus"],
-                                  "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields))})
+            trainer.team.restore_checkpoint(data)
             trainer.reseed_world(protocol.seed, first_round=int(data["world_round"]) + 1)
             trainer.rounds_trained = len(train_done)
             progress("untrained", len(untrained))
@@ -135,19 +132,18 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
     def checkpoint(done: list[RoundResult]) -> None:
         if ckpt is None:
             return
-        snap = trainer.team.snapshot()
         write_checkpoint(ckpt, {"fingerprint": np.frombuffer(fingerprint.encode(), dtype=np.uint8),
-                                "untrained": _rows(untrained), "train": _rows(done), "tables": snap["tables"],
-                                "visits": snap["visits"], "rngs": snap["rngs"], "taus": snap["taus"],
+                                "untrained": _rows(untrained), "train": _rows(done),
                                 "world_round": np.array(trainer.world.round_index),
-                                **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])}})
+                                **trainer.team.checkpoint_arrays()})
 
     train = run_training(trainer, protocol.train, progress, checkpoint, protocol.checkpoint_every, train_done)
     trained = run_trained(trainer, protocol.trained, protocol.eval_seed, progress)
     summary = {
-        "learner": learner.kind, "kalman": learner.kalman if learner.kind == "sqkf" else None,
+        "learner": learner.kind, "kalman": learner.kalman if learner.kind == "sqkf" else learner.kind == "iqkf",
         "n_robots": world.n_robots, "seed": protocol.seed,
-        "untrained": phase_summary(untrained), "train": phase_summary(train), "trained": phase_summary(trained),
+        "untrained": phase_summary(untrained, bounds), "train": phase_summary(train),
+        "trained": phase_summary(trained, bounds),  # both phases play rounds 0.. of the evaluation seed
     }
     if out_dir is not None:
         out = Path(out_dir)

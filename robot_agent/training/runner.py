@@ -44,17 +44,19 @@ def _report(label: str) -> Any:
     return progress
 
 
-def _work(label: str, world: dict[str, Any], learner: dict[str, Any], protocol: Protocol, out: str | None
-          ) -> dict[str, Any]:
+def _work(label: str, world: dict[str, Any], learner: dict[str, Any], protocol: Protocol, out: str | None,
+          bounds: list[int | None] | None) -> dict[str, Any]:
     summary = run_protocol(WorldConfig(**world), LearnerConfig(**learner), protocol, Path(out) if out else None,
-                           _report(label))
+                           _report(label), bounds)
     summary.pop("_results")
     return summary
 
 
 def run_cases(cases: list[Case], protocol: Protocol, out_dir: Path | None, jobs: int = 2,
-              show_progress: bool = True) -> dict[str, dict[str, Any]]:
-    """Run every case's protocol; returns label → summary."""
+              show_progress: bool = True, bounds: dict[str, list[int | None]] | None = None
+              ) -> dict[str, dict[str, Any]]:
+    """Run every case's protocol; returns label → summary. ``bounds``: per case label, the
+    optimal-planner bound of each evaluation layout (steps ÷ optimal in the summaries)."""
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
     totals = {"untrained": protocol.untrained, "train": protocol.train, "trained": protocol.trained}
@@ -65,7 +67,8 @@ def run_cases(cases: list[Case], protocol: Protocol, out_dir: Path | None, jobs:
         tasks = {(label, ph): bar.add_task(f"{label:<22} {ph}", total=n) for label, _, _ in cases
                  for ph, n in totals.items()}
         futures = {pool.submit(_work, label, w.model_dump(), lc.model_dump(), protocol,
-                               str(case_dir(out_dir, label)) if out_dir else None): label for label, w, lc in cases}
+                               str(case_dir(out_dir, label)) if out_dir else None,
+                               (bounds or {}).get(label)): label for label, w, lc in cases}
         pending = set(futures)
         while pending:
             try:

@@ -14,13 +14,21 @@ __all__ = ["phase_summary", "ROUND_COLUMNS", "round_rows"]
 ROUND_COLUMNS = ("phase", "round", "steps", "reached", "reward_sum", "average_reward", "blocked")
 
 
-def phase_summary(results: Sequence[RoundResult]) -> dict[str, float]:
-    """Mean, median and p90 of steps per round, success rate, mean average reward."""
+def phase_summary(results: Sequence[RoundResult], bounds: Sequence[int | None] | None = None) -> dict[str, float]:
+    """Mean, median and p90 of steps per round, success rate, mean average reward; with the
+    rounds' optimal-planner ``bounds`` also the median of steps ÷ optimal (a round cut at the
+    step cap counts with its cap, so the figure is a lower bound there)."""
     if not results:
         return {"rounds": 0}
     steps = np.array([r.steps for r in results], dtype=np.float64)
     avg = np.array([r.average_reward for r in results])
-    return {
+    extra: dict[str, float] = {}
+    if bounds is not None:
+        pairs = [(r.steps, b) for r, b in zip(results, bounds) if b]
+        if pairs:
+            extra = {"steps_over_optimal_median": float(np.median([s / b for s, b in pairs])),
+                     "optimal_median": float(np.median([b for _, b in pairs])), "bounded_rounds": len(pairs)}
+    return {**extra,
         "rounds": len(results),
         "steps_mean": float(steps.mean()),
         "steps_median": float(np.median(steps)),

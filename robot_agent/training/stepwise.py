@@ -4,27 +4,36 @@ the same actions, poses and rewards (tests/test_trainer.py)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from env_service.world import World
 from robot_agent.learners import Learner
 from robot_agent.perception import state_code
 
-__all__ = ["run_round_stepwise"]
+__all__ = ["run_round_stepwise", "play_round", "RoundPlay"]
 
 
-def run_round_stepwise(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Play one round; returns (actions per step, rewards, poses before each step + final).
+@dataclass(frozen=True)
+class RoundPlay:
+    actions: np.ndarray  # (steps, n)
+    rewards: np.ndarray
+    poses: np.ndarray  # before each step, and the final pose
+    moved: np.ndarray  # per step: did the box move (not blocked)
+    reached: bool
 
-    ``goal_moves`` rows (step, x, y) move the goal before that step (Fig 3.11)."""
+
+def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None) -> RoundPlay:
+    """Play one round; ``goal_moves`` rows (step, x, y) move the goal before that step (Fig 3.11)."""
     moves = {int(m[0]): (float(m[1]), float(m[2])) for m in (goal_moves if goal_moves is not None else ())}
     world.reset()
     radius = world.config.detection_radius
     for lr in learners:
         lr.start_round()
     s = int(state_code(world.pose, world.goal, world.obstacles, world.active, radius))
-    actions_log, rewards, poses = [], [], [world.pose.copy()]
+    actions_log, rewards, poses, moved = [], [], [world.pose.copy()], []
+    reached = False
     while True:
         if world.steps in moves:
             world.move_goal(*moves[world.steps])
@@ -38,7 +47,16 @@ def run_round_stepwise(world: World, learners: list[Learner], goal_moves: np.nda
         actions_log.append(chosen)
         rewards.append(result.reward)
         poses.append(world.pose.copy())
+        moved.append(result.moved)
         s = s2
         if result.done:
+            reached = result.reached
             break
-    return np.array(actions_log), np.array(rewards), np.array(poses)
+    return RoundPlay(np.array(actions_log), np.array(rewards), np.array(poses), np.array(moved), reached)
+
+
+def run_round_stepwise(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Play one round; returns (actions per step, rewards, poses before each step + final)."""
+    play = play_round(world, learners, goal_moves)
+    return play.actions, play.rewards, play.poses

@@ -93,6 +93,15 @@ class TeamState:
         return {"tables": self.tables.copy(), "visits": self.visits.copy(), "rngs": self.rngs.copy(),
                 "taus": self.taus.copy(), "kf": _copy(self.kf)}
 
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        snap = self.snapshot()
+        return {"tables": snap["tables"], "visits": snap["visits"], "rngs": snap["rngs"], "taus": snap["taus"],
+                **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])}}
+
+    def restore_checkpoint(self, data: dict[str, np.ndarray]) -> None:
+        self.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"], "taus": data["taus"],
+                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields))})
+
     def restore(self, snap: dict[str, object]) -> None:
         self.tables[...] = snap["tables"]
         self.visits = snap["visits"].copy()

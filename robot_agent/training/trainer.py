@@ -12,9 +12,10 @@ from env_service.world import World
 from robot_agent.learners import LearnerConfig
 from robot_agent.perception import state_code
 from robot_agent.training.kernel import DONE, RS_FIELDS, run_round
+from robot_agent.training.learner_team import LearnerTeam
 from robot_agent.training.team_state import TeamState
 
-__all__ = ["Trainer", "RoundResult", "RoundTrace"]
+__all__ = ["Trainer", "StepwiseTrainer", "make_trainer", "RoundResult", "RoundTrace"]
 
 
 @dataclass(frozen=True)
@@ -52,8 +53,11 @@ class Trainer:
         if learner.n_robots != world.n_robots:
             raise ValueError(f"n_robots: learner has {learner.n_robots}, world has {world.n_robots}")
         self.world = World(world, seed=seed if world_seed is None else world_seed)
-        self.team = TeamState(learner, seed)
+        self.team = self._team(learner, seed)
         self.rounds_trained = 0
+
+    def _team(self, learner: LearnerConfig, seed: int) -> TeamState:
+        return TeamState(learner, seed)
 
     def reseed_world(self, seed: int, first_round: int = 0) -> None:
         """Restart the round-layout sequence: the next round is round ``first_round`` of ``seed``."""
@@ -92,3 +96,27 @@ class Trainer:
             trace = RoundTrace(tr[0][:steps].copy(), tr[1][:steps].copy(), tr[2][: steps + 1].copy(),
                                tr[3][:steps].copy(), tr[4][:steps].copy(), w.goal.copy(), w.obstacles.copy())
         return RoundResult(w.round_index, steps, bool(rs[4]), float(rs[3]), int(rs[6]), trace)
+
+
+class StepwiseTrainer(Trainer):
+    """The `Trainer` interface for learners the compiled loop does not run: the team's
+    `Learner` objects play through the `World` one step at a time (slower, same rounds)."""
+
+    def _team(self, learner: LearnerConfig, seed: int) -> LearnerTeam:  # type: ignore[override]
+        return LearnerTeam(learner, seed)
+
+    def run_round(self, record: bool = False, goal_moves: np.ndarray | None = None) -> RoundResult:
+        from robot_agent.training.stepwise import play_round
+
+        if record:
+            raise ValueError("record: the stepwise trainer keeps no per-step trace (play_round returns one)")
+        play = play_round(self.world, self.team.learners, goal_moves)
+        return RoundResult(self.world.round_index, len(play.rewards), play.reached, float(play.rewards.sum()),
+                           int((~play.moved).sum()))
+
+
+def make_trainer(world: WorldConfig, learner: LearnerConfig, seed: int) -> "Trainer | StepwiseTrainer":
+    """The compiled trainer for the thesis's three learners, the stepwise one for the rest."""
+    from robot_agent.training.kernel import KIND_CODES
+
+    return (Trainer if learner.kind in KIND_CODES else StepwiseTrainer)(world, learner, seed)

@@ -16,6 +16,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "team": {"kind": "team"},
     "sqkf": {"kind": "sqkf", "kalman": True},
     "sequential": {"kind": "sqkf", "kalman": False},
+    "hysteretic": {"kind": "hysteretic"},
+    "lenient": {"kind": "lenient"},
+    "distributed": {"kind": "distributed"},
+    "vdn": {"kind": "vdn"},
+    "iqkf": {"kind": "iqkf"},  # independent Q learning from the Kalman-filtered reward (ablation)
 }
 
 
