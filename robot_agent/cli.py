@@ -165,8 +165,8 @@ def _bounds(cases: Sequence[tuple[str, Any, Any]], protocol: Any, out: Path, qui
 
 def comparison_markdown(summaries: dict[str, dict[str, Any]], protocol: Any) -> str:
     """The README's comparison table: every learner on the same seeded layouts."""
-    lines = [f"| learner | steps before (median) | steps after (median) | reached after | avg reward after | "
-             f"steps ÷ optimal after (median) |",
+    lines = ["| learner | steps before (median) | steps after (median) | reached after | avg reward after | "
+             "steps ÷ optimal after (median) |",
              "|---|---:|---:|---:|---:|---:|"]
     for label, s in summaries.items():
         u, t = s["untrained"], s["trained"]
