@@ -14,7 +14,7 @@ import math
 import queue
 import threading
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -497,12 +497,16 @@ class RobotAgent:
         self.stats.rejoins += 1
         self.wait_for_team(env_timeout)
 
-    def run(self, rounds: int, env_timeout: float = 60.0) -> AgentStats:
+    def run(self, rounds: int, env_timeout: float = 60.0,
+            after_round: Callable[[AgentStats], None] | None = None) -> AgentStats:
         """Play ``rounds`` rounds. A lost env or a lost place in the team costs the round in
-        progress, not the run: the robot registers again and plays on."""
+        progress, not the run: the robot registers again and plays on. ``after_round`` is
+        called after each round played (e.g. to checkpoint the tables)."""
         while self.stats.rounds < rounds and not self._stop.is_set():
             try:
                 self.play_round()
+                if after_round is not None:
+                    after_round(self.stats)
             except InterruptedError:
                 break
             except EnvLost:

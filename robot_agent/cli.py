@@ -320,7 +320,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
                      wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
                      arbitrate=world if args.arbitrate else None, pioneer=_pioneer(args),
-                     zenoh_config=args.zenoh_config, team_timeout=args.team_timeout, link=_link(args, args.id))
+                     zenoh_config=args.zenoh_config, team_timeout=args.team_timeout, link=_link(args, args.id),
+                     checkpoint_every=args.checkpoint_every)
 
 
 def cmd_security(args: argparse.Namespace) -> int:
@@ -487,6 +488,9 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--rounds", type=int, default=1)
     ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
     ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
+    ro.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
+                    help="with --save: also write the tables every N rounds (atomically), so a killed robot "
+                         "restarted with --tables FILE keeps what it learned")
     ro.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
     ro.add_argument("--team-timeout", type=float, default=60.0,
                     help="seconds to wait for the team to assemble, and for a lost env to come back")

@@ -14,7 +14,7 @@ from protocol.keys import ENV, Keys
 from protocol.rpc import RemoteError, serve_interface
 from protocol.faults import FaultyTransport, LinkOptions
 from protocol.zenoh_transport import ZenohTransport
-from robot_agent.agent import RobotAgent, RobotServer
+from robot_agent.agent import AgentStats, RobotAgent, RobotServer
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
 from robot_agent.learners.keep_policy import KeepUnlessPoorReward
@@ -41,8 +41,11 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
               tick: float = 0.25, keep_threshold: float | None = None, arbitrate: WorldConfig | None = None,
-              pioneer: dict | None = None, link: LinkOptions = LinkOptions()) -> int:
-    """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s."""
+              pioneer: dict | None = None, link: LinkOptions = LinkOptions(), checkpoint_every: int = 0) -> int:
+    """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s.
+    With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round."""
+    if checkpoint_every < 0:
+        raise ValueError(f"checkpoint_every: must be >= 0 rounds, got {checkpoint_every}")
     learner = robot_learner(config, robot_id, seed, tables)
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
         learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
@@ -90,7 +93,12 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         transport.declare_token(keys.alive("robot", robot_id))
         agent.register()
         agent.wait_for_team(team_timeout)
-        stats = agent.run(rounds, env_timeout=team_timeout)
+        def checkpoint(done: AgentStats) -> None:
+            if save is not None and checkpoint_every > 0 and done.rounds % checkpoint_every == 0:
+                save_team(save, learner.config, {robot_id: learner.arrays()},  # atomic: temp, fsync, rename
+                          {"seed": seed, "robot": robot_id, "rounds_trained": done.rounds})
+
+        stats = agent.run(rounds, env_timeout=team_timeout, after_round=checkpoint)
         agent.stop()
         broadcast.close()
         watch.close()

@@ -99,3 +99,22 @@ def test_rounds_end_over_a_lossy_link_and_the_monitor_shows_the_retries(local_sy
     robot_rows = {r[0]: r for r in rows if len(r) == len(header) and r[0] in ("0", "1", "2")}
     for rid, n in retries.items():
         assert robot_rows[str(rid)][header.index("retries")] == str(n)
+
+
+def test_a_robot_killed_mid_run_leaves_its_last_checkpoint_whole(local_system, tmp_path):
+    """--checkpoint-every 1 with --save: the tables are written after every round (atomically),
+    so a robot killed with SIGKILL in a later round leaves a whole file of the rounds it finished."""
+    from robot_agent.learners import LearnerConfig
+    from robot_agent.learners.persistence import load_robot_arrays, read_metadata
+
+    save = tmp_path / "robot{id}.npz"
+    with local_system(3, learner="independent", rounds=50, seed=4, max_steps=40,
+                      robot_args=["--save", str(save), "--checkpoint-every", "1"]) as system:
+        path = tmp_path / "robot0.npz"
+        assert wait_until(lambda: path.exists() and read_metadata(path)["rounds_trained"] >= 2, 120)
+        system.robot_procs[0].send_signal(signal.SIGKILL)
+        system.robot_procs[0].wait(10)
+    meta = read_metadata(path)
+    assert meta["robot"] == 0 and meta["rounds_trained"] >= 2
+    q = load_robot_arrays(path, LearnerConfig(**meta["config"]), 0)["q"]
+    assert q.any()  # it holds what the robot learned
