@@ -18,7 +18,7 @@ from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
 from env_service.observed import VisionGate
 from protocol.models import Message, Pose, RobotStatus, StepEvent, TraceBatch
-from protocol.rpc import Client, RemoteError, serve_interface
+from protocol.rpc import Client, RemoteError, serve_interface, serve_robot_scoped
 from protocol.ticker import Ticker
 from protocol.trace import TraceBuffer
 from protocol.transport import Transport
@@ -40,8 +40,10 @@ class EnvRuntime:
         self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
                                   timeout=rpc_timeout, retries=1) for i in range(world.config.n_robots)}
         self._traces = TraceBuffer(ENV, lambda b: self._notices.put(("trace", b))) if trace else None
-        self._handles = serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc,
-                                        trace=self._traces.record if self._traces else None)
+        tracer = self._traces.record if self._traces else None
+        self._handles = serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc, trace=tracer)
+        self._handles += serve_robot_scoped(transport, ENV_INTERFACE, self.service, keys.env_robot_rpc,
+                                            range(world.config.n_robots), trace=tracer)
         # wake-ups go out in parallel: one round trip for the team, not one per robot
         self._wakers = ThreadPoolExecutor(max_workers=min(8, world.config.n_robots), thread_name_prefix="env-wake")
         self.vision = VisionGate(transport, keys) if observed else None

@@ -18,6 +18,10 @@ class Method:
     request: type[m.Message]
     reply: type[m.Message]
     idempotent: bool = True  # safe to retry when no reply came
+    # the request names a robot (robot_id); the env also serves it on that robot's own key,
+    # env/rpc/<method>/robot/<id>, where a robot_id of another robot is refused. Access rules
+    # (protocol/security.py) let robot k use only its key, so no robot can act for another.
+    robot_scoped: bool = False
 
 
 @dataclass(frozen=True)
@@ -33,7 +37,7 @@ class Interface:
 
 
 ENV_INTERFACE = Interface("envServerInterface", (
-    Method("addRobot", "add_robot", m.RobotData, m.RobotIdReply, idempotent=False),
+    Method("addRobot", "add_robot", m.RobotData, m.RobotIdReply, idempotent=False, robot_scoped=True),
     Method("getGoal", "get_goal", m.Empty, m.PointReply),
     Method("getObstacleGroup", "get_obstacle_group", m.Empty, m.ObstacleList),
     Method("getBoxPose", "get_box_pose", m.Empty, m.PoseReply),
@@ -47,12 +51,12 @@ ENV_INTERFACE = Interface("envServerInterface", (
     Method("awakeAllRobots", "awake_all_robots", m.Empty, m.Empty, idempotent=False),
     Method("awakeRobot", "awake_robot", m.RobotId, m.Empty, idempotent=False),
     Method("allRobotReady", "all_robot_ready", m.Empty, m.BoolReply),
-    Method("setRobotAction", "set_robot_action", m.SetRobotAction, m.Empty),
-    Method("setRobotReady", "set_robot_ready", m.RobotId, m.Empty),
+    Method("setRobotAction", "set_robot_action", m.SetRobotAction, m.Empty, robot_scoped=True),
+    Method("setRobotReady", "set_robot_ready", m.RobotId, m.Empty, robot_scoped=True),
     Method("setBoxPose", "set_box_pose", m.SetBoxPose, m.Empty),
     Method("clearAllRobotReady", "clear_all_robot_ready", m.Empty, m.Empty),
-    Method("setRobotPose", "set_robot_pose", m.SetRobotPose, m.Empty),
-    Method("setRobotStatus", "set_robot_status", m.SetRobotStatus, m.Empty),
+    Method("setRobotPose", "set_robot_pose", m.SetRobotPose, m.Empty, robot_scoped=True),
+    Method("setRobotStatus", "set_robot_status", m.SetRobotStatus, m.Empty, robot_scoped=True),
     Method("(round state)", "get_round_state", m.Empty, m.RoundState),
 ))
 

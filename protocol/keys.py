@@ -31,6 +31,10 @@ class Keys:
     def env_rpc(self, method: str) -> str:
         return f"{self.root}/env/rpc/{method}"
 
+    def env_robot_rpc(self, method: str, robot_id: int) -> str:
+        """A robot-scoped env method on that robot's own key (protocol.interfaces.Method.robot_scoped)."""
+        return f"{self.root}/env/rpc/{method}/robot/{robot_id}"
+
     def robot_prefix(self, robot_id: int) -> str:
         return f"{self.root}/robot/{robot_id}"
 

@@ -13,7 +13,7 @@ from protocol.models import EMPTY, ErrorReply, Message
 from protocol.trace import Tracer
 from protocol.transport import Handle, Reply, Transport
 
-__all__ = ["ServiceError", "RemoteError", "Unreachable", "serve_interface", "Client"]
+__all__ = ["ServiceError", "RemoteError", "Unreachable", "serve_interface", "serve_robot_scoped", "Client"]
 
 
 class ServiceError(Exception):
@@ -77,6 +77,25 @@ def serve_interface(transport: Transport, interface: Interface, impl: object, ke
         if fn is None:
             raise TypeError(f"{type(impl).__name__} does not implement {interface.java}.{meth.java} ({meth.name})")
         handles.append(transport.serve(key_of(meth.name), _handler(meth, fn, trace)))
+    return handles
+
+
+def serve_robot_scoped(transport: Transport, interface: Interface, impl: object,
+                       key_of: Callable[[str, int], str], robot_ids: range, trace: Tracer | None = None
+                       ) -> list[Handle]:
+    """Serve each robot-scoped method once more per robot, on that robot's key; a request
+    whose robot_id names another robot is refused there (bad_request) and changes nothing."""
+    handles = []
+    for meth in (m for m in interface.methods if m.robot_scoped):
+        fn = getattr(impl, meth.name)
+        for rid in robot_ids:
+            def checked(req: Message, fn: Callable[[Message], Message] = fn, rid: int = rid,
+                        name: str = meth.name) -> Message:
+                if getattr(req, "robot_id", None) != rid:
+                    raise ServiceError("bad_request", f"{name}: robot_id {getattr(req, 'robot_id', None)} on robot "
+                                       f"{rid}'s key; a robot acts only for itself")
+                return fn(req)
+            handles.append(transport.serve(key_of(meth.name, rid), _handler(meth, checked, trace)))
     return handles
 
 

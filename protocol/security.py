@@ -6,8 +6,10 @@ the common name of their client certificate (`deploy/tls/make-certs.sh`): ``robo
 ``vision``, and observer names such as ``monitor``. What each may do:
 
 - robot-<id>: serve and answer only under ``robot/<id>/rpc``, publish only its own state
-  and trace, declare only its own liveliness token, call the env (every method but
-  ``set_box_pose``) and its peers, and receive the env's events.
+  and trace, declare only its own liveliness token, call the env's read-only methods and
+  its robot-scoped ones on its own key only (``env/rpc/<method>/robot/<id>``, where the env
+  refuses another robot's id), call its peers, and receive the env's events. It cannot
+  place the box (``set_box_pose``), wake the team or clear its readiness.
 - vision: publish pose estimates and its token; read the world.
 - observers: read everything, call the env's read-only methods, publish nothing.
 
@@ -23,9 +25,8 @@ from typing import Any, Sequence
 
 from protocol.interfaces import ENV_INTERFACE
 
-__all__ = ["access_control", "env_tls_config", "client_tls_config", "OBSERVER_ENV_METHODS", "ROBOT_DENIED"]
+__all__ = ["access_control", "env_tls_config", "client_tls_config", "OBSERVER_ENV_METHODS"]
 
-ROBOT_DENIED = frozenset({"set_box_pose"})  # only the env places the box (its own session is unfiltered)
 OBSERVER_ENV_METHODS = tuple(m.name for m in ENV_INTERFACE.methods if m.name.startswith("get_")
                              or m.name == "all_robot_ready")
 _OBSERVER_ROBOT_METHODS = ("get_pose", "is_sleeping")
@@ -43,7 +44,10 @@ def _rule(rule_id: str, flow: str, messages: Sequence[str], keys: Sequence[str])
 
 def _robot_rules(root: str, robot_id: int) -> list[dict[str, Any]]:
     own = f"{root}/robot/{robot_id}"
-    env_calls = [f"{root}/env/rpc/{m.name}" for m in ENV_INTERFACE.methods if m.name not in ROBOT_DENIED]
+    # robot-scoped methods only on its own key (the env refuses another robot_id there); the rest
+    # are the read-only methods, so a robot can neither place the box nor wake or reset the team
+    env_calls = [*(f"{root}/env/rpc/{m}" for m in OBSERVER_ENV_METHODS),
+                 *(f"{root}/env/rpc/{m.name}/robot/{robot_id}" for m in ENV_INTERFACE.methods if m.robot_scoped)]
     p = f"robot-{robot_id}"
     return [
         _rule(f"{p}-serve", "ingress", ["declare_queryable", "reply"], [f"{own}/rpc/*"]),
@@ -54,7 +58,7 @@ def _robot_rules(root: str, robot_id: int) -> list[dict[str, Any]]:
         _rule(f"{p}-presence", "ingress", ["declare_liveliness_subscriber", "liveliness_query"], [f"{root}/alive/**"]),
         _rule(f"{p}-receive", "egress", ["put"], [f"{root}/env/events"]),
         _rule(f"{p}-be-called", "egress", ["query"], [f"{own}/rpc/*"]),
-        _rule(f"{p}-answers", "egress", ["reply"], [f"{root}/env/rpc/*", f"{root}/robot/*/rpc/*"]),
+        _rule(f"{p}-answers", "egress", ["reply"], [f"{root}/env/rpc/**", f"{root}/robot/*/rpc/*"]),
         _rule(f"{p}-see-presence", "egress", ["liveliness_token"], [f"{root}/alive/**"]),
     ]
 

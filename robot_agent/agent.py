@@ -117,7 +117,10 @@ class RobotAgent:
         self.force = force
         self.wait_timeout = wait_timeout
         self.pose = Pose(x=0.0, y=0.0)
-        self.env = Client(transport, ENV_INTERFACE, keys.env_rpc, timeout=rpc_timeout, retries=rpc_retries)
+        scoped = {m.name for m in ENV_INTERFACE.methods if m.robot_scoped}  # called on this robot's own key
+        self.env = Client(transport, ENV_INTERFACE,
+                          lambda m: keys.env_robot_rpc(m, robot_id) if m in scoped else keys.env_rpc(m),
+                          timeout=rpc_timeout, retries=rpc_retries)
         self._peers = {j: Client(transport, ROBOT_INTERFACE, (lambda m, j=j: keys.robot_rpc(j, m)),
                                  timeout=rpc_timeout, retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
         self._inbox: queue.SimpleQueue[tuple[str, object]] = queue.SimpleQueue()  # C, lock-light: on the RPC path

@@ -217,3 +217,28 @@ def test_the_round_state_shows_the_actions_chosen_so_far(env):
     register_all(client)
     client.call("set_robot_action", SetRobotAction(robot_id=0, action=4))
     assert client.call("get_round_state").chosen == (4, -1, -1)
+
+
+def test_a_robot_scoped_call_on_another_robots_key_is_refused_and_changes_nothing():
+    """Each robot calls setRobotAction & co. on its own key (env/rpc/<method>/robot/<id>), so access
+    rules can tell robots apart; there a robot_id of another robot is a bad request."""
+    from env_service.runtime import EnvRuntime
+    from protocol.codec import decode, encode
+    from protocol.models import ErrorReply
+
+    transport, keys = InProcessTransport(), Keys("scoped")
+    runtime = EnvRuntime(transport, keys, World(CFG), seed=1, trace=False)
+    try:
+        client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
+        register_all(client)
+        wrong = transport.request(keys.env_robot_rpc("set_robot_action", 1),
+                                  encode(SetRobotAction(robot_id=2, action=3)), 1.0)
+        assert wrong is not None and not wrong.ok
+        assert decode(wrong.payload, ErrorReply).kind == "bad_request"
+        assert client.call("get_round_state").chosen == (-1, -1, -1)
+        right = transport.request(keys.env_robot_rpc("set_robot_action", 2),
+                                  encode(SetRobotAction(robot_id=2, action=3)), 1.0)
+        assert right is not None and right.ok
+        assert client.call("get_round_state").chosen == (-1, -1, 3)
+    finally:
+        runtime.close()

@@ -1,8 +1,8 @@
 """A TLS-only env with access control (issue #9 item 5; thesis §6.3's distributed design
 deployed on a LAN): certificates from deploy/tls/make-certs.sh (openssl), configs from
 `sqkf security config`, real processes. A client without a certificate cannot connect,
-robots with their own certificates play a round, and a robot that tries to answer or
-publish as another id, or to place the box, is refused by the env's rules."""
+robots with their own certificates play a round, and a robot that tries to answer,
+publish or call the env as another id, or to place the box, is refused."""
 
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ import zenoh
 
 from protocol.codec import decode, encode
 from protocol.keys import Keys
-from protocol.models import EMPTY, Pose, PoseReply, RobotState, SetBoxPose
+from protocol.models import EMPTY, ErrorReply, Pose, PoseReply, RobotState, SetBoxPose, SetRobotPose
+from protocol.models import SetRobotStatus as RobotStatusChange
 from protocol.transport import Reply
 from protocol.zenoh_transport import ZenohTransport, make_config
 from waiting import wait_until
@@ -91,9 +92,20 @@ def test_a_tls_only_env_admits_certified_robots_and_refuses_everyone_else(local_
             assert system.transport.request(keys.robot_rpc(2, "get_pose"), encode(EMPTY), 1.0) is None
             assert wait_until(states_sent_and_own_seen, 10)
             assert not seen[2].is_set()
-            # only the env places the box: robot 1 may call the env, but not set_box_pose
+            # only the env places the box: robot 1 may read the env, but not call set_box_pose
             assert impostor.request(keys.env_rpc("get_box_pose"), encode(EMPTY), 2.0) is not None
             assert impostor.request(keys.env_rpc("set_box_pose"), encode(SetBoxPose(pose=Pose(x=100.0, y=100.0))),
                                     1.0) is None
+            # nor act for robot 2: not on robot 2's key, not on the shared key, and on its own key the
+            # env refuses another robot's id
+            as_2 = encode(RobotStatusChange(robot_id=2, status=False))
+            assert impostor.request(keys.env_robot_rpc("set_robot_status", 2), as_2, 1.0) is None
+            assert impostor.request(keys.env_rpc("set_robot_status"), as_2, 1.0) is None
+            refused = impostor.request(keys.env_robot_rpc("set_robot_status", 1), as_2, 2.0)
+            assert refused is not None and not refused.ok
+            assert decode(refused.payload, ErrorReply).kind == "bad_request"
+            own = impostor.request(keys.env_robot_rpc("set_robot_pose", 1),
+                                   encode(SetRobotPose(robot_id=1, pose=Pose(x=5.0, y=5.0))), 2.0)
+            assert own is not None and own.ok
         finally:
             impostor.close()
