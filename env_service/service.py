@@ -179,15 +179,11 @@ class EnvService:
 
     def set_box_pose(self, req: SetBoxPose) -> Empty:
         """Place the box (observed mode, tests); refused where it would overlap or leave the world."""
-        with self._lock:
-            w, cfg = self.world, self.world.config
-            p = req.pose
-            if not pose_is_free(p.x, p.y, p.theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
-                                w.obstacles, w.active):
-                raise ServiceError("bad_request", f"box pose ({p.x:.1f}, {p.y:.1f}, {p.theta:.3f}) overlaps an "
-                                   "obstacle or leaves the world")
-            w.pose[:] = (p.x, p.y, p.theta)
-            return EMPTY
+        p = req.pose
+        if not self.observe_box(p.x, p.y, p.theta):
+            raise ServiceError("bad_request", f"box pose ({p.x:.1f}, {p.y:.1f}, {p.theta:.3f}) overlaps an "
+                               "obstacle or leaves the world")
+        return EMPTY
 
     # -- barrier -------------------------------------------------------------------
     def _stale(self, round_index: int, step: int) -> bool:
@@ -273,7 +269,8 @@ class EnvService:
                               obstacles=self.get_obstacle_group(EMPTY).obstacles)
 
     def observe_box(self, x: float, y: float, theta: float) -> bool:
-        """Observed mode: the camera's box pose replaces the env's own, if it is a possible one."""
+        """Place the box (observed mode: the camera's pose replaces the env's own), if it is a
+        possible pose; False, and nothing changed, if it overlaps an obstacle or leaves the world."""
         with self._lock:
             cfg, w = self.world.config, self.world
             if not pose_is_free(x, y, theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,

@@ -12,40 +12,32 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from protocol.transport import Handle, Handler, Listener, Reply, Transport
 
 __all__ = ["FaultSpec", "FaultCounts", "FaultyTransport", "LinkOptions"]
 
 
-@dataclass(frozen=True)
-class FaultSpec:
+class FaultSpec(BaseModel):
     """Fractions in [0, 1] of messages lost, delayed (by up to ``delay_ms``), sent twice and
     (publications only) held back behind the next one."""
 
-    drop: float = 0.0
-    delay: float = 0.0
-    duplicate: float = 0.0
-    reorder: float = 0.0
-    delay_ms: float = 20.0
+    model_config = ConfigDict(frozen=True, extra="forbid")
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if not isinstance(v, (int, float)) or v != v:
-                raise ValueError(f"faults: {f.name} must be a number, got {v!r}")
-            if f.name != "delay_ms" and not 0.0 <= v <= 1.0:
-                raise ValueError(f"faults: {f.name}={v} is not a fraction in [0, 1]")
-            if f.name == "delay_ms" and not 0.0 <= v <= 60_000:
-                raise ValueError(f"faults: delay_ms={v} is outside 0..60000")
+    drop: float = Field(0.0, ge=0, le=1)
+    delay: float = Field(0.0, ge=0, le=1)
+    duplicate: float = Field(0.0, ge=0, le=1)
+    reorder: float = Field(0.0, ge=0, le=1)
+    delay_ms: float = Field(20.0, ge=0, le=60_000)
 
     @classmethod
     def parse(cls, text: str) -> "FaultSpec":
         """``drop=0.05,delay=0.1,duplicate=0.01,reorder=0.01,delay_ms=30`` (any subset)."""
-        names = {f.name for f in fields(cls)}
+        names = set(cls.model_fields)
         values: dict[str, float] = {}
         for part in filter(None, (p.strip() for p in text.split(","))):
             name, sep, value = part.partition("=")
@@ -136,10 +128,12 @@ class FaultyTransport(Transport):
         self._maybe_delay(late, scale)
         with self._lock:
             held = self._held.pop(key, None)
-            if held is None and hold < self.spec.reorder:
+            holding = held is None and hold < self.spec.reorder
+            if holding:
                 self._held[key] = payload
-                self.counts.reordered += 1
-                return
+        if holding:
+            self._count("reordered", "publication")
+            return
         self.inner.publish(key, payload)
         if held is not None:
             self.inner.publish(key, held)  # the held-back one arrives after its successor

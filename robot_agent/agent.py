@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import queue
 import threading
+import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
@@ -219,8 +220,6 @@ class RobotAgent:
 
     def wait_for_team(self, timeout: float) -> None:
         """Block until every robot of the team has registered (so every peer is serving)."""
-        import time
-
         deadline = time.monotonic() + timeout
         while len(self.env.call("get_robot_url_list").urls) < self.n_robots:
             if time.monotonic() > deadline or self._stop.is_set():
@@ -300,10 +299,10 @@ class RobotAgent:
         nxt = self._successor()
         if nxt is None:
             return
-        padded = ActionList(actions=handed.actions + (ABSENT,) * (nxt - len(handed.actions)),
-                            is_initial_action=handed.is_initial_action, step=handed.step, planned=handed.planned)
+        if not handed.planned:  # members between this robot and the next left: their slots are absent
+            handed = handed.model_copy(update={"actions": handed.actions + (ABSENT,) * (nxt - len(handed.actions))})
         try:
-            self._peers[nxt].call("receive_robot_action_list", handed if handed.planned else padded)
+            self._peers[nxt].call("receive_robot_action_list", handed)
         except RemoteError:
             pass
 
@@ -412,10 +411,11 @@ class RobotAgent:
         else:
             prefix = tuple(received.actions[: self.robot_id]) if received is not None else ()
             prefix = prefix + (ABSENT,) * (self.robot_id - len(prefix))  # members before me that left
-            action = lr.select(s, fill_absent(prefix))
+            seen_as = fill_absent(prefix)
+            action = lr.select(s, seen_as)
             handed = ActionList(actions=(*prefix, action), is_initial_action=self._predecessor() is None,
                                 step=step)
-            self._used = (*fill_absent(prefix), action)
+            self._used = (*seen_as, action)
         self._hand_on(handed)
         return action
 
@@ -525,11 +525,10 @@ class RobotAgent:
 
     def _env_down_soon(self, grace: float = 2.0) -> bool:
         """An env call found nobody: is the env really gone? (Its token's deletion may lag the call.)"""
-        deadline = threading.Event()
         for _ in range(int(grace / 0.05)):
             if not self._env_up.is_set():
                 return True
-            deadline.wait(0.05)
+            time.sleep(0.05)
         return not self._env_up.is_set()
 
 

@@ -93,18 +93,21 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         transport.declare_token(keys.alive("robot", robot_id))
         agent.register()
         agent.wait_for_team(team_timeout)
-        def checkpoint(done: AgentStats) -> None:
-            if save is not None and checkpoint_every > 0 and done.rounds % checkpoint_every == 0:
-                save_team(save, learner.config, {robot_id: learner.arrays()},  # atomic: temp, fsync, rename
+
+        def save_tables(done: AgentStats) -> None:  # atomic: temp file, fsync, rename
+            if save is not None:
+                save_team(save, learner.config, {robot_id: learner.arrays()},
                           {"seed": seed, "robot": robot_id, "rounds_trained": done.rounds})
+
+        def checkpoint(done: AgentStats) -> None:
+            if checkpoint_every > 0 and done.rounds % checkpoint_every == 0:
+                save_tables(done)
 
         stats = agent.run(rounds, env_timeout=team_timeout, after_round=checkpoint)
         agent.stop()
         broadcast.close()
         watch.close()
-        if save is not None:
-            save_team(save, learner.config, {robot_id: learner.arrays()},
-                      {"seed": seed, "robot": robot_id, "rounds_trained": stats.rounds})
+        save_tables(stats)
         planned = f", {agent.planned_steps} planned by the leader" if arbitrator is not None else ""
         if body is not None:
             planned += f", {sum(body.reached)}/{len(body.reached)} sites reached on the Pioneer"

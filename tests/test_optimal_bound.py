@@ -70,6 +70,13 @@ def test_bounds_of_the_evaluation_layouts_are_cached(tmp_path):
     first = layout_bounds(cfg, 7, 3, cache=cache)
     assert cache.exists() and len(first) == 3 and all(b is None or b > 0 for b in first)
     assert layout_bounds(cfg, 7, 3, cache=cache) == first
+    import json
+
+    store = json.loads(cache.read_text())
+    [entry] = store.values()
+    entry["0"] = 12345  # a value no search gives: seen again only if read from the cache
+    cache.write_text(json.dumps(store))
+    assert layout_bounds(cfg, 7, 3, cache=cache)[0] == 12345
 
 
 def test_experiment_compare_writes_the_table_with_steps_over_optimal(tmp_path):

@@ -133,11 +133,8 @@ class IndependentKalmanQ(IndependentQ):
         return used
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {**super().arrays(), **{f"kf_{k}": v for k, v in self.filter.arrays().items()}}
+        return {**super().arrays(), **self.filter.saved()}
 
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         super().load_arrays(arrays)
-        kf = {k[3:]: v for k, v in arrays.items() if k.startswith("kf_")}
-        if not kf:
-            raise ValueError("kf_*: the saved learner has no Kalman filter state")
-        self.filter.load_arrays(kf)
+        self.filter.restore_saved(arrays)

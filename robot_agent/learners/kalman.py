@@ -295,6 +295,17 @@ class RewardFilter:
     def arrays(self) -> dict[str, np.ndarray]:
         return filter_to_arrays(self.f)
 
+    def saved(self) -> dict[str, np.ndarray]:
+        """The filter's arrays as a learner saves them beside its tables (``kf_<name>``)."""
+        return {f"kf_{k}": v for k, v in self.arrays().items()}
+
+    def restore_saved(self, arrays: dict[str, np.ndarray]) -> None:
+        """Load the ``kf_*`` arrays of a learner's saved state; ValueError if there are none."""
+        kf = {k[3:]: v for k, v in arrays.items() if k.startswith("kf_")}
+        if not kf:
+            raise ValueError("kf_*: the saved learner has no Kalman filter state")
+        self.load_arrays(kf)
+
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         f = filter_from_arrays(arrays)
         if f.node_of.shape != (self.n_states,):

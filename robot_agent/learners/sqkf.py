@@ -83,7 +83,7 @@ class SQKF(Learner):
     def arrays(self) -> dict[str, np.ndarray]:
         out = {"q": self.table, "tau": self.tau, "rng_state": self.rng_state}
         if self.filter is not None:
-            out.update({f"kf_{k}": v for k, v in self.filter.arrays().items()})
+            out.update(self.filter.saved())
         return out
 
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -91,9 +91,6 @@ class SQKF(Learner):
         self.tau = self._expect(arrays, "tau", (1,)).astype(np.float64).copy()
         self.rng_state = self._expect(arrays, "rng_state", (4,)).astype(np.uint64).copy()
         if self.filter is not None:
-            kf = {k[3:]: v for k, v in arrays.items() if k.startswith("kf_")}
-            if not kf:
-                raise ValueError("kf_*: the saved learner has no Kalman filter state")
-            self.filter.load_arrays(kf)
+            self.filter.restore_saved(arrays)
 
 

@@ -115,7 +115,7 @@ class StepwiseTrainer(Trainer):
                            int((~play.moved).sum()))
 
 
-def make_trainer(world: WorldConfig, learner: LearnerConfig, seed: int) -> "Trainer | StepwiseTrainer":
+def make_trainer(world: WorldConfig, learner: LearnerConfig, seed: int) -> Trainer:
     """The compiled trainer for the thesis's three learners, the stepwise one for the rest."""
     from robot_agent.training.kernel import KIND_CODES
 
