@@ -5,38 +5,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from filterpy.kalman import KalmanFilter
 
+from dense_filter import dense_filter, observe, predict
 from robot_agent.learners.kalman import RewardFilter
 
 
 def dense_reference(states, rewards, n_states, window=201, var0=0.1, mu0=0.0, min_var=1e-9):
-    """§4.2.2.2 as written: x = (r, b), A = I, B u = (0…0, μ), Σ1 = diag(0…0, σ²), Σ2 = 0,
-    x0 = 0, P0 = I; after `window` steps μ and σ² come from the last `window` b̂ values."""
-    n = n_states + 1
-    kf = KalmanFilter(dim_x=n, dim_z=1, dim_u=n)
-    kf.x = np.zeros((n, 1))
-    kf.P = np.eye(n)
-    kf.F = np.eye(n)
-    kf.R = np.zeros((1, 1))
-    kf.B = np.zeros((n, n))
-    kf.B[-1, -1] = 1.0
+    """§4.2.2.2 as written, indexed by world state; after `window` steps μ and σ² come from
+    the last `window` b̂ values."""
+    kf = dense_filter(n_states)
     b_hist, filtered = [], []
-    for t, (s, g) in enumerate(zip(states, rewards)):
-        if t < window:
-            mu, var = mu0, var0
-        else:
-            inc = np.diff(np.array(b_hist[-window:]))
-            mu = inc.sum() / (window - 1)
-            var = ((inc - mu) ** 2).sum() / (window - 1)
-        kf.Q = np.zeros((n, n))
-        kf.Q[-1, -1] = max(var, min_var)
-        u = np.zeros((n, 1))
-        u[-1, 0] = mu
-        kf.predict(u=u)
-        H = np.zeros((1, n))
-        H[0, s] = H[0, -1] = 1.0
-        kf.update(np.array([[g]]), H=H)
+    for s, g in zip(states, rewards):
+        predict(kf, b_hist, window, mu0, var0, min_var)
+        observe(kf, s, g)
         b_hist.append(kf.x[-1, 0])
         filtered.append(kf.x[s, 0])
     return np.array(filtered), kf.x[:-1, 0].copy(), np.array(b_hist)

@@ -27,6 +27,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from robot_agent.learners.noise import NoiseEstimate, check_noise_settings, noise_parameters
+
 __all__ = ["RewardFilter", "FilterArrays", "new_filter", "grown", "kf_step", "kf_run", "kf_flush", "kf_estimates",
            "SC_FIELDS"]
 
@@ -70,28 +72,6 @@ def grown(f: FilterArrays) -> FilterArrays:
     r_hat = np.zeros(new_cap)
     r_hat[:cap] = f.r_hat
     return FilterArrays(f.node_of, sigma, pending, r_hat, f.history, f.sc)
-
-
-@njit(cache=True)
-def _noise_parameters(history: np.ndarray, sc: np.ndarray) -> tuple[float, float]:
-    """μ and σ² for the coming step: the initial guess for the first ``window`` steps,
-    then the mean and variance of the b̂ increments over the last ``window`` values."""
-    t = int(sc[_T])
-    n = int(sc[_WIN])
-    if t < n:
-        return sc[_MU0], max(sc[_VAR0], sc[_MINVAR])
-    start = t % n  # ring position of the oldest of the last n values
-    first = history[start]
-    last = history[(t - 1) % n]
-    mu = (last - first) / (n - 1)
-    acc = 0.0
-    prev = first
-    for k in range(1, n):
-        cur = history[(start + k) % n]
-        dev = cur - prev - mu
-        acc += dev * dev
-        prev = cur
-    return mu, max(acc / (n - 1), sc[_MINVAR])
 
 
 @njit(cache=True)
@@ -172,7 +152,7 @@ def kf_step(f: FilterArrays, state: int, g: float) -> float:
         f.r_hat[k] = 0.0
         nn += 1
         sc[_NN] = nn
-    mu, var = _noise_parameters(f.history, sc)
+    mu, var = noise_parameters(f.history, int(sc[_T]), sc[_MU0], sc[_VAR0], sc[_MINVAR])
     sc[_MU], sc[_VAR] = mu, var
     t = int(sc[_T])
     if t == 0:
@@ -209,45 +189,26 @@ def kf_estimates(f: FilterArrays, out: np.ndarray) -> None:
         out[s] = f.r_hat[k] if k >= 0 else 0.0
 
 
-class RewardFilter:
+class RewardFilter(NoiseEstimate):
     """One robot's reward filter with the thesis's defaults (σ² = 0.1, μ = 0, n = 201)."""
+
+    T, MU, VAR = _T, _MU, _VAR
 
     def __init__(self, n_states: int, *, mu0: float = 0.0, var0: float = 0.1, window: int = 201,
                  min_var: float = 1e-9, capacity: int = 256) -> None:
         if n_states <= 0:
             raise ValueError(f"n_states: must be > 0, got {n_states}")
-        if window < 2:
-            raise ValueError(f"window: need at least 2 b̂ values to estimate μ and σ², got {window}")
-        if var0 <= 0:
-            raise ValueError(f"var0: σ² must be > 0, got {var0}")
+        check_noise_settings(window, var0, min_var)
         self.n_states = n_states
         self.f = new_filter(n_states, min(capacity, n_states), mu0, var0, window, min_var)
-
-    @property
-    def steps(self) -> int:
-        return int(self.f.sc[_T])
 
     @property
     def n_visited(self) -> int:
         return int(self.f.sc[_NN])
 
     @property
-    def mu(self) -> float:
-        return float(self.f.sc[_MU])
-
-    @property
-    def variance(self) -> float:
-        return float(self.f.sc[_VAR])
-
-    @property
     def nbytes(self) -> int:
         return sum(a.nbytes for a in self.f)
-
-    @property
-    def bias(self) -> float:
-        """b̂ after the latest step."""
-        t = self.steps
-        return float(self.f.history[(t - 1) % len(self.f.history)]) if t else 0.0
 
     def update(self, state: int, g: float) -> float:
         """Filter one global reward observed in ``state`` (the state the action was taken in)."""

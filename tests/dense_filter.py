@@ -1,0 +1,45 @@
+"""The dense textbook Kalman filter of thesis eq 4.5-4.6 (filterpy), which both reward
+filters are tested against: x = (r, b), A = I, B u = (0…0, μ), Σ1 = diag(0…0, σ²), Σ2 = 0,
+x0 = 0, P0 = I, with μ and σ² re-estimated as §4.2.2.3 prints it."""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+
+def dense_filter(n_rewards: int) -> KalmanFilter:
+    """A filter over ``n_rewards`` rewards plus b (the last component)."""
+    n = n_rewards + 1
+    kf = KalmanFilter(dim_x=n, dim_z=1, dim_u=n)
+    kf.x = np.zeros((n, 1))
+    kf.P = np.eye(n)
+    kf.F = np.eye(n)
+    kf.R = np.zeros((1, 1))
+    kf.B = np.zeros((n, n))
+    kf.B[-1, -1] = 1.0
+    return kf
+
+
+def predict(kf: KalmanFilter, b_hist: list[float], window: int, mu0: float, var0: float, min_var: float) -> None:
+    """The prediction of step len(b_hist): the initial μ, σ² for the first ``window`` steps, then
+    the mean and variance of the increments of the last ``window`` values of b̂."""
+    if len(b_hist) < window:
+        mu, var = mu0, var0
+    else:
+        inc = np.diff(np.array(b_hist[-window:]))
+        mu = inc.sum() / (window - 1)
+        var = ((inc - mu) ** 2).sum() / (window - 1)
+    n = kf.x.shape[0]
+    kf.Q = np.zeros((n, n))
+    kf.Q[-1, -1] = max(var, min_var)
+    u = np.zeros((n, 1))
+    u[-1, 0] = mu
+    kf.predict(u=u)
+
+
+def observe(kf: KalmanFilter, index: int, g: float) -> None:
+    """g = r(index) + b, exactly (Σ2 = 0)."""
+    H = np.zeros((1, kf.x.shape[0]))
+    H[0, index] = H[0, -1] = 1.0
+    kf.update(np.array([[g]]), H=H)

@@ -1,0 +1,143 @@
+"""The entry-indexed reward filter (thesis §4.2.2 with C_t's 1 at the robot's own Q entry
+(s, a¹..aⁱ), eq 4.2) against a dense filterpy filter of the same model: eq 4.5-4.6 over
+every entry plus b, with b decorrelated from the old state's entries at a change of
+world state, and the §4.2.2.3 re-estimation of μ and σ²."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dense_filter import dense_filter, observe, predict
+from robot_agent.learners.entry_filter import EntryFilter
+
+
+def dense_entry_reference(steps, n_states, width, window=201, var0=0.1, mu0=0.0, min_var=1e-9, change_var=0.0):
+    """x = (r(e) for all |S|·width entries, b); when the world state changes, P[b, r] ← 0 and
+    P[b, b] += change_var after the prediction."""
+    kf = dense_filter(n_states * width)
+    b_hist, filtered, prev_s = [], [], None
+    for s, code, g in steps:
+        predict(kf, b_hist, window, mu0, var0, min_var)
+        if prev_s is not None and s != prev_s:
+            kf.P[-1, :-1] = 0.0
+            kf.P[:-1, -1] = 0.0
+            kf.P[-1, -1] += change_var
+        observe(kf, s * width + code, g)
+        b_hist.append(kf.x[-1, 0])
+        filtered.append(kf.x[s * width + code, 0])
+        prev_s = s
+    return np.array(filtered), kf.x[:-1, 0].reshape(n_states, width).copy(), kf.P, np.array(b_hist)
+
+
+def entry_stream(rng, n_states, width, steps, stay=0.7, drift=0.05, noise=0.3):
+    """World states that persist for a while (79 % of box-pushing steps keep the state), an
+    entry drawn afresh each step, and a global reward r(s, a) + random-walk b."""
+    true_r = rng.normal(0.0, 1.0, (n_states, width))
+    s = int(rng.integers(n_states))
+    b = np.cumsum(rng.normal(drift, noise, steps))
+    out = []
+    for t in range(steps):
+        if t and rng.random() > stay:
+            s = int(rng.integers(n_states))
+        code = int(rng.integers(width))
+        out.append((s, code, float(true_r[s, code] + b[t])))
+    return out
+
+
+@pytest.mark.parametrize("n_states, width, steps, window, change_var",
+                         [(4, 6, 1500, 201, 0.0), (6, 5, 2000, 50, 0.0), (3, 20, 1200, 201, 0.5), (8, 3, 900, 30, 2.0)])
+def test_matches_dense_filter_of_the_same_model(rng, n_states, width, steps, window, change_var):
+    """§4.2.2.2-4.2.2.3 over entries: every filtered reward, the final r̂ and b̂ equal the dense
+    filter's to 1e-8, including the online re-estimation of μ and σ²."""
+    steps_ = entry_stream(rng, n_states, width, steps)
+    ref_filtered, ref_r, _, ref_b = dense_entry_reference(steps_, n_states, width, window=window,
+                                                          change_var=change_var)
+    f = EntryFilter(n_states, width, window=window, change_var=change_var, pool=16)
+    fast = np.array([f.update(s, c, g) for s, c, g in steps_])
+    np.testing.assert_allclose(fast, ref_filtered, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(f.f.r_hat, ref_r, rtol=0, atol=1e-8)
+    assert f.bias == pytest.approx(ref_b[-1], abs=1e-8)
+
+
+def test_posterior_is_block_diagonal_by_world_state_and_blocks_match_the_dense_covariance(rng):
+    """The dense filter of this model never correlates two states' entries; each state's block
+    of its covariance is the block the fast filter keeps."""
+    n_states, width = 4, 6
+    steps_ = entry_stream(rng, n_states, width, 800)
+    _, _, P, _ = dense_entry_reference(steps_, n_states, width)
+    f = EntryFilter(n_states, width, pool=16)
+    for s, c, g in steps_:
+        f.update(s, c, g)
+    for s in range(n_states):
+        rows = slice(s * width, (s + 1) * width)
+        others = np.r_[0:s * width, (s + 1) * width: n_states * width]
+        assert np.abs(P[rows, others]).max() == 0.0
+        codes, block = f.covariance(s)
+        idx = s * width + codes
+        np.testing.assert_allclose(block, P[np.ix_(idx, idx)], rtol=0, atol=1e-8)
+
+
+def test_filtered_reward_separates_the_actions_of_one_state():
+    """The point of indexing by entry: two pushes in one world state with different rewards get
+    different r̂ (a state-indexed filter gives every action of a state the same value)."""
+    f = EntryFilter(2, 6)
+    out = {}
+    for t in range(400):
+        code = t % 2
+        out[code] = f.update(0, code, 1.0 if code == 0 else -1.0)
+    assert out[0] - out[1] == pytest.approx(2.0, abs=1e-3)
+
+
+def test_a_repeated_entry_only_repins_the_bias(rng):
+    """Same state, same entry: the exact observation carries no information on r."""
+    f = EntryFilter(4, 6)
+    for s, c, g in [(1, 2, 0.5), (1, 4, -0.2), (2, 0, 1.0)]:
+        f.update(s, c, g)
+    before = f.f.r_hat.copy()
+    for g in rng.normal(size=30):
+        f.update(2, 0, float(g))
+    np.testing.assert_array_equal(f.f.r_hat, before)
+
+
+def test_pool_growth_keeps_the_estimates(rng):
+    steps_ = entry_stream(rng, 10, 30, 1500)
+    small, big = EntryFilter(10, 30, pool=1), EntryFilter(10, 30, pool=1 << 20)
+    for s, c, g in steps_:
+        assert small.update(s, c, g) == big.update(s, c, g)
+
+
+def test_saved_filter_resumes_exactly(rng):
+    steps_ = entry_stream(rng, 6, 12, 1200)
+    a, b = EntryFilter(6, 12, window=50), EntryFilter(6, 12, window=50)
+    for s, c, g in steps_[:600]:
+        a.update(s, c, g)
+    b.restore_saved(a.saved())
+    for s, c, g in steps_[600:]:
+        assert a.update(s, c, g) == b.update(s, c, g)
+
+
+@pytest.mark.parametrize("kwargs, field", [({"window": 1}, "window"), ({"var0": 0.0}, "var0"),
+                                           ({"min_var": 0.0}, "min_var"), ({"change_var": -1.0}, "change_var")])
+def test_bad_parameters_name_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        EntryFilter(8, 6, **kwargs)
+
+
+@pytest.mark.parametrize("args, field", [((8, 0, 0.5), "state"), ((0, 6, 0.5), "code"), ((0, 0, float("nan")), "g")])
+def test_bad_step_is_refused_and_nothing_changes(args, field):
+    f = EntryFilter(8, 6)
+    f.update(1, 2, 0.5)
+    saved = f.saved()
+    with pytest.raises(ValueError, match=field):
+        f.update(*args)
+    assert f.steps == 1
+    for k, v in f.saved().items():
+        np.testing.assert_array_equal(v, saved[k])
+
+
+def test_restoring_a_mismatched_filter_names_the_array():
+    a = EntryFilter(8, 6)
+    a.update(0, 0, 1.0)
+    with pytest.raises(ValueError, match="kf_slot_of"):
+        EntryFilter(8, 30).restore_saved(a.saved())
