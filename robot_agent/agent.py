@@ -326,7 +326,7 @@ class RobotAgent:
         if self.arbitrator is None or self.arbitrator.mode != PLANNING or self.planner is None:
             return None  # only the leader (robot 0) carries a planner; without it the team learns
         # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
-        return self.planner.plan(self._box, self._goal, self._obstacles)
+        return self.planner.suggest(self._box, self._goal, self._obstacles)
 
     def _next_event(self) -> tuple[str, object] | None:
         """The next inbox event, with action lists set aside in ``_early``; None on a timeout."""
@@ -432,6 +432,8 @@ class RobotAgent:
         """One round of the step protocol; returns after the next round has started."""
         lr = self.learner
         lr.start_round()
+        if self.arbitrator is not None:
+            self.arbitrator.start_round()
         start = self._round_state()
         self._set_members(start.members)
         s = self.observe(start.world_version)

@@ -1,9 +1,18 @@
 """The leader robot's local planning for the box (thesis §2.4.2, §2.5): the fused obstacles
-around the box become a bounded local environment (Fig 2.4) for the navigation function,
-and the joint push whose predicted box motion best follows −∇φ is chosen for the team.
+around the box become a bounded local environment (Fig 2.4), and the leader plans the
+team's pushes in it.
 
-The box is planned as a point: obstacles are grown by ``inflate`` (a C-space margin),
-and every candidate push is checked with the exact box footprint before it is taken.
+Two methods. ``"potential"`` is §2.4.2 read as one step of descent: the box as a point,
+obstacles grown by ``inflate``, and the joint push whose predicted motion best follows
+−∇φ of the navigation function. It escapes open traps (Fig 2.3), but where the way
+out is a gap the 120 × 80 box can pass only turned, the point model leads it in and the
+greedy push stalls: in trained SQKF rounds it held the rights for 4,600–4,900 of 5,000
+steps in every round that hit the cap. ``"search"`` (the default) plans a path over box
+poses instead (`escape.escape_search`: the exact footprint, the sensed obstacles, best
+first towards a pose ``escape`` nearer the goal), commits to it, and searches again when
+the box is not where the path said; where no path is found it falls back to the
+potential step.
+
 Candidates are joint actions of distinct pushes (two robots cannot share a contact point).
 The leader predicts each push with the env's kinematic box model (env_service.dynamics,
 eq 3.12–3.14): composed in-process, as the planning robot of the thesis knew that model.
@@ -20,8 +29,10 @@ import numpy as np
 
 from env_service.config import WorldConfig
 from env_service.dynamics import box_response, net_push, pose_is_free
+from env_service.kernel import pack_params, step_box
 from env_service.world import scaled_contacts
 from protocol.actions import DIRECTIONS, N_ACTIONS
+from robot_agent.planning.escape import escape_search, wavefront
 from robot_agent.planning.navigation import LocalEnvironment, clearance, gradient
 
 __all__ = ["BoxPlanner", "local_environment"]
@@ -65,9 +76,16 @@ class BoxPlanner:
     config: WorldConfig
     radius: float = 260.0
     inflate: float = 45.0
+    method: str = "search"
+    escape: float = 60.0  # the search aims this much nearer the goal (the arbitrator hands back at 20)
+    weight: float = 2.0
+    max_nodes: int = 10_000
+    clearance: float = 15.0  # the search's guide keeps the box this far off obstacles where it can
 
     def __post_init__(self) -> None:
         cfg = self.config
+        if self.method not in ("search", "potential"):
+            raise ValueError(f"method: 'search' or 'potential', not {self.method!r}")
         self.contacts = scaled_contacts(cfg)
         self.directions = np.ascontiguousarray(DIRECTIONS)
         self.forces = np.asarray(cfg.robot_forces(), dtype=np.float64)
@@ -75,6 +93,16 @@ class BoxPlanner:
         if n > N_ACTIONS:
             raise ValueError(f"n_robots: at most {N_ACTIONS} robots can push at distinct contact points")
         self.candidates = [np.array(c, dtype=np.int64) for c in itertools.permutations(range(N_ACTIONS), n)]
+        distinct: dict[tuple[float, float, float], np.ndarray] = {}
+        for joint in self.candidates:  # pushes with one net force and torque are one move of the box
+            fx, fy, tq = net_push(joint, self.forces, self.contacts, self.directions)
+            distinct.setdefault((round(fx, 9), round(fy, 9), round(tq, 9)), joint)
+        self.moves = np.array(list(distinct.values()), dtype=np.int64).reshape(-1, n)
+        self.params = pack_params(cfg)
+        self.reach = cfg.c_f * max(math.hypot(*net_push(m, self.forces, self.contacts, self.directions)[:2])
+                                   for m in self.moves)
+        self._path: list[tuple[np.ndarray, tuple[int, ...]]] = []  # (pose it starts from, joint push)
+        self._field: tuple[bytes, np.ndarray] | None = None  # the last wavefront, keyed by goal and obstacles
 
     def direction(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> np.ndarray:
         """Unit −∇φ at the box centre (towards the local goal where φ is flat)."""
@@ -86,6 +114,57 @@ class BoxPlanner:
         return g / max(np.linalg.norm(g), 1e-12)
 
     def plan(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> tuple[int, ...]:
+        """The team's joint push for the box at ``box``: the next of the committed path, else
+        a new search's first (``method="search"``), else the potential step."""
+        if self.method == "search":
+            here = np.asarray(box, dtype=np.float64)
+            if self._path and np.allclose(self._path[0][0], here, rtol=0, atol=1e-6):
+                return self._path.pop(0)[1]
+            self._path = self._search(here, np.asarray(goal, dtype=np.float64), obstacles)
+            if self._path:
+                return self._path.pop(0)[1]
+        return self.potential_step(box, goal, obstacles)
+
+    def _search(self, box: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> list[tuple[np.ndarray, tuple[int, ...]]]:
+        """A path of (pose, joint push) to a pose ``escape`` nearer the goal, over the obstacles the
+        team senses (those reaching into the local disc); [] when none is found."""
+        obs = np.ascontiguousarray(np.asarray(obstacles, dtype=np.float64).reshape(-1, 3))
+        near = obs[np.hypot(obs[:, 0] - box[0], obs[:, 1] - box[1]) < self.radius + obs[:, 2]] if len(obs) else obs
+        near = np.ascontiguousarray(near)
+        active = np.ones(len(near), dtype=np.bool_)
+        target = max(math.hypot(goal[0] - box[0], goal[1] - box[1]) - self.escape, self.config.goal_tolerance)
+        cfg = self.config
+        key = goal.tobytes() + near.tobytes() + box[:2].round(-1).tobytes()
+        if self._field is None or self._field[0] != key:
+            self._field = (key, self._guide(box, goal, near))
+        field = self._field[1]
+        steps = np.empty(self.max_nodes, dtype=np.int64)
+        n = escape_search(box.copy(), goal, target, near, active, self.moves, self.forces, self.contacts,
+                          self.directions, self.params, self.reach, self.weight, 3.0, math.radians(5.0),
+                          self.max_nodes, field, 10.0, steps)
+        path, p, out = [], box.copy(), np.empty(7)
+        for m in steps[: max(n, 0)]:
+            joint = self.moves[m]
+            path.append((p.copy(), tuple(int(a) for a in joint)))
+            step_box(p, near, active, goal, joint, self.forces, self.contacts, self.directions, self.params, out)
+        return path
+
+    def _guide(self, box: np.ndarray, goal: np.ndarray, near: np.ndarray) -> np.ndarray:
+        """The search's navigation function: obstacles grown by the box's half-width plus
+        ``clearance`` (room to turn in a gap), or by the half-width alone where the margin
+        closes every way from the box to the goal."""
+        cfg = self.config
+        half = min(cfg.box_length, cfg.box_width) / 2
+        cell = 10.0
+        ix, iy = int(box[0] / cell), int(box[1] / cell)
+        for grow in (half + self.clearance, half):
+            field = wavefront(goal, near, grow, cfg.width, cfg.height, cell)
+            around = field[max(iy - 3, 0): iy + 4, max(ix - 3, 0): ix + 4]  # the box's own square may be grown over
+            if np.isfinite(around).any():
+                return field
+        return field
+
+    def potential_step(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> tuple[int, ...]:
         """The joint push whose predicted move (eq 3.12–3.14) goes furthest along −∇φ, free of obstacles."""
         cfg = self.config
         d = self.direction(box, goal, obstacles)
@@ -104,3 +183,11 @@ class BoxPlanner:
         if best is None:
             raise ValueError("every joint push is blocked: the box cannot move")
         return tuple(int(k) for k in best)
+
+    def suggest(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> tuple[int, ...] | None:
+        """`plan`, or None where the planner has nothing to offer (a closed local environment,
+        every push blocked): the learners then decide that step."""
+        try:
+            return self.plan(box, goal, obstacles)
+        except ValueError:
+            return None

@@ -14,11 +14,12 @@ powers stay O(1).
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+
+from robot_agent.planning.arbitration import detector_observe, detector_reset, new_arbitration
 
 __all__ = ["LocalEnvironment", "clearance", "potential", "gradient", "descend", "DescentResult", "LocalMinimumDetector"]
 
@@ -156,28 +157,17 @@ def descend(env: LocalEnvironment, start: Sequence[float], *, tolerance: float =
     return DescentResult(path, float(np.linalg.norm(goal - q)) <= tolerance, min_clear)
 
 
-@dataclass
 class LocalMinimumDetector:
-    """§2.5: n (≥ 3) successive positions within ε_m of the first ⇒ probably a local minimum."""
+    """§2.5: n (≥ 3) successive positions within ε_m of the first ⇒ probably a local minimum
+    (the compiled detector of `arbitration`, which the trainer's round loop runs too)."""
 
-    n: int = 3
-    eps: float = 5.0
-    _recent: deque[tuple[float, float]] = field(default_factory=deque, repr=False)
-
-    def __post_init__(self) -> None:
-        if self.n < 3:
-            raise ValueError(f"n: the thesis asks for n >= 3 successive positions, got {self.n}")
-        if self.eps <= 0:
-            raise ValueError(f"eps: must be > 0, got {self.eps}")
-        self._recent = deque(maxlen=self.n + 1)
+    def __init__(self, n: int = 3, eps: float = 5.0) -> None:
+        self.state = new_arbitration(n, eps)
+        self.n, self.eps = n, eps
 
     def observe(self, q: Sequence[float]) -> bool:
         """Add a position; True when the last n moves all stayed within ε_m of where they began."""
-        self._recent.append((float(q[0]), float(q[1])))
-        if len(self._recent) <= self.n:
-            return False
-        x0, y0 = self._recent[0]
-        return all(math.hypot(x - x0, y - y0) < self.eps for x, y in list(self._recent)[1:])
+        return bool(detector_observe(self.state, float(q[0]), float(q[1])))
 
     def reset(self) -> None:
-        self._recent.clear()
+        detector_reset(self.state)

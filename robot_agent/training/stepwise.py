@@ -11,6 +11,8 @@ import numpy as np
 from env_service.world import World
 from robot_agent.learners import Learner
 from robot_agent.perception import state_code
+from robot_agent.planning.arbitrator import Arbitrator
+from robot_agent.planning.box_planner import BoxPlanner
 
 __all__ = ["run_round_stepwise", "play_round", "RoundPlay"]
 
@@ -24,23 +26,32 @@ class RoundPlay:
     reached: bool
 
 
-def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None) -> RoundPlay:
-    """Play one round; ``goal_moves`` rows (step, x, y) move the goal before that step (Fig 3.11)."""
+def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None,
+               arbitrator: Arbitrator | None = None, planner: BoxPlanner | None = None) -> RoundPlay:
+    """Play one round; ``goal_moves`` rows (step, x, y) move the goal before that step (Fig 3.11).
+    With an ``arbitrator`` and the leader's ``planner`` (§2.5), trapped steps take the plan."""
     moves = {int(m[0]): (float(m[1]), float(m[2])) for m in (goal_moves if goal_moves is not None else ())}
     world.reset()
     radius = world.config.detection_radius
     for lr in learners:
         lr.start_round()
+    if arbitrator is not None:
+        arbitrator.start_round()
     s = int(state_code(world.pose, world.goal, world.obstacles, world.active, radius))
     actions_log, rewards, poses, moved = [], [], [world.pose.copy()], []
     reached = False
     while True:
         if world.steps in moves:
             world.move_goal(*moves[world.steps])
-        chosen: list[int] = []
-        for lr in learners:
+        plan = None
+        if arbitrator is not None and planner is not None and arbitrator.mode == "planning":
+            plan = planner.suggest(world.pose, world.goal, world.obstacles[world.active])
+        chosen: list[int] = list(plan) if plan is not None else []
+        for lr in learners if plan is None else ():
             chosen.append(lr.select(s, tuple(chosen) if lr.sequential else ()))
         result = world.step(chosen)
+        if arbitrator is not None:
+            arbitrator.observe(world.pose, world.goal)
         s2 = int(state_code(world.pose, world.goal, world.obstacles, world.active, radius))
         for lr in learners:
             lr.learn(s, chosen, result.reward, s2, result.reached)
@@ -55,8 +66,9 @@ def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | N
     return RoundPlay(np.array(actions_log), np.array(rewards), np.array(poses), np.array(moved), reached)
 
 
-def run_round_stepwise(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None
+def run_round_stepwise(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None,
+                       arbitrator: Arbitrator | None = None, planner: BoxPlanner | None = None
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Play one round; returns (actions per step, rewards, poses before each step + final)."""
-    play = play_round(world, learners, goal_moves)
+    play = play_round(world, learners, goal_moves, arbitrator, planner)
     return play.actions, play.rewards, play.poses
