@@ -85,19 +85,31 @@ def test_prefix_with_a_repeated_action_is_refused():
 
 
 def test_sqkf_tau_decays_by_0_999_each_step():
-    """§4.2.1: τ starts at 0.99 and τ ← τ·0.999 after every step."""
-    robot = make_team(LearnerConfig(kind="sqkf", kalman=False), seed=0)[0]
+    """§4.2.1's schedule, when eq 4.1 is read with a temperature: τ starts at 0.99 and
+    τ ← τ·0.999 after every step."""
+    robot = make_team(LearnerConfig(kind="sqkf", kalman=False, sqkf_tau0=0.99, sqkf_tau_decay=0.999), seed=0)[0]
     for _ in range(10):
         robot.learn(0, (1,), 0.0, 0, False)
     assert robot.tau[0] == pytest.approx(0.99 * 0.999 ** 10)
 
 
-def test_sqkf_learns_from_the_filtered_reward():
-    """§4.2.2.2: eq 4.2 uses x_t(i), not g_t. First step: r̂ = g·1/(1 + 1 + σ²) for x0 = 0, P0 = I."""
-    robot = make_team(LearnerConfig(kind="sqkf"), seed=0)[0]
+@pytest.mark.parametrize("index", ["entry", "state"])
+def test_sqkf_learns_from_the_filtered_reward(index):
+    """§4.2.2.2: eq 4.2 uses x_t(i), not g_t. First step: r̂ = g·1/(1 + 1 + σ²) for x0 = 0, P0 = I,
+    whether x is indexed by the robot's entry or by the world state."""
+    robot = make_team(LearnerConfig(kind="sqkf", kalman_index=index, learning_rate=0.3), seed=0)[0]
     used = robot.learn(3, (0, 1, 2), 2.1, 4, False)
     assert used == pytest.approx(2.1 * 1.0 / (1.0 + 1.0 + 0.1))
-    assert robot.table[3, 0] == pytest.approx(0.8 * used)
+    assert robot.table[3, 0] == pytest.approx(0.3 * used)
+
+
+def test_sqkf_defaults_are_its_own_and_the_others_keep_chapter_3s():
+    """Chapter 4 gives SQKF no η (eq 4.2): its default is the one chosen by experiment; the
+    Chapter 3 learners keep η = 0.8 (§3.4.4); eq 4.1 is printed without τ, so τ ≡ 1."""
+    sqkf, independent = LearnerConfig(kind="sqkf"), LearnerConfig(kind="independent")
+    assert (sqkf.learning_rate, sqkf.sqkf_tau0, sqkf.sqkf_tau_decay) == (0.1, 1.0, 1.0)
+    assert (independent.learning_rate, independent.discount) == (0.8, 0.9)
+    assert LearnerConfig(kind="sqkf", learning_rate=0.5).learning_rate == 0.5
 
 
 def test_team_q_copies_agree_on_every_joint_action():

@@ -3,15 +3,19 @@ once with its field name."""
 
 from __future__ import annotations
 
-from typing import Literal, Self
+from typing import Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from protocol.actions import N_ACTIONS
 
-__all__ = ["LearnerConfig", "LEARNER_KINDS"]
+__all__ = ["LearnerConfig", "LEARNER_KINDS", "KIND_DEFAULTS"]
 
 LEARNER_KINDS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf")
+
+# Chapter 4 gives SQKF no learning rate or discount: these are the values chosen by
+# experiment (README, "Where the thesis is ambiguous"); the other learners keep §3.4.4's.
+KIND_DEFAULTS: dict[str, dict[str, Any]] = {"sqkf": {"learning_rate": 0.1, "discount": 0.9}}
 
 
 class LearnerConfig(BaseModel):
@@ -29,19 +33,35 @@ class LearnerConfig(BaseModel):
     random_action_probability: float = Field(0.2, ge=0, le=1, description="§3.4.3.5 (independent Q)")
     c_r: float = Field(0.9, gt=0, lt=1, description="eq 3.19 (team Q)")
     p_threshold: float = Field(0.1, ge=0, le=1, description="eq 3.19 lower bound (team Q)")
-    sqkf_tau0: float = Field(0.99, gt=0, description="initial τ of §4.2.1")
-    sqkf_tau_decay: float = Field(0.999, gt=0, le=1, description="τ ← τ·decay every step (§4.2.1)")
+    sqkf_tau0: float = Field(1.0, gt=0, description="τ of eq 4.1 at the start (printed without τ: P ∝ e^Q, τ = 1)")
+    sqkf_tau_decay: float = Field(1.0, gt=0, le=1, description="τ ← τ·decay every step (§4.2.1 prints 0.999)")
     sqkf_tau_min: float = Field(1e-6, gt=0, description="floor on τ so eq 4.1 stays defined")
     sqkf_tau_per_round: bool = Field(True, description="restart τ at τ0 when a round starts (§4.2.1 read per round)")
     kalman: bool = Field(True, description="SQKF: learn from the Kalman-filtered reward (§4.2.2)")
+    kalman_index: Literal["entry", "state"] = Field(
+        "entry", description="what C_t of §4.2.2.2 indexes: the robot's own Q entry (s, a¹..aⁱ), or the world state")
     kalman_var0: float = Field(0.1, gt=0, description="initial σ² (§4.2.2.2)")
     kalman_mu0: float = Field(0.0, description="initial μ (§4.2.2.3)")
     kalman_window: int = Field(201, ge=2, description="n > 200 steps of b̂ history (§4.2.2.3)")
+    kalman_min_var: float = Field(1e-9, gt=0, description="floor on the re-estimated σ² (§4.2.2.3)")
+    kalman_change_var: float = Field(0.0, ge=0, description="entry filter: variance added to b when the world "
+                                                            "state changes (0: b keeps its own)")
+    arbitrate: bool = Field(False, description="§2.5: when the box is trapped (a local minimum), the leader's "
+                                               "planner decides until it has escaped (sequential learners)")
     table_dtype: Literal["float64", "float32"] = "float64"
     hysteretic_beta: float = Field(0.08, ge=0, le=1, description="hysteretic Q: the rate of negative δ (< η)")
     lenient_t0: float = Field(20.0, gt=0, description="lenient Q: initial temperature T(s, a)")
     lenient_k: float = Field(2.0, gt=0, description="lenient Q: leniency ℓ = 1 − exp(−K·T)")
     lenient_decay: float = Field(0.999, gt=0, le=1, description="lenient Q: T ← decay·T on each visit")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _kind_defaults(cls, data: Any) -> Any:
+        """Fields left out take the learner kind's own default (`KIND_DEFAULTS`)."""
+        if isinstance(data, dict):
+            extra = KIND_DEFAULTS.get(data.get("kind", "sqkf"), {})
+            data = {**extra, **data}
+        return data
 
     @model_validator(mode="after")
     def _check(self) -> Self:
@@ -49,6 +69,9 @@ class LearnerConfig(BaseModel):
             raise ValueError(
                 f"n_robots: SQKF excludes taken actions, so {self.n_robots} robots need at least "
                 f"{self.n_robots} actions (have {self.n_actions})")
+        if self.arbitrate and self.kind != "sqkf":
+            raise ValueError(f"arbitrate: the learning/planning switch (§2.5) runs on the sequential (SQKF) "
+                             f"protocol, not {self.kind!r}")
         if self.kind == "hysteretic" and self.hysteretic_beta >= self.learning_rate:
             raise ValueError(f"hysteretic_beta: {self.hysteretic_beta} must be below learning_rate "
                              f"{self.learning_rate} (β < α, or it is plain independent Q)")

@@ -3,7 +3,9 @@
 Robot i (0-based ``position``) sees the actions Ψ already chosen by robots 0..i−1,
 chooses among the rest Δ_i = Λ_i − Ψ with eq 4.1 (τ from 0.99, ×0.999 per step), and
 keeps Q_i(s, a^1..a^i) over tuples of distinct actions only (`joint.extend_code`). It
-learns with eq 4.2 from the Kalman-filtered reward r̂(s) rather than the global one.
+learns with eq 4.2 from the Kalman-filtered reward rather than the global one: by default
+r̂ of its own entry (s, a^1..a^i) (`entry_filter`), with ``kalman_index="state"`` r̂(s) as
+§4.2.2's C_t reads literally (`kalman`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from numba import njit
 
 from robot_agent.learners.base import Learner
 from robot_agent.learners.joint import n_prefixes, prefix_code
+from robot_agent.learners.entry_filter import EntryFilter
 from robot_agent.learners.kalman import RewardFilter
 from robot_agent.learners.selection import boltzmann_index, q_update
 
@@ -49,8 +52,14 @@ class SQKF(Learner):
         self.width = n_prefixes(self.position + 1, cfg.n_actions)
         self.table = np.zeros((cfg.n_states, self.width), dtype=cfg.table_dtype)
         self.tau = np.array([cfg.sqkf_tau0])
-        self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
-                                   window=cfg.kalman_window) if cfg.kalman else None
+        self.filter: EntryFilter | RewardFilter | None = None
+        if cfg.kalman and cfg.kalman_index == "entry":
+            self.filter = EntryFilter(cfg.n_states, self.width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
+                                      window=cfg.kalman_window, min_var=cfg.kalman_min_var,
+                                      change_var=cfg.kalman_change_var)
+        elif cfg.kalman:
+            self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
+                                       window=cfg.kalman_window, min_var=cfg.kalman_min_var)
 
     def start_round(self) -> None:
         if self.config.sqkf_tau_per_round:
@@ -65,13 +74,16 @@ class SQKF(Learner):
         return sqkf_select(self.table, s, code, taken, self.position, self.config.n_actions,
                            float(self.tau[0]), self.rng_state)
 
-    def filtered_reward(self, state: int, reward: float) -> float:
+    def filtered_reward(self, state: int, code: int, reward: float) -> float:
+        """The reward eq 4.2 uses for entry (state, code): filtered (§4.2.2), or the global one."""
+        if isinstance(self.filter, EntryFilter):
+            return self.filter.update(state, code, reward)
         return self.filter.update(state, reward) if self.filter is not None else float(reward)
 
     def learn(self, state: int, actions: Sequence[int], reward: float, next_state: int, terminal: bool) -> float:
         s, s2 = self.check_state(state), self.check_state(next_state, "next_state")
         code, _ = prefix_code(actions[: self.position + 1], self.config.n_actions)
-        used = self.filtered_reward(s, reward)
+        used = self.filtered_reward(s, code, reward)
         q_update(self.table, s, code, used, s2, self.config.learning_rate, self.config.discount, bool(terminal))
         self.decay_tau()
         return used

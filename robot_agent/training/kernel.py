@@ -14,21 +14,26 @@ from numba import njit
 
 from env_service.kernel import P_RADIUS, step_box, toggle_obstacles
 from robot_agent.learners.independent import iql_select
+from robot_agent.learners.entry_filter import ef_needs_room, ef_step
 from robot_agent.learners.joint import extend_code
 from robot_agent.learners.kalman import FilterArrays, kf_step
 from robot_agent.learners.selection import q_update
 from robot_agent.learners.sqkf import sqkf_select
 from robot_agent.learners.team import own_action, teamq_select
 from robot_agent.perception import state_code
+from robot_agent.planning.arbitration import A_MODE, PLAN, arbitration_observe
 
-__all__ = ["run_round", "KIND_CODES", "LP_FIELDS", "RS_FIELDS", "DONE", "NEED_FILTER_ROOM"]
+__all__ = ["run_round", "KIND_CODES", "LP_FIELDS", "RS_FIELDS", "DONE", "NEED_FILTER_ROOM", "NEED_PLAN"]
 
 KIND_CODES = {"independent": 0, "team": 1, "sqkf": 2}
-LP_FIELDS = ("eta", "beta", "tau", "p_random", "c_r", "p_threshold", "tau_decay", "tau_min", "kalman")
-RS_FIELDS = ("step", "state", "max_steps", "reward_sum", "reached", "goal_move_index", "moves_blocked")
-DONE, NEED_FILTER_ROOM = 0, 1
-(_ETA, _BETA, _TAU, _PRAND, _CR, _PTHR, _TDEC, _TMIN, _KAL) = range(len(LP_FIELDS))
-(_STEP, _STATE, _MAX, _RSUM, _REACHED, _GMI, _BLOCKED) = range(len(RS_FIELDS))
+LP_FIELDS = ("eta", "beta", "tau", "p_random", "c_r", "p_threshold", "tau_decay", "tau_min", "kalman", "entry_filter",
+             "arbitrate")
+# plan: 0 none asked for this step, 1 the leader's joint push is in `forced`, −1 no plan (the learners decide)
+RS_FIELDS = ("step", "state", "max_steps", "reward_sum", "reached", "goal_move_index", "moves_blocked", "plan",
+             "planned")
+DONE, NEED_FILTER_ROOM, NEED_PLAN = 0, 1, 2
+(_ETA, _BETA, _TAU, _PRAND, _CR, _PTHR, _TDEC, _TMIN, _KAL, _ENTRY, _ARB) = range(len(LP_FIELDS))
+(_STEP, _STATE, _MAX, _RSUM, _REACHED, _GMI, _BLOCKED, _PLAN, _PLANNED) = range(len(RS_FIELDS))
 
 
 @njit(cache=True)
@@ -39,11 +44,18 @@ def run_round(
     world_rng: np.ndarray, goal_moves: np.ndarray,
     tables: np.ndarray, offsets: np.ndarray, visits: np.ndarray, rngs: np.ndarray, taus: np.ndarray,
     lp: np.ndarray,
-    kf: FilterArrays,
+    kf: FilterArrays, efs: tuple, arb: np.ndarray, forced: np.ndarray,
     rs: np.ndarray, trace_rewards: np.ndarray, trace_terms: np.ndarray, trace_poses: np.ndarray,
     trace_actions: np.ndarray, trace_states: np.ndarray,
 ) -> int:
-    """Run (or resume) one round; returns DONE or NEED_FILTER_ROOM (grow, then call again)."""
+    """Run (or resume) one round; returns DONE, NEED_FILTER_ROOM (grow, then call again) or
+    NEED_PLAN (set rs[plan] and ``forced``, then call again).
+
+    SQKF's filter is ``kf`` (one for the team: indexed by world state, every robot's is the
+    same) or, with lp[entry_filter], ``efs``: each robot's own, indexed by its Q entry.
+    With lp[arbitrate] the §2.5 switch ``arb`` watches the box after every step; while it
+    hands the rights to the leader, each step's joint push is the leader's plan, which the
+    caller makes, and the robots learn from it as from their own choice."""
     n = forces.shape[0]
     n_actions = directions.shape[0]
     actions = np.empty(n, dtype=np.int64)
@@ -60,10 +72,24 @@ def run_round(
             goal[0], goal[1] = goal_moves[gmi, 1], goal_moves[gmi, 2]
             gmi += 1
         rs[_GMI] = gmi
-        if kind == 2 and lp[_KAL] > 0 and kf.node_of[s] < 0 and int(kf.sc[7]) >= kf.sigma.shape[0]:
-            rs[_STEP] = step
-            rs[_STATE] = s
-            return NEED_FILTER_ROOM
+        if kind == 2 and lp[_KAL] > 0:
+            full = False
+            if lp[_ENTRY] > 0:
+                for i in range(n):
+                    full = full or ef_needs_room(efs[i])
+            else:
+                full = kf.node_of[s] < 0 and int(kf.sc[7]) >= kf.sigma.shape[0]
+            if full:
+                rs[_STEP] = step
+                rs[_STATE] = s
+                return NEED_FILTER_ROOM
+        planned = False
+        if lp[_ARB] > 0 and arb[A_MODE] == PLAN:
+            if rs[_PLAN] == 0:
+                rs[_STEP] = step
+                rs[_STATE] = s
+                return NEED_PLAN
+            planned = rs[_PLAN] > 0
         joint = 0
         if kind == 0:
             for i in range(n):
@@ -76,7 +102,11 @@ def run_round(
             code = 0
             taken = 0
             for i in range(n):
-                a = sqkf_select(tables[:, offsets[i]:offsets[i + 1]], s, code, taken, i, n_actions, taus[i], rngs[i])
+                if planned:
+                    a = forced[i]
+                else:
+                    a = sqkf_select(tables[:, offsets[i]:offsets[i + 1]], s, code, taken, i, n_actions, taus[i],
+                                    rngs[i])
                 code = extend_code(code, taken, a, n_actions, i)
                 codes[i] = code
                 taken |= 1 << a
@@ -85,6 +115,11 @@ def run_round(
             trace_poses[step, 0], trace_poses[step, 1], trace_poses[step, 2] = pose[0], pose[1], pose[2]
         step_box(pose, obstacles, active, goal, actions, forces, contacts, directions, params, out)
         toggle_obstacles(pose, obstacles, active, removable, goal, params, world_rng)
+        if planned:
+            rs[_PLANNED] += 1
+        rs[_PLAN] = 0
+        if lp[_ARB] > 0:
+            arbitration_observe(arb, pose[0], pose[1], goal[0], goal[1])
         s2 = state_code(pose, goal, obstacles, active, radius)
         reward = out[0]
         terminal = out[5] > 0
@@ -95,9 +130,11 @@ def run_round(
             q_update(tables, s, joint, reward, s2, lp[_ETA], lp[_BETA], terminal)
         else:
             used = reward
-            if lp[_KAL] > 0:
+            if lp[_KAL] > 0 and lp[_ENTRY] == 0:
                 used = kf_step(kf, s, reward)
             for i in range(n):
+                if lp[_KAL] > 0 and lp[_ENTRY] > 0:
+                    used = ef_step(efs[i], s, codes[i], reward)
                 q_update(tables[:, offsets[i]:offsets[i + 1]], s, codes[i], used, s2, lp[_ETA], lp[_BETA], terminal)
                 t = taus[i] * lp[_TDEC]
                 taus[i] = t if t > lp[_TMIN] else lp[_TMIN]

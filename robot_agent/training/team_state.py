@@ -2,9 +2,10 @@
 
 Per-robot `Learner` objects are the unit the distributed agents run; the trainer packs
 their tables side by side so one compiled loop can drive all robots. Team-Q tables and
-SQKF reward filters are identical across robots by construction (same shared seed /
-same state and global reward), so the team keeps one copy of each and hands every
-robot its own copy on export (`learners`).
+state-indexed SQKF filters are identical across robots by construction (same shared
+seed / same state and global reward), so the team keeps one copy of each and hands every
+robot its own copy on export (`learners`); entry-indexed filters differ per robot and
+are kept per robot (``efs``).
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import numpy as np
 
 from robot_agent.learners import Learner, LearnerConfig, make_learner, make_team
 from robot_agent.learners import team_seeds
-from robot_agent.learners.kalman import FilterArrays, filter_to_arrays, grown, new_filter
+from robot_agent.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_from_arrays, ef_grown,
+                                               ef_needs_room, ef_to_arrays, new_entry_filter)
+from robot_agent.learners.kalman import FilterArrays, RewardFilter, filter_to_arrays, grown, new_filter
 from robot_agent.training.kernel import KIND_CODES, LP_FIELDS
 
 __all__ = ["TeamState"]
@@ -26,9 +29,11 @@ class TeamState:
         self.config = config
         self.seed = seed
         self.kind = KIND_CODES[config.kind]
+        self.entry = config.kind == "sqkf" and config.kalman and config.kalman_index == "entry"
         self.lp = np.array([config.learning_rate, config.discount, config.tau, config.random_action_probability,
                             config.c_r, config.p_threshold, config.sqkf_tau_decay, config.sqkf_tau_min,
-                            1.0 if config.kalman else 0.0], dtype=np.float64)
+                            1.0 if config.kalman else 0.0, 1.0 if self.entry else 0.0,
+                            1.0 if config.arbitrate else 0.0], dtype=np.float64)
         assert len(self.lp) == len(LP_FIELDS)
         self.pack(self._fresh())
 
@@ -55,14 +60,22 @@ class TeamState:
             self.rngs = np.stack([lr.rng_state for lr in learners]).copy()
         self.taus = np.array([float(lr.tau[0]) if hasattr(lr, "tau") else 0.0 for lr in learners])
         kf = getattr(first, "filter", None)
-        self.kf = _copy(kf.f) if kf is not None else new_filter(1, 1, 0.0, 0.1, 2, 1e-9)
+        self.kf = _copy(kf.f) if isinstance(kf, RewardFilter) else new_filter(1, 1, 0.0, 0.1, 2, 1e-9)
+        if self.entry:
+            self.efs = tuple(_copy(lr.filter.f) for lr in learners if isinstance(lr.filter, EntryFilter))
+        else:  # the compiled loop takes a filter per robot either way; these are never used
+            self.efs = tuple(new_entry_filter(1, 1, 0.0, 0.1, 2, 1e-9, pool=1) for _ in range(cfg.n_robots))
 
     def reset(self) -> None:
         """Back to untrained robots (zero tables, fresh schedules), same seeds."""
         self.pack(self._fresh())
 
     def grow_filter(self) -> None:
-        self.kf = grown(self.kf)
+        """Room for the next step: the team's filter, or each robot's entry filter that needs it."""
+        if self.entry:
+            self.efs = tuple(ef_grown(f) if ef_needs_room(f) else f for f in self.efs)
+        else:
+            self.kf = grown(self.kf)
 
     def learners(self) -> list[Learner]:
         """Each robot's learner with its own copy of the state (what a robot process loads)."""
@@ -85,22 +98,29 @@ class TeamState:
         out["rng_state"] = self.rngs[i].copy()
         if cfg.kind == "sqkf":
             out["tau"] = self.taus[i:i + 1].copy()
-            if cfg.kalman:
+            if self.entry:
+                out.update({f"kf_{k}": v for k, v in ef_to_arrays(self.efs[i]).items()})
+            elif cfg.kalman:
                 out.update({f"kf_{k}": v for k, v in filter_to_arrays(self.kf).items()})
         return out
 
     def snapshot(self) -> dict[str, object]:
         return {"tables": self.tables.copy(), "visits": self.visits.copy(), "rngs": self.rngs.copy(),
-                "taus": self.taus.copy(), "kf": _copy(self.kf)}
+                "taus": self.taus.copy(), "kf": _copy(self.kf), "efs": tuple(_copy(f) for f in self.efs)}
 
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
         snap = self.snapshot()
-        return {"tables": snap["tables"], "visits": snap["visits"], "rngs": snap["rngs"], "taus": snap["taus"],
-                **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])}}
+        out = {"tables": snap["tables"], "visits": snap["visits"], "rngs": snap["rngs"], "taus": snap["taus"],
+               **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])}}
+        for i, f in enumerate(snap["efs"]):
+            out.update({f"ef{i}_{k}": v for k, v in ef_to_arrays(f).items()})
+        return out
 
     def restore_checkpoint(self, data: dict[str, np.ndarray]) -> None:
+        efs = tuple(ef_from_arrays({k: data[f"ef{i}_{k}"] for k in EntryFilterArrays._fields}, like)
+                    for i, like in enumerate(self.efs))
         self.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"], "taus": data["taus"],
-                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields))})
+                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields)), "efs": efs})
 
     def restore(self, snap: dict[str, object]) -> None:
         self.tables[...] = snap["tables"]
@@ -108,7 +128,8 @@ class TeamState:
         self.rngs = snap["rngs"].copy()
         self.taus = snap["taus"].copy()
         self.kf = _copy(snap["kf"])
+        self.efs = tuple(_copy(f) for f in snap["efs"])
 
 
-def _copy(f: FilterArrays) -> FilterArrays:
-    return FilterArrays(*(a.copy() for a in f))
+def _copy(f: FilterArrays | EntryFilterArrays) -> FilterArrays | EntryFilterArrays:
+    return type(f)(*(a.copy() for a in f))

@@ -11,7 +11,8 @@ from env_service.config import WorldConfig
 from env_service.world import World
 from robot_agent.learners import LearnerConfig
 from robot_agent.perception import state_code
-from robot_agent.training.kernel import DONE, RS_FIELDS, run_round
+from robot_agent.planning.arbitration import arbitration_reset, new_arbitration
+from robot_agent.training.kernel import DONE, NEED_PLAN, RS_FIELDS, run_round
 from robot_agent.training.learner_team import LearnerTeam
 from robot_agent.training.team_state import TeamState
 
@@ -39,6 +40,7 @@ class RoundResult:
     reward_sum: float
     blocked: int
     trace: RoundTrace | None = field(default=None, repr=False)
+    planned: int = 0  # steps whose joint push the leader's planner chose (§2.5)
 
     @property
     def average_reward(self) -> float:
@@ -55,6 +57,13 @@ class Trainer:
         self.world = World(world, seed=seed if world_seed is None else world_seed)
         self.team = self._team(learner, seed)
         self.rounds_trained = 0
+        self.arbitration = new_arbitration()  # the §2.5 switch, used when learner.arbitrate
+        self.planner = None
+        if learner.arbitrate:
+            from robot_agent.planning.box_planner import BoxPlanner
+
+            self.planner = BoxPlanner(world)
+        self.forced = np.zeros(world.n_robots, dtype=np.int64)
 
     def _team(self, learner: LearnerConfig, seed: int) -> TeamState:
         return TeamState(learner, seed)
@@ -82,20 +91,27 @@ class Trainer:
         t = self.team
         if t.config.kind == "sqkf" and t.config.sqkf_tau_per_round:
             t.taus[:] = t.config.sqkf_tau0
+        arbitration_reset(self.arbitration)
         while True:
             status = run_round(t.kind, w.pose, w.obstacles, w.active, w.removable, w.goal, w.forces, w.contacts,
                                w.directions, w.params, w.rng_state, moves, t.tables, t.offsets, t.visits, t.rngs,
-                               t.taus, t.lp, t.kf, rs, *tr)
+                               t.taus, t.lp, t.kf, t.efs, self.arbitration, self.forced, rs, *tr)
             if status == DONE:
                 break
-            t.grow_filter()
+            if status == NEED_PLAN:
+                plan = self.planner.suggest(w.pose, w.goal, w.obstacles[w.active])
+                if plan is not None:
+                    self.forced[:] = plan
+                rs[7] = 1 if plan is not None else -1
+            else:
+                t.grow_filter()
         steps = int(rs[0])
         w.steps = steps
         trace = None
         if record:
             trace = RoundTrace(tr[0][:steps].copy(), tr[1][:steps].copy(), tr[2][: steps + 1].copy(),
                                tr[3][:steps].copy(), tr[4][:steps].copy(), w.goal.copy(), w.obstacles.copy())
-        return RoundResult(w.round_index, steps, bool(rs[4]), float(rs[3]), int(rs[6]), trace)
+        return RoundResult(w.round_index, steps, bool(rs[4]), float(rs[3]), int(rs[6]), trace, int(rs[8]))
 
 
 class StepwiseTrainer(Trainer):
