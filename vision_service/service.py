@@ -1,12 +1,13 @@
 """The vision agent on the bus: it turns frames into `VisionPoses` on ``vision/poses``.
 
 `SyntheticVision` renders the simulated truth the env shows it (``sim/truth``, observed
-mode), or a recorded world (`replay`), with the robots where their `RobotState` says,
-through the synthetic camera, and answers each step with the estimate of that step.
-`CameraVision` reads a real source."""
+mode), with the robots where their `RobotState` says, or a recorded world (`replay`),
+with the robots where each recorded step put them, through the synthetic camera, and
+answers each step with the estimate of that step. `CameraVision` reads a real source."""
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 import time
@@ -14,6 +15,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from protocol.actions import contact_point_world, push_direction_world
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
 from protocol.models import RobotState, StepEvent, VisionPose, VisionPoses, WorldEvent
@@ -42,7 +44,9 @@ class SyntheticVision:
         self.layout, self.rng = list(layout), rng
         self.frames = 0
         self._robots: dict[int, RobotState] = {}
-        self._inbox: queue.SimpleQueue[WorldEvent | None] = queue.SimpleQueue()
+        # each frame to draw: the truth, and the robots' poses if the frame fixes them (a replay)
+        self._inbox: queue.SimpleQueue[tuple[WorldEvent, dict[int, tuple[float, float, float]] | None] | None] = \
+            queue.SimpleQueue()
         self._subs = [transport.subscribe(keys.sim_truth, self._on_truth),
                       transport.subscribe(keys.robot_state("*"), self._on_robot)]
         self._worker = threading.Thread(target=self._work, name="vision", daemon=True)
@@ -50,7 +54,7 @@ class SyntheticVision:
 
     def _on_truth(self, key: str, payload: bytes) -> None:
         try:
-            self._inbox.put(decode(payload, WorldEvent))
+            self._inbox.put((decode(payload, WorldEvent), None))
         except DecodeError:
             pass
 
@@ -63,34 +67,46 @@ class SyntheticVision:
 
     def replay(self, messages: Iterable[LoggedMessage]) -> int:
         """Draw a recorded world: each recorded step's box, with the obstacles of the latest
-        world snapshot and the robots where their recorded states put them."""
+        world snapshot and each robot at the contact point of its push of that step, facing
+        along it (Fig 3.16). The robots' own states arrive a few times a second, so they lag
+        a fast recording; the step's joint action does not."""
         world: WorldEvent | None = None
+        last: StepEvent | None = None
         shown = 0
         for m in messages:
             if m.schema == "WorldEvent":
                 world = decode(m.payload, WorldEvent)
-            elif m.schema == "RobotState":
-                self._on_robot(m.key, m.payload)
             elif m.schema == "StepEvent" and world is not None:
                 step = decode(m.payload, StepEvent)
-                self._inbox.put(world.model_copy(update={"round": step.round, "step": step.step, "box": step.box}))
+                robots: dict[int, tuple[float, float, float]] = {}
+                at = _box_before(step, last, world)
+                if at is not None:
+                    robots = {i: _standing(at, a) for i, a in enumerate(step.actions) if a >= 0}
+                self._inbox.put((world.model_copy(update={"round": step.round, "step": step.step, "box": step.box}),
+                                 robots))
+                last = step
                 shown += 1
         return shown
 
-    def scene(self, truth: WorldEvent) -> list[SceneObject]:
+    def scene(self, truth: WorldEvent, robots: dict[int, tuple[float, float, float]] | None = None
+              ) -> list[SceneObject]:
+        """The box at ``truth``'s pose and the robots at ``robots`` (else where their states say)."""
+        if robots is None:
+            robots = {i: (st.pose.x, st.pose.y, st.pose.theta) for i, st in dict(self._robots).items()
+                      if st.last_action >= 0}
         objs = []
         for m in self.layout:
             if m.name == "box":
                 objs.append(SceneObject(m, (truth.box.x, truth.box.y, truth.box.theta), BOX_BODY))
-            else:
-                st = self._robots.get(int(m.name.split("/")[1]))
-                if st is not None and st.last_action >= 0:
-                    objs.append(SceneObject(m, (st.pose.x, st.pose.y, st.pose.theta), ROBOT_BODY))
+            elif (pose := robots.get(int(m.name.split("/")[1]))) is not None:
+                objs.append(SceneObject(m, pose, ROBOT_BODY))
         return objs
 
     def _work(self) -> None:
-        while (truth := self._inbox.get()) is not None:
-            frame = self.camera.render(self.scene(truth), [(o.x, o.y, o.radius) for o in truth.obstacles], self.rng)
+        while (item := self._inbox.get()) is not None:
+            truth, robots = item
+            frame = self.camera.render(self.scene(truth, robots), [(o.x, o.y, o.radius) for o in truth.obstacles],
+                                       self.rng)
             estimates = reconstruct(self.tracker.detect(frame), self.layout, self.camera.floor)
             self.transport.publish(self.keys.vision_poses, encode(poses_message(estimates, self.frames, truth.round,
                                                                                 truth.step)))
@@ -102,6 +118,23 @@ class SyntheticVision:
             s.close()
         self._inbox.put(None)
         self._worker.join(timeout=60)
+
+
+def _box_before(step: StepEvent, last: StepEvent | None, world: WorldEvent) -> tuple[float, float, float] | None:
+    """Where the box stood when ``step``'s pushes met it: after the previous step of the round,
+    or in a world snapshot taken just before this step; None if the recording does not say."""
+    if last is not None and last.round == step.round and last.step == step.step - 1:
+        return last.box.x, last.box.y, last.box.theta
+    if world.round == step.round and world.step == step.step:
+        return world.box.x, world.box.y, world.box.theta
+    return None
+
+
+def _standing(box: tuple[float, float, float], action: int) -> tuple[float, float, float]:
+    """A robot's pose for push ``action`` in the kinematic world: at its contact point, facing the push."""
+    x, y = contact_point_world(box, action)
+    dx, dy = push_direction_world(box, action)
+    return x, y, math.atan2(dy, dx)
 
 
 class CameraVision:
