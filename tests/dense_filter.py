@@ -21,15 +21,19 @@ def dense_filter(n_rewards: int) -> KalmanFilter:
     return kf
 
 
-def predict(kf: KalmanFilter, b_hist: list[float], window: int, mu0: float, var0: float, min_var: float) -> None:
+def predict(kf: KalmanFilter, b_hist: list[float], window: int, mu0: float, var0: float, min_var: float,
+            counted: list[bool] | None = None) -> None:
     """The prediction of step len(b_hist): the initial μ, σ² for the first ``window`` steps, then
-    the mean and variance of the increments of the last ``window`` values of b̂."""
-    if len(b_hist) < window:
+    the mean and variance of the increments of the last ``window`` values of b̂ (only those
+    ``counted`` marks, if given: counted[u] for the increment into b̂ of step u)."""
+    inc = np.diff(np.array(b_hist[-window:]))
+    if counted is not None and len(b_hist) >= window:
+        inc = inc[np.array(counted[-window + 1:], dtype=bool)]
+    if len(b_hist) < window or len(inc) < 2:
         mu, var = mu0, var0
     else:
-        inc = np.diff(np.array(b_hist[-window:]))
-        mu = inc.sum() / (window - 1)
-        var = ((inc - mu) ** 2).sum() / (window - 1)
+        mu = inc.sum() / len(inc)
+        var = ((inc - mu) ** 2).sum() / len(inc)
     n = kf.x.shape[0]
     kf.Q = np.zeros((n, n))
     kf.Q[-1, -1] = max(var, min_var)

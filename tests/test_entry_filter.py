@@ -12,18 +12,30 @@ from dense_filter import dense_filter, observe, predict
 from robot_agent.learners.entry_filter import EntryFilter
 
 
-def dense_entry_reference(steps, n_states, width, window=201, var0=0.1, mu0=0.0, min_var=1e-9, change_var=0.0):
+def dense_entry_reference(steps, n_states, width, window=201, var0=0.1, mu0=0.0, min_var=1e-9, change_var=0.0,
+                          cut=False):
     """x = (r(e) for all |S|·width entries, b); when the world state changes, P[b, r] ← 0 and
-    P[b, b] += change_var after the prediction."""
+    P[b, b] += change_var after the prediction. ``cut`` is the limit P[b, b] → ∞: the
+    observation leaves r as it is, b = g − r(e) exactly, and b's jump there is left out of
+    the μ, σ² estimate."""
     kf = dense_filter(n_states * width)
-    b_hist, filtered, prev_s = [], [], None
+    b_hist, filtered, prev_s, counted = [], [], None, []
     for s, code, g in steps:
-        predict(kf, b_hist, window, mu0, var0, min_var)
-        if prev_s is not None and s != prev_s:
+        predict(kf, b_hist, window, mu0, var0, min_var, counted if cut else None)
+        counted.append(not (cut and prev_s is not None and s != prev_s))
+        e = s * width + code
+        if prev_s is not None and s != prev_s and cut:
+            kf.x[-1, 0] = g - kf.x[e, 0]
+            kf.P[-1, :] = -kf.P[e, :]
+            kf.P[:, -1] = -kf.P[:, e]
+            kf.P[-1, -1] = kf.P[e, e]
+        elif prev_s is not None and s != prev_s:
             kf.P[-1, :-1] = 0.0
             kf.P[:-1, -1] = 0.0
             kf.P[-1, -1] += change_var
-        observe(kf, s * width + code, g)
+            observe(kf, e, g)
+        else:
+            observe(kf, e, g)
         b_hist.append(kf.x[-1, 0])
         filtered.append(kf.x[s * width + code, 0])
         prev_s = s
@@ -45,28 +57,31 @@ def entry_stream(rng, n_states, width, steps, stay=0.7, drift=0.05, noise=0.3):
     return out
 
 
-@pytest.mark.parametrize("n_states, width, steps, window, change_var",
-                         [(4, 6, 1500, 201, 0.0), (6, 5, 2000, 50, 0.0), (3, 20, 1200, 201, 0.5), (8, 3, 900, 30, 2.0)])
-def test_matches_dense_filter_of_the_same_model(rng, n_states, width, steps, window, change_var):
+@pytest.mark.parametrize("n_states, width, steps, window, change_var, cut",
+                         [(4, 6, 1500, 201, 0.0, True), (6, 5, 2000, 50, 0.0, True), (4, 6, 1500, 201, 0.0, False),
+                          (6, 5, 2000, 50, 0.0, False), (3, 20, 1200, 201, 0.5, False), (8, 3, 900, 30, 2.0, False)])
+def test_matches_dense_filter_of_the_same_model(rng, n_states, width, steps, window, change_var, cut):
     """§4.2.2.2-4.2.2.3 over entries: every filtered reward, the final r̂ and b̂ equal the dense
-    filter's to 1e-8, including the online re-estimation of μ and σ²."""
+    filter's to 1e-8, including the online re-estimation of μ and σ², whether b carries over a
+    change of world state or is cut."""
     steps_ = entry_stream(rng, n_states, width, steps)
     ref_filtered, ref_r, _, ref_b = dense_entry_reference(steps_, n_states, width, window=window,
-                                                          change_var=change_var)
-    f = EntryFilter(n_states, width, window=window, change_var=change_var, pool=16)
+                                                          change_var=change_var, cut=cut)
+    f = EntryFilter(n_states, width, window=window, change_var=change_var, pool=16, cut=cut)
     fast = np.array([f.update(s, c, g) for s, c, g in steps_])
     np.testing.assert_allclose(fast, ref_filtered, rtol=0, atol=1e-8)
     np.testing.assert_allclose(f.f.r_hat, ref_r, rtol=0, atol=1e-8)
     assert f.bias == pytest.approx(ref_b[-1], abs=1e-8)
 
 
-def test_posterior_is_block_diagonal_by_world_state_and_blocks_match_the_dense_covariance(rng):
+@pytest.mark.parametrize("cut", [True, False])
+def test_posterior_is_block_diagonal_by_world_state_and_blocks_match_the_dense_covariance(rng, cut):
     """The dense filter of this model never correlates two states' entries; each state's block
     of its covariance is the block the fast filter keeps."""
     n_states, width = 4, 6
     steps_ = entry_stream(rng, n_states, width, 800)
-    _, _, P, _ = dense_entry_reference(steps_, n_states, width)
-    f = EntryFilter(n_states, width, pool=16)
+    _, _, P, _ = dense_entry_reference(steps_, n_states, width, cut=cut)
+    f = EntryFilter(n_states, width, pool=16, cut=cut)
     for s, c, g in steps_:
         f.update(s, c, g)
     for s in range(n_states):
@@ -87,6 +102,18 @@ def test_filtered_reward_separates_the_actions_of_one_state():
         code = t % 2
         out[code] = f.update(0, code, 1.0 if code == 0 else -1.0)
     assert out[0] - out[1] == pytest.approx(2.0, abs=1e-3)
+
+
+def test_with_the_link_cut_a_state_s_estimates_are_relative_to_its_own_pushes():
+    """Cut at every change of world state, a constant added to every reward of one state's
+    stretches (what an unobserved cause does) leaves its estimates as they were."""
+    a, b = EntryFilter(2, 6, cut=True), EntryFilter(2, 6, cut=True)
+    for t in range(300):
+        s, code = (t // 5) % 2, t % 3
+        g = float(code) - 1.0
+        a.update(s, code, g)
+        b.update(s, code, g + (7.0 if s == 1 else 0.0))
+    np.testing.assert_allclose(a.f.r_hat, b.f.r_hat, atol=1e-9)
 
 
 def test_a_repeated_entry_only_repins_the_bias(rng):

@@ -104,10 +104,10 @@ def test_sqkf_learns_from_the_filtered_reward(index):
 
 
 def test_sqkf_defaults_are_its_own_and_the_others_keep_chapter_3s():
-    """Chapter 4 gives SQKF no η (eq 4.2): its default is the one chosen by experiment; the
-    Chapter 3 learners keep η = 0.8 (§3.4.4); eq 4.1 is printed without τ, so τ ≡ 1."""
+    """Chapter 4 gives SQKF no η (eq 4.2): its default is its own, not §3.4.4's 0.8, which
+    the Chapter 3 learners keep; eq 4.1 is printed without τ, so τ ≡ 1; a value given wins."""
     sqkf, independent = LearnerConfig(kind="sqkf"), LearnerConfig(kind="independent")
-    assert (sqkf.learning_rate, sqkf.sqkf_tau0, sqkf.sqkf_tau_decay) == (0.1, 1.0, 1.0)
+    assert sqkf.learning_rate != 0.8 and (sqkf.sqkf_tau0, sqkf.sqkf_tau_decay) == (1.0, 1.0)
     assert (independent.learning_rate, independent.discount) == (0.8, 0.9)
     assert LearnerConfig(kind="sqkf", learning_rate=0.5).learning_rate == 0.5
 

@@ -43,9 +43,12 @@ class LearnerConfig(BaseModel):
     kalman_var0: float = Field(0.1, gt=0, description="initial σ² (§4.2.2.2)")
     kalman_mu0: float = Field(0.0, description="initial μ (§4.2.2.3)")
     kalman_window: int = Field(201, ge=2, description="n > 200 steps of b̂ history (§4.2.2.3)")
-    kalman_min_var: float = Field(1e-9, gt=0, description="floor on the re-estimated σ² (§4.2.2.3)")
-    kalman_change_var: float = Field(0.0, ge=0, description="entry filter: variance added to b when the world "
-                                                            "state changes (0: b keeps its own)")
+    kalman_min_var: float = Field(1e-2, gt=0, description="floor on the re-estimated σ² (§4.2.2.3)")
+    kalman_across_states: Literal["cut", "carry"] = Field(
+        "cut", description="entry filter, at a change of world state: b is unknown afterwards (cut: each state's "
+                             "estimates compare its own pushes) or keeps its mean and variance (carry)")
+    kalman_change_var: float = Field(0.0, ge=0, description="entry filter, carry: variance added to b when the "
+                                                            "world state changes")
     arbitrate: bool = Field(False, description="§2.5: when the box is trapped (a local minimum), the leader's "
                                                "planner decides until it has escaped (sequential learners)")
     table_dtype: Literal["float64", "float32"] = "float64"

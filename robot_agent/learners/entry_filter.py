@@ -6,9 +6,12 @@ a state gets the same r̂ and the filter cannot credit an action (README, "which
 Here i_t is the entry robot i updates in eq 4.2: e_t = (s_t, a¹..aⁱ), one of
 N = |S|·m!/(m−i)! entries. One change to the model keeps it tractable:
 
-* when the world state changes (s_t ≠ s_{t−1}), b keeps its mean and its variance but
-  forgets its correlation with the previous state's entries (P[b, r] ← 0, P[b, b] +=
-  ``change_var``, 0 by default).
+* when the world state changes (s_t ≠ s_{t−1}), b forgets its correlation with the
+  previous state's entries (P[b, r] ← 0). With ``cut`` it forgets everything (b is
+  unknown, the limit P[b, b] → ∞): each state's estimates then compare only the pushes
+  tried in it, and since b's jump at a change is then no sample of z, the §4.2.2.3
+  estimate of μ and σ² uses only the increments within a state. Otherwise b keeps its
+  mean and variance, plus ``change_var``.
 
 Then the posterior is block-diagonal by world state (cross-state covariances start at 0
 and no update ever touches two states' entries), so each visited state keeps a k × k
@@ -17,7 +20,8 @@ As in `kalman.py`, the exact observation pins b = g − r(e) after every step, s
 eliminated:
 
 * first step, or the first after a state change: g_t = r(e_t) + b with b independent of
-  the block, mean b̂_{t−1} + μ and variance P[e_{t−1}, e_{t−1}] + σ² (+ change_var);
+  the block, mean b̂_{t−1} + μ and variance P[e_{t−1}, e_{t−1}] + σ² (+ change_var); with
+  ``cut`` a first step after a change tells nothing about r and only pins b;
 * same state, new entry: g_t − g_{t−1} − μ = r(e_t) − r(e_{t−1}) + noise of variance σ²;
 * same entry: no information on r, b is re-pinned.
 
@@ -40,8 +44,8 @@ __all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_step", "e
            "ef_to_arrays", "ef_from_arrays", "ef_nbytes", "ES_FIELDS"]
 
 ES_FIELDS = ("t", "mu0", "var0", "min_var", "change_var", "mu", "var", "used",
-             "prev_g", "prev_state", "prev_slot", "prev_var")
-(_T, _MU0, _VAR0, _MINVAR, _CHANGE, _MU, _VAR, _USED, _PREVG, _PREVS, _PREVK, _PREVV) = range(len(ES_FIELDS))
+             "prev_g", "prev_state", "prev_slot", "prev_var", "cut")
+(_T, _MU0, _VAR0, _MINVAR, _CHANGE, _MU, _VAR, _USED, _PREVG, _PREVS, _PREVK, _PREVV, _CUT) = range(len(ES_FIELDS))
 FIRST_CAP = 8
 
 
@@ -57,20 +61,22 @@ class EntryFilterArrays(NamedTuple):
     block_len: np.ndarray  # int32[|S|]
     pool: np.ndarray       # float64[pool size]: the covariance blocks, row-major
     history: np.ndarray    # float64[window]: ring of the latest b̂
+    counted: np.ndarray    # float64[window]: 1 where the increment into that b̂ is a sample of z
     sc: np.ndarray         # float64 scalars, see ES_FIELDS
 
 
 def new_entry_filter(n_states: int, width: int, mu0: float, var0: float, window: int, min_var: float,
-                     change_var: float = 0.0, pool: int = 1 << 16) -> EntryFilterArrays:
+                     change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False) -> EntryFilterArrays:
     """A fresh filter over ``n_states`` × ``width`` entries."""
     sc = np.zeros(len(ES_FIELDS))
     sc[_MU0], sc[_VAR0], sc[_MINVAR], sc[_CHANGE] = mu0, var0, min_var, change_var
+    sc[_CUT] = 1.0 if cut else 0.0
     sc[_MU], sc[_VAR] = mu0, max(var0, min_var)
     sc[_PREVS] = sc[_PREVK] = -1
     return EntryFilterArrays(np.full((n_states, width), -1, dtype=np.int32), np.zeros((n_states, width), np.int32),
                              np.zeros((n_states, width)), np.full(n_states, -1, dtype=np.int64),
                              np.zeros(n_states, np.int32), np.zeros(n_states, np.int32),
-                             np.zeros(max(pool, width * width)), np.zeros(window), sc)
+                             np.zeros(max(pool, width * width)), np.zeros(window), np.ones(window), sc)
 
 
 @njit(cache=True)
@@ -159,15 +165,18 @@ def ef_step(f: EntryFilterArrays, s: int, code: int, g: float) -> float:
     The caller has made room (`ef_needs_room`)."""
     sc = f.sc
     t = int(sc[_T])
-    mu, var = noise_parameters(f.history, t, sc[_MU0], sc[_VAR0], sc[_MINVAR])
+    mu, var = noise_parameters(f.history, t, sc[_MU0], sc[_VAR0], sc[_MINVAR], f.counted)
     sc[_MU], sc[_VAR] = mu, var
     k = _slot(f, s, code)
     prev_s, prev_k = int(sc[_PREVS]), int(sc[_PREVK])
+    # with the link cut, b's jump at a change of state is no sample of z: §4.2.2.3 leaves it out
+    f.counted[t % f.history.shape[0]] = 0.0 if sc[_CUT] > 0 and prev_s != s else 1.0
     if t == 0:  # b ~ N(0, 1) a priori (P0 = I), then the prediction adds μ and σ²
         _measure(f, s, k, -1, g - mu, 1.0 + var)
-    elif prev_s != s:  # b forgets the old block; its mean and variance carry over
-        _measure(f, s, k, -1, g - sc[_PREVG] + f.r_hat[prev_s, f.slot_code[prev_s, prev_k]] - mu,
-                 sc[_PREVV] + var + sc[_CHANGE])
+    elif prev_s != s:  # b forgets the old block; its mean and variance carry over unless cut
+        if sc[_CUT] == 0.0:
+            _measure(f, s, k, -1, g - sc[_PREVG] + f.r_hat[prev_s, f.slot_code[prev_s, prev_k]] - mu,
+                     sc[_PREVV] + var + sc[_CHANGE])
     elif prev_k != k:
         _measure(f, s, k, prev_k, g - sc[_PREVG] - mu, var)
     r = f.r_hat[s, code]
@@ -186,13 +195,13 @@ class EntryFilter(NoiseEstimate):
     T, MU, VAR = _T, _MU, _VAR
 
     def __init__(self, n_states: int, width: int, *, mu0: float = 0.0, var0: float = 0.1, window: int = 201,
-                 min_var: float = 1e-9, change_var: float = 0.0, pool: int = 1 << 16) -> None:
+                 min_var: float = 1e-9, change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False) -> None:
         if n_states <= 0 or width <= 0:
             raise ValueError(f"n_states, width: must be > 0, got {n_states}, {width}")
         check_noise_settings(window, var0, min_var)
         if change_var < 0:
             raise ValueError(f"change_var: must be >= 0, got {change_var}")
-        self.f = new_entry_filter(n_states, width, mu0, var0, window, min_var, change_var, pool)
+        self.f = new_entry_filter(n_states, width, mu0, var0, window, min_var, change_var, pool, cut)
 
     @property
     def n_states(self) -> int:

@@ -152,7 +152,7 @@ def kf_step(f: FilterArrays, state: int, g: float) -> float:
         f.r_hat[k] = 0.0
         nn += 1
         sc[_NN] = nn
-    mu, var = noise_parameters(f.history, int(sc[_T]), sc[_MU0], sc[_VAR0], sc[_MINVAR])
+    mu, var = noise_parameters(f.history, int(sc[_T]), sc[_MU0], sc[_VAR0], sc[_MINVAR], f.history[:0])
     sc[_MU], sc[_VAR] = mu, var
     t = int(sc[_T])
     if t == 0:

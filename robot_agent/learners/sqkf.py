@@ -56,7 +56,7 @@ class SQKF(Learner):
         if cfg.kalman and cfg.kalman_index == "entry":
             self.filter = EntryFilter(cfg.n_states, self.width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
                                       window=cfg.kalman_window, min_var=cfg.kalman_min_var,
-                                      change_var=cfg.kalman_change_var)
+                                      change_var=cfg.kalman_change_var, cut=cfg.kalman_across_states == "cut")
         elif cfg.kalman:
             self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
                                        window=cfg.kalman_window, min_var=cfg.kalman_min_var)
