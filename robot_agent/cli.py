@@ -22,14 +22,6 @@ __all__ = ["main"]
 
 console = Console(width=120)
 
-THESIS = {
-    "independent": "5000→1000; 1200 (3.32, 4.11)",
-    "team": "5000 cap (3.33)",
-    "sqkf": "1500→300; r .05→1.15 (4.3/4.4)",
-    "sequential": "ablation",
-}
-
-
 def _world(args: argparse.Namespace) -> Any:
     from env_service.config import WorldConfig
 
@@ -43,159 +35,44 @@ def _world(args: argparse.Namespace) -> Any:
     return WorldConfig(**data)
 
 
-def results_table(title: str, summaries: dict[str, dict[str, Any]], thesis: dict[str, str] | None = None) -> Table:
-    table = Table(title=title)
-    bounded = any("steps_over_optimal_median" in s.get("trained", {}) for s in summaries.values())
-    for col in ("case", "phase", "rounds", "steps", "median", "p90", "success", "reward") + (
-            ("÷ optimal",) if bounded else ()):
-        table.add_column(col, justify="right" if col not in ("case", "phase") else "left")
-    if thesis:
-        table.add_column("thesis", style="dim")
-    for label, summary in summaries.items():
-        for phase in ("untrained", "trained"):
-            s = summary[phase]
-            if not s.get("rounds"):
-                continue
-            row = [label, phase, str(s["rounds"]), f"{s['steps_mean']:.0f}", f"{s['steps_median']:.0f}",
-                   f"{s['steps_p90']:.0f}", f"{s['success_rate']:.0%}", f"{s['avg_reward_mean']:.3f}"]
-            if bounded:
-                ratio = s.get("steps_over_optimal_median")
-                row.append("–" if ratio is None else f"{ratio:.1f}")
-            if thesis:
-                row.append(thesis.get(label, "") if phase == "untrained" else "")
-            table.add_row(*row)
-    return table
+def _learner(args: argparse.Namespace, n_robots: int, **overrides: Any) -> Any:
+    """The learner the command line names: its variant, then ``--learner-config``, then ``overrides``."""
+    from robot_agent.training.variants import learner_config, read_learner_config
+
+    return learner_config(args.learner, n_robots, read_learner_config(getattr(args, "learner_config", None)),
+                          **overrides)
 
 
-def _write_figures(out: Path, labels: Sequence[str]) -> None:
-    """Density plots and learning curves from the rounds.csv files of each case."""
-    from robot_agent.training.plots import density_figure, learning_curve_figure, plots_available
-    from robot_agent.training.runner import case_dir
-    from robot_agent.training.trainer import RoundResult
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The learner fields the command line sets explicitly (over the parameters of loaded tables)."""
+    from robot_agent.training.variants import given_fields, read_learner_config
 
-    if not plots_available():
-        console.print("[yellow]matplotlib not installed (extra 'plots'): skipping figures[/]")
-        return
-    import csv
-
-    phases: dict[str, dict[str, list[RoundResult]]] = {}
-    for label in labels:
-        folder = case_dir(out, label)
-        path = folder / "rounds.csv"
-        if not path.exists():
-            continue
-        per: dict[str, list[RoundResult]] = {"untrained": [], "train": [], "trained": []}
-        with path.open() as fh:
-            for row in csv.DictReader(fh):
-                per[row["phase"]].append(RoundResult(int(row["round"]), int(row["steps"]), row["reached"] == "1",
-                                                     float(row["reward_sum"]), int(row["blocked"])))
-        phases[label] = per
-        for metric, tag in (("steps", "steps"), ("average_reward", "reward")):
-            density_figure({"before training": per["untrained"], "after training": per["trained"]}, metric,
-                           f"{label}: before vs after training", folder / f"density_{tag}.png")
-        learning_curve_figure(per["train"], folder / "learning_curve.png")
-    for metric, tag in (("steps", "steps"), ("average_reward", "reward")):
-        density_figure({lbl: p["trained"] for lbl, p in phases.items()}, metric, "after training, all cases",
-                       out / f"compare_{tag}.png")
+    over = given_fields(read_learner_config(getattr(args, "learner_config", None)), args.learner)
+    if getattr(args, "arbitrate", False):
+        over["arbitrate"] = True
+    return over
 
 
-def cmd_experiment(args: argparse.Namespace) -> int:
-    from robot_agent.training.experiment import Protocol
-    from robot_agent.training.runner import run_cases
-    from robot_agent.training.variants import learner_config, study_cases
-
-    world = _world(args)
-    sizes = COMPARE_ROUNDS if args.which == "compare" else THESIS_ROUNDS  # what a phase defaults to
-    protocol = Protocol(untrained=sizes[0] if args.untrained is None else args.untrained,
-                        train=sizes[1] if args.train is None else args.train,
-                        trained=sizes[2] if args.trained is None else args.trained, seed=args.seed,
-                        checkpoint_every=args.checkpoint_every)
-    thesis = None
-    if args.which in ("thesis", "compare"):
-        chosen = args.learners or (",".join(COMPARE_LEARNERS) if args.which == "compare"
-                                   else "independent,team,sqkf,sequential")
-        labels = [s.strip() for s in chosen.split(",") if s.strip()]
-        cases = [(lbl, world, learner_config(lbl, world.n_robots)) for lbl in labels]
-        thesis = THESIS if args.which == "thesis" else None
-    else:
-        cases = study_cases(args.which, world)
-    out = Path(args.out) / args.which
-    bounds = None
-    if args.which == "compare" or args.optimal:
-        bounds = _bounds(cases, protocol, out, quiet=args.quiet)
-    summaries = run_cases(cases, protocol, out, jobs=args.jobs, show_progress=not args.quiet, bounds=bounds)
-    from robot_agent.learners.persistence import atomic_write_bytes
-
-    index = out / "summary.json"
-    merged = json.loads(index.read_text()) if index.exists() else {}  # cases run earlier into the same folder
-    merged.update(summaries)
-    atomic_write_bytes(index, json.dumps(merged, indent=2).encode())
-    _write_figures(out, list(merged))
-    console.print(results_table(f"sqkf experiment {args.which} (seed {args.seed})", summaries, thesis))
-    if args.which == "compare":
-        atomic_write_bytes(out / "comparison.md", comparison_markdown(merged, protocol).encode())  # with earlier runs
-    console.print(f"results in {out}")
-    return 0
-
-
-COMPARE_LEARNERS = ("independent", "team", "sqkf", "sequential", "iqkf", "hysteretic", "lenient", "distributed", "vdn")
-THESIS_ROUNDS, COMPARE_ROUNDS = (500, 10_000, 500), (100, 1000, 100)
-
-
-def _bounds(cases: Sequence[tuple[str, Any, Any]], protocol: Any, out: Path, quiet: bool
-            ) -> dict[str, list[int | None]]:
-    """The optimal-planner bound of every evaluation layout, per world configuration (cached)."""
-    from rich.progress import Progress
-
-    from robot_agent.training.optimal import layout_bounds
-
-    rounds = max(protocol.untrained, protocol.trained)
-    found: dict[str, list[int | None]] = {}
-    by_world: dict[str, list[int | None]] = {}
-    with Progress(disable=quiet) as bar:
-        for label, world, _ in cases:
-            key = world.model_dump_json()
-            if key not in by_world:
-                task = bar.add_task(f"optimal bound, {rounds} layouts", total=rounds)
-                by_world[key] = layout_bounds(world, protocol.eval_seed, rounds, cache=out / "optimal.json",
-                                              progress=lambda n, t=task: bar.advance(t, n))
-            found[label] = by_world[key]
-    return found
-
-
-def comparison_markdown(summaries: dict[str, dict[str, Any]], protocol: Any) -> str:
-    """The README's comparison table: every learner on the same seeded layouts."""
-    lines = ["| learner | steps before (median) | steps after (median) | reached after | avg reward after | "
-             "steps ÷ optimal after (median) |",
-             "|---|---:|---:|---:|---:|---:|"]
-    for label, s in summaries.items():
-        u, t = s["untrained"], s["trained"]
-        ratio = t.get("steps_over_optimal_median")
-        lines.append(f"| {label} | {u.get('steps_median', 0):.0f} | {t.get('steps_median', 0):.0f} | "
-                     f"{t.get('success_rate', 0):.0%} | {t.get('avg_reward_mean', 0):.3f} | "
-                     f"{'–' if ratio is None else f'{ratio:.1f}'} |")
-    optimal = next((s["trained"].get("optimal_median") for s in summaries.values()
-                    if s["trained"].get("optimal_median")), None)
-    lines.append("")
-    lines.append(f"{protocol.untrained} untrained, {protocol.train} training and {protocol.trained} trained rounds, "
-                 f"seed {protocol.seed}; median optimal round: {optimal:.0f} steps." if optimal else "")
-    return "\n".join(lines) + "\n"
-
-
-def cmd_train(args: argparse.Namespace) -> int:
+def train_tables(world: Any, lc: Any, seed: int, rounds: int, out: Path, variant: str,
+                 progress: Any = None) -> dict[str, Any]:
+    """Train a team in-process (the compiled trainer) and export its tables to ``out`` (§6.4)."""
     from robot_agent.learners.persistence import save_team
     from robot_agent.training.experiment import run_training
     from robot_agent.training.stats import phase_summary
-    from robot_agent.training.trainer import Trainer
-    from robot_agent.training.variants import learner_config
+    from robot_agent.training.trainer import make_trainer
 
+    trainer = make_trainer(world, lc, seed=seed)
+    results = run_training(trainer, rounds, progress or (lambda _p, _n: None))
+    save_team(out, lc, [trainer.team.robot_arrays(i) for i in range(lc.n_robots)],
+              {"seed": seed, "rounds_trained": rounds, "world": world.model_dump(), "variant": variant})
+    return phase_summary(results)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
     world = _world(args)
-    lc = learner_config(args.learner, world.n_robots)
-    trainer = Trainer(world, lc, seed=args.seed)
-    results = run_training(trainer, args.rounds)
-    save_team(Path(args.out), lc, [trainer.team.robot_arrays(i) for i in range(lc.n_robots)],
-              {"seed": args.seed, "rounds_trained": args.rounds, "world": world.model_dump(), "variant": args.learner})
-    console.print_json(json.dumps(phase_summary(results)))
+    summary = train_tables(world, _learner(args, world.n_robots), args.seed, args.rounds, Path(args.out),
+                           args.learner)
+    console.print_json(json.dumps(summary))
     console.print(f"tables written to {args.out}")
     return 0
 
@@ -206,6 +83,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from robot_agent.learners.persistence import load_team_arrays, read_metadata
     from robot_agent.training.experiment import run_trained
     from robot_agent.training.stats import phase_summary
+    from robot_agent.cli_experiment import results_table
     from robot_agent.training.trainer import Trainer
 
     meta = read_metadata(Path(args.tables))
@@ -226,15 +104,18 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    args.which = "thesis"
+    from robot_agent.cli_experiment import cmd_experiment
+
+    args.which, args.param = "thesis", None
     args.untrained, args.train, args.trained = 30, args.train, 50
     args.learners = "independent,team,sqkf,sequential"
     args.checkpoint_every = 1000
-    args.optimal = False
-    args.world_config = None
+    args.optimal = None
+    args.world_config = args.learner_config = None
     args.robots = None
     args.max_steps = None
-    return cmd_experiment(args)
+    args.seeds = str(args.seed)
+    return cmd_experiment(args, _world)
 
 
 def cmd_env(args: argparse.Namespace) -> int:
@@ -311,15 +192,15 @@ def cmd_robot(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
     from robot_agent.cli_observe import DEFAULT_CONNECT
     from robot_agent.process import run_robot
-    from robot_agent.training.variants import learner_config
 
     world = _world(args)
-    return run_robot(args.id, learner_config(args.learner, world.n_robots), args.seed, Keys(args.world),
+    lc = _learner(args, world.n_robots, **({"arbitrate": True} if args.arbitrate else {}))
+    return run_robot(args.id, lc, args.seed, Keys(args.world),
                      args.connect or ([] if args.zenoh_config else [DEFAULT_CONNECT]), args.rounds,
                      tables=Path(args.tables) if args.tables else None,
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
                      wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
-                     arbitrate=world if args.arbitrate else None, pioneer=_pioneer(args),
+                     world_config=world, overrides=_overrides(args), pioneer=_pioneer(args),
                      zenoh_config=args.zenoh_config, team_timeout=args.team_timeout, link=_link(args, args.id),
                      checkpoint_every=args.checkpoint_every)
 
@@ -368,28 +249,63 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """The main job: train the team in-process (as the thesis trained in simulation and loaded
+    the tables into the robots, §6.4), then play rounds with the env and every robot as its
+    own process, on layouts the training never saw."""
+    import tempfile
     import time
 
-    from env_service.launch import LocalSystem
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from env_service.launch import LocalSystem
+    from robot_agent.training.experiment import Protocol
+
+    world = _world(args)
     t0 = time.monotonic()
-    with LocalSystem(args.robots, learner=args.learner, rounds=args.rounds, seed=args.seed, world=args.world,
-                     max_steps=args.max_steps, tables=Path(args.tables) if args.tables else None,
-                     world_config=Path(args.world_config) if args.world_config else None,
-                     connect_session=False) as system:
-        codes = system.wait_robots(args.timeout)
-        rounds = system.events("RoundEvent")
-        steps = len(system.events("StepEvent"))
-    elapsed = time.monotonic() - t0
-    table = Table(title=f"sqkf run: {args.robots} robots ({args.learner}), seed {args.seed}, each its own process")
+    tables = Path(args.tables) if args.tables else None
+    scratch = tempfile.TemporaryDirectory(prefix="sqkf-run-")
+    try:
+        seed = args.seed
+        if tables is None and args.train > 0:
+            lc = _learner(args, world.n_robots, **({"arbitrate": True} if args.arbitrate else {}))
+            tables = Path(scratch.name) / "tables.npz"
+            with Progress(TextColumn("training {task.description}"), BarColumn(), MofNCompleteColumn(),
+                          TimeElapsedColumn(), console=console) as bar:
+                task = bar.add_task(f"{args.learner} in-process", total=args.train)
+                summary = train_tables(world, lc, args.seed, args.train, tables, args.learner,
+                                       lambda _p, n: bar.advance(task, n))
+            console.print(f"trained {args.train} rounds in {time.monotonic() - t0:.1f} s: the last "
+                          f"{args.train} rounds took {summary['steps_mean']:.0f} steps on average, "
+                          f"{summary['success_rate']:.0%} reached the goal")
+            seed = Protocol(seed=args.seed).eval_seed  # play layouts the training did not see
+        robot_args = ["--learner-config", args.learner_config] if args.learner_config else []
+        if args.arbitrate:
+            robot_args.append("--arbitrate")
+        t1 = time.monotonic()
+        with LocalSystem(args.robots, learner=args.learner, rounds=args.rounds, seed=seed, world=args.world,
+                         max_steps=args.max_steps, tables=tables, robot_args=robot_args,
+                         world_config=Path(args.world_config) if args.world_config else None,
+                         connect_session=False) as system:
+            codes = system.wait_robots(args.timeout)
+            rounds = system.events("RoundEvent")
+            steps = len(system.events("StepEvent"))
+    finally:
+        scratch.cleanup()
+    elapsed = time.monotonic() - t1
+    trained = f"tables from {args.tables}" if args.tables else (f"trained {args.train} rounds" if args.train else
+                                                               "untrained")
+    table = Table(title=f"sqkf run: {args.robots} robots ({args.learner}, {trained}), layouts of seed {seed}, "
+                        "each robot its own process")
     for col in ("round", "steps", "reached", "reward sum", "avg reward"):
         table.add_column(col, justify="right")
     for r in rounds:
         table.add_row(str(r["round"]), str(r["steps"]), "yes" if r["reached"] else "no", f"{r['reward_sum']:.2f}",
                       f"{r['reward_sum'] / max(1, r['steps']):.3f}")
     console.print(table)
-    console.print(f"{steps} steps in {elapsed:.1f} s including start-up ({steps / elapsed:.0f} steps/s); "
-                  f"robot exit codes {codes}")
+    reached = sum(1 for r in rounds if r["reached"])
+    console.print(f"{reached} of {len(rounds)} rounds reached the goal; {steps} steps in {elapsed:.1f} s including "
+                  f"start-up ({steps / max(elapsed, 1e-9):.0f} steps/s); {time.monotonic() - t0:.1f} s in all")
+    console.print(f"robot exit codes {codes}")
     return 0 if all(c == 0 for c in codes) and len(rounds) == args.rounds else 1
 
 
@@ -397,32 +313,25 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sqkf", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
 
-    def world_opts(sp: argparse.ArgumentParser) -> None:
+    def world_opts(sp: argparse.ArgumentParser, seed: int | None = 0) -> None:
         sp.add_argument("--world-config", help="JSON file of WorldConfig fields")
         sp.add_argument("--robots", type=int, help="number of robots (default 3)")
         sp.add_argument("--max-steps", type=int, help="step cap per round (default 5000)")
-        sp.add_argument("--seed", type=int, default=0)
+        sp.add_argument("--seed", type=int, default=seed)
 
-    ex = sub.add_parser("experiment", help="thesis protocol or a parameter study")
-    ex.add_argument("which", choices=["thesis", "compare", "p_threshold", "detection_radius", "forces", "robots"])
-    ex.add_argument("--learners", default=None,
-                    help="thesis: default independent,team,sqkf,sequential; compare: all nine")
-    ex.add_argument("--untrained", type=int, default=None, help="default 500 (compare: 100)")
-    ex.add_argument("--train", type=int, default=None, help="default 10000 (compare: 1000)")
-    ex.add_argument("--trained", type=int, default=None, help="default 500 (compare: 100)")
-    ex.add_argument("--optimal", action="store_true",
-                    help="also compute each evaluation layout's optimal-planner bound (always on for compare)")
-    ex.add_argument("--checkpoint-every", type=int, default=1000)
-    ex.add_argument("--jobs", type=int, default=2)
-    ex.add_argument("--out", default="results")
-    ex.add_argument("--quiet", action="store_true")
-    world_opts(ex)
-    ex.set_defaults(func=cmd_experiment)
+    def learner_opts(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--learner-config", metavar="FILE.json",
+                        help="learner parameters: {field: value}, or {\"sqkf\": {…}} for one learner (README)")
+
+    from robot_agent.cli_experiment import add_experiment_command
+
+    add_experiment_command(sub, world_opts, _world)
 
     tr = sub.add_parser("train", help="train a team in-process and export its tables")
     tr.add_argument("--learner", default="sqkf")
     tr.add_argument("--rounds", type=int, default=1000)
     tr.add_argument("--out", default="tables.npz")
+    learner_opts(tr)
     world_opts(tr)
     tr.set_defaults(func=cmd_train)
 
@@ -485,6 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--id", type=int, required=True, help="position in the sequence, 0-based")
     link_opts(ro)
     ro.add_argument("--learner", default="sqkf")
+    learner_opts(ro)
     ro.add_argument("--rounds", type=int, default=1)
     ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
     ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
@@ -507,11 +417,17 @@ def build_parser() -> argparse.ArgumentParser:
     world_opts(ro)
     ro.set_defaults(func=cmd_robot)
 
-    ru = sub.add_parser("run", help="env + N robots as separate processes on loopback; K rounds; a summary")
-    ru.add_argument("--learner", default="sqkf")
+    ru = sub.add_parser("run", help="train in-process, then env + N robots as separate processes on loopback; "
+                                    "K rounds; a summary")
+    ru.add_argument("--learner", default="sqkf+planner",
+                    help="default: SQKF with §2.5's arbitrator and the leader's planner (Fig 2.1's top level)")
+    learner_opts(ru)
     ru.add_argument("--rounds", type=int, default=2)
+    ru.add_argument("--train", type=int, default=1000,
+                    help="rounds to train in-process first (0: untrained robots); not with --tables")
+    ru.add_argument("--arbitrate", action="store_true", help="§2.5's learning/planning switch, in training and play")
     ru.add_argument("--world", default=None)
-    ru.add_argument("--tables")
+    ru.add_argument("--tables", help="play with these tables (from `sqkf train`) instead of training first")
     ru.add_argument("--timeout", type=float, default=600.0)
     world_opts(ru)
     ru.set_defaults(func=cmd_run, robots=3)

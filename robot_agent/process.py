@@ -7,6 +7,7 @@ from __future__ import annotations
 import signal
 import sys
 from pathlib import Path
+from typing import Any
 
 from env_service.config import WorldConfig
 from protocol.interfaces import ROBOT_INTERFACE
@@ -19,15 +20,19 @@ from robot_agent.broadcast import RobotBroadcast
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
 from robot_agent.learners.keep_policy import KeepUnlessPoorReward
 from robot_agent.learners.persistence import load_robot_arrays, read_metadata, save_team
+from robot_agent.training.variants import checked_config
 
 __all__ = ["run_robot", "robot_learner"]
 
 
-def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path | None):
-    """This robot's learner: seeded as in the trainer, or loaded from `sqkf train` tables (§6.4)."""
+def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path | None,
+                  overrides: dict[str, Any] | None = None):
+    """This robot's learner: seeded as in the trainer, or loaded from `sqkf train` tables (§6.4),
+    whose parameters ``overrides`` (what the command line set explicitly) then change."""
     if tables is not None:
         meta = read_metadata(tables)
-        config = LearnerConfig(**meta["config"])
+        config = checked_config(None, str(meta.get("variant", meta["config"].get("kind"))),
+                                {**meta["config"], **(overrides or {})})
     if config.kind == "vdn":
         raise ValueError("learner: VDN trains centrally (its error needs every robot's table); train it with "
                          "`sqkf train --learner vdn` and run its tables here with --learner independent --tables")
@@ -40,22 +45,24 @@ def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path 
 def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, connect: list[str], rounds: int,
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
-              tick: float = 0.25, keep_threshold: float | None = None, arbitrate: WorldConfig | None = None,
-              pioneer: dict | None = None, link: LinkOptions = LinkOptions(), checkpoint_every: int = 0) -> int:
+              tick: float = 0.25, keep_threshold: float | None = None, world_config: WorldConfig | None = None,
+              overrides: dict[str, Any] | None = None, pioneer: dict | None = None,
+              link: LinkOptions = LinkOptions(), checkpoint_every: int = 0) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s.
-    With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round."""
+    With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round.
+    ``overrides`` change the parameters of loaded ``tables``; the leader plans in ``world_config``."""
     if checkpoint_every < 0:
         raise ValueError(f"checkpoint_every: must be >= 0 rounds, got {checkpoint_every}")
-    learner = robot_learner(config, robot_id, seed, tables)
-    if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
-        learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
+    learner = robot_learner(config, robot_id, seed, tables, overrides)
     arbitrator = planner = None
-    if arbitrate is not None:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
+    if learner.config.arbitrate:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
         from robot_agent.planning.arbitrator import Arbitrator
         from robot_agent.planning.box_planner import BoxPlanner
 
         arbitrator = Arbitrator()
-        planner = BoxPlanner(arbitrate) if robot_id == 0 else None
+        planner = BoxPlanner(world_config or WorldConfig(n_robots=learner.config.n_robots)) if robot_id == 0 else None
+    if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
+        learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
     body = None
     if pioneer is not None:  # the hardware backend: this robot's pushes are driven on a Pioneer (§6.2)
         from robot_agent.bodies import PioneerBody

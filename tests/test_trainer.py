@@ -37,6 +37,30 @@ def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman):
         np.testing.assert_array_equal(mine.table, theirs.table)
 
 
+def test_arbitrated_compiled_rounds_equal_step_by_step_rounds():
+    """§2.5 in the trainer: the compiled loop asks for the leader's plan whenever the switch
+    hands it the rights, and gives exactly the rounds of the step-by-step path with an
+    `Arbitrator` and `BoxPlanner` (planned steps included, the robots learning from them)."""
+    from robot_agent.planning.arbitrator import Arbitrator
+    from robot_agent.planning.box_planner import BoxPlanner
+
+    world_cfg = WorldConfig(max_steps=400)
+    cfg = LearnerConfig(kind="sqkf", arbitrate=True)
+    trainer = Trainer(world_cfg, cfg, seed=4)
+    world = World(world_cfg, seed=4)
+    learners, arbitrator, planner = make_team(cfg, seed=4), Arbitrator(), BoxPlanner(world_cfg)
+    planned = 0
+    for _ in range(3):
+        fast = trainer.run_round(record=True)
+        actions, rewards, poses = run_round_stepwise(world, learners, arbitrator=arbitrator, planner=planner)
+        np.testing.assert_array_equal(fast.trace.actions, actions)
+        np.testing.assert_array_equal(fast.trace.rewards, rewards)
+        planned += fast.planned
+    assert planned > 0 and any(m == "planning" for _, m in arbitrator.switches)
+    for mine, theirs in zip(trainer.team.learners(), learners):
+        np.testing.assert_array_equal(mine.table, theirs.table)
+
+
 def _one_round(trainer: Trainer, seed: int, k: int) -> tuple[int, float]:
     trainer.reseed_world(seed, first_round=k)
     r = trainer.run_round()
@@ -157,7 +181,7 @@ def test_a_trainer_killed_at_a_random_moment_resumes_to_the_same_tables(tmp_path
     assert subprocess.run(_experiment(whole), capture_output=True).returncode == 0
     proc = subprocess.Popen(_experiment(cut), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        ckpt = cut / "thesis" / "sqkf" / "checkpoint.ckpt"
+        ckpt = cut / "thesis" / "sqkf" / "seed6" / "checkpoint.ckpt"
         assert wait_until(lambda: ckpt.exists() or proc.poll() is not None, 120, poll=0.005)
         delay = float(np.random.default_rng(9).uniform(0.0, 0.3))
         wait_until(lambda: proc.poll() is not None, delay, poll=0.005)  # the random moment
@@ -166,7 +190,7 @@ def test_a_trainer_killed_at_a_random_moment_resumes_to_the_same_tables(tmp_path
         proc.wait(10)
     assert proc.returncode == -signal.SIGKILL, "the run finished before it could be killed"
     assert subprocess.run(_experiment(cut), capture_output=True).returncode == 0
-    a_path, b_path = whole / "thesis" / "sqkf" / "tables.npz", cut / "thesis" / "sqkf" / "tables.npz"
+    a_path, b_path = (p / "thesis" / "sqkf" / "seed6" / "tables.npz" for p in (whole, cut))
     config = LearnerConfig(**read_metadata(a_path)["config"])
     a, _ = load_team_arrays(a_path, config)
     b, _ = load_team_arrays(b_path, config)

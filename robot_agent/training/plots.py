@@ -10,7 +10,7 @@ import numpy as np
 
 from robot_agent.training.trainer import RoundResult
 
-__all__ = ["plots_available", "density_figure", "learning_curve_figure"]
+__all__ = ["plots_available", "density_figure", "learning_curve_figure", "learning_curves_figure", "sweep_figure"]
 
 
 def plots_available() -> bool:
@@ -63,20 +63,69 @@ def density_figure(series: Mapping[str, Sequence[RoundResult]], metric: str, tit
 
 def learning_curve_figure(results: Sequence[RoundResult], path: Path, rounds: int = 1000, window: int = 20) -> None:
     """Steps and average reward per round over the first ``rounds`` training rounds (Fig 4.5/4.6)."""
+    learning_curves_figure({"": [results]}, path, rounds, window)
+
+
+def _smoothed(vals: np.ndarray, window: int) -> np.ndarray:
+    return np.convolve(vals, np.ones(window) / window, mode="valid") if len(vals) >= window else vals
+
+
+def learning_curves_figure(curves: Mapping[str, Sequence[Sequence[RoundResult]]], path: Path, rounds: int = 1000,
+                           window: int = 20) -> None:
+    """Fig 4.5/4.6 per labelled learner: steps and average reward per training round, a
+    ``window``-round mean over the first ``rounds`` rounds; with several seeds the line is
+    their mean and the band spans the lowest to the highest seed."""
     plt = _pyplot()
-    res = list(results)[:rounds]
-    steps = np.array([r.steps for r in res], dtype=np.float64)
-    avg = np.array([r.average_reward for r in res])
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    x = np.arange(len(res))
-    for ax, vals, label in ((a1, steps, "steps per round"), (a2, avg, "average global reward")):
-        ax.plot(x, vals, lw=0.5, alpha=0.5)
-        if len(vals) >= window:
-            ax.plot(x[window - 1:], np.convolve(vals, np.ones(window) / window, mode="valid"), lw=1.5,
-                    label=f"{window}-round mean")
-            ax.legend()
-        ax.set_ylabel(label)
+    for label, per_seed in curves.items():
+        per_seed = [list(r)[:rounds] for r in per_seed if len(r)]
+        if not per_seed:
+            continue
+        n = min(len(r) for r in per_seed)
+        for ax, metric in ((a1, "steps"), (a2, "average_reward")):
+            raw = np.array([[float(getattr(x, metric)) for x in r[:n]] for r in per_seed])
+            if len(per_seed) == 1:
+                ax.plot(np.arange(n), raw[0], lw=0.5, alpha=0.4)
+            sm = np.array([_smoothed(v, window) for v in raw])
+            x = np.arange(sm.shape[1]) + (n - sm.shape[1])
+            seeds = f", {len(per_seed)} seeds" if len(per_seed) > 1 else ""
+            line, = ax.plot(x, sm.mean(axis=0), lw=1.5, label=f"{label + ': ' if label else ''}{window}-round mean{seeds}")
+            if len(per_seed) > 1:
+                ax.fill_between(x, sm.min(axis=0), sm.max(axis=0), color=line.get_color(), alpha=0.2)
+    a1.set_ylabel("steps per round")
+    a2.set_ylabel("average global reward")
     a2.set_xlabel("training round")
+    a1.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def sweep_figure(param: str, values: Sequence[str], series: Mapping[str, Sequence[Mapping[str, float]]],
+                 path: Path) -> None:
+    """A parameter's effect after training: per learner, the mean over seeds (error bars: the
+    lowest and highest seed) of steps per round, success rate and average reward, by value."""
+    plt = _pyplot()
+    try:
+        xs = np.array([float(v) for v in values])
+        log = bool(np.all(xs > 0) and xs.max() / xs.min() >= 10)
+    except ValueError:
+        xs, log = np.arange(len(values), dtype=float), False
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for ax, (key, label) in zip(axes, (("steps_mean", "steps per round (mean)"), ("success_rate", "success"),
+                                       ("avg_reward_mean", "average global reward"))):
+        for learner, spreads in series.items():
+            mean = np.array([s.get(key, np.nan) for s in spreads])
+            lo = mean - np.array([s.get(f"{key}_min", np.nan) for s in spreads])
+            hi = np.array([s.get(f"{key}_max", np.nan) for s in spreads]) - mean
+            ax.errorbar(xs, mean, yerr=[lo, hi], marker="o", capsize=3, label=learner)
+        if log:
+            ax.set_xscale("log")
+        ax.set_xticks(xs, values)
+        ax.set_xlabel(param)
+        ax.set_title(label, fontsize=10)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"after training, by {param}", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -1,20 +1,32 @@
-"""Named learner variants and parameter studies (thesis §3.5.3, §4.3)."""
+"""Named learner variants and parameter studies (thesis §3.5.3, §4.3), and the learner
+parameters a user gives in a file (``--learner-config``)."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, Mapping
+
+from pydantic import ValidationError
 
 from env_service.config import WorldConfig
 from robot_agent.learners import LearnerConfig
 
-__all__ = ["VARIANTS", "learner_config", "STUDIES", "Study", "study_cases"]
+__all__ = ["VARIANTS", "learner_config", "read_learner_config", "given_fields", "checked_config", "STUDIES", "Study",
+           "study_cases"]
 
-# name → LearnerConfig overrides. "sequential" is SQKF without the Kalman filter (ablation).
+# name → LearnerConfig overrides. "sqkf" is the reading that reproduces Chapter 4 (README,
+# "Where the thesis is ambiguous"); "sqkf-state" is §4.2.2 read literally, with Chapter 3's
+# η and §4.2.1's τ schedule (the reading that learns to stall); "sequential" drops the filter;
+# "sqkf+planner" puts §2.5's arbitrator and the leader's planner above the learners.
 VARIANTS: dict[str, dict[str, Any]] = {
     "independent": {"kind": "independent"},
     "team": {"kind": "team"},
     "sqkf": {"kind": "sqkf", "kalman": True},
+    "sqkf+planner": {"kind": "sqkf", "kalman": True, "arbitrate": True},  # §2.5's switch to the leader's planner
+    "sqkf-state": {"kind": "sqkf", "kalman": True, "kalman_index": "state", "learning_rate": 0.8,
+                   "sqkf_tau0": 0.99, "sqkf_tau_decay": 0.999, "sqkf_tau_per_round": True, "kalman_min_var": 1e-9},
     "sequential": {"kind": "sqkf", "kalman": False},
     "hysteretic": {"kind": "hysteretic"},
     "lenient": {"kind": "lenient"},
@@ -24,10 +36,51 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
-def learner_config(variant: str, n_robots: int, **overrides: Any) -> LearnerConfig:
+def learner_config(variant: str, n_robots: int, given: Mapping[str, Any] | None = None,
+                   **overrides: Any) -> LearnerConfig:
+    """The variant's parameters, then those ``given`` (a `read_learner_config` dict: its plain
+    fields for every learner, its ``{variant: {...}}`` entries for that variant), then ``overrides``."""
     if variant not in VARIANTS:
         raise ValueError(f"learner: unknown learner {variant!r}; choose from {sorted(VARIANTS)}")
-    return LearnerConfig(n_robots=n_robots, **{**VARIANTS[variant], **overrides})
+    return checked_config(given, variant, {"n_robots": n_robots, **VARIANTS[variant],
+                                           **given_fields(given, variant), **overrides})
+
+
+def given_fields(given: Mapping[str, Any] | None, variant: str) -> dict[str, Any]:
+    """What a `read_learner_config` dict sets for ``variant``: its plain fields, then its entry."""
+    given = given or {}
+    shared = {k: v for k, v in given.items() if k not in VARIANTS and k != "__file__"}
+    return {**shared, **given.get(variant, {})}
+
+
+def checked_config(given: Mapping[str, Any] | None, variant: str, fields: Mapping[str, Any]) -> LearnerConfig:
+    """`LearnerConfig` of ``fields``; a bad field is reported with the file that gave it."""
+    try:
+        return LearnerConfig(**fields)
+    except ValidationError as exc:
+        where = (given or {}).get("__file__", "learner parameters")
+        raise ValueError(f"{where}, learner {variant!r}: " + "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'config'}: {e['msg']}" for e in exc.errors())) from None
+
+
+def read_learner_config(path: str | Path | None) -> dict[str, Any]:
+    """A ``--learner-config`` file: a JSON object of `LearnerConfig` fields for every learner,
+    and optionally ``{"<variant>": {fields}}`` for one (e.g. ``{"sqkf": {"learning_rate": 0.2}}``)."""
+    if path is None:
+        return {}
+    try:
+        data = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise ValueError(f"--learner-config {path}: cannot read it ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--learner-config {path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"--learner-config {path}: expected a JSON object of learner fields, got "
+                         f"{type(data).__name__}")
+    for name in VARIANTS:
+        if name in data and not isinstance(data[name], dict):
+            raise ValueError(f"--learner-config {path}: {name!r} must hold an object of that learner's fields")
+    return {**data, "__file__": f"--learner-config {path}"}
 
 
 @dataclass(frozen=True)
