@@ -68,6 +68,9 @@ class WorldConfig(BaseModel):
     dynamic_rate: float = Field(
         0.0, ge=0, le=1, description="per-step probability that each removable obstacle appears/disappears"
     )
+    reward_bias: float = Field(0.0, ge=0, description=(
+        "σ of a random walk b added to the global reward the robots receive (eq 4.3-4.4's noise, "
+        "restarted at 0 each round): the case the Kalman filter of §4.2.2 is built for; 0: none"))
     goal_tolerance: float = Field(20.0, gt=0, description="box centre within this distance of the goal ends the round")
     min_goal_distance: float = Field(250.0, ge=0, description="minimum start distance between box centre and goal")
     detection_radius: float = Field(72.0, gt=0, description="R of §3.5.2")
@@ -95,6 +98,8 @@ class WorldConfig(BaseModel):
             raise ValueError("weights: w1..w3 must be >= 0")
         if self.box_length >= self.width or self.box_width >= self.height:
             raise ValueError("box_length/box_width: the box must fit inside the world")
+        if self.reward_bias > 0 and self.backend != "kinematic":
+            raise ValueError("reward_bias: the drifting reward offset is a kinematic-world experiment")
         return self
 
     def robot_forces(self) -> tuple[float, ...]:

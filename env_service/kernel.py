@@ -18,12 +18,12 @@ from env_service.reward import distance_term, obstacle_term, rotation_term
 from protocol import rng as prng
 
 __all__ = [
-    "pack_params", "step_box", "toggle_obstacles", "STEP_FIELDS",
+    "pack_params", "step_box", "toggle_obstacles", "drift_reward", "STEP_FIELDS",
     "P_WIDTH", "P_HEIGHT", "P_HL", "P_HW", "P_CF", "P_CT", "P_CD", "P_W1", "P_W2", "P_W3",
-    "P_RADIUS", "P_TOL", "P_RATE",
+    "P_RADIUS", "P_TOL", "P_RATE", "P_BIAS",
 ]
 
-(P_WIDTH, P_HEIGHT, P_HL, P_HW, P_CF, P_CT, P_CD, P_W1, P_W2, P_W3, P_RADIUS, P_TOL, P_RATE) = range(13)
+(P_WIDTH, P_HEIGHT, P_HL, P_HW, P_CF, P_CT, P_CD, P_W1, P_W2, P_W3, P_RADIUS, P_TOL, P_RATE, P_BIAS) = range(14)
 
 # Layout of the float64[7] that step_box fills: what the env logs for every step.
 STEP_FIELDS = ("reward", "r_distance", "r_rotation", "r_obstacle", "moved", "reached", "distance")
@@ -34,7 +34,7 @@ def pack_params(cfg: WorldConfig) -> np.ndarray:
     w1, w2, w3 = cfg.weights
     return np.array(
         [cfg.width, cfg.height, cfg.box_length / 2, cfg.box_width / 2, cfg.c_f, cfg.c_t, cfg.c_d,
-         w1, w2, w3, cfg.detection_radius, cfg.goal_tolerance, cfg.dynamic_rate],
+         w1, w2, w3, cfg.detection_radius, cfg.goal_tolerance, cfg.dynamic_rate, cfg.reward_bias],
         dtype=np.float64,
     )
 
@@ -65,6 +65,16 @@ def step_box(
     out[4] = 1.0 if moved else 0.0
     out[5] = 1.0 if d_new <= params[P_TOL] else 0.0
     out[6] = d_new
+
+
+@njit(cache=True)
+def drift_reward(out: np.ndarray, bias: np.ndarray, params: np.ndarray, rng_state: np.ndarray) -> None:
+    """With ``reward_bias`` σ > 0, b ← b + σ·N(0, 1) and the step's reward becomes r + b (eq 4.3–4.4):
+    what the robots receive carries a drifting offset none of them caused. A no-op at σ = 0."""
+    sigma = params[P_BIAS]
+    if sigma > 0.0:
+        bias[0] += sigma * prng.normal(rng_state)
+        out[0] += bias[0]
 
 
 @njit(cache=True)

@@ -12,7 +12,7 @@ from typing import Sequence
 import numpy as np
 
 from env_service.config import WorldConfig
-from env_service.kernel import pack_params, step_box, toggle_obstacles
+from env_service.kernel import drift_reward, pack_params, step_box, toggle_obstacles
 from env_service.scenario import Layout, generate_layout
 from protocol import rng as prng
 from protocol.actions import CONTACTS, DIRECTIONS, N_ACTIONS
@@ -85,6 +85,7 @@ class World:
         self.removable = self.layout.removable.copy()
         self.active = np.ones(len(self.obstacles), dtype=np.bool_)
         self.rng_state = prng.new_state(dyn_seq)
+        self.bias = np.zeros(1)  # the drifting reward offset (WorldConfig.reward_bias), from 0 each round
         self.steps = 0
         fixed = self.config.fixed_layout
         if fixed is not None:  # the seeded draws above still happen, so round seeds stay aligned
@@ -136,6 +137,7 @@ class World:
         out = self._out
         step_box(self.pose, self.obstacles, self.active, self.goal, arr, forces, self.contacts,
                  self.directions, self.params, out)
+        drift_reward(out, self.bias, self.params, self.rng_state)
         self.steps += 1
         changed = toggle_obstacles(self.pose, self.obstacles, self.active, self.removable, self.goal,
                                    self.params, self.rng_state)

@@ -8,6 +8,8 @@ by the caller: there is no global generator anywhere.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, uint64
 
@@ -58,6 +60,14 @@ def next_u64(state: np.ndarray) -> np.uint64:
 def uniform(state: np.ndarray) -> float:
     """A double in [0, 1) with 53 random bits."""
     return float(next_u64(state) >> uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def normal(state: np.ndarray) -> float:
+    """A standard normal draw (Box–Muller from two uniforms; the second value is not kept)."""
+    u1 = 1.0 - uniform(state)  # in (0, 1]: log stays finite
+    u2 = uniform(state)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
 @njit(cache=True)

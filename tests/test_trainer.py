@@ -18,13 +18,16 @@ from robot_agent.training.trainer import Trainer
 SMALL = WorldConfig(max_steps=600, dynamic_rate=0.01)
 
 
-@pytest.mark.parametrize("kind, kalman", [("independent", True), ("team", True), ("sqkf", True), ("sqkf", False)])
-def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman):
+@pytest.mark.parametrize("kind, kalman, world_cfg", [("independent", True, SMALL), ("team", True, SMALL),
+                                                     ("sqkf", True, SMALL), ("sqkf", False, SMALL),
+                                                     ("sqkf", True, SMALL.model_copy(update={"reward_bias": 0.2}))])
+def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman, world_cfg):
     """Same seed → same actions, box trajectory and rewards, whether the round runs in the
-    compiled loop or robot by robot through `Learner.select/learn` and `World.step`."""
+    compiled loop or robot by robot through `Learner.select/learn` and `World.step` (also
+    with eq 4.4's drifting offset on the reward)."""
     cfg = LearnerConfig(kind=kind, kalman=kalman)
-    trainer = Trainer(SMALL, cfg, seed=21)
-    world = World(SMALL, seed=21)
+    trainer = Trainer(world_cfg, cfg, seed=21)
+    world = World(world_cfg, seed=21)
     learners = make_team(cfg, seed=21)
     for _ in range(3):
         fast = trainer.run_round(record=True)

@@ -157,3 +157,30 @@ def test_an_absent_robot_pushes_with_no_force():
 def test_invalid_config_names_the_field(kwargs, field):
     with pytest.raises(pydantic.ValidationError, match=field):
         WorldConfig(**kwargs)
+
+
+def test_reward_bias_adds_a_random_walk_restarted_each_round():
+    """eq 4.3-4.4: with ``reward_bias`` σ the reward the robots receive is the eq 3.18 reward
+    plus b_t, b_{t+1} = b_t + z_t, z_t ~ N(0, σ²), and b starts at 0 with every round."""
+    sigma = 0.3
+    world = World(WorldConfig(reward_bias=sigma, n_obstacles=0, max_steps=4000), seed=2)
+    w1, w2, w3 = world.config.weights
+    incs, firsts = [], []
+    for _ in range(2):
+        world.reset()
+        prev = 0.0
+        for t in range(1500):
+            r = world.step([0, 2, 4])
+            b = r.reward - (w1 * r.r_distance + w2 * r.r_rotation + w3 * r.r_obstacle)
+            (firsts if t == 0 else incs).append(b - prev)
+            prev = b
+            if r.done:
+                break
+    incs = np.array(incs)
+    assert abs(incs.mean()) < 0.03 and abs(incs.std() - sigma) < 0.02
+    assert all(abs(f) < 5 * sigma for f in firsts)  # one step of the walk from 0, not the last round's b
+
+
+def test_reward_bias_is_for_the_kinematic_world():
+    with pytest.raises(ValueError, match="reward_bias"):
+        WorldConfig(reward_bias=0.1, backend="physics")

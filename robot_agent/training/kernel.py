@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from env_service.kernel import P_RADIUS, step_box, toggle_obstacles
+from env_service.kernel import P_RADIUS, drift_reward, step_box, toggle_obstacles
 from robot_agent.learners.independent import iql_select
 from robot_agent.learners.entry_filter import ef_needs_room, ef_step
 from robot_agent.learners.joint import extend_code
@@ -41,7 +41,7 @@ def run_round(
     kind: int,
     pose: np.ndarray, obstacles: np.ndarray, active: np.ndarray, removable: np.ndarray, goal: np.ndarray,
     forces: np.ndarray, contacts: np.ndarray, directions: np.ndarray, params: np.ndarray,
-    world_rng: np.ndarray, goal_moves: np.ndarray,
+    world_rng: np.ndarray, bias: np.ndarray, goal_moves: np.ndarray,
     tables: np.ndarray, offsets: np.ndarray, visits: np.ndarray, rngs: np.ndarray, taus: np.ndarray,
     lp: np.ndarray,
     kf: FilterArrays, efs: tuple, arb: np.ndarray, forced: np.ndarray,
@@ -114,6 +114,7 @@ def run_round(
         if record:
             trace_poses[step, 0], trace_poses[step, 1], trace_poses[step, 2] = pose[0], pose[1], pose[2]
         step_box(pose, obstacles, active, goal, actions, forces, contacts, directions, params, out)
+        drift_reward(out, bias, params, world_rng)
         toggle_obstacles(pose, obstacles, active, removable, goal, params, world_rng)
         if planned:
             rs[_PLANNED] += 1

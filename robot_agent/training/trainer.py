@@ -92,9 +92,11 @@ class Trainer:
         if t.config.kind == "sqkf" and t.config.sqkf_tau_per_round:
             t.taus[:] = t.config.sqkf_tau0
         arbitration_reset(self.arbitration)
+        if self.planner is not None:
+            self.planner.start_round()
         while True:
             status = run_round(t.kind, w.pose, w.obstacles, w.active, w.removable, w.goal, w.forces, w.contacts,
-                               w.directions, w.params, w.rng_state, moves, t.tables, t.offsets, t.visits, t.rngs,
+                               w.directions, w.params, w.rng_state, w.bias, moves, t.tables, t.offsets, t.visits, t.rngs,
                                t.taus, t.lp, t.kf, t.efs, self.arbitration, self.forced, rs, *tr)
             if status == DONE:
                 break
