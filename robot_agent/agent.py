@@ -434,6 +434,8 @@ class RobotAgent:
         lr.start_round()
         if self.arbitrator is not None:
             self.arbitrator.start_round()
+        if self.planner is not None:
+            self.planner.start_round()
         start = self._round_state()
         self._set_members(start.members)
         s = self.observe(start.world_version)

@@ -102,7 +102,12 @@ class BoxPlanner:
         self.reach = cfg.c_f * max(math.hypot(*net_push(m, self.forces, self.contacts, self.directions)[:2])
                                    for m in self.moves)
         self._path: list[tuple[np.ndarray, tuple[int, ...]]] = []  # (pose it starts from, joint push)
-        self._field: tuple[bytes, np.ndarray] | None = None  # the last wavefront, keyed by goal and obstacles
+        self._fields: dict[tuple[bytes, float], np.ndarray] = {}  # wavefronts by goal, obstacles and growth
+        self._failed: set[bytes] = set()  # where a search found nothing this round: not searched again
+
+    def start_round(self) -> None:
+        """A new layout: no committed path, and earlier failures say nothing about it."""
+        self._path, self._fields, self._failed = [], {}, set()
 
     def direction(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> np.ndarray:
         """Unit −∇φ at the box centre (towards the local goal where φ is flat)."""
@@ -126,18 +131,34 @@ class BoxPlanner:
         return self.potential_step(box, goal, obstacles)
 
     def _search(self, box: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> list[tuple[np.ndarray, tuple[int, ...]]]:
-        """A path of (pose, joint push) to a pose ``escape`` nearer the goal, over the obstacles the
-        team senses (those reaching into the local disc); [] when none is found."""
+        """A path of (pose, joint push) towards a pose ``escape`` nearer the goal, over the obstacles the
+        team senses (those reaching into the local disc); [] when none is found. Guided first with a
+        turning margin, then by the half-width alone; a spot where both found nothing is remembered
+        for the round, so a trap costs one failed search, not one per planned step."""
         obs = np.ascontiguousarray(np.asarray(obstacles, dtype=np.float64).reshape(-1, 3))
         near = obs[np.hypot(obs[:, 0] - box[0], obs[:, 1] - box[1]) < self.radius + obs[:, 2]] if len(obs) else obs
         near = np.ascontiguousarray(near)
+        spot = goal.tobytes() + near.tobytes() + np.floor(box[:2] / 10.0).tobytes()
+        if spot in self._failed:
+            return []
+        cfg = self.config
+        half = min(cfg.box_length, cfg.box_width) / 2
+        ix, iy = int(box[0] / 10.0), int(box[1] / 10.0)
+        for grow in (half + self.clearance, half):
+            field = self._guide(goal, near, grow)
+            around = field[max(iy - 3, 0): iy + 4, max(ix - 3, 0): ix + 4]  # the box's own square may be grown over
+            if grow != half and not np.isfinite(around).any():
+                continue  # the margin closes every way from here
+            path = self._search_guided(box, goal, near, field)
+            if path:
+                return path
+        self._failed.add(spot)
+        return []
+
+    def _search_guided(self, box: np.ndarray, goal: np.ndarray, near: np.ndarray,
+                       field: np.ndarray) -> list[tuple[np.ndarray, tuple[int, ...]]]:
         active = np.ones(len(near), dtype=np.bool_)
         target = max(math.hypot(goal[0] - box[0], goal[1] - box[1]) - self.escape, self.config.goal_tolerance)
-        cfg = self.config
-        key = goal.tobytes() + near.tobytes() + box[:2].round(-1).tobytes()
-        if self._field is None or self._field[0] != key:
-            self._field = (key, self._guide(box, goal, near))
-        field = self._field[1]
         steps = np.empty(self.max_nodes, dtype=np.int64)
         n = escape_search(box.copy(), goal, target, near, active, self.moves, self.forces, self.contacts,
                           self.directions, self.params, self.reach, self.weight, 3.0, math.radians(5.0),
@@ -149,20 +170,15 @@ class BoxPlanner:
             step_box(p, near, active, goal, joint, self.forces, self.contacts, self.directions, self.params, out)
         return path
 
-    def _guide(self, box: np.ndarray, goal: np.ndarray, near: np.ndarray) -> np.ndarray:
-        """The search's navigation function: obstacles grown by the box's half-width plus
-        ``clearance`` (room to turn in a gap), or by the half-width alone where the margin
-        closes every way from the box to the goal."""
-        cfg = self.config
-        half = min(cfg.box_length, cfg.box_width) / 2
-        cell = 10.0
-        ix, iy = int(box[0] / cell), int(box[1] / cell)
-        for grow in (half + self.clearance, half):
-            field = wavefront(goal, near, grow, cfg.width, cfg.height, cell)
-            around = field[max(iy - 3, 0): iy + 4, max(ix - 3, 0): ix + 4]  # the box's own square may be grown over
-            if np.isfinite(around).any():
-                return field
-        return field
+    def _guide(self, goal: np.ndarray, near: np.ndarray, grow: float) -> np.ndarray:
+        """The search's navigation function: the wavefront with obstacles grown by ``grow``."""
+        key = (goal.tobytes() + near.tobytes(), grow)
+        if key not in self._fields:
+            if len(self._fields) > 64:
+                self._fields.clear()
+            cfg = self.config
+            self._fields[key] = wavefront(goal, near, grow, cfg.width, cfg.height, 10.0)
+        return self._fields[key]
 
     def potential_step(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> tuple[int, ...]:
         """The joint push whose predicted move (eq 3.12–3.14) goes furthest along −∇φ, free of obstacles."""

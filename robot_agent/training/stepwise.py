@@ -37,6 +37,8 @@ def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | N
         lr.start_round()
     if arbitrator is not None:
         arbitrator.start_round()
+    if planner is not None:
+        planner.start_round()
     s = int(state_code(world.pose, world.goal, world.obstacles, world.active, radius))
     actions_log, rewards, poses, moved = [], [], [world.pose.copy()], []
     reached = False
