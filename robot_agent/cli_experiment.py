@@ -149,12 +149,15 @@ def _pm(s: dict[str, Any], key: str, fmt: str) -> str:
 
 def _row(s: dict[str, Any]) -> list[str]:
     ratio = s.get("steps_over_optimal_median")
+    planned = s.get("planned_share", 0.0)
     return [str(s.get("seeds", 1)), str(s["rounds"]), _pm(s, "steps_mean", ",.0f"), _pm(s, "steps_median", ",.0f"),
             _pm(s, "steps_p90", ",.0f"), _pm(s, "success_rate", ".1%"), _pm(s, "avg_reward_mean", ".2f"),
-            "–" if ratio is None else _pm(s, "steps_over_optimal_median", ".1f")]
+            "–" if ratio is None else _pm(s, "steps_over_optimal_median", ".1f"),
+            "–" if not planned else _pm(s, "planned_share", ".1%")]
 
 
-_COLUMNS = ("seeds", "rounds", "steps mean", "median", "p90", "success", "avg reward", "÷ optimal")
+# "planned": the share of steps whose joint push the leader's planner chose (§2.5)
+_COLUMNS = ("seeds", "rounds", "steps mean", "median", "p90", "success", "avg reward", "÷ optimal", "planned")
 
 
 def results_table(title: str, summaries: dict[str, dict[str, Any]], thesis: dict[str, str] | None = None) -> Table:
@@ -246,7 +249,8 @@ def _rounds(path: Path) -> dict[str, list[Any]]:
     with path.open() as fh:
         for row in csv.DictReader(fh):
             per[row["phase"]].append(RoundResult(int(row["round"]), int(row["steps"]), row["reached"] == "1",
-                                                 float(row["reward_sum"]), int(row["blocked"])))
+                                                 float(row["reward_sum"]), int(row["blocked"]),
+                                                 planned=int(row.get("planned") or 0)))
     return per
 
 

@@ -92,12 +92,13 @@ def run_training(trainer: Trainer, rounds: int, progress: Progress = _noop,
 
 
 def _results_from_rows(rows: np.ndarray) -> list[RoundResult]:
-    return [RoundResult(int(r[0]), int(r[1]), bool(r[2]), float(r[3]), int(r[4])) for r in rows]
+    return [RoundResult(int(r[0]), int(r[1]), bool(r[2]), float(r[3]), int(r[4]),
+                        planned=int(r[5]) if len(r) > 5 else 0) for r in rows]
 
 
 def _rows(results: list[RoundResult]) -> np.ndarray:
-    return np.array([(r.round, r.steps, r.reached, r.reward_sum, r.blocked) for r in results],
-                    dtype=np.float64).reshape(-1, 5)
+    return np.array([(r.round, r.steps, r.reached, r.reward_sum, r.blocked, r.planned) for r in results],
+                    dtype=np.float64).reshape(-1, 6)
 
 
 def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol, out_dir: Path | None = None,

@@ -11,11 +11,12 @@ from robot_agent.training.trainer import RoundResult
 
 __all__ = ["phase_summary", "ROUND_COLUMNS", "round_rows"]
 
-ROUND_COLUMNS = ("phase", "round", "steps", "reached", "reward_sum", "average_reward", "blocked")
+ROUND_COLUMNS = ("phase", "round", "steps", "reached", "reward_sum", "average_reward", "blocked", "planned")
 
 
 def phase_summary(results: Sequence[RoundResult], bounds: Sequence[int | None] | None = None) -> dict[str, float]:
-    """Mean, median and p90 of steps per round, success rate, mean average reward; with the
+    """Mean, median and p90 of steps per round, success rate, mean average reward, the share of
+    steps the leader's planner chose (§2.5); with the
     rounds' optimal-planner ``bounds`` also the median of steps ÷ optimal (a round cut at the
     step cap counts with its cap, so the figure is a lower bound there)."""
     if not results:
@@ -36,9 +37,11 @@ def phase_summary(results: Sequence[RoundResult], bounds: Sequence[int | None] |
         "success_rate": float(np.mean([r.reached for r in results])),
         "avg_reward_mean": float(avg.mean()),
         "avg_reward_median": float(np.median(avg)),
+        "planned_share": float(sum(r.planned for r in results) / max(1.0, steps.sum())),
     }
 
 
 def round_rows(phase: str, results: Sequence[RoundResult]) -> list[tuple[object, ...]]:
-    return [(phase, i, r.steps, int(r.reached), round(r.reward_sum, 6), round(r.average_reward, 6), r.blocked)
+    return [(phase, i, r.steps, int(r.reached), round(r.reward_sum, 6), round(r.average_reward, 6), r.blocked,
+             r.planned)
             for i, r in enumerate(results)]
