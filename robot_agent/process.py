@@ -18,9 +18,9 @@ from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import AgentStats, RobotAgent, RobotServer
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
+from robot_agent.learners.config import checked_config
 from robot_agent.learners.keep_policy import KeepUnlessPoorReward
 from robot_agent.learners.persistence import load_robot_arrays, read_metadata, save_team
-from robot_agent.training.variants import checked_config
 
 __all__ = ["run_robot", "robot_learner"]
 

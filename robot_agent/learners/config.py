@@ -3,13 +3,13 @@ once with its field name."""
 
 from __future__ import annotations
 
-from typing import Any, Literal, Self
+from typing import Any, Literal, Mapping, Self
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from protocol.actions import N_ACTIONS
 
-__all__ = ["LearnerConfig", "LEARNER_KINDS", "KIND_DEFAULTS"]
+__all__ = ["LearnerConfig", "LEARNER_KINDS", "KIND_DEFAULTS", "checked_config"]
 
 LEARNER_KINDS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf")
 
@@ -82,3 +82,13 @@ class LearnerConfig(BaseModel):
             raise ValueError(f"n_robots: a team-Q joint table with {self.n_actions}^{self.n_robots} "
                              "actions per state is too large")
         return self
+
+
+def checked_config(given: Mapping[str, Any] | None, variant: str, fields: Mapping[str, Any]) -> LearnerConfig:
+    """`LearnerConfig` of ``fields``; a bad field is reported with the file that gave it."""
+    try:
+        return LearnerConfig(**fields)
+    except ValidationError as exc:
+        where = (given or {}).get("__file__", "learner parameters")
+        raise ValueError(f"{where}, learner {variant!r}: " + "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'config'}: {e['msg']}" for e in exc.errors())) from None

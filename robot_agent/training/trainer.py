@@ -18,6 +18,8 @@ from robot_agent.training.team_state import TeamState
 
 __all__ = ["Trainer", "StepwiseTrainer", "make_trainer", "RoundResult", "RoundTrace"]
 
+_RS = {name: i for i, name in enumerate(RS_FIELDS)}  # the compiled loop's round state, by field
+
 
 @dataclass(frozen=True)
 class RoundTrace:
@@ -79,8 +81,8 @@ class Trainer:
         n = cfg.n_robots
         max_steps = cfg.max_steps
         rs = np.zeros(len(RS_FIELDS))
-        rs[1] = state_code(w.pose, w.goal, w.obstacles, w.active, cfg.detection_radius)
-        rs[2] = max_steps
+        rs[_RS["state"]] = state_code(w.pose, w.goal, w.obstacles, w.active, cfg.detection_radius)
+        rs[_RS["max_steps"]] = max_steps
         if record:
             tr = (np.zeros(max_steps), np.zeros((max_steps, 3)), np.zeros((max_steps + 1, 3)),
                   np.zeros((max_steps, n), dtype=np.int64), np.zeros(max_steps, dtype=np.int64))
@@ -104,16 +106,17 @@ class Trainer:
                 plan = self.planner.suggest(w.pose, w.goal, w.obstacles[w.active])
                 if plan is not None:
                     self.forced[:] = plan
-                rs[7] = 1 if plan is not None else -1
+                rs[_RS["plan"]] = 1 if plan is not None else -1
             else:
                 t.grow_filter()
-        steps = int(rs[0])
+        steps = int(rs[_RS["step"]])
         w.steps = steps
         trace = None
         if record:
             trace = RoundTrace(tr[0][:steps].copy(), tr[1][:steps].copy(), tr[2][: steps + 1].copy(),
                                tr[3][:steps].copy(), tr[4][:steps].copy(), w.goal.copy(), w.obstacles.copy())
-        return RoundResult(w.round_index, steps, bool(rs[4]), float(rs[3]), int(rs[6]), trace, int(rs[8]))
+        return RoundResult(w.round_index, steps, bool(rs[_RS["reached"]]), float(rs[_RS["reward_sum"]]),
+                           int(rs[_RS["moves_blocked"]]), trace, int(rs[_RS["planned"]]))
 
 
 class StepwiseTrainer(Trainer):

@@ -8,13 +8,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from pydantic import ValidationError
-
 from env_service.config import WorldConfig
 from robot_agent.learners import LearnerConfig
+from robot_agent.learners.config import checked_config
 
-__all__ = ["VARIANTS", "learner_config", "read_learner_config", "given_fields", "checked_config", "STUDIES", "Study",
-           "study_cases"]
+__all__ = ["VARIANTS", "learner_config", "read_learner_config", "given_fields", "STUDIES", "Study", "study_cases"]
 
 # name → LearnerConfig overrides. "sqkf" is the reading that reproduces Chapter 4 (README,
 # "Where the thesis is ambiguous"); "sqkf-state" is §4.2.2 read literally, with Chapter 3's
@@ -51,16 +49,6 @@ def given_fields(given: Mapping[str, Any] | None, variant: str) -> dict[str, Any
     given = given or {}
     shared = {k: v for k, v in given.items() if k not in VARIANTS and k != "__file__"}
     return {**shared, **given.get(variant, {})}
-
-
-def checked_config(given: Mapping[str, Any] | None, variant: str, fields: Mapping[str, Any]) -> LearnerConfig:
-    """`LearnerConfig` of ``fields``; a bad field is reported with the file that gave it."""
-    try:
-        return LearnerConfig(**fields)
-    except ValidationError as exc:
-        where = (given or {}).get("__file__", "learner parameters")
-        raise ValueError(f"{where}, learner {variant!r}: " + "; ".join(
-            f"{'.'.join(str(p) for p in e['loc']) or 'config'}: {e['msg']}" for e in exc.errors())) from None
 
 
 def read_learner_config(path: str | Path | None) -> dict[str, Any]:
