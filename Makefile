@@ -25,6 +25,7 @@ experiment: $(BIN)/sqkf
 
 bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_kalman.py
+	$(BIN)/python benchmarks/bench_entry_filter.py
 	$(BIN)/python benchmarks/bench_trainer.py
 	$(BIN)/python benchmarks/bench_rpc.py
 	$(BIN)/python benchmarks/bench_monitor.py
