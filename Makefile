@@ -21,7 +21,7 @@ test: $(BIN)/sqkf
 	$(BIN)/python -m pytest -q
 
 experiment: $(BIN)/sqkf
-	$(BIN)/sqkf experiment thesis --learners independent,team,sqkf,sequential
+	$(BIN)/sqkf experiment thesis --learners independent,team,sqkf,sqkf+planner,sequential,sqkf-state --optimal 100
 
 bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_kalman.py
