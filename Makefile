@@ -21,7 +21,8 @@ test: $(BIN)/sqkf
 	$(BIN)/python -m pytest -q
 
 experiment: $(BIN)/sqkf
-	$(BIN)/sqkf experiment thesis --learners independent,team,sqkf,sqkf+planner,sequential,sqkf-state --optimal 100
+	$(BIN)/sqkf experiment thesis --optimal 100
+	$(BIN)/sqkf experiment thesis --learners sqkf-state --untrained 100 --train 1000 --trained 100 --out results/literal
 
 bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_kalman.py

@@ -21,9 +21,12 @@ THESIS = {
     "independent": "5000→1000; 1200 (3.32, 4.11)",
     "team": "5000 cap (3.33)",
     "sqkf": "1500→300; r .05→1.15 (4.3/4.4)",
+    "sqkf+planner": "1500→300 (4.3), SQKF with §2.5's planner",
+    "sequential": "– (SQKF without its filter)",
 }
-COMPARE_LEARNERS = ("independent", "team", "sqkf", "sequential", "iqkf", "hysteretic", "lenient", "distributed", "vdn")
-THESIS_LEARNERS = ("independent", "team", "sqkf")
+COMPARE_LEARNERS = ("independent", "team", "sqkf", "sqkf+planner", "sequential", "sqkf-state", "iqkf", "hysteretic",
+                    "lenient", "distributed", "vdn")
+THESIS_LEARNERS = ("independent", "team", "sqkf", "sqkf+planner", "sequential")
 THESIS_ROUNDS, COMPARE_ROUNDS = (500, 10_000, 500), (100, 1000, 100)
 DEFAULT_SEEDS = {"thesis": (0, 1, 2), "sweep": (0, 1, 2)}  # the others: seed 0
 PHASES = ("untrained", "trained")
@@ -303,7 +306,7 @@ def add_experiment_command(sub: Any, world_opts: Callable[..., None],
                                       "robots"])
     ex.add_argument("param", nargs="?", help="sweep: PARAM=V1,V2,… (a learner or world parameter)")
     ex.add_argument("--learners", default=None,
-                    help="thesis: default independent,team,sqkf; compare: all nine; sweep: sqkf")
+                    help="thesis: default independent,team,sqkf,sqkf+planner,sequential; compare: all eleven; sweep: sqkf")
     ex.add_argument("--learner-config", metavar="FILE.json",
                     help="learner parameters: {field: value} for every learner, {\"sqkf\": {…}} for one")
     ex.add_argument("--seeds", help="seeds to run, e.g. 0,1,2 or 0-4 (thesis and sweep: 0,1,2; others: 0)")

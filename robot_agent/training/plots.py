@@ -122,6 +122,7 @@ def sweep_figure(param: str, values: Sequence[str], series: Mapping[str, Sequenc
         if log:
             ax.set_xscale("log")
         ax.set_xticks(xs, values)
+        ax.set_xticks([], minor=True)  # a log axis's own minor labels would overprint the values
         ax.set_xlabel(param)
         ax.set_title(label, fontsize=10)
     axes[0].legend(fontsize=8)
