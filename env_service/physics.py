@@ -29,16 +29,16 @@ from env_service.config import WorldConfig
 from env_service.dynamics import net_push
 from env_service.kernel import toggle_obstacles
 from env_service.reward import distance_term, obstacle_term, rotation_term
+from env_service.robot_model.behaviours.core import Status
+from env_service.robot_model.behaviours.fsa import FsaRun
+from env_service.robot_model.behaviours.navigate import AVOIDING, navigation, stimuli
+from env_service.robot_model.behaviours.search import Wander
+from env_service.robot_model.behaviours.signal import Signal, TeamBoard
+from env_service.robot_model.behaviours.transport import TRANSPORT_FSA
+from env_service.robot_model.control.hybrid import PUSH, HybridController
+from env_service.robot_model.control.position import PositionController
 from env_service.world import StepResult, World
 from protocol.actions import box_to_world, push_direction_world
-from robot_agent.behaviours.fsa import FsaRun
-from robot_agent.behaviours.navigate import AVOIDING, navigation, stimuli
-from robot_agent.behaviours.core import Status
-from robot_agent.behaviours.search import Wander
-from robot_agent.behaviours.signal import Signal, TeamBoard
-from robot_agent.behaviours.transport import TRANSPORT_FSA
-from robot_agent.control.hybrid import PUSH, HybridController
-from robot_agent.control.position import PositionController
 
 __all__ = ["PhysicsWorld", "StepTrace"]
 
@@ -59,8 +59,8 @@ class StepTrace:
 class PhysicsWorld(World):
     """A `World` whose box response is simulated; layouts, rounds and rewards as in `World`.
 
-    This module composes the robots' control and behaviour code (robot_agent.control,
-    robot_agent.behaviours) with the env's world: the simulated robots run them here."""
+    The simulated robots run the robot model (`env_service.robot_model`: behaviours and
+    control) here, inside the env's world."""
 
     def __init__(self, config: WorldConfig | None = None, seed: int | None = None) -> None:
         super().__init__(config, seed)

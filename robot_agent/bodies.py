@@ -10,9 +10,9 @@ import math
 import time
 from typing import Protocol
 
+from env_service.robot_model.control.kinematics import wrap_angle
+from env_service.robot_model.control.position import PositionController
 from protocol.actions import contact_point_world, push_direction_world
-from robot_agent.control.kinematics import wrap_angle
-from robot_agent.control.position import PositionController
 
 __all__ = ["Body", "SimBody", "PioneerBody"]
 

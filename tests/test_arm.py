@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from robot_agent.control.arm import EndEffectorHybrid, JointPD, PlanarArm
+from env_service.robot_model.control.arm import EndEffectorHybrid, JointPD, PlanarArm
 
 ARM = PlanarArm()
 

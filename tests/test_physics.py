@@ -14,7 +14,7 @@ from env_service.backends import make_world
 from env_service.config import WorldConfig
 from env_service.physics import PhysicsWorld
 from env_service.world import World
-from robot_agent.behaviours.transport import AVOID, CARRY, MEASURE, MOVE, SEARCH, SIGNAL
+from env_service.robot_model.behaviours.transport import AVOID, CARRY, MEASURE, MOVE, SEARCH, SIGNAL
 
 
 def physics(n_robots: int = 3, **kw) -> PhysicsWorld:

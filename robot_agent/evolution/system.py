@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from env_service.dynamics import box_response, pose_is_free
-from robot_agent.behaviours.search import Wander
-from robot_agent.control.kinematics import integrate
+from env_service.robot_model.behaviours.search import Wander
+from env_service.robot_model.control.kinematics import integrate
 from robot_agent.evolution.fitness import FitnessWeights, fitness, removable_in_path
 from robot_agent.evolution.ga import GeneticAlgorithm, Individual
 from robot_agent.evolution.learning import Arbitrator, StrategyQ, progress_reward

@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-from robot_agent.behaviours.composite import Competitive
-from robot_agent.behaviours.core import Response, SRBehaviour, Stimulus
+from env_service.robot_model.behaviours.composite import Competitive
+from env_service.robot_model.behaviours.core import Response, SRBehaviour, Stimulus
 
 __all__ = ["navigation", "stimuli", "AVOIDING", "MOVING"]
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Mapping, Protocol, Sequence
 
-from robot_agent.behaviours.core import ZERO, Response, Stimulus
+from env_service.robot_model.behaviours.core import ZERO, Response, Stimulus
 
 __all__ = ["Responder", "Competitive", "Cooperative"]
 

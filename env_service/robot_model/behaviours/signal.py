@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from robot_agent.behaviours.core import Behaviour, Status
+from env_service.robot_model.behaviours.core import Behaviour, Status
 
 __all__ = ["SignalChannel", "TeamBoard", "Signal"]
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from robot_agent.control.kinematics import wrap_angle
+from env_service.robot_model.control.kinematics import wrap_angle
 
 __all__ = ["Wander"]
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from robot_agent.control.kinematics import wrap_angle
+from env_service.robot_model.control.kinematics import wrap_angle
 
 __all__ = ["PositionController", "polar_error"]
 

@@ -11,7 +11,7 @@ formation.
 
 from __future__ import annotations
 
-from robot_agent.behaviours.fsa import Fsa, Transition
+from env_service.robot_model.behaviours.fsa import Fsa, Transition
 
 __all__ = ["TRANSPORT_FSA", "SEARCH", "MEASURE", "MOVE", "AVOID", "SIGNAL", "CARRY", "DONE"]
 
