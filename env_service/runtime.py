@@ -1,29 +1,37 @@
-"""The env service wired to a transport: its interface served, its notices (wake-ups,
-events) carried out by one worker thread so request handlers never block on other
-services, and its presence announced."""
+"""The env service wired to a transport: its interface served through the loop that owns
+its World (`EnvLoop`), its notices (wake-ups, events) carried out by one worker thread so
+request handlers never block on other services, and its presence announced."""
 
 from __future__ import annotations
 
 import json
 import queue
-from concurrent.futures import ThreadPoolExecutor
+import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
-from env_service.service import EnvService, Notice
+from env_service.loop import EnvLoop, env_front
+from env_service.observed import VisionGate
+from env_service.service import EnvService, Notice, Publish, Wake
 from env_service.world import World
 from protocol.codec import encode
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
-from env_service.observed import VisionGate
-from protocol.models import Message, Pose, RobotStatus, StepEvent, TraceBatch
+from protocol.models import Pose, RobotStatus, StepEvent, TraceBatch
 from protocol.rpc import Client, RemoteError, serve_interface, serve_robot_scoped
 from protocol.ticker import Ticker
 from protocol.trace import TraceBuffer
 from protocol.transport import Transport
 
 __all__ = ["EnvRuntime"]
+
+
+@dataclass(frozen=True)
+class _Trace:
+    batch: TraceBatch
 
 
 class EnvRuntime:
@@ -35,14 +43,16 @@ class EnvRuntime:
                  world_every: float = 2.0, observed: bool = False, vision_timeout: float = 2.0) -> None:
         self.transport, self.keys = transport, keys
         self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
-        self._notices: queue.SimpleQueue[Notice | None] = queue.SimpleQueue()
+        self._notices: queue.SimpleQueue[Notice | _Trace | None] = queue.SimpleQueue()
         self.service = EnvService(world, seed, notify=self._notices.put)
+        self.loop = EnvLoop(self.service, on_error=_report)
         self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
                                   timeout=rpc_timeout, retries=1) for i in range(world.config.n_robots)}
-        self._traces = TraceBuffer(ENV, lambda b: self._notices.put(("trace", b))) if trace else None
+        self._traces = TraceBuffer(ENV, lambda b: self._notices.put(_Trace(b))) if trace else None
         tracer = self._traces.record if self._traces else None
-        self._handles = serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc, trace=tracer)
-        self._handles += serve_robot_scoped(transport, ENV_INTERFACE, self.service, keys.env_robot_rpc,
+        front = env_front(self.loop)
+        self._handles = serve_interface(transport, ENV_INTERFACE, front, keys.env_rpc, trace=tracer)
+        self._handles += serve_robot_scoped(transport, ENV_INTERFACE, front, keys.env_robot_rpc,
                                             range(world.config.n_robots), trace=tracer)
         # wake-ups go out in parallel: one round trip for the team, not one per robot
         self._wakers = ThreadPoolExecutor(max_workers=min(8, world.config.n_robots), thread_name_prefix="env-wake")
@@ -50,7 +60,7 @@ class EnvRuntime:
         self.vision_timeout = vision_timeout
         self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
         self._worker.start()
-        self._notices.put(("publish", self.service.world_event()))
+        self._notices.put(Publish(self.loop.view.world_event()))
         self._world_every, self._last_world = world_every, time.monotonic()
         self._ticker = Ticker(tick, self._tick, name="env-ticks")
         watch = getattr(transport, "watch", None)
@@ -59,28 +69,31 @@ class EnvRuntime:
         self._token = declare(keys.alive(ENV)) if declare else None  # last: after the queryables (zenoh#588)
 
     def _on_presence(self, key: str, alive: bool) -> None:
-        """A robot's liveliness token came or went: its status follows (runs on a Zenoh thread)."""
+        """A robot's liveliness token came or went (on a Zenoh thread): the loop applies it."""
         try:
             robot_id = int(key.rsplit("/", 1)[1])
         except ValueError:
             return
+        self.loop.post(self._apply_presence, robot_id, alive)
+
+    def _apply_presence(self, robot_id: int, alive: bool) -> None:
         if self.service.mark_presence(robot_id, alive):
-            self._notices.put(("publish", RobotStatus(robot_id=robot_id, alive=alive)))
+            self._notices.put(Publish(RobotStatus(robot_id=robot_id, alive=alive)))
 
     def _tick(self) -> None:
         if self._traces is not None:
             self._traces.flush()
         if time.monotonic() - self._last_world >= self._world_every:
             self._last_world = time.monotonic()
-            self._notices.put(("publish", self.service.world_event()))  # for observers that joined late
+            self._notices.put(Publish(self.loop.view.world_event()))  # for observers that joined late
 
     def _through_the_camera(self, event: StepEvent) -> StepEvent:
         """Observed mode: show the camera the simulated truth of this step, take its box pose."""
         assert self.vision is not None
-        truth = self.service.world_event().model_copy(update={"round": event.round, "step": event.step})
+        truth = self.loop.view.world_event().model_copy(update={"round": event.round, "step": event.step})
         self.transport.publish(self.keys.sim_truth, encode(truth))
         seen = self.vision.wait(event.round, event.step, self.vision_timeout)
-        if seen is None or not self.service.observe_box(seen.x, seen.y, seen.theta):
+        if seen is None or not self.loop.call(self.service.observe_box, seen.x, seen.y, seen.theta):
             return event
         return event.model_copy(update={"box": Pose(x=seen.x, y=seen.y, theta=seen.theta)})
 
@@ -95,10 +108,10 @@ class EnvRuntime:
             notice = self._notices.get()
             if notice is None:
                 return
-            kind, data = notice
-            if kind == "wake":
-                list(self._wakers.map(self._wake, data))  # type: ignore[arg-type]
-            elif kind == "publish" and isinstance(data, Message):
+            if isinstance(notice, Wake):
+                list(self._wakers.map(self._wake, notice.robots))
+            elif isinstance(notice, Publish):
+                data = notice.event
                 if isinstance(data, StepEvent) and self.vision is not None:
                     data = self._through_the_camera(data)
                 self.transport.publish(self.keys.env_events, encode(data))
@@ -106,21 +119,27 @@ class EnvRuntime:
                     self._log.write(json.dumps({"t": time.time(), "schema": type(data).__name__,
                                                 "data": data.model_dump(mode="json")}) + "\n")
                     self._log.flush()
-            elif kind == "trace" and isinstance(data, TraceBatch):
-                self.transport.publish(self.keys.trace(ENV), encode(data))
+            else:
+                self.transport.publish(self.keys.trace(ENV), encode(notice.batch))
 
     def close(self) -> None:
         self._ticker.close()
+        if self._presence is not None:
+            self._presence.close()
+        for h in self._handles:  # no new requests; the loop ends after the work it has
+            h.close()
         if self.vision is not None:
             self.vision.close()
         self._notices.put(None)
         self._worker.join(timeout=5)
         self._wakers.shutdown(wait=True)
-        for h in self._handles:
-            h.close()
+        self.loop.close()
         if self._token is not None:
             self._token.close()
-        if self._presence is not None:
-            self._presence.close()
         if self._log is not None:
             self._log.close()
+
+
+def _report(exc: BaseException) -> None:
+    """A failure in work no caller waits for (a presence change, a step after its reply)."""
+    print(f"env: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)

@@ -7,26 +7,42 @@ the step (and the round's end). That one publication is the step's ``awakeAllRob
 (DESIGN.md §5): every robot agent subscribes to the events. It never sees a Q-table.
 Wake-ups and events go out through ``notify``, which the process wiring runs off the
 request thread so no request handler ever calls another service.
+
+It is not thread-safe by design: one thread owns it and its World (`EnvLoop`), and the
+read-only methods are answered from the `EnvView` that thread takes after every change.
 """
 
 from __future__ import annotations
 
-import threading
+from dataclasses import dataclass
 from typing import Callable
 
-
 from env_service.dynamics import pose_is_free
+from env_service.view import EnvView
 from env_service.world import StepResult, World
-from protocol.models import (ABSENT, EMPTY, BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point,
-                             PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList, RobotId, RobotIdReply,
-                             RobotStatus, RobotStatusList, RoundEvent, RoundState, SetBoxPose, SetRobotAction,
-                             SetRobotPose, SetRobotStatus, StepEvent, UrlList, WorldEvent)
+from protocol.models import (ABSENT, EMPTY, Empty, Message, Obstacle, Point, Pose, RobotData, RobotId, RobotIdReply,
+                             RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus, StepEvent,
+                             WorldEvent)
 from protocol.rpc import ServiceError
 
-__all__ = ["EnvService", "Notice"]
+__all__ = ["EnvService", "Notice", "Publish", "Wake"]
 
-# What the service asks its wiring to do after a request: ("wake", robot ids) or ("publish", event).
-Notice = tuple[str, object]
+
+@dataclass(frozen=True)
+class Wake:
+    """Call ``awake_me`` on these robots."""
+
+    robots: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Publish:
+    """Publish this event on the env's events key."""
+
+    event: Message
+
+
+Notice = Wake | Publish  # what the service asks its wiring to do after a change
 
 
 class EnvService:
@@ -34,7 +50,8 @@ class EnvService:
         self.world = world
         self.n_robots = world.config.n_robots
         self.notify = notify or (lambda _n: None)
-        self._lock = threading.RLock()
+        self._pending: list[Callable[[], None]] = []  # work that follows a reply (`run_pending`)
+        self._layout: tuple[bytes, Point, tuple[Obstacle, ...]] | None = None  # the view's goal and obstacles
         self.robots: dict[int, RobotData] = {}
         self.status: dict[int, bool] = {}
         self.poses: dict[int, Pose] = {}
@@ -61,49 +78,29 @@ class EnvService:
 
     def add_robot(self, req: RobotData) -> RobotIdReply:
         """Register a robot; a robot that died or left may register again (it rejoins at the next step)."""
-        with self._lock:
-            if req.robot_id in self.robots and req.robot_id not in self.departed:
-                raise ServiceError("duplicate", f"robot {req.robot_id} is already registered")
-            if not 0 <= req.robot_id < self.n_robots:
-                raise ServiceError("bad_request", f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
-                                   f"{self.n_robots}-robot world")
-            self.departed.discard(req.robot_id)
-            self.robots[req.robot_id] = req
-            self.status[req.robot_id] = req.status
-            self.poses[req.robot_id] = req.pose
-            if not self.assembled and len(self.robots) == self.n_robots:
-                self.assembled = True
-                self.members = self._team()
-            elif self.assembled and not self.members:  # the whole team had gone: start again with this one
-                self.members = self._team()
-            return RobotIdReply(robot_id=req.robot_id)
+        if req.robot_id in self.robots and req.robot_id not in self.departed:
+            raise ServiceError("duplicate", f"robot {req.robot_id} is already registered")
+        if not 0 <= req.robot_id < self.n_robots:
+            raise ServiceError("bad_request", f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
+                               f"{self.n_robots}-robot world")
+        self.departed.discard(req.robot_id)
+        self.robots[req.robot_id] = req
+        self.status[req.robot_id] = req.status
+        self.poses[req.robot_id] = req.pose
+        if not self.assembled and len(self.robots) == self.n_robots:
+            self.assembled = True
+            self.members = self._team()
+        elif self.assembled and not self.members:  # the whole team had gone: start again with this one
+            self.members = self._team()
+        return RobotIdReply(robot_id=req.robot_id)
 
     def _team(self) -> set[int]:
         return {i for i in self.robots if self.status[i] and i not in self.departed}
 
-    def get_robot_url_list(self, req: Empty) -> UrlList:
-        with self._lock:
-            return UrlList(urls=tuple(self.robots[i].url for i in sorted(self.robots)))
-
-    def get_robot_status_list(self, req: Empty) -> RobotStatusList:
-        with self._lock:
-            return RobotStatusList(statuses=tuple(RobotStatus(robot_id=i, alive=self.status[i]) for i in sorted(self.robots)))
-
-    def get_robot_pose_list(self, req: Empty) -> PoseList:
-        with self._lock:
-            return PoseList(poses=tuple(self.poses[i] for i in sorted(self.robots)))
-
-    def get_robot_data_list(self, req: Empty) -> RobotDataList:
-        with self._lock:
-            return RobotDataList(robots=tuple(self.robots[i].model_copy(update={"pose": self.poses[i],
-                                                                              "status": self.status[i]})
-                                              for i in sorted(self.robots)))
-
     def set_robot_pose(self, req: SetRobotPose) -> Empty:
-        with self._lock:
-            self._known(req.robot_id)
-            self.poses[req.robot_id] = req.pose
-            return EMPTY
+        self._known(req.robot_id)
+        self.poses[req.robot_id] = req.pose
+        return EMPTY
 
     def mark_presence(self, robot_id: int, alive: bool) -> bool:
         """Liveliness says robot ``robot_id`` came or went; True if a registered robot's status changed.
@@ -111,17 +108,16 @@ class EnvService:
         A robot that went leaves the team at once: its slot of this step becomes absent, and
         if every remaining member is already ready the step is applied now (the sequence
         re-forms from the robots that remain, §2.8)."""
-        with self._lock:
-            if robot_id not in self.robots or self.status[robot_id] == alive:
-                return False
-            self.status[robot_id] = alive
-            if not alive:
-                self.departed.add(robot_id)
-                self.members.discard(robot_id)
-                self.ready.discard(robot_id)
-                self.actions.pop(robot_id, None)
-                self._maybe_advance()
-            return True
+        if robot_id not in self.robots or self.status[robot_id] == alive:
+            return False
+        self.status[robot_id] = alive
+        if not alive:
+            self.departed.add(robot_id)
+            self.members.discard(robot_id)
+            self.ready.discard(robot_id)
+            self.actions.pop(robot_id, None)
+            self._maybe_advance()
+        return True
 
     def _maybe_advance(self) -> None:
         """Apply the step (or start the next round) once every member is ready."""
@@ -131,7 +127,7 @@ class EnvService:
             self.start_next_round()
             self.ready.clear()
             self.actions.clear()
-            self.notify(("wake", tuple(sorted(self.members))))
+            self.notify(Wake(tuple(sorted(self.members))))
         else:
             self._apply_step()
 
@@ -144,38 +140,31 @@ class EnvService:
                                f"{self.step_index}")
 
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
-        with self._lock:
-            self._known(req.robot_id)
-            self.status[req.robot_id] = req.status
-            return EMPTY
+        self._known(req.robot_id)
+        self.status[req.robot_id] = req.status
+        return EMPTY
 
     # -- world ---------------------------------------------------------------------
-    def get_goal(self, req: Empty) -> PointReply:
-        with self._lock:
-            return PointReply(point=Point(x=float(self.world.goal[0]), y=float(self.world.goal[1])))
-
-    def get_obstacle_group(self, req: Empty) -> ObstacleList:
-        with self._lock:
-            w = self.world
-            return ObstacleList(obstacles=tuple(
+    def view(self) -> EnvView:
+        """A frozen copy of everything the read-only methods answer (`EnvView`)."""
+        w = self.world
+        key = b"".join(bytes(memoryview(v)) for v in (w.goal, w.obstacles, w.active, w.removable))
+        if self._layout is None or self._layout[0] != key:  # models rebuilt only when the layout changed
+            self._layout = (key, Point(x=float(w.goal[0]), y=float(w.goal[1])), tuple(
                 Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
                 for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
+        x, y, a = w.pose
+        last = self.last_step
+        return EnvView(config=w.config, robots=dict(self.robots), status=dict(self.status), poses=dict(self.poses),
+                       ready=frozenset(self.ready), actions=dict(self.actions), members=frozenset(self.members),
+                       round_index=w.round_index, step_index=self.step_index, round_done=self.round_done,
+                       reached=last is not None and last.reached, last_actions=self.last_actions,
+                       world_version=self.world_version, global_reward=self.global_reward,
+                       box=Pose(x=float(x), y=float(y), theta=float(a)), goal=self._layout[1],
+                       obstacles=self._layout[2])
 
-    def get_box_pose(self, req: Empty) -> PoseReply:
-        with self._lock:
-            x, y, a = self.world.pose
-            return PoseReply(pose=Pose(x=float(x), y=float(y), theta=float(a)))
-
-    def get_box_dimension(self, req: Empty) -> BoxDimension:
-        cfg = self.world.config
-        return BoxDimension(length=cfg.box_length, width=cfg.box_width)
-
-    def get_detection_radius(self, req: Empty) -> FloatReply:
-        return FloatReply(value=self.world.config.detection_radius)
-
-    def get_global_reward(self, req: Empty) -> FloatReply:
-        with self._lock:
-            return FloatReply(value=self.global_reward)
+    def world_event(self) -> WorldEvent:
+        return self.view().world_event()
 
     def set_box_pose(self, req: SetBoxPose) -> Empty:
         """Place the box (observed mode, tests); refused where it would overlap or leave the world."""
@@ -198,97 +187,74 @@ class EnvService:
         return 0 <= step < self.step_index
 
     def set_robot_action(self, req: SetRobotAction) -> Empty:
-        with self._lock:
-            self._known(req.robot_id)
-            if self._stale(req.round, req.step):
-                return EMPTY
-            if not self.assembled:
-                raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
-            self._member(req.robot_id)
-            if req.robot_id in self.ready:
-                if self.actions.get(req.robot_id) == req.action:
-                    return EMPTY  # the same call again (a retry)
-                raise ServiceError("wrong_phase", f"robot {req.robot_id} is already ready for step {self.step_index}; "
-                                   "its action cannot change")
-            self.actions[req.robot_id] = req.action
+        self._known(req.robot_id)
+        if self._stale(req.round, req.step):
             return EMPTY
+        if not self.assembled:
+            raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
+        self._member(req.robot_id)
+        if req.robot_id in self.ready:
+            if self.actions.get(req.robot_id) == req.action:
+                return EMPTY  # the same call again (a retry)
+            raise ServiceError("wrong_phase", f"robot {req.robot_id} is already ready for step {self.step_index}; "
+                               "its action cannot change")
+        self.actions[req.robot_id] = req.action
+        return EMPTY
 
     def set_robot_ready(self, req: RobotId) -> Empty:
         """Ready with an action: part of the step barrier. Ready while the round is over:
         the robot has learned from the last step; when all have, the next round starts."""
-        with self._lock:
-            self._known(req.robot_id)
-            if self._stale(req.round, req.step):
-                return EMPTY
-            if not self.round_done and req.robot_id not in self.actions:
-                raise ServiceError("wrong_phase", f"robot {req.robot_id} is ready without an action (set_robot_action "
-                                   "first)")
-            if not self.assembled:
-                raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
-            if self.round_done:
-                if req.step >= 0:
-                    return EMPTY  # a retried step call; the round-end readiness states no step
-                if req.robot_id in self.members:
-                    self.ready.add(req.robot_id)
-                    self._maybe_advance()
-                return EMPTY  # a robot that joined during the round's end starts with the next round
-            self._member(req.robot_id)
-            self.ready.add(req.robot_id)
-            self._maybe_advance()
+        self._known(req.robot_id)
+        if self._stale(req.round, req.step):
             return EMPTY
+        if not self.round_done and req.robot_id not in self.actions:
+            raise ServiceError("wrong_phase", f"robot {req.robot_id} is ready without an action (set_robot_action "
+                               "first)")
+        if not self.assembled:
+            raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
+        if self.round_done:
+            if req.step >= 0:
+                return EMPTY  # a retried step call; the round-end readiness states no step
+            if req.robot_id in self.members:
+                self.ready.add(req.robot_id)
+                self._pending.append(self._maybe_advance)
+            return EMPTY  # a robot that joined during the round's end starts with the next round
+        self._member(req.robot_id)
+        self.ready.add(req.robot_id)
+        self._pending.append(self._maybe_advance)  # the step follows the reply: a slow one delays no caller
+        return EMPTY
 
-    def all_robot_ready(self, req: Empty) -> BoolReply:
-        with self._lock:
-            return BoolReply(value=bool(self.members) and self.members <= self.ready)
+    def run_pending(self) -> bool:
+        """Do the work a reply went out ahead of: the step (or next round) that the last
+        readiness completed. Its owner calls this after every request; True if there was any."""
+        ran = bool(self._pending)
+        while self._pending:
+            self._pending.pop(0)()
+        return ran
 
     def clear_all_robot_ready(self, req: Empty) -> Empty:
-        with self._lock:
-            self.ready.clear()
-            self.actions.clear()
-            return EMPTY
+        self.ready.clear()
+        self.actions.clear()
+        return EMPTY
 
     def awake_robot(self, req: RobotId) -> Empty:
         self._known(req.robot_id)
-        self.notify(("wake", (req.robot_id,)))
+        self.notify(Wake((req.robot_id,)))
         return EMPTY
 
     def awake_all_robots(self, req: Empty) -> Empty:
-        self.notify(("wake", tuple(sorted(self.robots))))
+        self.notify(Wake(tuple(sorted(self.robots))))
         return EMPTY
-
-    def world_event(self) -> WorldEvent:
-        """The world as an observer joining now needs it (goal, obstacles, sizes, box)."""
-        with self._lock:
-            w, cfg = self.world, self.world.config
-            x, y, a = w.pose
-            return WorldEvent(round=w.round_index, step=self.step_index, world_version=self.world_version,
-                              width=cfg.width, height=cfg.height, box_length=cfg.box_length,
-                              box_width=cfg.box_width, detection_radius=cfg.detection_radius,
-                              box=Pose(x=float(x), y=float(y), theta=float(a)),
-                              goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), goal_tolerance=cfg.goal_tolerance,
-                              obstacles=self.get_obstacle_group(EMPTY).obstacles)
 
     def observe_box(self, x: float, y: float, theta: float) -> bool:
         """Place the box (observed mode: the camera's pose replaces the env's own), if it is a
         possible pose; False, and nothing changed, if it overlaps an obstacle or leaves the world."""
-        with self._lock:
-            cfg, w = self.world.config, self.world
-            if not pose_is_free(x, y, theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
-                                w.obstacles, w.active):
-                return False
-            w.pose[:] = (x, y, theta)
-            return True
-
-    def get_round_state(self, req: Empty) -> RoundState:
-        with self._lock:
-            last = self.last_step
-            return RoundState(round=self.world.round_index, step=self.step_index,
-                              phase="round_over" if self.round_done else "choosing",
-                              ready=tuple(sorted(self.ready)), done=self.round_done,
-                              reached=bool(self.round_done and last is not None and last.reached),
-                              last_actions=self.last_actions, world_version=self.world_version,
-                              members=tuple(sorted(self.members)),
-                              chosen=tuple(self.actions.get(i, ABSENT) for i in range(self.n_robots)))
+        cfg, w = self.world.config, self.world
+        if not pose_is_free(x, y, theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
+                            w.obstacles, w.active):
+            return False
+        w.pose[:] = (x, y, theta)
+        return True
 
     def _apply_step(self) -> None:
         """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step."""
@@ -299,7 +265,7 @@ class EnvService:
         self.last_actions = tuple(joint)
         if result.obstacles_changed:
             self.world_version += 1
-            self.notify(("publish", self.world_event()))
+            self.notify(Publish(self.world_event()))
         self.global_reward = result.reward
         self.round_reward += result.reward
         self.members = self._team()  # robots that re-registered during this step join for the next
@@ -310,26 +276,25 @@ class EnvService:
                           goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), moved=result.moved,
                           reached=result.reached, done=result.done, world_version=self.world_version,
                           members=tuple(sorted(self.members)))
-        self.notify(("publish", event))
+        self.notify(Publish(event))
         self.step_index += 1
         if result.done:
             self.round_done = True
-            self.notify(("publish", RoundEvent(round=w.round_index, steps=w.steps, reached=result.reached,
-                                               reward_sum=self.round_reward)))
+            self.notify(Publish(RoundEvent(round=w.round_index, steps=w.steps, reached=result.reached,
+                                           reward_sum=self.round_reward)))
         self.ready.clear()
         self.actions.clear()
         # the published StepEvent is this step's awakeAllRobots: one message reaches the team
 
     def start_next_round(self) -> None:
         """A new layout (§3.4.4); called by the wiring once the robots have learned from the last step."""
-        with self._lock:
-            self.world.reset()
-            self.world_version += 1
-            self.round_reward = 0.0
-            self.step_index = 0
-            self.round_done = False
-            if self.assembled:
-                self.members = self._team()  # robots that rejoined during the round's end take part
-            self.notify(("publish", self.world_event()))
+        self.world.reset()
+        self.world_version += 1
+        self.round_reward = 0.0
+        self.step_index = 0
+        self.round_done = False
+        if self.assembled:
+            self.members = self._team()  # robots that rejoined during the round's end take part
+        self.notify(Publish(self.world_event()))
 
 

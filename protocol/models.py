@@ -7,6 +7,7 @@ boundary with a message that names the field.
 
 from __future__ import annotations
 
+import enum
 import math
 from typing import Annotated, ClassVar
 
@@ -18,7 +19,7 @@ __all__ = [
     "EMPTY", "ABSENT", "SlotAction", "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
-    "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundState",
+    "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundPhase", "RoundState",
     "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "PushCommand", "StrategyCommand", "TransportState", "ErrorReply",
 ]
 
@@ -226,12 +227,20 @@ class RoundEvent(Message):
     reward_sum: float
 
 
+class RoundPhase(enum.StrEnum):
+    """Where a round is: the robots are choosing this step's actions, or the round has ended
+    and the env waits for every robot to have learned from its last step."""
+
+    CHOOSING = "choosing"
+    ROUND_OVER = "round_over"
+
+
 class RoundState(Message):
     """Where the round stands: what a robot asks after a lost wake-up."""
 
     round: int
     step: int
-    phase: str
+    phase: RoundPhase
     ready: tuple[int, ...]
     done: bool
     reached: bool = False

@@ -23,13 +23,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Sequence
 
-from protocol.interfaces import ENV_INTERFACE
+from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 
 __all__ = ["access_control", "env_tls_config", "client_tls_config", "OBSERVER_ENV_METHODS"]
 
-OBSERVER_ENV_METHODS = tuple(m.name for m in ENV_INTERFACE.methods if m.name.startswith("get_")
-                             or m.name == "all_robot_ready")
-_OBSERVER_ROBOT_METHODS = ("get_pose", "is_sleeping")
+OBSERVER_ENV_METHODS = tuple(m.name for m in ENV_INTERFACE.methods if m.read_only)
+_OBSERVER_ROBOT_METHODS = tuple(m.name for m in ROBOT_INTERFACE.methods if m.read_only)
 _ALL_MESSAGES = ("put", "delete", "declare_subscriber", "query", "reply", "declare_queryable", "liveliness_token",
                  "liveliness_query", "declare_liveliness_subscriber")
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from env_service.config import WorldConfig
-from env_service.service import EnvService
+from env_service.loop import direct_front
+from env_service.service import EnvService, Publish, Wake
 from env_service.world import World
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
@@ -26,7 +27,7 @@ def env():
     service = EnvService(World(CFG), seed=3, notify=notices.append)
     transport = InProcessTransport()
     keys = Keys("t")
-    serve_interface(transport, ENV_INTERFACE, service, keys.env_rpc)
+    serve_interface(transport, ENV_INTERFACE, direct_front(service), keys.env_rpc)
     client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
     return service, client, notices
 
@@ -91,7 +92,7 @@ def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
     pose = client.call("get_box_pose").pose
     np.testing.assert_allclose([pose.x, pose.y, pose.theta], reference.pose)
     assert not client.call("all_robot_ready").value
-    events = [n[1] for n in notices if n[0] == "publish"]
+    events = [n.event for n in notices if isinstance(n, Publish)]
     assert isinstance(events[0], StepEvent) and events[0].actions == (0, 2, 3)
     assert events[0].reward == pytest.approx(expected.reward)
     np.testing.assert_allclose([events[0].box.x, events[0].box.y, events[0].box.theta], reference.pose)
@@ -112,7 +113,7 @@ def test_round_end_is_published(env):
     service, client, notices = env
     register_all(client)
     play_to_the_cap(client)
-    rounds = [n[1] for n in notices if n[0] == "publish" and isinstance(n[1], RoundEvent)]
+    rounds = [n.event for n in notices if isinstance(n, Publish) and isinstance(n.event, RoundEvent)]
     assert len(rounds) == 1 and rounds[0].steps == CFG.max_steps
     assert client.call("get_round_state").done
 
@@ -131,7 +132,7 @@ def test_next_round_starts_when_every_robot_has_acknowledged_the_end(env):
     state = client.call("get_round_state")
     assert not state.done and state.round == 1 and state.step == 0
     assert client.call("get_goal").point != goal_before
-    assert notices[-1] == ("wake", (0, 1, 2))
+    assert notices[-1] == Wake((0, 1, 2))
 
 
 def test_box_pose_overlapping_an_obstacle_is_refused_and_unchanged(env):
@@ -154,11 +155,11 @@ def test_awake_robot_asks_the_wiring_to_wake_that_robot(env):
     _, client, notices = env
     register_all(client)
     client.call("awake_robot", RobotId(robot_id=2))
-    assert notices[-1] == ("wake", (2,))
+    assert notices[-1] == Wake((2,))
 
 
 def _steps(notices: list) -> list[StepEvent]:
-    return [n[1] for n in notices if n[0] == "publish" and isinstance(n[1], StepEvent)]
+    return [n.event for n in notices if isinstance(n, Publish) and isinstance(n.event, StepEvent)]
 
 
 def test_a_robot_that_dies_with_the_rest_ready_lets_the_step_go_on_without_it(env):
