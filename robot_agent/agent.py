@@ -27,6 +27,8 @@ from protocol.models import (ABSENT, EMPTY, ActionList, BoolReply, Empty, Pose, 
                              RobotIdReply, RobotState, RobotStatus, RoundState, SetRobotAction, StepEvent)
 from protocol.rpc import Client, RemoteError, Unreachable
 from protocol.transport import Transport
+from robot_agent.inbox import (ENV_GONE, STOP_REQUESTED, WAKE_UP, EnvGone, InboxEvent, ListArrived, StepArrived,
+                               Stopped, StopRequested, TeammateStatus, WakeUp)
 from robot_agent.learners import Learner
 from robot_agent.perception import state_of
 from robot_agent.planning.arbitrator import PLANNING, Arbitrator
@@ -35,7 +37,7 @@ if TYPE_CHECKING:
     from robot_agent.bodies import Body
     from robot_agent.planning.box_planner import BoxPlanner
 
-__all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "fill_absent"]
+__all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "Stopped", "fill_absent"]
 
 
 class EnvLost(Exception):
@@ -124,7 +126,7 @@ class RobotAgent:
                           timeout=rpc_timeout, retries=rpc_retries)
         self._peers = {j: Client(transport, ROBOT_INTERFACE, (lambda m, j=j: keys.robot_rpc(j, m)),
                                  timeout=rpc_timeout, retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
-        self._inbox: queue.SimpleQueue[tuple[str, object]] = queue.SimpleQueue()  # C, lock-light: on the RPC path
+        self._inbox: queue.SimpleQueue[InboxEvent] = queue.SimpleQueue()  # C, lock-light: on the RPC path
         self._sleeping = threading.Event()
         self._stop = threading.Event()
         self._early: list[ActionList] = []  # lists that arrived while waiting for the env
@@ -147,7 +149,7 @@ class RobotAgent:
         self._events = transport.subscribe(keys.env_events, self._on_event)
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
-    def become_waiting(self, timeout: float) -> tuple[str, object] | None:
+    def become_waiting(self, timeout: float) -> InboxEvent | None:
         """Sleep until woken or ``timeout`` seconds pass (None)."""
         self._sleeping.set()
         try:
@@ -159,18 +161,22 @@ class RobotAgent:
 
     def awake_me(self) -> bool:
         was = self._sleeping.is_set()
-        self._inbox.put(("wake", None))
+        self._inbox.put(WAKE_UP)
         return was
 
     def am_sleeping(self) -> bool:
         return self._sleeping.is_set()
 
     def modi_robot_action_list(self, action_list: ActionList) -> None:
-        self._inbox.put(("list", action_list))
+        self._inbox.put(ListArrived(action_list))
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
 
     def stop(self) -> None:
         self._stop.set()
-        self._inbox.put(("stop", None))
+        self._inbox.put(STOP_REQUESTED)
 
     def close(self) -> None:
         self.stop()
@@ -191,9 +197,9 @@ class RobotAgent:
         try:
             name = peek_schema(payload)[0]
             if name == StepEvent.__name__:
-                self._inbox.put(("step", decode(payload, StepEvent)))
+                self._inbox.put(StepArrived(decode(payload, StepEvent)))
             elif name == RobotStatus.__name__:
-                self._inbox.put(("status", decode(payload, RobotStatus)))
+                self._inbox.put(TeammateStatus(decode(payload, RobotStatus)))
         except DecodeError:
             pass  # someone else's traffic; a lost wake-up is recovered by get_round_state
 
@@ -203,10 +209,12 @@ class RobotAgent:
             self._env_up.set()
         else:
             self._env_up.clear()
-            self._inbox.put(("env", False))
+            self._inbox.put(ENV_GONE)
 
     # -- protocol --------------------------------------------------------------------
     def register(self) -> int:
+        if self._stop.is_set():
+            raise Stopped
         retried = self.env.retried
         try:
             reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id,
@@ -222,7 +230,9 @@ class RobotAgent:
         """Block until every robot of the team has registered (so every peer is serving)."""
         deadline = time.monotonic() + timeout
         while len(self.env.call("get_robot_url_list").urls) < self.n_robots:
-            if time.monotonic() > deadline or self._stop.is_set():
+            if self._stop.is_set():
+                raise Stopped
+            if time.monotonic() > deadline:
                 raise TimeoutError(f"robot {self.robot_id}: the team of {self.n_robots} did not assemble "
                                    f"within {timeout:.0f} s")
             time.sleep(0.05)
@@ -288,7 +298,7 @@ class RobotAgent:
             if self._predecessor() is None:  # the leader left: this robot now starts the sequence
                 return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step)
             event = self._next_event()
-            if event is None or event[0] in ("status", "step"):
+            if event is None or isinstance(event, (TeammateStatus, StepArrived)):
                 rebuilt = self._list_from_env(step, round_index)
                 if rebuilt is not None:
                     return rebuilt
@@ -328,25 +338,24 @@ class RobotAgent:
         # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
         return self.planner.suggest(self._box, self._goal, self._obstacles)
 
-    def _next_event(self) -> tuple[str, object] | None:
+    def _next_event(self) -> InboxEvent | None:
         """The next inbox event, with action lists set aside in ``_early``; None on a timeout."""
         if self._stop.is_set():
-            raise InterruptedError
+            raise Stopped
         event = self.become_waiting(self.wait_timeout)
         if event is None:
             self.stats.lost_wakeups += 1
             return None
-        kind, data = event
-        if kind == "stop":
-            raise InterruptedError
-        if kind == "env":
+        if isinstance(event, StopRequested):
+            raise Stopped
+        if isinstance(event, EnvGone):
             raise EnvLost
-        if kind == "list" and isinstance(data, ActionList):
-            self._early.append(data)  # the next step's list may come before this step's event
-        elif kind == "step" and isinstance(data, StepEvent):
-            self._set_members(data.members)
-        elif kind == "status" and isinstance(data, RobotStatus) and not data.alive:
-            self._members = tuple(m for m in self._members if m != data.robot_id)
+        if isinstance(event, ListArrived):
+            self._early.append(event.actions)  # the next step's list may come before this step's event
+        elif isinstance(event, StepArrived):
+            self._set_members(event.event.members)
+        elif isinstance(event, TeammateStatus) and not event.status.alive:
+            self._members = tuple(m for m in self._members if m != event.status.robot_id)
         return event
 
     def _await_outcome(self, step: int, round_index: int) -> StepOutcome:
@@ -354,13 +363,13 @@ class RobotAgent:
         round state, reward and box pose read from the env."""
         while True:
             event = self._next_event()
-            if event is not None and event[0] == "step":
-                ev = event[1]
-                if isinstance(ev, StepEvent) and ev.step == step and ev.round == round_index:
+            if isinstance(event, StepArrived):
+                ev = event.event
+                if ev.step == step and ev.round == round_index:
                     return StepOutcome(ev.actions, ev.reward, (ev.box.x, ev.box.y, ev.box.theta), ev.reached,
                                        ev.done, ev.world_version)
                 continue  # a stale event of an earlier step
-            if event is not None and event[0] in ("list", "status"):
+            if isinstance(event, (ListArrived, TeammateStatus)):
                 continue
             state = self._round_state()
             if state.step > step or state.done or state.round != round_index:
@@ -380,13 +389,13 @@ class RobotAgent:
         starts with the next round)."""
         while True:
             event = self._next_event()
-            if event is not None and event[0] == "step" and isinstance(event[1], StepEvent):
-                ev = event[1]
+            if isinstance(event, StepArrived):
+                ev = event.event
                 if ev.round == round_index and ev.done:
                     return None
                 if ev.round == round_index and self.robot_id in ev.members:
                     return ev
-            elif event is None or event[0] == "wake":
+            elif event is None or isinstance(event, WakeUp):
                 state = self._round_state()
                 if state.round != round_index or state.done:
                     return None
@@ -486,13 +495,17 @@ class RobotAgent:
     def _rejoin(self, env_timeout: float) -> None:
         """Register again: after the env came back (a new env process), or after the env
         dropped this robot from the team (its token was briefly lost)."""
-        if not self._env_up.wait(env_timeout):
-            raise TimeoutError(f"robot {self.robot_id}: the env did not come back within {env_timeout:.0f} s")
+        deadline = time.monotonic() + env_timeout
+        while not self._env_up.wait(0.1):  # in slices: a stop must not wait for the env
+            if self._stop.is_set():
+                raise Stopped
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"robot {self.robot_id}: the env did not come back within {env_timeout:.0f} s")
         self._early.clear()
         while True:  # what the old env (or the old team) sent is void now
             try:
-                if self._inbox.get_nowait()[0] == "stop":
-                    raise InterruptedError
+                if isinstance(self._inbox.get_nowait(), StopRequested):
+                    raise Stopped
             except queue.Empty:
                 break
         self._members = tuple(range(self.n_robots))
@@ -509,22 +522,25 @@ class RobotAgent:
         """Play ``rounds`` rounds. A lost env or a lost place in the team costs the round in
         progress, not the run: the robot registers again and plays on. ``after_round`` is
         called after each round played (e.g. to checkpoint the tables)."""
-        while self.stats.rounds < rounds and not self._stop.is_set():
-            try:
-                self.play_round()
-                if after_round is not None:
-                    after_round(self.stats)
-            except InterruptedError:
-                break
-            except EnvLost:
-                self._rejoin(env_timeout)
-            except RemoteError as exc:
-                lost = exc.kind in ("not_member", "unknown_robot") or (isinstance(exc, Unreachable)
-                                                                       and exc.method in _ENV_METHODS
-                                                                       and self._env_down_soon())
-                if not lost:
-                    raise
-                self._rejoin(env_timeout)
+        try:
+            while self.stats.rounds < rounds and not self._stop.is_set():
+                try:
+                    self.play_round()
+                    if after_round is not None:
+                        after_round(self.stats)
+                except EnvLost:
+                    self._rejoin(env_timeout)
+                except RemoteError as exc:
+                    if self._stop.is_set():  # a call cut short by the stop is no failure
+                        raise Stopped from None
+                    lost = exc.kind in ("not_member", "unknown_robot") or (isinstance(exc, Unreachable)
+                                                                           and exc.method in _ENV_METHODS
+                                                                           and self._env_down_soon())
+                    if not lost:
+                        raise
+                    self._rejoin(env_timeout)
+        except Stopped:  # during a round or a rejoin: what was learned so far is kept
+            pass
         return self.stats
 
     def _env_down_soon(self, grace: float = 2.0) -> bool:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ from protocol.faults import FaultyTransport, LinkOptions
 from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import AgentStats, RobotAgent, RobotServer
 from robot_agent.broadcast import RobotBroadcast
+from robot_agent.inbox import Stopped
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
 from robot_agent.learners.config import checked_config
 from robot_agent.learners.keep_policy import KeepUnlessPoorReward
@@ -53,6 +55,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     ``overrides`` change the parameters of loaded ``tables``; the leader plans in ``world_config``."""
     if checkpoint_every < 0:
         raise ValueError(f"checkpoint_every: must be >= 0 rounds, got {checkpoint_every}")
+    asked_to_stop = threading.Event()  # a SIGTERM at any moment ends the robot cleanly, exit code 0
+    signal.signal(signal.SIGTERM, lambda *_: asked_to_stop.set())
     learner = robot_learner(config, robot_id, seed, tables, overrides)
     arbitrator = planner = None
     if learner.config.arbitrate:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
@@ -85,6 +89,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     if body is not None:
         body.client.on_link_lost = agent.stop  # a lost serial link stops the robot's part in the round
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
+    if asked_to_stop.is_set():  # it came while the learner loaded or the session opened
+        agent.stop()
     broadcast: RobotBroadcast | None = None
 
     def on_env(key: str, alive: bool) -> None:
@@ -126,7 +132,13 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         print(f"robot {robot_id}: {stats.rounds} rounds, {stats.steps} steps, {stats.lost_wakeups} lost wake-ups"
               f"{rejoined}{planned}", flush=True)
         return 0
+    except Stopped:
+        print(f"robot {robot_id}: stopped before the team played", flush=True)
+        return 0
     except (RemoteError, TimeoutError) as exc:
+        if agent.stopping:  # a call or wait that the stop cut short
+            print(f"robot {robot_id}: stopped", flush=True)
+            return 0
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
         return 1
     finally:

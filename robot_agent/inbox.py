@@ -1,0 +1,56 @@
+"""What wakes a sleeping robot thread (thesis Appendix: ``becomeWaiting`` ends on ``awakeMe``
+or a ``receiveRobotActionList``), as typed events, and the exception that ends its run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from protocol.models import ActionList, RobotStatus, StepEvent
+
+__all__ = ["WakeUp", "ListArrived", "StepArrived", "TeammateStatus", "EnvGone", "StopRequested", "InboxEvent",
+           "WAKE_UP", "ENV_GONE", "STOP_REQUESTED", "Stopped"]
+
+
+@dataclass(frozen=True)
+class WakeUp:
+    """``awakeMe``: carries nothing; the robot asks the env where the round stands."""
+
+
+@dataclass(frozen=True)
+class ListArrived:
+    """``receiveRobotActionList``: the actions of the robots before this one (sequential SQKF)."""
+
+    actions: ActionList
+
+
+@dataclass(frozen=True)
+class StepArrived:
+    """The env's step event after a box response: the step's ``awakeAllRobots``."""
+
+    event: StepEvent
+
+
+@dataclass(frozen=True)
+class TeammateStatus:
+    """A teammate came or went, so a waiting robot re-forms the sequence."""
+
+    status: RobotStatus
+
+
+@dataclass(frozen=True)
+class EnvGone:
+    """The env's liveliness token went away mid-round."""
+
+
+@dataclass(frozen=True)
+class StopRequested:
+    """SIGTERM, a lost serial link or ``close``: end the run."""
+
+
+InboxEvent = WakeUp | ListArrived | StepArrived | TeammateStatus | EnvGone | StopRequested
+WAKE_UP, ENV_GONE, STOP_REQUESTED = WakeUp(), EnvGone(), StopRequested()
+
+
+class Stopped(Exception):
+    """The robot was told to stop; its run ends cleanly (not an error, and not an `OSError`
+    as the builtin `InterruptedError` is, which the command line reports as one)."""
