@@ -63,10 +63,8 @@ class EnvRuntime:
         self._notices.put(Publish(self.loop.view.world_event()))
         self._world_every, self._last_world = world_every, time.monotonic()
         self._ticker = Ticker(tick, self._tick, name="env-ticks")
-        watch = getattr(transport, "watch", None)
-        self._presence = watch(keys.alive("robot", None) + "/*", self._on_presence) if watch else None
-        declare = getattr(transport, "declare_token", None)
-        self._token = declare(keys.alive(ENV)) if declare else None  # last: after the queryables (zenoh#588)
+        self._presence = transport.watch(keys.alive("robot", None) + "/*", self._on_presence)
+        self._token = transport.declare_token(keys.alive(ENV))  # last: after the queryables (zenoh#588)
 
     def _on_presence(self, key: str, alive: bool) -> None:
         """A robot's liveliness token came or went (on a Zenoh thread): the loop applies it."""
@@ -124,8 +122,7 @@ class EnvRuntime:
 
     def close(self) -> None:
         self._ticker.close()
-        if self._presence is not None:
-            self._presence.close()
+        self._presence.close()
         for h in self._handles:  # no new requests; the loop ends after the work it has
             h.close()
         if self.vision is not None:
@@ -134,8 +131,7 @@ class EnvRuntime:
         self._worker.join(timeout=5)
         self._wakers.shutdown(wait=True)
         self.loop.close()
-        if self._token is not None:
-            self._token.close()
+        self._token.close()
         if self._log is not None:
             self._log.close()
 

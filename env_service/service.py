@@ -77,9 +77,13 @@ class EnvService:
             raise ServiceError("unknown_robot", f"robot {robot_id} is not registered (known: {sorted(self.robots)})")
 
     def add_robot(self, req: RobotData) -> RobotIdReply:
-        """Register a robot; a robot that died or left may register again (it rejoins at the next step)."""
+        """Register a robot; a robot that died or left may register again (it rejoins at the next step).
+        The same registration again is a retry and changes nothing, so the call is idempotent."""
         if req.robot_id in self.robots and req.robot_id not in self.departed:
-            raise ServiceError("duplicate", f"robot {req.robot_id} is already registered")
+            if req == self.robots[req.robot_id]:
+                return RobotIdReply(robot_id=req.robot_id)
+            raise ServiceError("duplicate", f"robot {req.robot_id} is already registered (as "
+                               f"{self.robots[req.robot_id].url!r})")
         if not 0 <= req.robot_id < self.n_robots:
             raise ServiceError("bad_request", f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
                                f"{self.n_robots}-robot world")

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from protocol.transport import Handle, Handler, Listener, Reply, Transport
+from protocol.transport import TIMED_OUT, Handle, Handler, Listener, Presence, PresenceListener, Reply, Transport
 
 __all__ = ["FaultSpec", "FaultCounts", "FaultyTransport", "LinkOptions"]
 
@@ -78,8 +78,6 @@ class FaultyTransport(Transport):
         self._lock = threading.Lock()  # one Generator shared by the caller's threads
         self._held: dict[str, bytes] = {}  # a publication held back, sent after the next on its key
 
-    def __getattr__(self, name: str):  # declare_token, watch, … of the inner transport
-        return getattr(self.inner, name)
 
     def _draw(self) -> tuple[float, float, float, float, float]:
         with self._lock:
@@ -102,6 +100,15 @@ class FaultyTransport(Transport):
     def subscribe(self, key_expr: str, listener: Listener) -> Handle:
         return self.inner.subscribe(key_expr, listener)
 
+    def declare_token(self, key: str) -> Handle:
+        return self.inner.declare_token(key)
+
+    def watch(self, key_expr: str, on_change: PresenceListener | None = None) -> Presence:
+        return self.inner.watch(key_expr, on_change)
+
+    def wait_for_subscribers(self, key: str, timeout: float) -> bool:
+        return self.inner.wait_for_subscribers(key, timeout)
+
     def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
         lose_req, lose_reply, dup, late, scale = self._draw()
         self._maybe_delay(late, scale)
@@ -117,7 +124,7 @@ class FaultyTransport(Transport):
         if reply is not None and lose_reply < self.spec.drop:
             self._count("dropped", "reply")
             time.sleep(max(0.0, timeout - (time.monotonic() - t0)))
-            return None
+            return TIMED_OUT  # delivered, and maybe acted on: the caller must not take it for undelivered
         return reply
 
     def publish(self, key: str, payload: bytes) -> None:

@@ -40,7 +40,7 @@ class Interface:
 
 
 ENV_INTERFACE = Interface("envServerInterface", (
-    Method("addRobot", "add_robot", m.RobotData, m.RobotIdReply, idempotent=False, robot_scoped=True),
+    Method("addRobot", "add_robot", m.RobotData, m.RobotIdReply, robot_scoped=True),  # a repeat is a retry
     Method("getGoal", "get_goal", m.Empty, m.PointReply, read_only=True),
     Method("getObstacleGroup", "get_obstacle_group", m.Empty, m.ObstacleList, read_only=True),
     Method("getBoxPose", "get_box_pose", m.Empty, m.PoseReply, read_only=True),

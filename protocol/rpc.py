@@ -13,7 +13,8 @@ from protocol.models import EMPTY, ErrorReply, Message
 from protocol.trace import Tracer
 from protocol.transport import Handle, Reply, Transport
 
-__all__ = ["ServiceError", "RemoteError", "Unreachable", "serve_interface", "serve_robot_scoped", "Client"]
+__all__ = ["ServiceError", "RemoteError", "Unreachable", "CallTimeout", "serve_interface", "serve_robot_scoped",
+           "Client"]
 
 
 class ServiceError(Exception):
@@ -39,6 +40,11 @@ class RemoteError(Exception):
 
 class Unreachable(RemoteError):
     """Nobody answered (no such service, or it is gone)."""
+
+
+class CallTimeout(RemoteError):
+    """The request was delivered but its reply never came: the far end may have acted on it,
+    so only idempotent methods are retried after one."""
 
 
 def _error(kind: str, message: str, method: str) -> Reply:
@@ -139,6 +145,9 @@ class Client:
         if reply is None:
             self.unreachable += 1
             raise Unreachable("unreachable", f"no reply on {key}", name)
+        if not reply.ok and _is_timeout(reply):
+            self.unreachable += 1
+            raise CallTimeout("timeout", f"no reply on {key} within {wait:g} s", name)
         if not reply.ok:
             try:
                 err = decode(reply.payload, ErrorReply)

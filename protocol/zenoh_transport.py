@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 import zenoh
 
 from protocol.codec import ENCODING
-from protocol.transport import Handle, Handler, Listener, Reply, Transport
+from protocol.transport import Handle, Handler, Listener, PresenceSet, Reply, Transport
 
 __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 
@@ -76,35 +76,18 @@ class _Undeclare:
             pass
 
 
-class LivelinessWatch:
-    """Tracks which tokens under a key expression are alive, with callbacks on change."""
+class LivelinessWatch(PresenceSet):
+    """The tokens alive under a key expression, from a Zenoh liveliness subscriber."""
 
     def __init__(self, session: zenoh.Session, key_expr: str,
                  on_change: Callable[[str, bool], None] | None = None) -> None:
-        self._alive: set[str] = set()
-        self._cond = threading.Condition()
-        self._on_change = on_change
+        super().__init__(on_change, self._undeclare)
         self._sub = session.liveliness().declare_subscriber(key_expr, self._sample, history=True)
 
     def _sample(self, sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
-        alive = sample.kind == zenoh.SampleKind.PUT
-        with self._cond:
-            (self._alive.add if alive else self._alive.discard)(key)
-            self._cond.notify_all()
-        if self._on_change is not None:
-            self._on_change(key, alive)
+        self.change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
 
-    def alive(self) -> set[str]:
-        with self._cond:
-            return set(self._alive)
-
-    def wait_for(self, predicate: Callable[[set[str]], bool], timeout: float) -> bool:
-        """Block until ``predicate(alive keys)`` holds or ``timeout`` seconds pass."""
-        with self._cond:
-            return self._cond.wait_for(lambda: predicate(self._alive), timeout)
-
-    def close(self) -> None:
+    def _undeclare(self) -> None:
         try:
             self._sub.undeclare()
         except Exception:

@@ -24,7 +24,7 @@ from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (ABSENT, EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId,
-                             RobotIdReply, RobotState, RobotStatus, RoundState, SetRobotAction, StepEvent)
+                             RobotState, RobotStatus, RoundState, SetRobotAction, StepEvent)
 from protocol.rpc import Client, RemoteError, Unreachable
 from protocol.transport import Transport
 from robot_agent.inbox import (ENV_GONE, STOP_REQUESTED, WAKE_UP, EnvGone, InboxEvent, ListArrived, StepArrived,
@@ -215,14 +215,8 @@ class RobotAgent:
     def register(self) -> int:
         if self._stop.is_set():
             raise Stopped
-        retried = self.env.retried
-        try:
-            reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id,
-                                                         url=self.keys.robot_prefix(self.robot_id), force=self.force))
-        except RemoteError as exc:  # our own first attempt got through and only its reply was lost
-            if exc.kind != "duplicate" or self.env.retried == retried:
-                raise
-            reply = RobotIdReply(robot_id=self.robot_id)
+        reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
+                                                     force=self.force))
         self._radius = self.env.call("get_detection_radius").value
         return reply.robot_id
 
@@ -509,11 +503,7 @@ class RobotAgent:
             except queue.Empty:
                 break
         self._members = tuple(range(self.n_robots))
-        try:
-            self.register()
-        except RemoteError as exc:
-            if exc.kind != "duplicate":
-                raise
+        self.register()  # idempotent: the env may still hold this robot's registration
         self.stats.rejoins += 1
         self.wait_for_team(env_timeout)
 

@@ -51,6 +51,15 @@ def test_add_robot_returns_the_id_and_lists_the_robot(env):
     assert client.call("get_robot_url_list").urls == ("sqkf/t/robot/0", "sqkf/t/robot/1", "sqkf/t/robot/2")
 
 
+def test_the_same_registration_again_is_a_retry_and_changes_nothing(env):
+    """addRobot (Appendix) over a lossy link: a repeat of a registration whose reply was lost
+    is answered as the first was, so the call is safe to retry."""
+    service, client, _ = env
+    client.call("add_robot", RobotData(robot_id=1, url="first"))
+    assert client.call("add_robot", RobotData(robot_id=1, url="first")).robot_id == 1
+    assert client.call("get_robot_url_list").urls == ("first",)
+
+
 def test_duplicate_registration_is_refused_and_changes_nothing(env):
     service, client, _ = env
     client.call("add_robot", RobotData(robot_id=1, url="first"))
@@ -178,14 +187,15 @@ def test_a_robot_that_dies_with_the_rest_ready_lets_the_step_go_on_without_it(en
 
 
 def test_a_dead_robot_may_register_again_and_joins_at_the_next_step(env):
-    """Rejoin: add_robot is accepted for a robot that left (an alive one stays a duplicate);
-    it takes part from the step after its registration."""
+    """Rejoin: add_robot is accepted for a robot that left (another robot claiming its id is a
+    duplicate, the same registration again a retry); it takes part from the step after."""
     service, client, notices = env
     register_all(client)
     service.mark_presence(1, False)
     client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/robot/1"))
     with pytest.raises(RemoteError, match="duplicate"):
-        client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/robot/1"))
+        client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/impostor"))
+    assert client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/robot/1")).robot_id == 1
     assert client.call("get_round_state").members == (0, 2)
     with pytest.raises(RemoteError, match="joins the team at the next step"):
         client.call("set_robot_action", SetRobotAction(robot_id=1, action=1))

@@ -7,7 +7,10 @@ from __future__ import annotations
 import pytest
 
 from protocol.faults import FaultSpec, FaultyTransport
-from protocol.transport import InProcessTransport, Reply
+from protocol.interfaces import ENV_INTERFACE
+from protocol.models import Empty
+from protocol.rpc import CallTimeout, Client, ServiceError, Unreachable, serve_interface
+from protocol.transport import TIMED_OUT, InProcessTransport, Reply
 
 
 def _published(spec: FaultSpec, seed: int, n: int = 2000) -> list[bytes]:
@@ -51,7 +54,62 @@ def test_a_lost_reply_means_the_far_end_acted_and_the_caller_heard_nothing():
     lost_requests, lost_replies = half.counts.by_kind["request"], half.counts.by_kind["reply"]
     assert lost_replies > 0
     assert len(calls) == 200 - lost_requests  # every request not lost reached the far end
-    assert results.count(None) == lost_requests + lost_replies
+    assert results.count(None) == lost_requests  # not delivered
+    assert results.count(TIMED_OUT) == lost_replies  # delivered, answer lost: a timeout, as Zenoh reports it
+
+
+class _Waker:
+    """An env whose awake_all_robots counts its calls: a method that is not safe to repeat."""
+
+    def __init__(self) -> None:
+        self.woken = 0
+
+    def __getattr__(self, name: str):
+        def refuse(req: Empty) -> Empty:
+            raise ServiceError("bad_request", name)
+        return refuse
+
+    def awake_all_robots(self, req: Empty) -> Empty:
+        self.woken += 1
+        return req
+
+
+def test_a_lost_reply_to_a_call_that_is_not_idempotent_is_a_timeout_and_is_not_repeated():
+    """awakeAllRobots (Appendix) over a link that loses half of what it sends: when a reply is
+    lost the far end has acted once, and the caller gets a CallTimeout (not "unreachable") and
+    does not call again; a lost request is retried, since it never arrived."""
+    inner, env = InProcessTransport(), _Waker()
+    serve_interface(inner, ENV_INTERFACE, env, lambda m: f"env/{m}")
+    faulty = FaultyTransport(inner, FaultSpec(drop=0.5), seed=4)
+    client = Client(faulty, ENV_INTERFACE, lambda m: f"env/{m}", timeout=0.001, retries=3, backoff=0.0)
+    timeouts = 0
+    for _ in range(60):
+        before = env.woken
+        try:
+            client.call("awake_all_robots")
+        except CallTimeout:
+            timeouts += 1
+            assert env.woken == before + 1  # it acted once and was not asked again
+        except Unreachable:
+            assert env.woken == before  # every attempt was lost on the way
+    assert timeouts > 0 and faulty.counts.by_kind["reply"] == timeouts
+
+
+def test_in_process_liveliness_reports_tokens_alive_now_and_every_change():
+    """§6.3 presence (liveliness tokens, DESIGN §5) on the in-process transport as on Zenoh: a
+    watch sees the tokens already declared, then each one that comes or goes."""
+    transport = InProcessTransport()
+    first = transport.declare_token("w/alive/robot/0")
+    changes: list[tuple[str, bool]] = []
+    watch = transport.watch("w/alive/robot/*", lambda k, a: changes.append((k, a)))
+    second = transport.declare_token("w/alive/robot/1")
+    transport.declare_token("w/alive/env")  # outside the watched expression
+    first.close()
+    assert changes == [("w/alive/robot/0", True), ("w/alive/robot/1", True), ("w/alive/robot/0", False)]
+    assert watch.alive() == {"w/alive/robot/1"}
+    second.close()
+    assert watch.wait_for(lambda alive: not alive, timeout=1.0)
+    watch.close()
 
 
 @pytest.mark.parametrize("text, field", [("drop=1.5", "drop"), ("lose=0.1", "lose=0.1"), ("delay=x", "delay"),

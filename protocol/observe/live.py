@@ -44,8 +44,7 @@ class Tap:
         self.lock = threading.Lock()
         keys = view.keys
         self._sub = transport.subscribe(keys.everything, self._sample)
-        watch = getattr(transport, "watch", None)
-        self._watch = watch(keys.alive_all, self._alive) if watch else None
+        self._watch = transport.watch(keys.alive_all, self._alive)
 
     def _sample(self, key: str, payload: bytes) -> None:
         with self.lock:
@@ -57,8 +56,7 @@ class Tap:
 
     def close(self) -> None:
         self._sub.close()
-        if self._watch is not None:
-            self._watch.close()
+        self._watch.close()
 
 
 def run_monitor(transport: Transport, world: str, refresh: float, stop: threading.Event,
@@ -163,7 +161,6 @@ def run_replay(transport: Transport, path: Path, speed: float, world: str | None
         parts = key.split("/", 2)
         return "/".join([parts[0], world, *parts[2:]]) if len(parts) == 3 and parts[0] == "sqkf" else key
 
-    wait = getattr(transport, "wait_for_subscribers", None)
-    if wait_subscribers > 0 and wait is not None and not wait(rename(messages[0].key), wait_subscribers):
+    if wait_subscribers > 0 and not transport.wait_for_subscribers(rename(messages[0].key), wait_subscribers):
         raise TimeoutError(f"nobody subscribed to {rename(messages[0].key)} within {wait_subscribers:.0f} s")
     return replay(iter(messages), transport.publish, speed=speed, rename=rename)
