@@ -20,9 +20,9 @@ from typing import Callable
 from env_service.dynamics import pose_is_free
 from env_service.view import EnvView
 from env_service.world import StepResult, World
-from protocol.models import (ABSENT, EMPTY, Empty, Message, Obstacle, Point, Pose, RobotData, RobotId, RobotIdReply,
-                             RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus, StepEvent,
-                             WorldEvent)
+from protocol.models import (ABSENT, EMPTY, Empty, ErrorKind, Message, Obstacle, Point, Pose, RobotData, RobotId,
+                             RobotIdReply, RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus,
+                             StepEvent, WorldEvent)
 from protocol.rpc import ServiceError
 
 __all__ = ["EnvService", "Notice", "Publish", "Wake"]
@@ -74,7 +74,8 @@ class EnvService:
     # -- registry ------------------------------------------------------------------
     def _known(self, robot_id: int) -> None:
         if robot_id not in self.robots:
-            raise ServiceError("unknown_robot", f"robot {robot_id} is not registered (known: {sorted(self.robots)})")
+            raise ServiceError(ErrorKind.UNKNOWN_ROBOT,
+                               f"robot {robot_id} is not registered (known: {sorted(self.robots)})")
 
     def add_robot(self, req: RobotData) -> RobotIdReply:
         """Register a robot; a robot that died or left may register again (it rejoins at the next step).
@@ -82,10 +83,10 @@ class EnvService:
         if req.robot_id in self.robots and req.robot_id not in self.departed:
             if req == self.robots[req.robot_id]:
                 return RobotIdReply(robot_id=req.robot_id)
-            raise ServiceError("duplicate", f"robot {req.robot_id} is already registered (as "
+            raise ServiceError(ErrorKind.DUPLICATE, f"robot {req.robot_id} is already registered (as "
                                f"{self.robots[req.robot_id].url!r})")
         if not 0 <= req.robot_id < self.n_robots:
-            raise ServiceError("bad_request", f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
+            raise ServiceError(ErrorKind.BAD_REQUEST, f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
                                f"{self.n_robots}-robot world")
         self.departed.discard(req.robot_id)
         self.robots[req.robot_id] = req
@@ -137,10 +138,10 @@ class EnvService:
 
     def _member(self, robot_id: int) -> None:
         if robot_id in self.departed:
-            raise ServiceError("not_member", f"robot {robot_id} left the team (it died or lost its link); "
+            raise ServiceError(ErrorKind.NOT_MEMBER, f"robot {robot_id} left the team (it died or lost its link); "
                                "add_robot to rejoin")
         if robot_id not in self.members:
-            raise ServiceError("wrong_phase", f"robot {robot_id} joins the team at the next step, not step "
+            raise ServiceError(ErrorKind.WRONG_PHASE, f"robot {robot_id} joins the team at the next step, not step "
                                f"{self.step_index}")
 
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
@@ -174,7 +175,7 @@ class EnvService:
         """Place the box (observed mode, tests); refused where it would overlap or leave the world."""
         p = req.pose
         if not self.observe_box(p.x, p.y, p.theta):
-            raise ServiceError("bad_request", f"box pose ({p.x:.1f}, {p.y:.1f}, {p.theta:.3f}) overlaps an "
+            raise ServiceError(ErrorKind.BAD_REQUEST, f"box pose ({p.x:.1f}, {p.y:.1f}, {p.theta:.3f}) overlaps an "
                                "obstacle or leaves the world")
         return EMPTY
 
@@ -185,9 +186,11 @@ class EnvService:
         if round_index >= 0 and round_index != current:
             if round_index < current:
                 return True
-            raise ServiceError("wrong_phase", f"round {round_index} has not begun (the env is in round {current})")
+            raise ServiceError(ErrorKind.WRONG_PHASE,
+                               f"round {round_index} has not begun (the env is in round {current})")
         if step > self.step_index:
-            raise ServiceError("wrong_phase", f"step {step} has not begun (the env is at step {self.step_index})")
+            raise ServiceError(ErrorKind.WRONG_PHASE,
+                               f"step {step} has not begun (the env is at step {self.step_index})")
         return 0 <= step < self.step_index
 
     def set_robot_action(self, req: SetRobotAction) -> Empty:
@@ -195,12 +198,13 @@ class EnvService:
         if self._stale(req.round, req.step):
             return EMPTY
         if not self.assembled:
-            raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
+            raise ServiceError(ErrorKind.WRONG_PHASE, f"only {len(self.robots)} of {self.n_robots} robots registered")
         self._member(req.robot_id)
         if req.robot_id in self.ready:
             if self.actions.get(req.robot_id) == req.action:
                 return EMPTY  # the same call again (a retry)
-            raise ServiceError("wrong_phase", f"robot {req.robot_id} is already ready for step {self.step_index}; "
+            raise ServiceError(ErrorKind.WRONG_PHASE,
+                               f"robot {req.robot_id} is already ready for step {self.step_index}; "
                                "its action cannot change")
         self.actions[req.robot_id] = req.action
         return EMPTY
@@ -212,10 +216,11 @@ class EnvService:
         if self._stale(req.round, req.step):
             return EMPTY
         if not self.round_done and req.robot_id not in self.actions:
-            raise ServiceError("wrong_phase", f"robot {req.robot_id} is ready without an action (set_robot_action "
+            raise ServiceError(ErrorKind.WRONG_PHASE,
+                               f"robot {req.robot_id} is ready without an action (set_robot_action "
                                "first)")
         if not self.assembled:
-            raise ServiceError("wrong_phase", f"only {len(self.robots)} of {self.n_robots} robots registered")
+            raise ServiceError(ErrorKind.WRONG_PHASE, f"only {len(self.robots)} of {self.n_robots} robots registered")
         if self.round_done:
             if req.step >= 0:
                 return EMPTY  # a retried step call; the round-end readiness states no step

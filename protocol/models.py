@@ -20,7 +20,7 @@ __all__ = [
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundPhase", "RoundState",
-    "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "PushCommand", "StrategyCommand", "TransportState", "ErrorReply",
+    "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "PushCommand", "StrategyCommand", "TransportState", "ErrorKind", "ErrorReply",
 ]
 
 
@@ -360,9 +360,25 @@ class TransportState(Message):
     reached: bool = False
 
 
+class ErrorKind(enum.StrEnum):
+    """What went wrong with a call: refused by the service (the first five), failed in it,
+    or lost on the way (the last four, which the caller's side decides)."""
+
+    BAD_REQUEST = "bad_request"  # malformed, out of range, or not this robot's to make
+    UNKNOWN_ROBOT = "unknown_robot"
+    DUPLICATE = "duplicate"  # another registration holds this robot id
+    NOT_MEMBER = "not_member"  # the robot left the team; add_robot to rejoin
+    WRONG_PHASE = "wrong_phase"  # not now: another step, round or phase of the barrier
+    INTERNAL = "internal"  # a bug at the far end; it keeps serving
+    TIMEOUT = "timeout"  # delivered, but no reply in time
+    UNREACHABLE = "unreachable"  # nobody serves the key
+    TRANSPORT = "transport"  # an error reply that is not ours
+    BAD_REPLY = "bad_reply"  # a reply that does not decode
+
+
 class ErrorReply(Message):
     """A remote failure: what went wrong and where."""
 
-    kind: str
+    kind: ErrorKind
     message: str
     method: str = ""

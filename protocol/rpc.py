@@ -9,7 +9,7 @@ from typing import Callable
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.interfaces import Interface, Method
-from protocol.models import EMPTY, ErrorReply, Message
+from protocol.models import EMPTY, ErrorKind, ErrorReply, Message
 from protocol.trace import Tracer
 from protocol.transport import Handle, Reply, Transport
 
@@ -23,7 +23,7 @@ class ServiceError(Exception):
     The caller receives it as a `RemoteError` of the same ``kind``; nothing changed.
     """
 
-    def __init__(self, kind: str, message: str) -> None:
+    def __init__(self, kind: ErrorKind, message: str) -> None:
         super().__init__(message)
         self.kind = kind
 
@@ -31,7 +31,7 @@ class ServiceError(Exception):
 class RemoteError(Exception):
     """A call that failed at the far end or on the way."""
 
-    def __init__(self, kind: str, message: str, method: str = "") -> None:
+    def __init__(self, kind: ErrorKind, message: str, method: str = "") -> None:
         super().__init__(f"{method}: {kind}: {message}" if method else f"{kind}: {message}")
         self.kind = kind
         self.remote_message = message
@@ -62,11 +62,11 @@ def _handler(meth: Method, fn: Callable[[Message], Message], trace: Tracer | Non
                 raise TypeError(f"{meth.name} returned {type(result).__name__}, not {reply_type.__name__}")
             reply = Reply(True, encode(result))
         except DecodeError as exc:
-            reply = _error("bad_request", str(exc), meth.name)
+            reply = _error(ErrorKind.BAD_REQUEST, str(exc), meth.name)
         except ServiceError as exc:
             reply = _error(exc.kind, str(exc), meth.name)
         except Exception as exc:  # a service bug must not kill the server; the caller is told
-            reply = _error("internal", f"{type(exc).__name__}: {exc}", meth.name)
+            reply = _error(ErrorKind.INTERNAL, f"{type(exc).__name__}: {exc}", meth.name)
         if trace is not None:
             trace(meth.name, reply.ok, (time.perf_counter() - t0) * 1e6, time.time())
         return reply
@@ -98,7 +98,8 @@ def serve_robot_scoped(transport: Transport, interface: Interface, impl: object,
             def checked(req: Message, fn: Callable[[Message], Message] = fn, rid: int = rid,
                         name: str = meth.name) -> Message:
                 if getattr(req, "robot_id", None) != rid:
-                    raise ServiceError("bad_request", f"{name}: robot_id {getattr(req, 'robot_id', None)} on robot "
+                    raise ServiceError(ErrorKind.BAD_REQUEST,
+                                       f"{name}: robot_id {getattr(req, 'robot_id', None)} on robot "
                                        f"{rid}'s key; a robot acts only for itself")
                 return fn(req)
             handles.append(transport.serve(key_of(meth.name, rid), _handler(meth, checked, trace)))
@@ -144,24 +145,24 @@ class Client:
                 break
         if reply is None:
             self.unreachable += 1
-            raise Unreachable("unreachable", f"no reply on {key}", name)
+            raise Unreachable(ErrorKind.UNREACHABLE, f"no reply on {key}", name)
         if not reply.ok and _is_timeout(reply):
             self.unreachable += 1
-            raise CallTimeout("timeout", f"no reply on {key} within {wait:g} s", name)
+            raise CallTimeout(ErrorKind.TIMEOUT, f"no reply on {key} within {wait:g} s", name)
         if not reply.ok:
             try:
                 err = decode(reply.payload, ErrorReply)
             except DecodeError:
-                raise RemoteError("transport", reply.payload.decode(errors="replace"), name) from None
+                raise RemoteError(ErrorKind.TRANSPORT, reply.payload.decode(errors="replace"), name) from None
             raise RemoteError(err.kind, err.message, err.method or name)
         try:
             return decode(reply.payload, meth.reply)
         except DecodeError as exc:
-            raise RemoteError("bad_reply", str(exc), name) from None
+            raise RemoteError(ErrorKind.BAD_REPLY, str(exc), name) from None
 
 
 def _is_timeout(reply: Reply) -> bool:
     try:
-        return decode(reply.payload, ErrorReply).kind == "timeout"
+        return decode(reply.payload, ErrorReply).kind == ErrorKind.TIMEOUT
     except DecodeError:
         return reply.payload.strip().lower() == b"timeout"

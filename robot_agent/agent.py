@@ -23,8 +23,8 @@ from protocol.actions import N_ACTIONS, contact_point_world, push_direction_worl
 from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import (ABSENT, EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotData, RobotId,
-                             RobotState, RobotStatus, RoundState, SetRobotAction, StepEvent)
+from protocol.models import (ABSENT, EMPTY, ActionList, BoolReply, Empty, ErrorKind, Pose, PoseReply, RobotData,
+                             RobotId, RobotState, RobotStatus, RoundState, SetRobotAction, StepEvent)
 from protocol.rpc import Client, RemoteError, Unreachable
 from protocol.transport import Transport
 from robot_agent.inbox import (ENV_GONE, STOP_REQUESTED, WAKE_UP, EnvGone, InboxEvent, ListArrived, StepArrived,
@@ -523,7 +523,7 @@ class RobotAgent:
                 except RemoteError as exc:
                     if self._stop.is_set():  # a call cut short by the stop is no failure
                         raise Stopped from None
-                    lost = exc.kind in ("not_member", "unknown_robot") or (isinstance(exc, Unreachable)
+                    lost = exc.kind in (ErrorKind.NOT_MEMBER, ErrorKind.UNKNOWN_ROBOT) or (isinstance(exc, Unreachable)
                                                                            and exc.method in _ENV_METHODS
                                                                            and self._env_down_soon())
                     if not lost:

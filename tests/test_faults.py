@@ -8,7 +8,7 @@ import pytest
 
 from protocol.faults import FaultSpec, FaultyTransport
 from protocol.interfaces import ENV_INTERFACE
-from protocol.models import Empty
+from protocol.models import Empty, ErrorKind
 from protocol.rpc import CallTimeout, Client, ServiceError, Unreachable, serve_interface
 from protocol.transport import TIMED_OUT, InProcessTransport, Reply
 
@@ -66,7 +66,7 @@ class _Waker:
 
     def __getattr__(self, name: str):
         def refuse(req: Empty) -> Empty:
-            raise ServiceError("bad_request", name)
+            raise ServiceError(ErrorKind.BAD_REQUEST, name)
         return refuse
 
     def awake_all_robots(self, req: Empty) -> Empty:

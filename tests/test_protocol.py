@@ -9,7 +9,7 @@ import pytest
 from protocol.codec import DecodeError, decode, encode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import ActionList, BoolReply, Empty, ErrorReply, Pose, PoseReply, RobotData, TraceBatch
+from protocol.models import ActionList, BoolReply, Empty, ErrorKind, ErrorReply, Pose, PoseReply, RobotData, TraceBatch
 from protocol.rpc import Client, RemoteError, ServiceError, Unreachable, serve_interface
 from protocol.trace import TraceBuffer
 from protocol.transport import InProcessTransport, key_matches
@@ -24,7 +24,7 @@ class FakeRobot:
 
     def receive_robot_action_list(self, req: ActionList) -> Empty:
         if len(req.actions) > 2:
-            raise ServiceError("wrong_phase", "robot 3 is last; it takes lists of at most 2 actions")
+            raise ServiceError(ErrorKind.WRONG_PHASE, "robot 3 is last; it takes lists of at most 2 actions")
         self.lists.append(req)
         self.sleeping = False
         return Empty()

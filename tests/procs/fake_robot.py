@@ -10,7 +10,7 @@ import threading
 
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.models import ActionList, BoolReply, Empty, Pose, PoseReply
+from protocol.models import ActionList, BoolReply, Empty, ErrorKind, Pose, PoseReply
 from protocol.rpc import ServiceError, serve_interface
 from protocol.zenoh_transport import ZenohTransport
 
@@ -23,7 +23,7 @@ class Robot:
 
     def receive_robot_action_list(self, req: ActionList) -> Empty:
         if req.is_initial_action and req.actions:
-            raise ServiceError("wrong_phase", "an initial action list must be empty")
+            raise ServiceError(ErrorKind.WRONG_PHASE, "an initial action list must be empty")
         self.last = req.actions
         self.sleeping = False
         return Empty()
