@@ -1,5 +1,5 @@
-"""The env service wired to a transport: its interface served through the loop that owns
-its World (`EnvLoop`), its notices (wake-ups, events) carried out by one worker thread so
+"""The env service wired to a transport: its interface served, its World stepped by its own
+world thread (`EnvLoop`), its notices (wake-ups, events) carried out by one worker thread so
 request handlers never block on other services, and its presence announced."""
 
 from __future__ import annotations
@@ -43,14 +43,16 @@ class EnvRuntime:
                  world_every: float = 2.0, observed: bool = False, vision_timeout: float = 2.0) -> None:
         self.transport, self.keys = transport, keys
         self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
+        self._log_lock = threading.Lock()  # the world thread and the notices worker both publish
         self._notices: queue.SimpleQueue[Notice | _Trace | None] = queue.SimpleQueue()
-        self.service = EnvService(world, seed, notify=self._notices.put)
-        self.loop = EnvLoop(self.service, on_error=_report)
+        self.loop = EnvLoop(on_error=_report)
+        self.service = EnvService(world, seed, notify=self._notify, run_world=self.loop.post,
+                                  call_world=self.loop.call)
         self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
                                   timeout=rpc_timeout, retries=1) for i in range(world.config.n_robots)}
         self._traces = TraceBuffer(ENV, lambda b: self._notices.put(_Trace(b))) if trace else None
         tracer = self._traces.record if self._traces else None
-        front = env_front(self.loop)
+        front = env_front(self.service)
         self._handles = serve_interface(transport, ENV_INTERFACE, front, keys.env_rpc, trace=tracer)
         self._handles += serve_robot_scoped(transport, ENV_INTERFACE, front, keys.env_robot_rpc,
                                             range(world.config.n_robots), trace=tracer)
@@ -60,21 +62,18 @@ class EnvRuntime:
         self.vision_timeout = vision_timeout
         self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
         self._worker.start()
-        self._notices.put(Publish(self.loop.view.world_event()))
+        self._notices.put(Publish(self.service.world_event()))
         self._world_every, self._last_world = world_every, time.monotonic()
         self._ticker = Ticker(tick, self._tick, name="env-ticks")
         self._presence = transport.watch(keys.alive("robot", None) + "/*", self._on_presence)
         self._token = transport.declare_token(keys.alive(ENV))  # last: after the queryables (zenoh#588)
 
     def _on_presence(self, key: str, alive: bool) -> None:
-        """A robot's liveliness token came or went (on a Zenoh thread): the loop applies it."""
+        """A robot's liveliness token came or went (runs on a Zenoh thread): its status follows."""
         try:
             robot_id = int(key.rsplit("/", 1)[1])
         except ValueError:
             return
-        self.loop.post(self._apply_presence, robot_id, alive)
-
-    def _apply_presence(self, robot_id: int, alive: bool) -> None:
         if self.service.mark_presence(robot_id, alive):
             self._notices.put(Publish(RobotStatus(robot_id=robot_id, alive=alive)))
 
@@ -83,15 +82,15 @@ class EnvRuntime:
             self._traces.flush()
         if time.monotonic() - self._last_world >= self._world_every:
             self._last_world = time.monotonic()
-            self._notices.put(Publish(self.loop.view.world_event()))  # for observers that joined late
+            self._notices.put(Publish(self.service.world_event()))  # for observers that joined late
 
     def _through_the_camera(self, event: StepEvent) -> StepEvent:
         """Observed mode: show the camera the simulated truth of this step, take its box pose."""
         assert self.vision is not None
-        truth = self.loop.view.world_event().model_copy(update={"round": event.round, "step": event.step})
+        truth = self.service.world_event().model_copy(update={"round": event.round, "step": event.step})
         self.transport.publish(self.keys.sim_truth, encode(truth))
         seen = self.vision.wait(event.round, event.step, self.vision_timeout)
-        if seen is None or not self.loop.call(self.service.observe_box, seen.x, seen.y, seen.theta):
+        if seen is None or not self.service.observe_box(seen.x, seen.y, seen.theta):
             return event
         return event.model_copy(update={"box": Pose(x=seen.x, y=seen.y, theta=seen.theta)})
 
@@ -101,6 +100,25 @@ class EnvRuntime:
         except RemoteError:
             pass  # a robot that misses a wake-up recovers by asking get_round_state
 
+    def _notify(self, notice: Notice) -> None:
+        """The world thread publishes its own events (the step's wake-up goes out with one
+        thread hand-off fewer); wake-up calls and everything from other threads go to the worker."""
+        if isinstance(notice, Publish) and threading.current_thread() is self.loop.thread:
+            self._publish(notice)
+        else:
+            self._notices.put(notice)
+
+    def _publish(self, notice: Publish) -> None:
+        data = notice.event
+        if isinstance(data, StepEvent) and self.vision is not None:
+            data = self._through_the_camera(data)
+        self.transport.publish(self.keys.env_events, encode(data))
+        if self._log is not None:
+            line = json.dumps({"t": time.time(), "schema": type(data).__name__, "data": data.model_dump(mode="json")})
+            with self._log_lock:
+                self._log.write(line + "\n")
+                self._log.flush()
+
     def _work(self) -> None:
         while True:
             notice = self._notices.get()
@@ -109,33 +127,26 @@ class EnvRuntime:
             if isinstance(notice, Wake):
                 list(self._wakers.map(self._wake, notice.robots))
             elif isinstance(notice, Publish):
-                data = notice.event
-                if isinstance(data, StepEvent) and self.vision is not None:
-                    data = self._through_the_camera(data)
-                self.transport.publish(self.keys.env_events, encode(data))
-                if self._log is not None:
-                    self._log.write(json.dumps({"t": time.time(), "schema": type(data).__name__,
-                                                "data": data.model_dump(mode="json")}) + "\n")
-                    self._log.flush()
+                self._publish(notice)
             else:
                 self.transport.publish(self.keys.trace(ENV), encode(notice.batch))
 
     def close(self) -> None:
         self._ticker.close()
         self._presence.close()
-        for h in self._handles:  # no new requests; the loop ends after the work it has
+        for h in self._handles:  # no new requests; the world thread ends after the work it has
             h.close()
+        self.loop.close()
         if self.vision is not None:
             self.vision.close()
         self._notices.put(None)
         self._worker.join(timeout=5)
         self._wakers.shutdown(wait=True)
-        self.loop.close()
         self._token.close()
         if self._log is not None:
             self._log.close()
 
 
 def _report(exc: BaseException) -> None:
-    """A failure in work no caller waits for (a presence change, a step after its reply)."""
+    """A failure on the world thread that no caller waits for (a step after its reply)."""
     print(f"env: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)

@@ -8,14 +8,19 @@ the step (and the round's end). That one publication is the step's ``awakeAllRob
 Wake-ups and events go out through ``notify``, which the process wiring runs off the
 request thread so no request handler ever calls another service.
 
-It is not thread-safe by design: one thread owns it and its World (`EnvLoop`), and the
-read-only methods are answered from the `EnvView` that thread takes after every change.
+It keeps two kinds of state. The barrier's bookkeeping (registry, actions, readiness, team)
+changes on the request threads under a short lock. The World is touched only by the world
+thread (``run_world`` / ``call_world``: an `EnvLoop` in a process, inline for a service that
+one thread drives): the box response, a new round's layout, a camera's box pose. A request
+never waits for a box response; the reads answer from the scene the world thread left.
 """
 
 from __future__ import annotations
 
+import functools
+import threading
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, TypeVar
 
 from env_service.dynamics import pose_is_free
 from env_service.view import EnvView
@@ -26,6 +31,8 @@ from protocol.models import (ABSENT, EMPTY, Empty, ErrorKind, Message, Obstacle,
 from protocol.rpc import ServiceError
 
 __all__ = ["EnvService", "Notice", "Publish", "Wake"]
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -45,13 +52,39 @@ class Publish:
 Notice = Wake | Publish  # what the service asks its wiring to do after a change
 
 
+def _locked(method: Callable[..., T]) -> Callable[..., T]:
+    """The bookkeeping changes under the service's lock (held briefly: never across a step)."""
+    @functools.wraps(method)
+    def run(self: "EnvService", *args: object) -> T:
+        with self._lock:
+            return method(self, *args)
+    return run
+
+
+@dataclass(frozen=True)
+class _Scene:
+    """What the reads need of the World, copied by the world thread after each change."""
+
+    round_index: int
+    steps: int
+    box: Pose
+    goal: Point
+    obstacles: tuple[Obstacle, ...]
+
+
 class EnvService:
-    def __init__(self, world: World, seed: int, notify: Callable[[Notice], None] | None = None) -> None:
+    def __init__(self, world: World, seed: int, notify: Callable[[Notice], None] | None = None, *,
+                 run_world: Callable[[Callable[[], None]], None] | None = None,
+                 call_world: Callable[[Callable[[], T]], T] | None = None) -> None:
         self.world = world
+        self.config = world.config
         self.n_robots = world.config.n_robots
         self.notify = notify or (lambda _n: None)
-        self._pending: list[Callable[[], None]] = []  # work that follows a reply (`run_pending`)
-        self._layout: tuple[bytes, Point, tuple[Obstacle, ...]] | None = None  # the view's goal and obstacles
+        self._run_world = run_world or (lambda work: work())  # hand work to the world thread, don't wait
+        self._call_world = call_world or (lambda work: work())  # … and wait for its result
+        self._lock = threading.RLock()
+        self._layout: tuple[bytes, Point, tuple[Obstacle, ...]] | None = None  # the scene's goal and obstacles
+        self.stepping = False  # a box response (or the next round's layout) is under way on the world thread
         self.robots: dict[int, RobotData] = {}
         self.status: dict[int, bool] = {}
         self.poses: dict[int, Pose] = {}
@@ -70,6 +103,8 @@ class EnvService:
         self.departed: set[int] = set()  # died or left; add_robot again to rejoin
         self.world.reset(seed)
         self.step_index = 0
+        self._scene = self._take_scene()
+        self.round_index = self._scene.round_index
 
     # -- registry ------------------------------------------------------------------
     def _known(self, robot_id: int) -> None:
@@ -77,6 +112,7 @@ class EnvService:
             raise ServiceError(ErrorKind.UNKNOWN_ROBOT,
                                f"robot {robot_id} is not registered (known: {sorted(self.robots)})")
 
+    @_locked
     def add_robot(self, req: RobotData) -> RobotIdReply:
         """Register a robot; a robot that died or left may register again (it rejoins at the next step).
         The same registration again is a retry and changes nothing, so the call is idempotent."""
@@ -102,11 +138,13 @@ class EnvService:
     def _team(self) -> set[int]:
         return {i for i in self.robots if self.status[i] and i not in self.departed}
 
+    @_locked
     def set_robot_pose(self, req: SetRobotPose) -> Empty:
         self._known(req.robot_id)
         self.poses[req.robot_id] = req.pose
         return EMPTY
 
+    @_locked
     def mark_presence(self, robot_id: int, alive: bool) -> bool:
         """Liveliness says robot ``robot_id`` came or went; True if a registered robot's status changed.
 
@@ -125,16 +163,11 @@ class EnvService:
         return True
 
     def _maybe_advance(self) -> None:
-        """Apply the step (or start the next round) once every member is ready."""
-        if not self.members or not self.members <= self.ready:
+        """Once every member is ready, hand the step (or the next round) to the world thread."""
+        if self.stepping or not self.members or not self.members <= self.ready:
             return
-        if self.round_done:
-            self.start_next_round()
-            self.ready.clear()
-            self.actions.clear()
-            self.notify(Wake(tuple(sorted(self.members))))
-        else:
-            self._apply_step()
+        self.stepping = True
+        self._run_world(self._next_round if self.round_done else self._apply_step)
 
     def _member(self, robot_id: int) -> None:
         if robot_id in self.departed:
@@ -144,14 +177,15 @@ class EnvService:
             raise ServiceError(ErrorKind.WRONG_PHASE, f"robot {robot_id} joins the team at the next step, not step "
                                f"{self.step_index}")
 
+    @_locked
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
         self._known(req.robot_id)
         self.status[req.robot_id] = req.status
         return EMPTY
 
     # -- world ---------------------------------------------------------------------
-    def view(self) -> EnvView:
-        """A frozen copy of everything the read-only methods answer (`EnvView`)."""
+    def _take_scene(self) -> _Scene:
+        """On the world thread: what the reads need of the World now."""
         w = self.world
         key = b"".join(bytes(memoryview(v)) for v in (w.goal, w.obstacles, w.active, w.removable))
         if self._layout is None or self._layout[0] != key:  # models rebuilt only when the layout changed
@@ -159,14 +193,19 @@ class EnvService:
                 Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
                 for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
         x, y, a = w.pose
-        last = self.last_step
-        return EnvView(config=w.config, robots=dict(self.robots), status=dict(self.status), poses=dict(self.poses),
+        return _Scene(round_index=w.round_index, steps=w.steps, box=Pose(x=float(x), y=float(y), theta=float(a)),
+                      goal=self._layout[1], obstacles=self._layout[2])
+
+    @_locked
+    def view(self) -> EnvView:
+        """A frozen copy of everything the read-only methods answer (`EnvView`)."""
+        scene, last = self._scene, self.last_step
+        return EnvView(config=self.config, robots=dict(self.robots), status=dict(self.status), poses=dict(self.poses),
                        ready=frozenset(self.ready), actions=dict(self.actions), members=frozenset(self.members),
-                       round_index=w.round_index, step_index=self.step_index, round_done=self.round_done,
+                       round_index=self.round_index, step_index=self.step_index, round_done=self.round_done,
                        reached=last is not None and last.reached, last_actions=self.last_actions,
-                       world_version=self.world_version, global_reward=self.global_reward,
-                       box=Pose(x=float(x), y=float(y), theta=float(a)), goal=self._layout[1],
-                       obstacles=self._layout[2])
+                       world_version=self.world_version, global_reward=self.global_reward, box=scene.box,
+                       goal=scene.goal, obstacles=scene.obstacles)
 
     def world_event(self) -> WorldEvent:
         return self.view().world_event()
@@ -182,7 +221,7 @@ class EnvService:
     # -- barrier -------------------------------------------------------------------
     def _stale(self, round_index: int, step: int) -> bool:
         """A call stating a round or step already finished: a retry whose first attempt got through."""
-        current = self.world.round_index
+        current = self.round_index
         if round_index >= 0 and round_index != current:
             if round_index < current:
                 return True
@@ -193,6 +232,7 @@ class EnvService:
                                f"step {step} has not begun (the env is at step {self.step_index})")
         return 0 <= step < self.step_index
 
+    @_locked
     def set_robot_action(self, req: SetRobotAction) -> Empty:
         self._known(req.robot_id)
         if self._stale(req.round, req.step):
@@ -209,6 +249,7 @@ class EnvService:
         self.actions[req.robot_id] = req.action
         return EMPTY
 
+    @_locked
     def set_robot_ready(self, req: RobotId) -> Empty:
         """Ready with an action: part of the step barrier. Ready while the round is over:
         the robot has learned from the last step; when all have, the next round starts."""
@@ -226,31 +267,26 @@ class EnvService:
                 return EMPTY  # a retried step call; the round-end readiness states no step
             if req.robot_id in self.members:
                 self.ready.add(req.robot_id)
-                self._pending.append(self._maybe_advance)
+                self._maybe_advance()
             return EMPTY  # a robot that joined during the round's end starts with the next round
         self._member(req.robot_id)
         self.ready.add(req.robot_id)
-        self._pending.append(self._maybe_advance)  # the step follows the reply: a slow one delays no caller
+        self._maybe_advance()  # the step runs on the world thread: a slow one delays no caller
         return EMPTY
 
-    def run_pending(self) -> bool:
-        """Do the work a reply went out ahead of: the step (or next round) that the last
-        readiness completed. Its owner calls this after every request; True if there was any."""
-        ran = bool(self._pending)
-        while self._pending:
-            self._pending.pop(0)()
-        return ran
-
+    @_locked
     def clear_all_robot_ready(self, req: Empty) -> Empty:
         self.ready.clear()
         self.actions.clear()
         return EMPTY
 
+    @_locked
     def awake_robot(self, req: RobotId) -> Empty:
         self._known(req.robot_id)
         self.notify(Wake((req.robot_id,)))
         return EMPTY
 
+    @_locked
     def awake_all_robots(self, req: Empty) -> Empty:
         self.notify(Wake(tuple(sorted(self.robots))))
         return EMPTY
@@ -258,52 +294,66 @@ class EnvService:
     def observe_box(self, x: float, y: float, theta: float) -> bool:
         """Place the box (observed mode: the camera's pose replaces the env's own), if it is a
         possible pose; False, and nothing changed, if it overlaps an obstacle or leaves the world."""
-        cfg, w = self.world.config, self.world
+        return self._call_world(lambda: self._place_box(x, y, theta))
+
+    # -- on the world thread -------------------------------------------------------
+    def _place_box(self, x: float, y: float, theta: float) -> bool:
+        cfg, w = self.config, self.world
         if not pose_is_free(x, y, theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
                             w.obstacles, w.active):
             return False
         w.pose[:] = (x, y, theta)
+        scene = self._take_scene()
+        with self._lock:
+            self._scene = scene
         return True
 
     def _apply_step(self) -> None:
-        """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step."""
-        joint = [self.actions[i] if i in self.members else ABSENT for i in range(self.n_robots)]
-        w = self.world
-        result = w.step(joint)
-        self.last_step = result
-        self.last_actions = tuple(joint)
-        if result.obstacles_changed:
-            self.world_version += 1
-            self.notify(Publish(self.world_event()))
-        self.global_reward = result.reward
-        self.round_reward += result.reward
-        self.members = self._team()  # robots that re-registered during this step join for the next
-        x, y, a = w.pose
-        event = StepEvent(round=w.round_index, step=self.step_index, actions=tuple(joint), reward=result.reward,
-                          r_distance=result.r_distance, r_rotation=result.r_rotation, r_obstacle=result.r_obstacle,
-                          box=Pose(x=float(x), y=float(y), theta=float(a)),
-                          goal=Point(x=float(w.goal[0]), y=float(w.goal[1])), moved=result.moved,
-                          reached=result.reached, done=result.done, world_version=self.world_version,
-                          members=tuple(sorted(self.members)))
-        self.notify(Publish(event))
-        self.step_index += 1
-        if result.done:
-            self.round_done = True
-            self.notify(Publish(RoundEvent(round=w.round_index, steps=w.steps, reached=result.reached,
-                                           reward_sum=self.round_reward)))
-        self.ready.clear()
-        self.actions.clear()
-        # the published StepEvent is this step's awakeAllRobots: one message reaches the team
+        """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step.
+        The World steps outside the lock; the bookkeeping takes the result under it."""
+        with self._lock:
+            joint = [self.actions[i] if i in self.members else ABSENT for i in range(self.n_robots)]
+        result = self.world.step(joint)
+        scene = self._take_scene()
+        with self._lock:
+            self.stepping = False
+            self._scene = scene
+            self.last_step = result
+            self.last_actions = tuple(joint)
+            if result.obstacles_changed:
+                self.world_version += 1
+                self.notify(Publish(self.world_event()))
+            self.global_reward = result.reward
+            self.round_reward += result.reward
+            self.members = self._team()  # robots that re-registered during this step join for the next
+            event = StepEvent(round=scene.round_index, step=self.step_index, actions=tuple(joint),
+                              reward=result.reward, r_distance=result.r_distance, r_rotation=result.r_rotation,
+                              r_obstacle=result.r_obstacle, box=scene.box, goal=scene.goal, moved=result.moved,
+                              reached=result.reached, done=result.done, world_version=self.world_version,
+                              members=tuple(sorted(self.members)))
+            self.notify(Publish(event))  # this step's awakeAllRobots: one message reaches the team
+            self.step_index += 1
+            if result.done:
+                self.round_done = True
+                self.notify(Publish(RoundEvent(round=scene.round_index, steps=scene.steps, reached=result.reached,
+                                               reward_sum=self.round_reward)))
+            self.ready.clear()
+            self.actions.clear()
 
-    def start_next_round(self) -> None:
-        """A new layout (§3.4.4); called by the wiring once the robots have learned from the last step."""
+    def _next_round(self) -> None:
+        """A new layout (§3.4.4), once every robot has learned from the last step; then the team is woken."""
         self.world.reset()
-        self.world_version += 1
-        self.round_reward = 0.0
-        self.step_index = 0
-        self.round_done = False
-        if self.assembled:
-            self.members = self._team()  # robots that rejoined during the round's end take part
-        self.notify(Publish(self.world_event()))
-
-
+        scene = self._take_scene()
+        with self._lock:
+            self.stepping = False
+            self._scene, self.round_index = scene, scene.round_index
+            self.world_version += 1
+            self.round_reward = 0.0
+            self.step_index = 0
+            self.round_done = False
+            if self.assembled:
+                self.members = self._team()  # robots that rejoined during the round's end take part
+            self.notify(Publish(self.world_event()))
+            self.ready.clear()
+            self.actions.clear()
+            self.notify(Wake(tuple(sorted(self.members))))

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from env_service.config import WorldConfig
-from env_service.loop import direct_front
+from env_service.loop import env_front
 from env_service.service import EnvService
 from env_service.world import World
 from protocol.codec import DecodeError, decode, decode_any, encode, schemas
@@ -39,7 +39,7 @@ payloads = st.one_of(st.binary(max_size=300), envelopes.map(lambda e: msgpack.pa
 def _env() -> tuple[EnvService, InProcessTransport]:
     transport = InProcessTransport()
     service = EnvService(World(WorldConfig()), seed=1)
-    serve_interface(transport, ENV_INTERFACE, direct_front(service), KEYS.env_rpc)
+    serve_interface(transport, ENV_INTERFACE, env_front(service), KEYS.env_rpc)
     client = Client(transport, ENV_INTERFACE, KEYS.env_rpc)
     for i in range(3):
         client.call("add_robot", RobotData(robot_id=i, url=f"r{i}"))

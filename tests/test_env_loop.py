@@ -90,4 +90,4 @@ def test_reads_are_answered_while_a_slow_step_runs_and_only_the_loop_touches_the
     world.release.set()
     last.join(10)
     assert wait_until(lambda: client.call("get_round_state").step == 1, 10), "the step was never applied"
-    assert world.threads == {runtime.loop._thread.ident}, "a thread other than the env's loop touched the World"
+    assert world.threads == {runtime.loop.thread.ident}, "a thread other than the env's loop touched the World"

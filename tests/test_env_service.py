@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from env_service.config import WorldConfig
-from env_service.loop import direct_front
+from env_service.loop import env_front
 from env_service.service import EnvService, Publish, Wake
 from env_service.world import World
 from protocol.interfaces import ENV_INTERFACE
@@ -27,7 +27,7 @@ def env():
     service = EnvService(World(CFG), seed=3, notify=notices.append)
     transport = InProcessTransport()
     keys = Keys("t")
-    serve_interface(transport, ENV_INTERFACE, direct_front(service), keys.env_rpc)
+    serve_interface(transport, ENV_INTERFACE, env_front(service), keys.env_rpc)
     client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
     return service, client, notices
 
@@ -153,11 +153,23 @@ def test_box_pose_overlapping_an_obstacle_is_refused_and_unchanged(env):
     assert client.call("get_box_pose").pose == before
 
 
-def test_obstacle_group_lists_present_obstacles(env):
-    service, client, _ = env
-    assert len(client.call("get_obstacle_group").obstacles) == CFG.n_obstacles
-    service.world.active[0] = False
-    assert len(client.call("get_obstacle_group").obstacles) == CFG.n_obstacles - 1
+def test_obstacle_group_lists_present_obstacles():
+    """§4.3 dynamic obstacles: after a step in which every removable obstacle flips, the group
+    lists exactly the obstacles present, and the world version says it changed."""
+    cfg = CFG.model_copy(update={"dynamic_rate": 1.0})
+    service = EnvService(World(cfg), seed=3)
+    transport, keys = InProcessTransport(), Keys("t")
+    serve_interface(transport, ENV_INTERFACE, env_front(service), keys.env_rpc)
+    client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
+    assert len(client.call("get_obstacle_group").obstacles) == cfg.n_obstacles
+    register_all(client)
+    for i in range(3):
+        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
+        client.call("set_robot_ready", RobotId(robot_id=i))
+    present = {(float(o[0]), float(o[1])) for o, on in zip(service.world.obstacles, service.world.active) if on}
+    assert len(present) < cfg.n_obstacles  # some removable obstacle went
+    assert {(o.x, o.y) for o in client.call("get_obstacle_group").obstacles} == present
+    assert client.call("get_round_state").world_version == 1
 
 
 def test_awake_robot_asks_the_wiring_to_wake_that_robot(env):
