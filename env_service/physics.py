@@ -436,6 +436,3 @@ class PhysicsWorld(World):
         if changed:
             self._sync_obstacles()
         return changed
-
-    def robot_poses(self) -> list[tuple[float, float, float]]:
-        return [(b.position.x, b.position.y, b.angle) for b in self.robots]

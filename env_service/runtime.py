@@ -5,8 +5,8 @@ request handlers never block on other services, and its presence announced."""
 from __future__ import annotations
 
 import json
+import logging
 import queue
-import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -27,6 +27,8 @@ from protocol.trace import TraceBuffer
 from protocol.transport import Transport
 
 __all__ = ["EnvRuntime"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -149,4 +151,4 @@ class EnvRuntime:
 
 def _report(exc: BaseException) -> None:
     """A failure on the world thread that no caller waits for (a step after its reply)."""
-    print(f"env: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+    log.error("the world thread's work failed", exc_info=exc)

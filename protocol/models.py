@@ -19,7 +19,7 @@ __all__ = [
     "EMPTY", "ABSENT", "SlotAction", "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
-    "SetRobotStatus", "SetBoxPose", "ActionList", "WaitRequest", "StepEvent", "RoundEvent", "RoundPhase", "RoundState",
+    "SetRobotStatus", "SetBoxPose", "ActionList", "StepEvent", "RoundEvent", "RoundPhase", "RoundState",
     "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "PushCommand", "StrategyCommand", "TransportState", "ErrorKind", "ErrorReply",
 ]
 
@@ -188,12 +188,6 @@ class ActionList(Message):
         if len(set(taken)) != len(taken):
             raise ValueError("actions: an action appears twice; SQKF robots exclude taken actions (§4.2.1)")
         return v
-
-
-class WaitRequest(Message):
-    """``becomeWaiting(timeout)`` as a remote call: block until woken or ``timeout_ms``."""
-
-    timeout_ms: int = Field(ge=0, le=600_000)
 
 
 class StepEvent(Message):

@@ -3,10 +3,13 @@ periodic publications (trace batches, robot states, the world snapshot)."""
 
 from __future__ import annotations
 
+import logging
 import threading
 from typing import Callable
 
 __all__ = ["Ticker"]
+
+log = logging.getLogger(__name__)
 
 
 class Ticker:
@@ -19,11 +22,16 @@ class Ticker:
         self._thread.start()
 
     def _run(self) -> None:
+        failing = False
         while not self._stop.wait(self.interval):
             try:
                 self.fn()
+                failing = False
             except Exception:  # a failed publication must not end the ticks; the next one retries
-                pass
+                if not failing:  # said once per run of failures, not every tick
+                    log.exception("%s: a periodic publication failed; retrying every %g s", self._thread.name,
+                                  self.interval)
+                failing = True
 
     def close(self) -> None:
         """Stop, and run the function one last time so nothing gathered is left behind."""
@@ -34,4 +42,4 @@ class Ticker:
         try:
             self.fn()
         except Exception:
-            pass
+            log.exception("%s: the last publication failed", self._thread.name)

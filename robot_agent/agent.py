@@ -10,7 +10,6 @@ wake-up costs one timeout, not the run.
 
 from __future__ import annotations
 
-import math
 import queue
 import threading
 import time
@@ -19,7 +18,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from protocol.actions import N_ACTIONS, contact_point_world, push_direction_world
+from protocol.actions import N_ACTIONS
 from protocol.codec import DecodeError, decode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
@@ -27,6 +26,7 @@ from protocol.models import (ABSENT, EMPTY, ActionList, BoolReply, Empty, ErrorK
                              RobotId, RobotState, RobotStatus, RoundState, SetRobotAction, StepEvent)
 from protocol.rpc import Client, RemoteError, Unreachable
 from protocol.transport import Transport
+from robot_agent.bodies import Body, SimBody
 from robot_agent.inbox import (ENV_GONE, STOP_REQUESTED, WAKE_UP, EnvGone, InboxEvent, ListArrived, StepArrived,
                                Stopped, StopRequested, TeammateStatus, WakeUp)
 from robot_agent.learners import Learner
@@ -34,7 +34,6 @@ from robot_agent.perception import state_of
 from robot_agent.planning.arbitrator import PLANNING, Arbitrator
 
 if TYPE_CHECKING:
-    from robot_agent.bodies import Body
     from robot_agent.planning.box_planner import BoxPlanner
 
 __all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "Stopped", "fill_absent"]
@@ -107,7 +106,7 @@ class RobotAgent:
     def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
                  force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0, rpc_retries: int = 2,
                  arbitrator: "Arbitrator | None" = None, planner: "BoxPlanner | None" = None,
-                 body: "Body | None" = None) -> None:
+                 body: Body | None = None) -> None:
         """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
         protocol only); ``planner``: given to the leader (robot 0), who plans for the team."""
         if arbitrator is not None and not learner.sequential:
@@ -144,7 +143,7 @@ class RobotAgent:
         self.round = -1
         self.step = -1
         self.arbitrator, self.planner = arbitrator, planner
-        self.body = body  # None or a SimBody: the env's world carries out the push
+        self.body: Body = body if body is not None else SimBody()  # what carries out the pushes
         self.planned_steps = 0
         self._events = transport.subscribe(keys.env_events, self._on_event)
 
@@ -311,15 +310,8 @@ class RobotAgent:
             pass
 
     def _took(self, action: int, round_index: int, step: int) -> None:
-        """Carry the push out (a real body drives there and pushes); then where this robot
-        stands: its body's odometry, or the contact point of its push, facing along it (Fig 3.16)."""
-        if self.body is not None:
-            self.body.carry_out(action, self._box)
-        where = self.body.pose() if self.body is not None else None
-        if where is None:
-            x, y = contact_point_world(self._box, action)
-            dx, dy = push_direction_world(self._box, action)
-            where = (x, y, math.atan2(dy, dx))
+        """Carry the push out (a real body drives there and pushes) and stand where the body says."""
+        where = self.body.carry_out(action, self._box)
         self.pose = Pose(x=where[0], y=where[1], theta=where[2])
         self.last_action, self.round, self.step = action, round_index, step
 

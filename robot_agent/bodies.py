@@ -1,38 +1,53 @@
-"""Robot bodies (DESIGN §6): what carries out a learner's push. The sim body leaves it to
-the env's world (the kinematic response, or the physics world's simulated robots); the
-Pioneer body drives a real robot (or the ARCOS emulator) there: the two-step strategy of
-§6.5 on odometry: to the pose behind contact point k with the Siegwart controller, then a
-push along the normal for Δt, then stop."""
+"""Robot bodies (DESIGN §6): what carries out a learner's push, chosen by name (`BODIES`).
+The sim body leaves it to the env's world (the kinematic response, or the physics world's
+simulated robots); the Pioneer body drives a real robot (or the ARCOS emulator) there: the
+two-step strategy of §6.5 on odometry: to the pose behind contact point k with the Siegwart
+controller, then a push along the normal for Δt, then stop. A new backend is one factory
+in `BODIES`."""
 
 from __future__ import annotations
 
 import math
 import time
-from typing import Protocol
+from typing import Any, Callable, Mapping, Protocol
 
 from env_service.robot_model.control.kinematics import wrap_angle
 from env_service.robot_model.control.position import PositionController
 from protocol.actions import contact_point_world, push_direction_world
 
-__all__ = ["Body", "SimBody", "PioneerBody"]
+__all__ = ["Body", "BodyError", "SimBody", "PioneerBody", "BODIES", "make_body"]
+
+
+class BodyError(Exception):
+    """A body could not be brought up (no serial link, the robot did not answer)."""
 
 
 class Body(Protocol):
-    def carry_out(self, action: int, box: tuple[float, float, float]) -> None: ...
+    def carry_out(self, action: int, box: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Carry out push ``action`` on the box; where the robot stands afterwards (x, y, θ)."""
 
-    def pose(self) -> tuple[float, float, float] | None: ...
+    def on_lost(self, callback: Callable[[], None]) -> None:
+        """Call ``callback`` if the body's link goes (the robot then stops its part)."""
+
+    def summary(self) -> str: ...
 
     def close(self) -> None: ...
 
 
 class SimBody:
-    """The simulated robot: the env's world moves the box; nothing to drive here."""
+    """The simulated robot: the env's world moves the box; the robot stands at the contact
+    point of its push, facing along it (Fig 3.16)."""
 
-    def carry_out(self, action: int, box: tuple[float, float, float]) -> None:
+    def carry_out(self, action: int, box: tuple[float, float, float]) -> tuple[float, float, float]:
+        x, y = contact_point_world(box, action)
+        dx, dy = push_direction_world(box, action)
+        return x, y, math.atan2(dy, dx)
+
+    def on_lost(self, callback: Callable[[], None]) -> None:
         pass
 
-    def pose(self) -> tuple[float, float, float] | None:
-        return None  # the agent places itself at its contact point
+    def summary(self) -> str:
+        return ""
 
     def close(self) -> None:
         pass
@@ -63,7 +78,7 @@ class PioneerBody:
         c, s = math.cos(oth), math.sin(oth)
         return ox + (c * x - s * y) / self.mm, oy + (s * x + c * y) / self.mm, wrap_angle(oth + th)
 
-    def carry_out(self, action: int, box: tuple[float, float, float]) -> None:
+    def carry_out(self, action: int, box: tuple[float, float, float]) -> tuple[float, float, float]:
         cx, cy = contact_point_world(box, action)
         nx, ny = push_direction_world(box, action)
         goal = (cx - self.standoff * nx, cy - self.standoff * ny, math.atan2(ny, nx))
@@ -84,6 +99,40 @@ class PioneerBody:
             self.client.set_velocity(self.push_speed, 0.0)
             time.sleep(self.period)
         self.client.stop()
+        return self.pose()
+
+    def on_lost(self, callback: Callable[[], None]) -> None:
+        self.client.on_link_lost = callback
+
+    def summary(self) -> str:
+        return f"{sum(self.reached)}/{len(self.reached)} sites reached on the Pioneer"
 
     def close(self) -> None:
         self.client.close()
+
+
+def _pioneer(options: Mapping[str, Any]) -> PioneerBody:
+    """``port`` (a serial device or an emulator's pty), ``model``, ``mm_per_unit``, ``origin``."""
+    from robot_agent.pioneer.client import ArcosClient, ArcosError
+
+    if not options.get("port"):
+        raise ValueError("--backend pioneer needs --port (a serial device, or the pty sqkf pioneer-emulator prints)")
+    client = ArcosClient(options["port"], options.get("model", "p3dx"))
+    try:
+        client.connect()
+        client.enable()
+    except ArcosError as exc:
+        client.close()
+        raise BodyError(str(exc)) from exc
+    return PioneerBody(client, mm_per_unit=options.get("mm_per_unit", 10.0), origin=options.get("origin", (0.0, 0.0, 0.0)))
+
+
+BODIES: dict[str, Callable[[Mapping[str, Any]], Body]] = {"sim": lambda _options: SimBody(), "pioneer": _pioneer}
+
+
+def make_body(name: str, options: Mapping[str, Any] | None = None) -> Body:
+    """The body backend called ``name`` (`BODIES`), built from its options."""
+    factory = BODIES.get(name)
+    if factory is None:
+        raise ValueError(f"backend {name!r}: not a body backend (known: {', '.join(sorted(BODIES))})")
+    return factory(options or {})

@@ -11,6 +11,7 @@ single_thread_blas()  # before numpy loads
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -149,11 +150,10 @@ def _triple(text: str, what: str) -> tuple[float, float, float]:
     return x, y, t
 
 
-def _pioneer(args: argparse.Namespace) -> dict | None:
+def _body_options(args: argparse.Namespace) -> dict[str, Any]:
+    """What a hardware body backend is built from (the sim body needs nothing)."""
     if args.backend == "sim":
-        return None
-    if not args.port:
-        raise ValueError("--backend pioneer needs --port (a serial device, or the pty sqkf pioneer-emulator prints)")
+        return {}
     return {"port": args.port, "model": args.model, "mm_per_unit": args.mm_per_unit,
             "origin": _triple(args.origin, "--origin")}
 
@@ -200,7 +200,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      tables=Path(args.tables) if args.tables else None,
                      save=Path(args.save.replace("{id}", str(args.id))) if args.save else None,
                      wait_timeout=args.wait_timeout, trace=not args.no_trace, keep_threshold=args.keep_actions,
-                     world_config=world, overrides=_overrides(args), pioneer=_pioneer(args),
+                     world_config=world, overrides=_overrides(args), body=args.backend,
+                     body_options=_body_options(args),
                      zenoh_config=args.zenoh_config, team_timeout=args.team_timeout, link=_link(args, args.id),
                      checkpoint_every=args.checkpoint_every)
 
@@ -407,7 +408,9 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     ro.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
                     help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
-    ro.add_argument("--backend", default="sim", choices=["sim", "pioneer"], help="who carries out the pushes")
+    from robot_agent.bodies import BODIES
+
+    ro.add_argument("--backend", default="sim", choices=sorted(BODIES), help="who carries out the pushes")
     ro.add_argument("--port", help="pioneer: the serial port (e.g. /dev/ttyUSB0, or an emulator's pty)")
     ro.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"])
     ro.add_argument("--mm-per-unit", type=float, default=10.0, help="pioneer: millimetres per world unit")
@@ -469,6 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    logging.basicConfig(level=logging.WARNING, format="%(name)s: %(levelname)s: %(message)s")
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))

@@ -17,6 +17,7 @@ from protocol.rpc import RemoteError, serve_interface
 from protocol.faults import FaultyTransport, LinkOptions
 from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import AgentStats, RobotAgent, RobotServer
+from robot_agent.bodies import BodyError, make_body
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.inbox import Stopped
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
@@ -48,7 +49,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               tables: Path | None = None, save: Path | None = None, wait_timeout: float = 2.0,
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
               tick: float = 0.25, keep_threshold: float | None = None, world_config: WorldConfig | None = None,
-              overrides: dict[str, Any] | None = None, pioneer: dict | None = None,
+              overrides: dict[str, Any] | None = None, body: str = "sim", body_options: dict[str, Any] | None = None,
               link: LinkOptions = LinkOptions(), checkpoint_every: int = 0) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s.
     With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round.
@@ -67,27 +68,16 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         planner = BoxPlanner(world_config or WorldConfig(n_robots=learner.config.n_robots)) if robot_id == 0 else None
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
         learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
-    body = None
-    if pioneer is not None:  # the hardware backend: this robot's pushes are driven on a Pioneer (§6.2)
-        from robot_agent.bodies import PioneerBody
-        from robot_agent.pioneer.client import ArcosClient, ArcosError
-
-        client = ArcosClient(pioneer["port"], pioneer.get("model", "p3dx"))
-        try:
-            client.connect()
-            client.enable()
-        except ArcosError as exc:
-            client.close()
-            print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
-            return 1
-        body = PioneerBody(client, mm_per_unit=pioneer.get("mm_per_unit", 10.0),
-                           origin=pioneer.get("origin", (0.0, 0.0, 0.0)))
+    try:  # the sim body, or a hardware backend that drives this robot's pushes (§6.2)
+        robot_body = make_body(body, body_options)
+    except BodyError as exc:
+        print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
+        return 1
     transport = link.wrap(ZenohTransport.open("client", connect=connect, config_file=zenoh_config))
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
                        rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
-                       planner=planner, body=body)
-    if body is not None:
-        body.client.on_link_lost = agent.stop  # a lost serial link stops the robot's part in the round
+                       planner=planner, body=robot_body)
+    robot_body.on_lost(agent.stop)  # e.g. a lost serial link stops the robot's part in the round
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
     if asked_to_stop.is_set():  # it came while the learner loaded or the session opened
         agent.stop()
@@ -122,8 +112,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         watch.close()
         save_tables(stats)
         planned = f", {agent.planned_steps} planned by the leader" if arbitrator is not None else ""
-        if body is not None:
-            planned += f", {sum(body.reached)}/{len(body.reached)} sites reached on the Pioneer"
+        if robot_body.summary():
+            planned += f", {robot_body.summary()}"
         rejoined = f", {stats.rejoins} rejoins" if stats.rejoins else ""
         if isinstance(transport, FaultyTransport):
             state = agent.state()
@@ -144,6 +134,5 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     finally:
         if broadcast is not None:
             broadcast.close()
-        if body is not None:
-            body.close()  # STOP, motors off, CLOSE
+        robot_body.close()  # a Pioneer: STOP, motors off, CLOSE
         transport.close()

@@ -82,6 +82,21 @@ def test_lifecycle_initialises_on_activation_and_terminates_when_done():
     assert b.status == Status.INVALID and b.events[-1] == "terminate:invalid"
 
 
+class SetUpOnce(Countdown):
+    def setup(self) -> None:
+        self.events.append("setup")
+
+
+def test_setup_runs_once_before_the_first_tick_and_never_again():
+    """py_trees' lifecycle split (DESIGN §8): hardware checks in ``setup``, once, before the first
+    ``initialise``; re-activation initialises again but does not set up again."""
+    b = SetUpOnce(1)
+    assert b.events == []  # not in __init__
+    b.tick()
+    b.tick()
+    assert b.events == ["setup", "initialise", "terminate:success", "initialise", "terminate:success"]
+
+
 def test_transport_fsa_walks_its_states_in_the_order_of_fig_2_10():
     run = FsaRun(TRANSPORT_FSA)
     run.feed_all(["blobs_seen", "object_located", "obstacle_near", "path_clear", "at_location", "all_in_formation",

@@ -180,3 +180,23 @@ def test_setv_caps_what_vel_asks_for(emulator):
         assert wait_until(lambda: emulator.v == 250 and emulator.w == 20, 2)
     finally:
         client.close()
+
+
+def test_a_body_backend_is_chosen_by_name_and_a_bad_choice_is_refused_naming_it():
+    """DESIGN §6: the body is sim or hardware, chosen by name; the sim body stands at the contact
+    point of its push facing along it (Fig 3.16), and a Pioneer without a port is refused."""
+    import math
+
+    from protocol.actions import contact_point_world, push_direction_world
+    from robot_agent.bodies import SimBody, make_body
+
+    body = make_body("sim")
+    assert isinstance(body, SimBody)
+    box = (400.0, 300.0, 0.3)
+    x, y, theta = body.carry_out(2, box)
+    dx, dy = push_direction_world(box, 2)
+    assert (x, y) == contact_point_world(box, 2) and theta == math.atan2(dy, dx)
+    with pytest.raises(ValueError, match="'wheels'.*known: pioneer, sim"):
+        make_body("wheels")
+    with pytest.raises(ValueError, match="needs --port"):
+        make_body("pioneer", {})

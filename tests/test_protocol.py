@@ -206,3 +206,26 @@ def test_readme_interface_table_matches_the_interfaces():
 
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     assert markdown_table() in readme
+
+
+def test_a_failing_periodic_publication_is_logged_once_and_the_ticks_go_on(caplog):
+    """The periodic publications (DESIGN §5: robot state, traces, the world snapshot) survive a
+    failing one: it is reported once per run of failures, and the ticks go on."""
+    import logging
+
+    from protocol.ticker import Ticker
+    from waiting import wait_until
+
+    calls: list[int] = []
+
+    def flaky() -> None:
+        calls.append(1)
+        if len(calls) <= 3:
+            raise OSError("link down")
+
+    with caplog.at_level(logging.ERROR, logger="protocol.ticker"):
+        ticker = Ticker(0.005, flaky, name="test-ticks")
+        assert wait_until(lambda: len(calls) >= 6, 5), "the ticks stopped after a failure"
+        ticker.close()
+    failures = [r for r in caplog.records if "periodic publication failed" in r.getMessage()]
+    assert len(failures) == 1 and "link down" in failures[0].exc_text

@@ -242,17 +242,6 @@ class RewardFilter(NoiseEstimate):
         kf_estimates(self.f, out)
         return out
 
-    def covariance_of(self, states: np.ndarray) -> np.ndarray:
-        """Posterior covariance of r over the given states (prior 1 for unvisited ones)."""
-        kf_flush(self.f)
-        idx = self.f.node_of[np.asarray(states)]
-        out = np.eye(len(idx))
-        for a, ka in enumerate(idx):
-            for b, kb in enumerate(idx):
-                if ka >= 0 and kb >= 0:
-                    out[a, b] = self.f.sigma[ka, kb]
-        return out
-
     def arrays(self) -> dict[str, np.ndarray]:
         return filter_to_arrays(self.f)
 

@@ -51,12 +51,14 @@ ZERO = Response()
 
 
 class Behaviour(ABC):
-    """A node with a lifecycle: `tick` initialises it when it was not running, calls `update`,
-    and terminates it when the result is no longer RUNNING (py_trees' `tick`)."""
+    """A node with a lifecycle: `tick` sets it up before its first tick, initialises it when it
+    was not running, calls `update`, and terminates it when the result is no longer RUNNING
+    (py_trees' `setup` and `tick`)."""
 
     def __init__(self, name: str) -> None:
         self.name = name
         self.status = Status.INVALID
+        self._set_up = False
 
     def setup(self) -> None:
         """Hardware and middleware checks: once, before the first tick (not in ``__init__``)."""
@@ -71,6 +73,9 @@ class Behaviour(ABC):
     def update(self) -> Status: ...
 
     def tick(self) -> Status:
+        if not self._set_up:
+            self.setup()
+            self._set_up = True
         if self.status != Status.RUNNING:
             self.initialise()
         self.status = self.update()
