@@ -36,6 +36,7 @@ from env_service.robot_model.behaviours.search import Wander
 from env_service.robot_model.behaviours.signal import Signal, TeamBoard
 from env_service.robot_model.behaviours.transport import TRANSPORT_FSA
 from env_service.robot_model.control.hybrid import PUSH, HybridController
+from env_service.robot_model.control.kinematics import wrap_angle
 from env_service.robot_model.control.position import PositionController
 from env_service.world import StepResult, World
 from protocol.actions import box_to_world, push_direction_world
@@ -219,7 +220,7 @@ class PhysicsWorld(World):
             return [site]
         ring += 4 * cfg.robot_radius + 6.0  # a lane outside where robots wait at the start
         a0, a1 = math.atan2(ry - by, rx - bx), math.atan2(site[1] - by, site[0] - bx)
-        short = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
+        short = wrap_angle(a1 - a0)
         best: list[tuple[float, float, float]] = []
         best_blocked = math.inf
         for sweep in (short, short - math.copysign(2 * math.pi, short) if short else 0.0):  # either way round
@@ -258,7 +259,7 @@ class PhysicsWorld(World):
             fsa = self.fsa[i]
             if nav.winner == AVOIDING and response is not None:
                 fsa.feed("obstacle_near")
-                err = (math.atan2(response.y, response.x) - pose[2] + math.pi) % (2 * math.pi) - math.pi
+                err = wrap_angle(math.atan2(response.y, response.x) - pose[2])
                 v, w = 0.5 * self.p.robot_speed * max(0.0, math.cos(err)), self.controller.k_alpha * err
                 w = max(-self.p.robot_turn_rate, min(self.p.robot_turn_rate, w))
             else:
@@ -270,7 +271,7 @@ class PhysicsWorld(World):
         off = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
         if not final:
             return off < 3 * self.p.site_tolerance
-        return off < self.p.site_tolerance and abs((goal[2] - pose[2] + math.pi) % (2 * math.pi) - math.pi) < 0.1
+        return off < self.p.site_tolerance and abs(wrap_angle(goal[2] - pose[2])) < 0.1
 
     def _box_frame(self, point) -> tuple[float, float]:  # type: ignore[no-untyped-def]
         local = self.box.world_to_local(point)
@@ -299,7 +300,7 @@ class PhysicsWorld(World):
         err_face = hold_along_face - (local[1] if side_face else local[0])
         axis = self.box.local_to_world((0.0, 1.0) if side_face else (1.0, 0.0)) - self.box.position
         err_t = err_face * (axis.x * tx + axis.y * ty)  # the face's axis and t may point opposite ways
-        err_th = (site[2] - body.angle + math.pi) % (2 * math.pi) - math.pi
+        err_th = wrap_angle(site[2] - body.angle)
         measured = self._contact_force(i, (nx, ny), dt)
         u = self.hybrid.command(PUSH, np.array([0.0, err_t, err_th]), float(self.forces[i]), measured)
         u_n = min(max(u[0], 0.0), 2.0 * float(self.forces[i]))  # a robot pushes, never pulls, within its motors

@@ -3,15 +3,16 @@ once with its field name."""
 
 from __future__ import annotations
 
-from typing import Any, Literal, Mapping, Self
+from typing import Any, Literal, Mapping, Self, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from protocol.actions import N_ACTIONS
 
-__all__ = ["LearnerConfig", "LEARNER_KINDS", "KIND_DEFAULTS", "checked_config"]
+__all__ = ["LearnerConfig", "LearnerKind", "LEARNER_KINDS", "KIND_DEFAULTS", "checked_config"]
 
-LEARNER_KINDS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf")
+LearnerKind = Literal["independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf"]
+LEARNER_KINDS: tuple[str, ...] = get_args(LearnerKind)  # the one list of kinds
 
 # Chapter 4 gives SQKF no learning rate or discount: these are the values chosen by
 # experiment (README, "Where the thesis is ambiguous"); the other learners keep §3.4.4's.
@@ -23,7 +24,7 @@ class LearnerConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    kind: Literal["independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf"] = "sqkf"
+    kind: LearnerKind = "sqkf"
     n_robots: int = Field(3, ge=1, le=20)
     n_states: int = Field(8192, ge=1)
     n_actions: int = Field(N_ACTIONS, ge=1)

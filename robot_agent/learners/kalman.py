@@ -29,8 +29,8 @@ from numba import njit
 
 from robot_agent.learners.noise import NoiseEstimate, check_noise_settings, noise_parameters
 
-__all__ = ["RewardFilter", "FilterArrays", "new_filter", "grown", "kf_step", "kf_run", "kf_flush", "kf_estimates",
-           "SC_FIELDS"]
+__all__ = ["RewardFilter", "FilterArrays", "new_filter", "grown", "kf_step", "kf_run", "kf_needs_room", "kf_flush",
+           "kf_estimates", "SC_FIELDS"]
 
 SC_FIELDS = ("t", "mu0", "var0", "window", "min_var", "prev_g", "prev_node", "n_nodes", "mu", "var", "pending")
 (_T, _MU0, _VAR0, _WIN, _MINVAR, _PREVG, _PREVN, _NN, _MU, _VAR, _KP) = range(len(SC_FIELDS))
@@ -72,6 +72,12 @@ def grown(f: FilterArrays) -> FilterArrays:
     r_hat = np.zeros(new_cap)
     r_hat[:cap] = f.r_hat
     return FilterArrays(f.node_of, sigma, pending, r_hat, f.history, f.sc)
+
+
+@njit(cache=True)
+def kf_needs_room(f: FilterArrays, state: int) -> bool:
+    """Would a step in ``state`` overflow Σ (a first visit with every node taken)? The caller then calls `grown`."""
+    return f.node_of[state] < 0 and int(f.sc[_NN]) >= f.sigma.shape[0]
 
 
 @njit(cache=True)

@@ -16,7 +16,7 @@ from env_service.kernel import P_RADIUS, drift_reward, step_box, toggle_obstacle
 from robot_agent.learners.independent import iql_select
 from robot_agent.learners.entry_filter import ef_needs_room, ef_step
 from robot_agent.learners.joint import extend_code
-from robot_agent.learners.kalman import FilterArrays, kf_step
+from robot_agent.learners.kalman import FilterArrays, kf_needs_room, kf_step
 from robot_agent.learners.selection import q_update
 from robot_agent.learners.sqkf import sqkf_select
 from robot_agent.learners.team import own_action, teamq_select
@@ -78,7 +78,7 @@ def run_round(
                 for i in range(n):
                     full = full or ef_needs_room(efs[i])
             else:
-                full = kf.node_of[s] < 0 and int(kf.sc[7]) >= kf.sigma.shape[0]
+                full = kf_needs_room(kf, s)
             if full:
                 rs[_STEP] = step
                 rs[_STATE] = s
