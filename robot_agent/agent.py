@@ -16,7 +16,6 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
-import numpy as np
 
 from protocol.actions import N_ACTIONS
 from protocol.codec import DecodeError, decode, peek_schema
@@ -30,8 +29,9 @@ from robot_agent.bodies import Body, SimBody
 from robot_agent.inbox import (ENV_GONE, STOP_REQUESTED, WAKE_UP, EnvGone, InboxEvent, ListArrived, StepArrived,
                                Stopped, StopRequested, TeammateStatus, WakeUp)
 from robot_agent.learners import Learner
-from robot_agent.perception import state_of
+from robot_agent.observation import Observation
 from robot_agent.planning.arbitrator import PLANNING, Arbitrator
+from robot_agent.team_order import TeamOrder
 
 if TYPE_CHECKING:
     from robot_agent.planning.box_planner import BoxPlanner
@@ -129,16 +129,12 @@ class RobotAgent:
         self._sleeping = threading.Event()
         self._stop = threading.Event()
         self._early: list[ActionList] = []  # lists that arrived while waiting for the env
-        self._members: tuple[int, ...] = tuple(range(n_robots))  # the team of the current step, in order
+        self.team = TeamOrder(robot_id, n_robots)  # the team of the current step, in sequence order
         self._env_up = threading.Event()
         self._env_up.set()
         self._used: tuple[int, ...] = ()  # the prefix this robot chose against, plus its own action
         self.stats = AgentStats()
-        self._radius = 0.0
-        self._cached_version: int | None = None
-        self._goal: tuple[float, float] = (0.0, 0.0)
-        self._obstacles = np.zeros((0, 3))
-        self._box: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.seen = Observation(self.env)  # box, goal and obstacles as of the last step
         self.last_action = -1
         self.round = -1
         self.step = -1
@@ -216,7 +212,7 @@ class RobotAgent:
             raise Stopped
         reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
                                                      force=self.force))
-        self._radius = self.env.call("get_detection_radius").value
+        self.seen.read_radius()
         return reply.robot_id
 
     def wait_for_team(self, timeout: float) -> None:
@@ -230,46 +226,21 @@ class RobotAgent:
                                    f"within {timeout:.0f} s")
             time.sleep(0.05)
 
-    def observe(self, world_version: int | None = None,
-                box: tuple[float, float, float] | None = None) -> int:
-        """The state code from the box pose (read from the env unless given), goal and
-        obstacles. Goal and obstacles are re-read only when the env's ``world_version``
-        says they changed."""
-        if box is None:
-            p = self.env.call("get_box_pose").pose
-            box = (p.x, p.y, p.theta)
-        self._box = box
-        if world_version is None or world_version != self._cached_version:
-            goal = self.env.call("get_goal").point
-            obstacles = self.env.call("get_obstacle_group").obstacles
-            self._goal = (goal.x, goal.y)
-            self._obstacles = np.array([[o.x, o.y, o.radius] for o in obstacles], dtype=np.float64).reshape(-1, 3)
-            self._cached_version = world_version
-        return state_of(box, self._goal, self._obstacles, self._radius)
+    def observe(self, world_version: int | None = None, box: tuple[float, float, float] | None = None) -> int:
+        """The state code now (`Observation.state`)."""
+        return self.seen.state(world_version, box)
 
     def _round_state(self) -> RoundState:
         return self.env.call("get_round_state")
 
     # -- the sequence of this step ---------------------------------------------------
-    def _set_members(self, members: tuple[int, ...]) -> None:
-        if members:  # an event from before membership existed states none: keep what we know
-            self._members = members
-
-    def _predecessor(self) -> int | None:
-        before = [m for m in self._members if m < self.robot_id]
-        return before[-1] if before else None
-
-    def _successor(self) -> int | None:
-        after = [m for m in self._members if m > self.robot_id]
-        return after[0] if after else None
-
     def _list_from_env(self, step: int, round_index: int) -> ActionList | None:
         """After a timeout or a teammate's death: the list rebuilt from the env's record of this
         step, once every member before this robot has set its action; else None (wait on)."""
         state = self._round_state()
         if state.round != round_index or state.step != step or state.done:
             raise _StepPassed
-        self._set_members(state.members)
+        self.team.update(state.members)
         if self.robot_id not in state.members:
             raise _StepPassed  # dropped from the team (it thought this robot died): rejoin
         before = [m for m in state.members if m < self.robot_id]
@@ -288,7 +259,7 @@ class RobotAgent:
             for i, early in enumerate(self._early):
                 if early.step == step:
                     return self._early.pop(i)
-            if self._predecessor() is None:  # the leader left: this robot now starts the sequence
+            if self.team.predecessor() is None:  # the leader left: this robot now starts the sequence
                 return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step)
             event = self._next_event()
             if event is None or isinstance(event, (TeammateStatus, StepArrived)):
@@ -299,7 +270,7 @@ class RobotAgent:
     def _hand_on(self, handed: ActionList) -> None:
         """Give the list to the next member; if it is unreachable, its successor rebuilds the
         list from the env after a wait (so a dead teammate never blocks the sequence)."""
-        nxt = self._successor()
+        nxt = self.team.successor()
         if nxt is None:
             return
         if not handed.planned:  # members between this robot and the next left: their slots are absent
@@ -311,7 +282,7 @@ class RobotAgent:
 
     def _took(self, action: int, round_index: int, step: int) -> None:
         """Carry the push out (a real body drives there and pushes) and stand where the body says."""
-        where = self.body.carry_out(action, self._box)
+        where = self.body.carry_out(action, self.seen.box)
         self.pose = Pose(x=where[0], y=where[1], theta=where[2])
         self.last_action, self.round, self.step = action, round_index, step
 
@@ -322,7 +293,7 @@ class RobotAgent:
         if self.arbitrator is None or self.arbitrator.mode != PLANNING or self.planner is None:
             return None  # only the leader (robot 0) carries a planner; without it the team learns
         # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
-        return self.planner.suggest(self._box, self._goal, self._obstacles)
+        return self.planner.suggest(self.seen.box, self.seen.goal, self.seen.obstacles)
 
     def _next_event(self) -> InboxEvent | None:
         """The next inbox event, with action lists set aside in ``_early``; None on a timeout."""
@@ -339,9 +310,9 @@ class RobotAgent:
         if isinstance(event, ListArrived):
             self._early.append(event.actions)  # the next step's list may come before this step's event
         elif isinstance(event, StepArrived):
-            self._set_members(event.event.members)
+            self.team.update(event.event.members)
         elif isinstance(event, TeammateStatus) and not event.status.alive:
-            self._members = tuple(m for m in self._members if m != event.status.robot_id)
+            self.team.drop(event.status.robot_id)
         return event
 
     def _await_outcome(self, step: int, round_index: int) -> StepOutcome:
@@ -359,7 +330,7 @@ class RobotAgent:
                 continue
             state = self._round_state()
             if state.step > step or state.done or state.round != round_index:
-                self._set_members(state.members)
+                self.team.update(state.members)
                 box = self.env.call("get_box_pose").pose
                 return StepOutcome(state.last_actions, self.env.call("get_global_reward").value,
                                    (box.x, box.y, box.theta), state.reached, state.done, state.world_version)
@@ -395,12 +366,12 @@ class RobotAgent:
         if not lr.sequential:
             self._used = ()
             return lr.select(s, ())
-        received = self._await_list(step, round_index) if self._predecessor() is not None else None
+        received = self._await_list(step, round_index) if self.team.predecessor() is not None else None
         plan = self._plan(received)
         if plan is not None:  # the leader decides for the team (§2.5): take my place in its plan
             action = plan[self.robot_id]
             self.planned_steps += 1
-            handed = ActionList(actions=plan, is_initial_action=self._predecessor() is None, step=step,
+            handed = ActionList(actions=plan, is_initial_action=self.team.predecessor() is None, step=step,
                                 planned=True)
             self._used = fill_absent(tuple(plan[: self.robot_id + 1]))
         else:
@@ -408,7 +379,7 @@ class RobotAgent:
             prefix = prefix + (ABSENT,) * (self.robot_id - len(prefix))  # members before me that left
             seen_as = fill_absent(prefix)
             action = lr.select(s, seen_as)
-            handed = ActionList(actions=(*prefix, action), is_initial_action=self._predecessor() is None,
+            handed = ActionList(actions=(*prefix, action), is_initial_action=self.team.predecessor() is None,
                                 step=step)
             self._used = (*seen_as, action)
         self._hand_on(handed)
@@ -432,22 +403,22 @@ class RobotAgent:
         if self.planner is not None:
             self.planner.start_round()
         start = self._round_state()
-        self._set_members(start.members)
+        self.team.update(start.members)
         s = self.observe(start.world_version)
         step = start.step
         ended = start.done  # the round ended here (not moved on without this robot)
         while not ended:
-            if self.robot_id not in self._members:
+            if self.robot_id not in self.team:
                 joined = self._await_membership(start.round)
                 if joined is None:
                     ended = self._round_state().round == start.round
                     break
                 if isinstance(joined, StepEvent):
-                    self._set_members(joined.members)
+                    self.team.update(joined.members)
                     s = self.observe(joined.world_version, (joined.box.x, joined.box.y, joined.box.theta))
                     step = joined.step + 1
                 else:
-                    self._set_members(joined.members)
+                    self.team.update(joined.members)
                     s, step = self.observe(joined.world_version), joined.step
                 continue
             try:
@@ -457,7 +428,7 @@ class RobotAgent:
                 if state.round != start.round or state.done:
                     ended = state.round == start.round
                     break
-                self._set_members(state.members)
+                self.team.update(state.members)
                 s, step = self.observe(state.world_version), state.step
                 continue
             self._took(action, start.round, step)
@@ -467,7 +438,7 @@ class RobotAgent:
             outcome = self._await_outcome(step, start.round)
             s2 = self.observe(outcome.world_version, outcome.box)
             if self.arbitrator is not None:
-                self.arbitrator.observe(outcome.box, self._goal)
+                self.arbitrator.observe(outcome.box, self.seen.goal)
             lr.learn(s, self._joint_for_learning(outcome.actions), outcome.reward, s2, outcome.reached)
             self.stats.steps += 1
             s, step = s2, step + 1
@@ -494,7 +465,7 @@ class RobotAgent:
                     raise Stopped
             except queue.Empty:
                 break
-        self._members = tuple(range(self.n_robots))
+        self.team.reset()
         self.register()  # idempotent: the env may still hold this robot's registration
         self.stats.rejoins += 1
         self.wait_for_team(env_timeout)
