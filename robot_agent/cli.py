@@ -84,7 +84,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from robot_agent.learners.persistence import load_team_arrays, read_metadata
     from robot_agent.training.experiment import run_trained
     from robot_agent.training.stats import phase_summary
-    from robot_agent.cli_experiment import results_table
+    from robot_agent.training.report import results_table
     from robot_agent.training.trainer import Trainer
 
     meta = read_metadata(Path(args.tables))
