@@ -159,7 +159,7 @@ def _body_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_pioneer_emulator(args: argparse.Namespace) -> int:
-    from protocol.observe.live import stop_on_signals
+    from protocol.signals import stop_on_signals
     from robot_agent.pioneer.emulator import ArcosEmulator
 
     stop = stop_on_signals()

@@ -1,5 +1,5 @@
 """The observer sub-commands of ``sqkf``: monitor, record, replay, render (the
-implementations are in `protocol.observe`; this module is argument parsing)."""
+implementations are in `observer`; this module is argument parsing)."""
 
 from __future__ import annotations
 
@@ -28,8 +28,9 @@ def _session(args: argparse.Namespace):
 def cmd_monitor(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from protocol.observe.live import monitor_file, run_monitor, stop_on_signals, view_of_recording
-    from protocol.observe.screen import screen
+    from observer.live import monitor_file, run_monitor, view_of_recording
+    from protocol.signals import stop_on_signals
+    from observer.screen import screen
 
     stop = stop_on_signals()
     console = Console()
@@ -50,7 +51,8 @@ def cmd_monitor(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from protocol.observe.live import run_record, stop_on_signals
+    from observer.live import run_record
+    from protocol.signals import stop_on_signals
 
     stop = stop_on_signals()
     transport = _session(args)
@@ -64,7 +66,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from protocol.observe.live import run_replay
+    from observer.live import run_replay
 
     if not Path(args.file).is_file():
         raise ValueError(f"{args.file}: no such recording")
@@ -81,8 +83,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from protocol.observe.mcap_log import read_log
-    from protocol.observe.render import round_from_log, write_round
+    from protocol.mcap_log import read_log
+    from observer.render import round_from_log, write_round
 
     if not Path(args.file).is_file():
         raise ValueError(f"{args.file}: no such recording")

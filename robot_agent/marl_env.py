@@ -107,11 +107,11 @@ class BoxPushingEnv(ParallelEnv):
         return obs, rewards, terms, truncs, infos
 
     def render(self) -> np.ndarray | None:
-        """The round so far, top-down (protocol.observe.render), as an RGB array."""
+        """The round so far, top-down (observer.render), as an RGB array."""
         if self.render_mode is None:
             return None
         from protocol.models import Obstacle, Point, Pose, StepEvent, WorldEvent
-        from protocol.observe.render import RoundRecord, draw_frame
+        from observer.render import RoundRecord, draw_frame
 
         w, cfg = self.world, self.config
         start = self._frames[0]

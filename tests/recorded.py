@@ -11,7 +11,7 @@ from env_service.config import WorldConfig
 from env_service.runtime import EnvRuntime
 from env_service.world import World
 from protocol.keys import Keys
-from protocol.observe.mcap_log import Recorder
+from protocol.mcap_log import Recorder
 from protocol.transport import InProcessTransport
 from robot_agent.agent import RobotAgent
 from robot_agent.broadcast import RobotBroadcast

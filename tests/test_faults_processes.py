@@ -76,8 +76,8 @@ def test_rounds_end_over_a_lossy_link_and_the_monitor_shows_the_retries(local_sy
     reorders the given fraction of what it sends. No deadlock: every round ends at its cap,
     the robots exit cleanly, and the repeated calls they counted reach the monitor (the
     robot table of a screen drawn from a recording of the run)."""
-    from protocol.observe.live import view_of_recording
-    from protocol.observe.screen import screen
+    from observer.live import view_of_recording
+    from observer.screen import screen
 
     recording = tmp_path / "lossy.mcap"
     with local_system(3, learner="sqkf", rounds=2, seed=11, max_steps=steps, robot_args=_lossy(loss),

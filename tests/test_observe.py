@@ -14,12 +14,12 @@ from rich.console import Console
 
 from protocol.codec import decode, encode, peek_schema
 from protocol.models import Pose, RobotState, StepEvent, WorldEvent
-from protocol.observe.live import view_of_recording
-from protocol.observe.mcap_log import read_log, replay
-from protocol.observe.render import draw_frame, round_from_log, write_round
-from protocol.observe.screen import screen, sparkline, world_map
-from protocol.observe.traffic import TrafficStats
-from protocol.observe.world_view import WorldView
+from observer.live import view_of_recording
+from protocol.mcap_log import read_log, replay
+from observer.render import draw_frame, round_from_log, write_round
+from observer.screen import screen, sparkline, world_map
+from observer.traffic import TrafficStats
+from observer.world_view import WorldView
 
 from recorded import WORLD, record_inprocess_run
 
@@ -190,7 +190,7 @@ def test_zenoh_cli_codec_prints_and_sends_our_messages():
     import json
     from importlib.metadata import entry_points
 
-    from protocol.observe.zenoh_cli_codec import decode as cli_decode, encode_json
+    from observer.zenoh_cli_codec import decode as cli_decode, encode_json
 
     assert "sqkf" in {e.name for e in entry_points(group="zenoh_cli.codecs.decoders")}
     payload = encode(RobotState(robot_id=2, alive=True, sleeping=True, pose=Pose(x=3.0, y=4.0)))

@@ -15,10 +15,10 @@ import pytest
 from protocol.keys import Keys
 from protocol.models import StepEvent
 from protocol.codec import decode
-from protocol.observe.live import Tap
-from protocol.observe.mcap_log import read_log
-from protocol.observe.screen import screen
-from protocol.observe.world_view import WorldView
+from observer.live import Tap
+from protocol.mcap_log import read_log
+from observer.screen import screen
+from observer.world_view import WorldView
 from recorded import WORLD
 from test_observe import _text
 from waiting import wait_until

@@ -230,7 +230,7 @@ def test_the_synthetic_camera_draws_a_recorded_world_and_finds_its_box(recording
     from protocol.codec import decode
     from protocol.keys import Keys
     from protocol.models import StepEvent, VisionPoses
-    from protocol.observe.mcap_log import read_log
+    from protocol.mcap_log import read_log
     from protocol.transport import InProcessTransport
     from vision_service.service import SyntheticVision
 

@@ -63,7 +63,7 @@ def run_calibrate(image: Path, patches: Sequence[str], out: Path, floor_points: 
 def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path | None, floor_file: Path | None,
                seed: int, n_robots: int, zenoh_config: str | None = None,
                world_size: tuple[float, float] = (950.0, 700.0)) -> int:
-    from protocol.observe.live import stop_on_signals
+    from protocol.signals import stop_on_signals
     from protocol.zenoh_transport import ZenohTransport
 
     stop = stop_on_signals()
@@ -90,7 +90,7 @@ def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path |
                 print(f"VISION synthetic camera on {keys.sim_truth} -> {keys.vision_poses}", flush=True)
                 stop.wait()
             else:  # the recorded world, drawn step by step
-                from protocol.observe.mcap_log import read_log
+                from protocol.mcap_log import read_log
 
                 print(f"VISION {source} -> {keys.vision_poses}", flush=True)
                 vision.replay(read_log(source.partition(":")[2]))

@@ -19,7 +19,7 @@ from protocol.actions import contact_point_world, push_direction_world
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
 from protocol.models import RobotState, StepEvent, VisionPose, VisionPoses, WorldEvent
-from protocol.observe.mcap_log import LoggedMessage
+from protocol.mcap_log import LoggedMessage
 from protocol.transport import Transport
 from vision_service.camera import FloorCamera
 from vision_service.markers import MarkedObject, PoseEstimate, reconstruct

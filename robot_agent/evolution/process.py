@@ -17,7 +17,7 @@ def run_role(role: str, keys: Keys, connect: list[str], *, robot_id: int = 0, n_
              max_steps: int = 400, goal_switch: tuple[int, tuple[float, float]] | None = None,
              startup_timeout: float = 60.0, search: bool = False, hold: float | None = None,
              generations: int = 15, observed: bool = False) -> int:
-    from protocol.observe.live import stop_on_signals
+    from protocol.signals import stop_on_signals
     from protocol.zenoh_transport import ZenohTransport
 
     stop = stop_on_signals()

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from protocol.codec import DecodeError, decode_any
 from protocol.keys import Keys
 from protocol.models import (Message, RobotState, RobotStatus, RoundEvent, StepEvent, TraceBatch, WorldEvent)
-from protocol.observe.traffic import TrafficStats
+from observer.traffic import TrafficStats
 
 __all__ = ["WorldView", "RobotView", "CallStats", "BadMessage"]
 

@@ -9,7 +9,6 @@ only queue or fold in what arrives; drawing and file writing happen on other thr
 from __future__ import annotations
 
 import queue
-import signal
 import threading
 import time
 from pathlib import Path
@@ -19,21 +18,13 @@ from rich.console import Console
 from rich.live import Live
 
 from protocol.keys import Keys
-from protocol.observe.mcap_log import Recorder, read_log, replay
-from protocol.observe.screen import screen
-from protocol.observe.world_view import WorldView
+from protocol.mcap_log import Recorder, read_log, replay
+from observer.screen import screen
+from observer.world_view import WorldView
 from protocol.transport import Transport
 
-__all__ = ["Tap", "run_monitor", "monitor_file", "view_of_recording", "run_record", "run_replay",
-           "stop_on_signals"]
+__all__ = ["Tap", "run_monitor", "monitor_file", "view_of_recording", "run_record", "run_replay"]
 
-
-def stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM, so a command finishes its file and closes its session."""
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    return stop
 
 
 class Tap:

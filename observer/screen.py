@@ -11,7 +11,7 @@ from rich.table import Table
 from rich.text import Text
 
 from protocol.actions import ACTIONS, box_to_world
-from protocol.observe.world_view import WorldView
+from observer.world_view import WorldView
 
 __all__ = ["screen", "sparkline", "world_map"]
 

@@ -17,7 +17,7 @@ import numpy as np
 from protocol.actions import ACTIONS, box_to_world, contact_point_world, push_direction_world
 from protocol.codec import decode
 from protocol.models import StepEvent, WorldEvent
-from protocol.observe.mcap_log import LoggedMessage
+from protocol.mcap_log import LoggedMessage
 
 __all__ = ["RoundRecord", "round_from_log", "draw_frame", "write_round", "FORMATS"]
 
