@@ -14,19 +14,28 @@ from numba import njit
 
 from env_service.config import WorldConfig
 from env_service.dynamics import box_response, net_push, pose_is_free
-from env_service.reward import distance_term, obstacle_term, rotation_term
+from env_service.reward import step_reward
 from protocol import rng as prng
 
 __all__ = [
-    "pack_params", "step_box", "toggle_obstacles", "drift_reward", "STEP_FIELDS",
+    "pack_params", "step_box", "toggle_obstacles", "drift_reward", "STEP_FIELDS", "STEP_SIZE", "step_out",
+    "S_REWARD", "S_R_DISTANCE", "S_R_ROTATION", "S_R_OBSTACLE", "S_MOVED", "S_REACHED", "S_DISTANCE",
     "P_WIDTH", "P_HEIGHT", "P_HL", "P_HW", "P_CF", "P_CT", "P_CD", "P_W1", "P_W2", "P_W3",
     "P_RADIUS", "P_TOL", "P_RATE", "P_BIAS",
 ]
 
 (P_WIDTH, P_HEIGHT, P_HL, P_HW, P_CF, P_CT, P_CD, P_W1, P_W2, P_W3, P_RADIUS, P_TOL, P_RATE, P_BIAS) = range(14)
 
-# Layout of the float64[7] that step_box fills: what the env logs for every step.
+# Layout of the float64 vector that step_box fills (a compiled function's several results), by name:
+# what the env logs for every step. `step_out()` makes one.
 STEP_FIELDS = ("reward", "r_distance", "r_rotation", "r_obstacle", "moved", "reached", "distance")
+(S_REWARD, S_R_DISTANCE, S_R_ROTATION, S_R_OBSTACLE, S_MOVED, S_REACHED, S_DISTANCE) = range(len(STEP_FIELDS))
+STEP_SIZE = len(STEP_FIELDS)
+
+
+def step_out() -> np.ndarray:
+    """A vector for `step_box` to fill (read it with the S_* names)."""
+    return np.zeros(STEP_SIZE)
 
 
 def pack_params(cfg: WorldConfig) -> np.ndarray:
@@ -52,19 +61,17 @@ def step_box(
     moved = pose_is_free(nx, ny, na, params[P_HL], params[P_HW], params[P_WIDTH], params[P_HEIGHT], obstacles, active)
     if not moved:
         nx, ny, na = x, y, a
-    d_old = math.hypot(goal[0] - x, goal[1] - y)
-    d_new = math.hypot(goal[0] - nx, goal[1] - ny)
-    r_d = distance_term(d_old, d_new, params[P_CD])
-    r_r = rotation_term(na - a)
-    r_o = obstacle_term(x, y, wx, wy, params[P_RADIUS], obstacles, active)
+    reward, r_d, r_r, r_o, d_new = step_reward((x, y, a), (nx, ny, na), goal[0], goal[1], wx, wy, params[P_CD],
+                                               params[P_RADIUS], (params[P_W1], params[P_W2], params[P_W3]),
+                                               obstacles, active)
     pose[0], pose[1], pose[2] = nx, ny, na
-    out[0] = params[P_W1] * r_d + params[P_W2] * r_r + params[P_W3] * r_o
-    out[1] = r_d
-    out[2] = r_r
-    out[3] = r_o
-    out[4] = 1.0 if moved else 0.0
-    out[5] = 1.0 if d_new <= params[P_TOL] else 0.0
-    out[6] = d_new
+    out[S_REWARD] = reward
+    out[S_R_DISTANCE] = r_d
+    out[S_R_ROTATION] = r_r
+    out[S_R_OBSTACLE] = r_o
+    out[S_MOVED] = 1.0 if moved else 0.0
+    out[S_REACHED] = 1.0 if d_new <= params[P_TOL] else 0.0
+    out[S_DISTANCE] = d_new
 
 
 @njit(cache=True)
@@ -74,7 +81,7 @@ def drift_reward(out: np.ndarray, bias: np.ndarray, params: np.ndarray, rng_stat
     sigma = params[P_BIAS]
     if sigma > 0.0:
         bias[0] += sigma * prng.normal(rng_state)
-        out[0] += bias[0]
+        out[S_REWARD] += bias[0]
 
 
 @njit(cache=True)

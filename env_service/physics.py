@@ -28,7 +28,7 @@ import pymunk
 from env_service.config import WorldConfig
 from env_service.dynamics import net_push
 from env_service.kernel import toggle_obstacles
-from env_service.reward import distance_term, obstacle_term, rotation_term
+from env_service.reward import step_reward
 from env_service.robot_model.behaviours.core import Status
 from env_service.robot_model.behaviours.fsa import FsaRun
 from env_service.robot_model.behaviours.navigate import AVOIDING, navigation, stimuli
@@ -414,20 +414,17 @@ class PhysicsWorld(World):
         # the reward of eq 3.15-3.18, as in the kinematic world
         fx, fy, _ = net_push(arr, forces, self.contacts, self.directions)
         c, s = math.cos(a0), math.sin(a0)
-        d_old = math.hypot(self.goal[0] - x0, self.goal[1] - y0)
-        d_new = math.hypot(self.goal[0] - x1, self.goal[1] - y1)
-        r_d = distance_term(d_old, d_new, cfg.c_d)
-        r_r = rotation_term(a1 - a0)
-        r_o = obstacle_term(x0, y0, c * fx - s * fy, s * fx + c * fy, cfg.detection_radius, self.obstacles,
-                            self.active)
-        w1, w2, w3 = cfg.weights
+        reward, r_d, r_r, r_o, d_new = step_reward((x0, y0, a0), (x1, y1, a1), float(self.goal[0]),
+                                                   float(self.goal[1]), c * fx - s * fy, s * fx + c * fy, cfg.c_d,
+                                                   cfg.detection_radius, tuple(cfg.weights), self.obstacles,
+                                                   self.active)
         reached = d_new <= cfg.goal_tolerance
         changed = self._toggle()
         for run in self.fsa:
             run.feed("collision" if trace.collided else "goal_reached" if reached else "push_done")
         self.last_trace = trace
         return StepResult(
-            observation=self.observation(), reward=w1 * r_d + w2 * r_r + w3 * r_o, r_distance=r_d, r_rotation=r_r,
+            observation=self.observation(), reward=reward, r_distance=r_d, r_rotation=r_r,
             r_obstacle=r_o, moved=math.hypot(x1 - x0, y1 - y0) > 1e-6 or abs(a1 - a0) > 1e-6, reached=reached,
             truncated=(not reached) and self.steps >= cfg.max_steps, distance=d_new, obstacles_changed=changed)
 

@@ -9,7 +9,7 @@ from numba import njit
 
 from protocol.geometry import obstacle_detected
 
-__all__ = ["distance_term", "rotation_term", "obstacle_term", "closest_detected_obstacle"]
+__all__ = ["distance_term", "rotation_term", "obstacle_term", "closest_detected_obstacle", "step_reward"]
 
 # When the pushes cancel there is no net-force direction; the obstacle term then takes
 # the angle of a push perpendicular to the obstacle (a documented choice, DESIGN gap).
@@ -71,3 +71,20 @@ def obstacle_term(
             cosang = (fwx * ox + fwy * oy) / (norm_f * norm_o)
             psi = math.acos(min(1.0, max(-1.0, cosang)))
     return 1.5 * (math.sin(psi / 2.0) - 0.3)
+
+
+@njit(cache=True)
+def step_reward(
+    before: tuple[float, float, float], after: tuple[float, float, float], goal_x: float, goal_y: float,
+    fwx: float, fwy: float, c_d: float, radius: float, weights: tuple[float, float, float],
+    obstacles: np.ndarray, active: np.ndarray,
+) -> tuple[float, float, float, float, float]:
+    """Eq 3.18 for a step from pose ``before`` to ``after`` under the world-frame net force
+    (fwx, fwy): (w1·r_d + w2·r_r + w3·r_o, r_d, r_r, r_o, the new distance to the goal).
+    The one composition both worlds use, kinematic and physics."""
+    d_old = math.hypot(goal_x - before[0], goal_y - before[1])
+    d_new = math.hypot(goal_x - after[0], goal_y - after[1])
+    r_d = distance_term(d_old, d_new, c_d)
+    r_r = rotation_term(after[2] - before[2])
+    r_o = obstacle_term(before[0], before[1], fwx, fwy, radius, obstacles, active)
+    return weights[0] * r_d + weights[1] * r_r + weights[2] * r_o, r_d, r_r, r_o, d_new

@@ -12,7 +12,8 @@ from typing import Sequence
 import numpy as np
 
 from env_service.config import WorldConfig
-from env_service.kernel import drift_reward, pack_params, step_box, toggle_obstacles
+from env_service.kernel import (S_DISTANCE, S_MOVED, S_R_DISTANCE, S_R_OBSTACLE, S_R_ROTATION, S_REACHED, S_REWARD,
+                                drift_reward, pack_params, step_box, step_out, toggle_obstacles)
 from env_service.scenario import Layout, generate_layout
 from protocol import rng as prng
 from protocol.actions import CONTACTS, DIRECTIONS, N_ACTIONS
@@ -67,7 +68,7 @@ class World:
         self.directions = np.ascontiguousarray(DIRECTIONS)
         self._seq = np.random.SeedSequence(seed)
         self._round = -1
-        self._out = np.zeros(7)
+        self._out = step_out()
         self.layout: Layout | None = None
 
     # -- lifecycle -------------------------------------------------------------------
@@ -141,11 +142,12 @@ class World:
         self.steps += 1
         changed = toggle_obstacles(self.pose, self.obstacles, self.active, self.removable, self.goal,
                                    self.params, self.rng_state)
-        reached = bool(out[5])
+        reached = bool(out[S_REACHED])
         return StepResult(
-            observation=self.observation(), reward=float(out[0]), r_distance=float(out[1]),
-            r_rotation=float(out[2]), r_obstacle=float(out[3]), moved=bool(out[4]), reached=reached,
-            truncated=(not reached) and self.steps >= self.config.max_steps, distance=float(out[6]),
+            observation=self.observation(), reward=float(out[S_REWARD]), r_distance=float(out[S_R_DISTANCE]),
+            r_rotation=float(out[S_R_ROTATION]), r_obstacle=float(out[S_R_OBSTACLE]), moved=bool(out[S_MOVED]),
+            reached=reached, truncated=(not reached) and self.steps >= self.config.max_steps,
+            distance=float(out[S_DISTANCE]),
             obstacles_changed=changed,
         )
 

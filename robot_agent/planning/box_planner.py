@@ -29,7 +29,7 @@ import numpy as np
 
 from env_service.config import WorldConfig
 from env_service.dynamics import box_response, net_push, pose_is_free
-from env_service.kernel import pack_params, step_box
+from env_service.kernel import pack_params, step_box, step_out
 from env_service.world import scaled_contacts
 from protocol.actions import DIRECTIONS, N_ACTIONS
 from robot_agent.planning.escape import escape_search, wavefront
@@ -163,7 +163,7 @@ class BoxPlanner:
         n = escape_search(box.copy(), goal, target, near, active, self.moves, self.forces, self.contacts,
                           self.directions, self.params, self.reach, self.weight, 3.0, math.radians(5.0),
                           self.max_nodes, field, 10.0, steps)
-        path, p, out = [], box.copy(), np.empty(7)
+        path, p, out = [], box.copy(), step_out()
         for m in steps[: max(n, 0)]:
             joint = self.moves[m]
             path.append((p.copy(), tuple(int(a) for a in joint)))

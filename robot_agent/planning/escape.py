@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit, types
 from numba.typed import Dict
 
-from env_service.kernel import step_box
+from env_service.kernel import S_DISTANCE, S_MOVED, STEP_SIZE, step_box
 
 __all__ = ["escape_search", "wavefront"]
 
@@ -118,7 +118,7 @@ def escape_search(start: np.ndarray, goal: np.ndarray, target: float, obstacles:
     far = 2.0 * (field.shape[0] + field.shape[1]) * field_cell
     best, best_h = 0, _guide(field, field_cell, start[0], start[1], far)
     heap = [(weight * best_h / reach, 0, 0)]
-    out = np.empty(7)
+    out = np.empty(STEP_SIZE)
     p = np.empty(3)
     found = -1
     while len(heap) > 0 and found < 0:
@@ -126,7 +126,7 @@ def escape_search(start: np.ndarray, goal: np.ndarray, target: float, obstacles:
         for m in range(moves.shape[0]):
             p[:] = poses[i]
             step_box(p, obstacles, active, goal, moves[m], forces, contacts, directions, params, out)
-            if out[4] == 0.0:
+            if out[S_MOVED] == 0.0:
                 continue  # blocked: the box would not move
             k = _key(p, cell, cell_rad)
             if k in seen:
@@ -138,7 +138,7 @@ def escape_search(start: np.ndarray, goal: np.ndarray, target: float, obstacles:
             parent[n_nodes] = i
             via[n_nodes] = m
             depth[n_nodes] = depth[i] + 1
-            if out[6] <= target:
+            if out[S_DISTANCE] <= target:
                 found = n_nodes
                 break
             guide = _guide(field, field_cell, p[0], p[1], far)

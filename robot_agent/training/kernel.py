@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from env_service.kernel import P_RADIUS, drift_reward, step_box, toggle_obstacles
+from env_service.kernel import (P_RADIUS, S_MOVED, S_R_DISTANCE, S_R_OBSTACLE, S_R_ROTATION, S_REACHED, S_REWARD,
+                                STEP_SIZE, drift_reward, step_box, toggle_obstacles)
 from robot_agent.learners.independent import iql_select
 from robot_agent.learners.entry_filter import ef_needs_room, ef_step
 from robot_agent.learners.joint import extend_code
@@ -60,7 +61,7 @@ def run_round(
     n_actions = directions.shape[0]
     actions = np.empty(n, dtype=np.int64)
     codes = np.empty(n, dtype=np.int64)
-    out = np.empty(7)
+    out = np.empty(STEP_SIZE)
     radius = params[P_RADIUS]
     record = trace_rewards.shape[0] > 0
     step = int(rs[_STEP])
@@ -122,8 +123,8 @@ def run_round(
         if lp[_ARB] > 0:
             arbitration_observe(arb, pose[0], pose[1], goal[0], goal[1])
         s2 = state_code(pose, goal, obstacles, active, radius)
-        reward = out[0]
-        terminal = out[5] > 0
+        reward = out[S_REWARD]
+        terminal = out[S_REACHED] > 0
         if kind == 0:
             for i in range(n):
                 q_update(tables[:, offsets[i]:offsets[i + 1]], s, actions[i], reward, s2, lp[_ETA], lp[_BETA], terminal)
@@ -141,12 +142,14 @@ def run_round(
                 taus[i] = t if t > lp[_TMIN] else lp[_TMIN]
         if record:
             trace_rewards[step] = reward
-            trace_terms[step, 0], trace_terms[step, 1], trace_terms[step, 2] = out[1], out[2], out[3]
+            trace_terms[step, 0] = out[S_R_DISTANCE]
+            trace_terms[step, 1] = out[S_R_ROTATION]
+            trace_terms[step, 2] = out[S_R_OBSTACLE]
             trace_states[step] = s
             for i in range(n):
                 trace_actions[step, i] = actions[i]
         rs[_RSUM] += reward
-        if out[4] == 0.0:
+        if out[S_MOVED] == 0.0:
             rs[_BLOCKED] += 1
         s = s2
         step += 1

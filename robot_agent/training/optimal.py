@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from env_service.dynamics import net_push
-from env_service.kernel import P_CF, P_HEIGHT, P_TOL, P_WIDTH, step_box
+from env_service.kernel import P_CF, P_HEIGHT, P_TOL, P_WIDTH, S_DISTANCE, S_MOVED, S_REACHED, STEP_SIZE, step_box
 from env_service.world import World
 
 if TYPE_CHECKING:
@@ -76,7 +76,7 @@ def _astar(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, active: n
     n_nodes = 1
     h0 = max(math.hypot(start[0] - goal[0], start[1] - goal[1]) - tol, 0.0) / reach
     heap = [(h0, 0, 0)]
-    out = np.empty(7)
+    out = np.empty(STEP_SIZE)
     p = np.empty(3)
     expanded = 0
     while len(heap) > 0:
@@ -86,9 +86,9 @@ def _astar(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, active: n
         for m in range(moves.shape[0]):
             p[:] = poses[i]
             step_box(p, obstacles, active, goal, moves[m], forces, contacts, directions, params, out)
-            if out[4] == 0.0:
+            if out[S_MOVED] == 0.0:
                 continue  # blocked: the box did not move
-            if out[5] > 0.0:
+            if out[S_REACHED] > 0.0:
                 return g, expanded
             c = _cell(p, cell, cell_rad, nx, ny, nth)
             if seen[c]:
@@ -98,7 +98,7 @@ def _astar(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, active: n
                 return -1, expanded
             poses[n_nodes] = p
             depth[n_nodes] = g
-            h = max(out[6] - tol, 0.0) / reach
+            h = max(out[S_DISTANCE] - tol, 0.0) / reach
             heapq.heappush(heap, (g + h, -g, n_nodes))  # ties: the deeper node first
             n_nodes += 1
     return -1, expanded
