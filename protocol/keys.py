@@ -8,9 +8,10 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-__all__ = ["Keys", "ENV"]
+__all__ = ["Keys", "ENV", "DEFAULT_CONNECT"]
 
 ENV = "env"
+DEFAULT_CONNECT = "tcp/127.0.0.1:7447"  # `sqkf env`'s default listen endpoint, on this host
 _CHUNK = re.compile(r"^[A-Za-z0-9_\-.]+$")
 
 

@@ -123,7 +123,7 @@ def cmd_env(args: argparse.Namespace) -> int:
     from env_service.process import run_env
     from protocol.keys import Keys
 
-    from robot_agent.cli_observe import DEFAULT_CONNECT
+    from protocol.keys import DEFAULT_CONNECT
 
     listen = args.listen
     if not listen and not args.zenoh_config and args.mode == "router":
@@ -172,7 +172,7 @@ def cmd_pioneer_emulator(args: argparse.Namespace) -> int:
 
 def cmd_first_version(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
-    from robot_agent.cli_observe import DEFAULT_CONNECT
+    from protocol.keys import DEFAULT_CONNECT
     from robot_agent.evolution.process import run_role
 
     switch = None
@@ -190,7 +190,7 @@ def cmd_first_version(args: argparse.Namespace) -> int:
 
 def cmd_robot(args: argparse.Namespace) -> int:
     from protocol.keys import Keys
-    from robot_agent.cli_observe import DEFAULT_CONNECT
+    from protocol.keys import DEFAULT_CONNECT
     from robot_agent.process import run_robot
 
     world = _world(args)
@@ -465,9 +465,11 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--pose", default="0,0,0", help="start pose x,y (mm), theta (rad)")
     pe.set_defaults(func=cmd_pioneer_emulator)
 
-    from robot_agent.cli_observe import add_observer_commands
+    from observer.command import add_observer_commands
+    from vision_service.command import add_vision_command
 
     add_observer_commands(sub, zenoh_opts)
+    add_vision_command(sub, zenoh_opts)
     return p
 
 

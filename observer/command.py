@@ -1,5 +1,5 @@
-"""The observer sub-commands of ``sqkf``: monitor, record, replay, render (the
-implementations are in `observer`; this module is argument parsing)."""
+"""The observer sub-commands of ``sqkf``: monitor, record, replay, render (argument parsing;
+the implementations are the other modules of `observer`)."""
 
 from __future__ import annotations
 
@@ -7,14 +7,13 @@ import argparse
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["add_observer_commands", "DEFAULT_CONNECT"]
-
-DEFAULT_CONNECT = "tcp/127.0.0.1:7447"  # `sqkf env`'s default listen endpoint, on this host
+__all__ = ["add_observer_commands"]
 
 
 def _session(args: argparse.Namespace):
     import os
 
+    from protocol.keys import DEFAULT_CONNECT
     from protocol.zenoh_transport import ZenohTransport
 
     if getattr(args, "idle", False) and hasattr(os, "SCHED_IDLE"):
@@ -94,23 +93,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_vision(args: argparse.Namespace) -> int:
-    from protocol.keys import Keys
-    from vision_service.process import run_calibrate, run_vision
-
-    if args.action == "calibrate":
-        if not args.image or not args.out:
-            raise ValueError("sqkf vision calibrate IMAGE --patch name:x,y,w,h … --out colours.json")
-        classes = run_calibrate(Path(args.image), args.patch, Path(args.out), args.floor_point)
-        for c in classes:
-            print(f"{c.name}: hue {c.mean:.1f} ± {c.half_width:.1f} (σ {c.sigma:.2f}) -> {args.out}")
-        return 0
-    return run_vision(Keys(args.world), args.connect or [DEFAULT_CONNECT], args.source,
-                      Path(args.classes) if args.classes else None, Path(args.floor) if args.floor else None,
-                      args.seed, args.robots, args.zenoh_config,
-                      tuple(float(v) for v in args.world_size.split(",")))  # type: ignore[arg-type]
-
-
 def add_observer_commands(sub: argparse._SubParsersAction,
                           zenoh_opts: Callable[[argparse.ArgumentParser], None]) -> None:
     mo = sub.add_parser("monitor", help="live console view of a world's traffic, robots, box and RPC latencies")
@@ -140,23 +122,6 @@ def add_observer_commands(sub: argparse._SubParsersAction,
     rp.add_argument("--wait-subscribers", type=float, default=0.0,
                     help="first wait up to this many seconds for a subscriber (e.g. a recorder)")
     rp.set_defaults(func=cmd_replay)
-
-    vi = sub.add_parser("vision", help="the vision agent (serve), or its off-line colour calibration (calibrate)")
-    zenoh_opts(vi)
-    vi.add_argument("action", nargs="?", default="serve", choices=["serve", "calibrate"])
-    vi.add_argument("image", nargs="?", help="calibrate: the image to sample")
-    vi.add_argument("--source", default="synthetic",
-                    help="synthetic (renders the env's sim/truth), recording:FILE.mcap (renders a recorded world), "
-                         "device:N, file:PATH, url:URL or folder:DIR")
-    vi.add_argument("--classes", help="colour calibration JSON (sqkf vision calibrate)")
-    vi.add_argument("--floor", help="floor homography JSON (written by calibrate with --floor-point)")
-    vi.add_argument("--robots", type=int, default=3)
-    vi.add_argument("--world-size", default="950,700", help="synthetic camera: the floor it sees, W,H world units")
-    vi.add_argument("--seed", type=int, default=0)
-    vi.add_argument("--patch", action="append", default=[], help="calibrate: name:x,y,w,h (repeatable)")
-    vi.add_argument("--floor-point", action="append", default=[], help="calibrate: px,py=wx,wy (four or more)")
-    vi.add_argument("--out", help="calibrate: where to write the colour classes")
-    vi.set_defaults(func=cmd_vision)
 
     rn = sub.add_parser("render", help="draw a recorded round as .png, .gif or .mp4")
     rn.add_argument("file", help="an .mcap recording")
