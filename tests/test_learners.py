@@ -10,7 +10,7 @@ import pydantic
 import pytest
 
 from protocol import rng as prng
-from robot_agent.learners import LearnerConfig, make_team
+from robot_agent.learners import LEARNER_KINDS, LearnerConfig, make_team
 from robot_agent.learners.joint import n_prefixes, prefix_code
 from robot_agent.learners.selection import boltzmann_index, glie_probability, q_update
 
@@ -151,3 +151,24 @@ def test_state_outside_the_table_is_refused_and_nothing_changes():
     assert not robot.table.any()
 
 
+
+
+@pytest.mark.parametrize("kind", sorted(LEARNER_KINDS))
+def test_every_learner_kind_is_built_and_runs_under_its_own_name(kind):
+    """§3.4-§4.2 and the extra learners: each kind of `LearnerConfig` has a class, a variant of
+    its own name, and a team that selects a legal push (Fig 3.16's six) and learns a step."""
+    from protocol.actions import N_ACTIONS
+    from robot_agent.training.variants import learner_config
+
+    config = learner_config(kind, 3)
+    assert config.kind == kind
+    team = make_team(config, seed=11)
+    for lr in team:
+        lr.start_round()
+    taken: list[int] = []
+    for lr in team:
+        a = lr.select(5, tuple(taken) if lr.sequential else ())
+        assert 0 <= a < N_ACTIONS
+        taken.append(a)
+    for lr in team:
+        lr.learn(5, tuple(taken), 0.5, 6, False)

@@ -10,7 +10,7 @@ from typing import Any, Mapping
 
 from env_service.config import WorldConfig
 from robot_agent.learners import LearnerConfig
-from robot_agent.learners.config import checked_config
+from robot_agent.learners.config import LEARNER_KINDS, checked_config
 
 __all__ = ["VARIANTS", "learner_config", "read_learner_config", "given_fields", "STUDIES", "Study", "study_cases"]
 
@@ -19,19 +19,13 @@ __all__ = ["VARIANTS", "learner_config", "read_learner_config", "given_fields", 
 # η and §4.2.1's τ schedule (the reading that learns to stall); "sequential" drops the filter;
 # "sqkf+planner" puts §2.5's arbitrator and the leader's planner above the learners.
 VARIANTS: dict[str, dict[str, Any]] = {
-    "independent": {"kind": "independent"},
-    "team": {"kind": "team"},
+    **{kind: {"kind": kind} for kind in LEARNER_KINDS},  # every learner under its own name; then the readings:
     "sqkf": {"kind": "sqkf", "kalman": True},
     "sqkf+planner": {"kind": "sqkf", "kalman": True, "arbitrate": True},  # §2.5's switch to the leader's planner
     "sqkf-state": {"kind": "sqkf", "kalman": True, "kalman_index": "state", "learning_rate": 0.8,
                    "sqkf_tau0": 0.99, "sqkf_tau_decay": 0.999, "sqkf_tau_per_round": True, "kalman_min_var": 1e-9},
     "sequential": {"kind": "sqkf", "kalman": False},
-    "hysteretic": {"kind": "hysteretic"},
-    "lenient": {"kind": "lenient"},
-    "distributed": {"kind": "distributed"},
-    "vdn": {"kind": "vdn"},
-    "iqkf": {"kind": "iqkf"},  # independent Q learning from the Kalman-filtered reward (ablation)
-}
+}  # "iqkf" is independent Q learning from the Kalman-filtered reward (an ablation)
 
 
 def learner_config(variant: str, n_robots: int, given: Mapping[str, Any] | None = None,
