@@ -23,17 +23,11 @@ __all__ = ["main"]
 
 console = Console(width=120)
 
-def _world(args: argparse.Namespace) -> Any:
-    from env_service.config import WorldConfig
+def world_from_args(args: argparse.Namespace) -> Any:
+    """The world the options name (`env_service.command.world_from_args`, imported when needed)."""
+    from env_service.command import world_from_args as read
 
-    data: dict[str, Any] = {}
-    if getattr(args, "world_config", None):
-        data = json.loads(Path(args.world_config).read_text())
-    if getattr(args, "robots", None):
-        data["n_robots"] = args.robots
-    if getattr(args, "max_steps", None):
-        data["max_steps"] = args.max_steps
-    return WorldConfig(**data)
+    return read(args)
 
 
 def _learner(args: argparse.Namespace, n_robots: int, **overrides: Any) -> Any:
@@ -70,7 +64,7 @@ def train_tables(world: Any, lc: Any, seed: int, rounds: int, out: Path, variant
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    world = _world(args)
+    world = world_from_args(args)
     summary = train_tables(world, _learner(args, world.n_robots), args.seed, args.rounds, Path(args.out),
                            args.learner)
     console.print_json(json.dumps(summary))
@@ -89,7 +83,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     meta = read_metadata(Path(args.tables))
     lc = LearnerConfig(**meta["config"])
-    world = WorldConfig(**meta.get("world", {})) if not args.world_config else _world(args)
+    world = WorldConfig(**meta.get("world", {})) if not args.world_config else world_from_args(args)
     robots, _ = load_team_arrays(Path(args.tables), lc)
     trainer = Trainer(world, lc, seed=args.seed)
     from robot_agent.learners import make_team
@@ -116,21 +110,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     args.robots = None
     args.max_steps = None
     args.seeds = str(args.seed)
-    return cmd_experiment(args, _world)
-
-
-def cmd_env(args: argparse.Namespace) -> int:
-    from env_service.process import run_env
-    from protocol.keys import Keys
-
-    from protocol.keys import DEFAULT_CONNECT
-
-    listen = args.listen
-    if not listen and not args.zenoh_config and args.mode == "router":
-        listen = [DEFAULT_CONNECT]  # this host only, unless told otherwise (--listen tcp/0.0.0.0:7447 for a LAN)
-    return run_env(_world(args), args.seed, Keys(args.world), listen, args.connect, mode=args.mode,
-                   trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
-                   zenoh_config=args.zenoh_config, observed=args.observed, link=_link(args, 1000))
+    return cmd_experiment(args, world_from_args)
 
 
 def _link(args: argparse.Namespace, salt: int):
@@ -193,7 +173,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
     from protocol.keys import DEFAULT_CONNECT
     from robot_agent.process import run_robot
 
-    world = _world(args)
+    world = world_from_args(args)
     lc = _learner(args, world.n_robots, **({"arbitrate": True} if args.arbitrate else {}))
     return run_robot(args.id, lc, args.seed, Keys(args.world),
                      args.connect or ([] if args.zenoh_config else [DEFAULT_CONNECT]), args.rounds,
@@ -261,7 +241,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from env_service.launch import LocalSystem
     from robot_agent.training.experiment import Protocol
 
-    world = _world(args)
+    world = world_from_args(args)
     t0 = time.monotonic()
     tables = Path(args.tables) if args.tables else None
     scratch = tempfile.TemporaryDirectory(prefix="sqkf-run-")
@@ -324,9 +304,10 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--learner-config", metavar="FILE.json",
                         help="learner parameters: {field: value}, or {\"sqkf\": {…}} for one learner (README)")
 
+    from env_service.command import add_env_command
     from robot_agent.cli_experiment import add_experiment_command
 
-    add_experiment_command(sub, world_opts, _world)
+    add_experiment_command(sub, world_opts, world_from_args)
 
     tr = sub.add_parser("train", help="train a team in-process and export its tables")
     tr.add_argument("--learner", default="sqkf")
@@ -355,19 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "reorder=0.01,delay_ms=20 (§1.2: the channel as a disturbance)")
         sp.add_argument("--fault-seed", type=int, default=None, help="seed of the fault draws (default: --seed)")
 
-    en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
-    zenoh_opts(en)
-    en.add_argument("--listen", action="append", default=[],
-                    help="endpoint to listen on (default tcp/127.0.0.1:7447; tcp/0.0.0.0:7447 for a LAN)")
-    en.add_argument("--mode", default="router", choices=["router", "peer", "client"],
-                    help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")
-    en.add_argument("--events", help="also append every step/round event to this JSONL file")
-    en.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
-    en.add_argument("--observed", action="store_true",
-                    help="take the box pose from the vision agent (vision/poses) instead of the env's own state")
-    link_opts(en)
-    world_opts(en)
-    en.set_defaults(func=cmd_env)
+    add_env_command(sub, zenoh_opts, link_opts, world_opts, lambda a: _link(a, 1000))
 
     se = sub.add_parser("security", help="Zenoh configs for mutual TLS and access control (deploy/tls/)")
     se.add_argument("action", choices=["config"])

@@ -1,0 +1,57 @@
+"""``sqkf env``: the env service's sub-command (argument parsing; the process is
+`env_service.process`), and the world configuration every command reads from its options."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any, Callable
+
+from env_service.config import WorldConfig
+
+__all__ = ["add_env_command", "world_from_args"]
+
+Options = Callable[..., None]
+
+
+def world_from_args(args: argparse.Namespace) -> WorldConfig:
+    """``--world-config FILE.json``, then ``--robots`` and ``--max-steps``."""
+    data: dict[str, Any] = {}
+    if getattr(args, "world_config", None):
+        data = json.loads(Path(args.world_config).read_text())
+    if getattr(args, "robots", None):
+        data["n_robots"] = args.robots
+    if getattr(args, "max_steps", None):
+        data["max_steps"] = args.max_steps
+    return WorldConfig(**data)
+
+
+def _cmd_env(args: argparse.Namespace, link_of: Callable[[argparse.Namespace], Any]) -> int:
+    from env_service.process import run_env
+    from protocol.keys import DEFAULT_CONNECT, Keys
+
+    listen = args.listen
+    if not listen and not args.zenoh_config and args.mode == "router":
+        listen = [DEFAULT_CONNECT]  # this host only, unless told otherwise (--listen tcp/0.0.0.0:7447 for a LAN)
+    return run_env(world_from_args(args), args.seed, Keys(args.world), listen, args.connect, mode=args.mode,
+                   trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
+                   zenoh_config=args.zenoh_config, observed=args.observed, link=link_of(args))
+
+
+def add_env_command(sub: argparse._SubParsersAction, zenoh_opts: Options, link_opts: Options, world_opts: Options,
+                    link_of: Callable[[argparse.Namespace], Any]) -> None:
+    """``link_of``: the process's link options (RPC timeout, retries, faults) from its arguments."""
+    en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
+    zenoh_opts(en)
+    en.add_argument("--listen", action="append", default=[],
+                    help="endpoint to listen on (default tcp/127.0.0.1:7447; tcp/0.0.0.0:7447 for a LAN)")
+    en.add_argument("--mode", default="router", choices=["router", "peer", "client"],
+                    help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")
+    en.add_argument("--events", help="also append every step/round event to this JSONL file")
+    en.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
+    en.add_argument("--observed", action="store_true",
+                    help="take the box pose from the vision agent (vision/poses) instead of the env's own state")
+    link_opts(en)
+    world_opts(en)
+    en.set_defaults(func=lambda a: _cmd_env(a, link_of))
