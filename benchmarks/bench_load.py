@@ -27,7 +27,7 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine  # noqa: E402
 
-from env_service.launch import LocalSystem  # noqa: E402
+from robot_agent.launch import LocalSystem  # noqa: E402
 from protocol.rpc import RemoteError  # noqa: E402
 
 

@@ -238,7 +238,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from env_service.launch import LocalSystem
+    from robot_agent.launch import LocalSystem
     from robot_agent.training.experiment import Protocol
 
     world = world_from_args(args)

@@ -23,8 +23,8 @@ def rng() -> np.random.Generator:
 @pytest.fixture
 def local_system():
     """Factory fixture: ``with local_system(3, rounds=1) as system`` starts the env and robots
-    as real processes (env_service.launch.LocalSystem) and tears them down."""
-    from env_service.launch import LocalSystem
+    as real processes (robot_agent.launch.LocalSystem) and tears them down."""
+    from robot_agent.launch import LocalSystem
 
     started: list[LocalSystem] = []
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from env_service.config import WorldConfig
-from env_service.launch import LocalSystem
+from robot_agent.launch import LocalSystem
 from env_service.world import World
 from protocol.codec import decode
 from protocol.models import ErrorReply, RobotData, RobotId
