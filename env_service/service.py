@@ -310,11 +310,13 @@ class EnvService:
 
     def _apply_step(self) -> None:
         """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step.
-        The World steps outside the lock; the bookkeeping takes the result under it."""
+        The World steps outside the lock; the bookkeeping takes the result under it, and the
+        events go out after it (publishing may wait, e.g. for the camera in observed mode)."""
         with self._lock:
             joint = [self.actions[i] if i in self.members else ABSENT for i in range(self.n_robots)]
         result = self.world.step(joint)
         scene = self._take_scene()
+        notices: list[Notice] = []
         with self._lock:
             self.stepping = False
             self._scene = scene
@@ -322,7 +324,7 @@ class EnvService:
             self.last_actions = tuple(joint)
             if result.obstacles_changed:
                 self.world_version += 1
-                self.notify(Publish(self.world_event()))
+                notices.append(Publish(self.world_event()))
             self.global_reward = result.reward
             self.round_reward += result.reward
             self.members = self._team()  # robots that re-registered during this step join for the next
@@ -331,14 +333,16 @@ class EnvService:
                               r_obstacle=result.r_obstacle, box=scene.box, goal=scene.goal, moved=result.moved,
                               reached=result.reached, done=result.done, world_version=self.world_version,
                               members=tuple(sorted(self.members)))
-            self.notify(Publish(event))  # this step's awakeAllRobots: one message reaches the team
+            notices.append(Publish(event))  # this step's awakeAllRobots: one message reaches the team
             self.step_index += 1
             if result.done:
                 self.round_done = True
-                self.notify(Publish(RoundEvent(round=scene.round_index, steps=scene.steps, reached=result.reached,
-                                               reward_sum=self.round_reward)))
+                notices.append(Publish(RoundEvent(round=scene.round_index, steps=scene.steps,
+                                                  reached=result.reached, reward_sum=self.round_reward)))
             self.ready.clear()
             self.actions.clear()
+        for notice in notices:
+            self.notify(notice)
 
     def _next_round(self) -> None:
         """A new layout (§3.4.4), once every robot has learned from the last step; then the team is woken."""
@@ -353,7 +357,8 @@ class EnvService:
             self.round_done = False
             if self.assembled:
                 self.members = self._team()  # robots that rejoined during the round's end take part
-            self.notify(Publish(self.world_event()))
             self.ready.clear()
             self.actions.clear()
-            self.notify(Wake(tuple(sorted(self.members))))
+            notices: list[Notice] = [Publish(self.world_event()), Wake(tuple(sorted(self.members)))]
+        for notice in notices:
+            self.notify(notice)

@@ -15,8 +15,7 @@ from waiting import wait_until
 
 def test_sigterm_at_seeded_random_moments_ends_each_robot_with_exit_code_0(local_system):
     """Each robot gets SIGTERM at its own seeded moment of the first few seconds after start
-    (start-up, registration, the team's first steps); each exits 0, and the env sees its
-    token go (the robot's session closed), so the remaining robots play on without it."""
+    (start-up, registration, the team's first steps), while the others play on; each exits 0."""
     moments = np.sort(np.random.default_rng(16).uniform(0.0, 4.0, size=3))
     with local_system(3, learner="sqkf", rounds=1000, seed=3, max_steps=5000) as system:
         start = time.monotonic()
