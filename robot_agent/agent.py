@@ -226,10 +226,6 @@ class RobotAgent:
                                    f"within {timeout:.0f} s")
             time.sleep(0.05)
 
-    def observe(self, world_version: int | None = None, box: tuple[float, float, float] | None = None) -> int:
-        """The state code now (`Observation.state`)."""
-        return self.seen.state(world_version, box)
-
     def _round_state(self) -> RoundState:
         return self.env.call("get_round_state")
 
@@ -404,7 +400,7 @@ class RobotAgent:
             self.planner.start_round()
         start = self._round_state()
         self.team.update(start.members)
-        s = self.observe(start.world_version)
+        s = self.seen.state(start.world_version)
         step = start.step
         ended = start.done  # the round ended here (not moved on without this robot)
         while not ended:
@@ -415,11 +411,11 @@ class RobotAgent:
                     break
                 if isinstance(joined, StepEvent):
                     self.team.update(joined.members)
-                    s = self.observe(joined.world_version, (joined.box.x, joined.box.y, joined.box.theta))
+                    s = self.seen.state(joined.world_version, (joined.box.x, joined.box.y, joined.box.theta))
                     step = joined.step + 1
                 else:
                     self.team.update(joined.members)
-                    s, step = self.observe(joined.world_version), joined.step
+                    s, step = self.seen.state(joined.world_version), joined.step
                 continue
             try:
                 action = self._choose(step, start.round, s)
@@ -429,14 +425,14 @@ class RobotAgent:
                     ended = state.round == start.round
                     break
                 self.team.update(state.members)
-                s, step = self.observe(state.world_version), state.step
+                s, step = self.seen.state(state.world_version), state.step
                 continue
             self._took(action, start.round, step)
             self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action,
                                                              round=start.round, step=step))
             self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=start.round, step=step))
             outcome = self._await_outcome(step, start.round)
-            s2 = self.observe(outcome.world_version, outcome.box)
+            s2 = self.seen.state(outcome.world_version, outcome.box)
             if self.arbitrator is not None:
                 self.arbitrator.observe(outcome.box, self.seen.goal)
             lr.learn(s, self._joint_for_learning(outcome.actions), outcome.reward, s2, outcome.reached)

@@ -124,7 +124,8 @@ def _pioneer(options: Mapping[str, Any]) -> PioneerBody:
     except ArcosError as exc:
         client.close()
         raise BodyError(str(exc)) from exc
-    return PioneerBody(client, mm_per_unit=options.get("mm_per_unit", 10.0), origin=options.get("origin", (0.0, 0.0, 0.0)))
+    return PioneerBody(client, mm_per_unit=options.get("mm_per_unit", 10.0),
+                       origin=options.get("origin", (0.0, 0.0, 0.0)))
 
 
 BODIES: dict[str, Callable[[Mapping[str, Any]], Body]] = {"sim": lambda _options: SimBody(), "pioneer": _pioneer}

@@ -112,8 +112,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         watch.close()
         save_tables(stats)
         planned = f", {agent.planned_steps} planned by the leader" if arbitrator is not None else ""
-        if robot_body.summary():
-            planned += f", {robot_body.summary()}"
+        if body_said := robot_body.summary():
+            planned += f", {body_said}"
         rejoined = f", {stats.rejoins} rejoins" if stats.rejoins else ""
         if isinstance(transport, FaultyTransport):
             state = agent.state()
