@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from robot_agent.cli import main
-from robot_agent.cli_experiment import parse_seeds, parse_sweep
+from robot_agent.commands.experiment import parse_seeds, parse_sweep
 from robot_agent.training.variants import learner_config, read_learner_config
 
 TINY = ["--untrained", "1", "--train", "2", "--trained", "1", "--max-steps", "150", "--jobs", "1", "--quiet"]

@@ -6,9 +6,11 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 from rich.console import Console
+
+from robot_agent.commands.options import world_from_args, world_opts
 
 __all__ = ["cmd_experiment", "add_experiment_command", "parse_sweep", "parse_seeds"]
 
@@ -82,7 +84,7 @@ def _cases(args: argparse.Namespace, world: Any, given: dict[str, Any]) -> list[
     return study_cases(args.which, world)
 
 
-def cmd_experiment(args: argparse.Namespace, world_of: Callable[[argparse.Namespace], Any]) -> int:
+def cmd_experiment(args: argparse.Namespace) -> int:
     from robot_agent.learners.persistence import atomic_write_bytes
     from robot_agent.training.experiment import Protocol
     from robot_agent.training.report import (aggregate, comparison_markdown, results_markdown, results_table,
@@ -90,7 +92,7 @@ def cmd_experiment(args: argparse.Namespace, world_of: Callable[[argparse.Namesp
     from robot_agent.training.runner import run_jobs, seed_jobs
     from robot_agent.training.variants import read_learner_config
 
-    world = world_of(args)
+    world = world_from_args(args)
     sizes = COMPARE_ROUNDS if args.which == "compare" else THESIS_ROUNDS
     seeds = parse_seeds(args.seeds) if args.seeds else ([args.seed] if args.seed is not None
                                                         else list(DEFAULT_SEEDS.get(args.which, (0,))))
@@ -154,8 +156,7 @@ def _bounds(cases: Sequence[tuple[str, Any, Any]], protocol: Any, seeds: Sequenc
     return found
 
 
-def add_experiment_command(sub: Any, world_opts: Callable[..., None],
-                           world_of: Callable[[argparse.Namespace], Any]) -> None:
+def add_experiment_command(sub: argparse._SubParsersAction) -> None:
     ex = sub.add_parser("experiment", help="thesis protocol, a comparison, a parameter sweep or a study")
     ex.add_argument("which", choices=["thesis", "compare", "sweep", "p_threshold", "detection_radius", "forces",
                                       "robots"])
@@ -176,12 +177,12 @@ def add_experiment_command(sub: Any, world_opts: Callable[..., None],
     ex.add_argument("--out", default="results")
     ex.add_argument("--quiet", action="store_true")
     world_opts(ex, seed=None)
-    ex.set_defaults(func=lambda a: _checked(a, world_of))
+    ex.set_defaults(func=_checked)
 
 
-def _checked(args: argparse.Namespace, world_of: Callable[[argparse.Namespace], Any]) -> int:
+def _checked(args: argparse.Namespace) -> int:
     if args.which == "sweep" and not args.param:
         raise ValueError("experiment sweep: give PARAM=V1,V2,… (e.g. learning_rate=0.8,0.3,0.1,0.05)")
     if args.which != "sweep" and args.param:
         raise ValueError(f"experiment {args.which}: takes no {args.param!r} (PARAM=… is for sweep)")
-    return cmd_experiment(args, world_of)
+    return cmd_experiment(args)

@@ -1,0 +1,1 @@
+"""The robot side's ``sqkf`` sub-commands, one module per job, and the option groups they share."""

@@ -1,0 +1,105 @@
+"""``sqkf train``, ``sqkf evaluate`` and ``sqkf demo``: in-process training and evaluation
+(§6.4: the thesis trained in simulation and loaded the tables into the robots)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any, Callable
+
+from rich.console import Console
+
+from robot_agent.commands.options import learner_from_args, learner_opts, world_from_args, world_opts
+
+__all__ = ["add_training_commands", "train_tables"]
+
+console = Console(width=120)
+
+
+def train_tables(world: Any, lc: Any, seed: int, rounds: int, out: Path, variant: str,
+                 progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Train a team in-process (the compiled trainer) and export its tables to ``out`` (§6.4)."""
+    from robot_agent.learners.persistence import save_team
+    from robot_agent.training.experiment import run_training
+    from robot_agent.training.stats import phase_summary
+    from robot_agent.training.trainer import make_trainer
+
+    trainer = make_trainer(world, lc, seed=seed)
+    results = run_training(trainer, rounds, progress or (lambda _p, _n: None))
+    save_team(out, lc, [trainer.team.robot_arrays(i) for i in range(lc.n_robots)],
+              {"seed": seed, "rounds_trained": rounds, "world": world.model_dump(), "variant": variant})
+    return phase_summary(results)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    world = world_from_args(args)
+    summary = train_tables(world, learner_from_args(args, world.n_robots), args.seed, args.rounds, Path(args.out),
+                           args.learner)
+    console.print_json(json.dumps(summary))
+    console.print(f"tables written to {args.out}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from env_service.config import WorldConfig
+    from robot_agent.learners import LearnerConfig, make_team
+    from robot_agent.learners.persistence import load_team_arrays, read_metadata
+    from robot_agent.training.experiment import run_trained
+    from robot_agent.training.report import results_table
+    from robot_agent.training.stats import phase_summary
+    from robot_agent.training.trainer import Trainer
+
+    meta = read_metadata(Path(args.tables))
+    lc = LearnerConfig(**meta["config"])
+    world = WorldConfig(**meta.get("world", {})) if not args.world_config else world_from_args(args)
+    robots, _ = load_team_arrays(Path(args.tables), lc)
+    trainer = Trainer(world, lc, seed=args.seed)
+    team = make_team(lc, args.seed)
+    for learner, arrays in zip(team, robots):
+        learner.load_arrays(arrays)
+    trainer.team.pack(team)
+    results = run_trained(trainer, args.rounds, args.seed)
+    console.print(results_table(f"evaluate {args.tables}", {meta.get("variant", lc.kind): {
+        "untrained": {}, "trained": phase_summary(results)}}))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """A short ``experiment thesis`` of four learners on one seed."""
+    from robot_agent.commands.experiment import cmd_experiment
+
+    args.which, args.param = "thesis", None
+    args.untrained, args.trained = 30, 50
+    args.learners = "independent,team,sqkf,sequential"
+    args.checkpoint_every = 1000
+    args.optimal = None
+    args.world_config = args.learner_config = None
+    args.robots = None
+    args.max_steps = None
+    args.seeds = str(args.seed)
+    return cmd_experiment(args)
+
+
+def add_training_commands(sub: argparse._SubParsersAction) -> None:
+    tr = sub.add_parser("train", help="train a team in-process and export its tables")
+    tr.add_argument("--learner", default="sqkf")
+    tr.add_argument("--rounds", type=int, default=1000)
+    tr.add_argument("--out", default="tables.npz")
+    learner_opts(tr)
+    world_opts(tr)
+    tr.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("evaluate", help="evaluate exported tables (reloaded at each round start)")
+    ev.add_argument("--tables", required=True)
+    ev.add_argument("--rounds", type=int, default=100)
+    world_opts(ev)
+    ev.set_defaults(func=cmd_evaluate)
+
+    de = sub.add_parser("demo", help="short seeded training + evaluation of every learner")
+    de.add_argument("--train", type=int, default=300)
+    de.add_argument("--seed", type=int, default=0)
+    de.add_argument("--jobs", type=int, default=2)
+    de.add_argument("--out", default="results/demo")
+    de.add_argument("--quiet", action="store_true")
+    de.set_defaults(func=cmd_demo)
