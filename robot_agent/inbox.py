@@ -3,12 +3,14 @@ or a ``receiveRobotActionList``), as typed events, and the exception that ends i
 
 from __future__ import annotations
 
+import queue
+import threading
 from dataclasses import dataclass
 
 from protocol.models import ActionList, RobotStatus, StepEvent
 
 __all__ = ["WakeUp", "ListArrived", "StepArrived", "TeammateStatus", "EnvGone", "StopRequested", "InboxEvent",
-           "WAKE_UP", "ENV_GONE", "STOP_REQUESTED", "Stopped"]
+           "WAKE_UP", "ENV_GONE", "STOP_REQUESTED", "Stopped", "Inbox"]
 
 
 @dataclass(frozen=True)
@@ -54,3 +56,41 @@ WAKE_UP, ENV_GONE, STOP_REQUESTED = WakeUp(), EnvGone(), StopRequested()
 class Stopped(Exception):
     """The robot was told to stop; its run ends cleanly (not an error, and not an `OSError`
     as the builtin `InterruptedError` is, which the command line reports as one)."""
+
+
+class Inbox:
+    """The robot thread's inbox and its sleeping flag (``becomeWaiting`` / ``amSleeping``):
+    RPC handlers and subscriptions put, only the robot thread takes."""
+
+    def __init__(self) -> None:
+        self._queue: queue.SimpleQueue[InboxEvent] = queue.SimpleQueue()  # lock-light: on the RPC path
+        self._sleeping = threading.Event()
+
+    def put(self, event: InboxEvent) -> None:
+        self._queue.put(event)
+
+    def wait(self, timeout: float) -> InboxEvent | None:
+        """Sleep until an event comes or ``timeout`` seconds pass (None)."""
+        self._sleeping.set()
+        try:
+            return self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        finally:
+            self._sleeping.clear()
+
+    @property
+    def sleeping(self) -> bool:
+        return self._sleeping.is_set()
+
+    def empty(self) -> bool:
+        return self._queue.empty()
+
+    def drain(self) -> None:
+        """Drop what is queued (it belongs to an old env or an old team); a stop among it raises `Stopped`."""
+        while True:
+            try:
+                if isinstance(self._queue.get_nowait(), StopRequested):
+                    raise Stopped
+            except queue.Empty:
+                return

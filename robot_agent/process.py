@@ -86,7 +86,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     def on_env(key: str, alive: bool) -> None:
         # the env's token went away (it crashed or shut down) or came back: the agent waits
         # for it up to team_timeout s, then registers again and plays on
-        agent.env_presence(alive)
+        agent.membership.env_presence(alive)
 
     try:
         watch = transport.watch(keys.alive(ENV), on_env)
@@ -95,7 +95,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
                         trace=broadcast.tracer)
         transport.declare_token(keys.alive("robot", robot_id))
         agent.register()
-        agent.wait_for_team(team_timeout)
+        agent.membership.wait_for_team(team_timeout)
 
         def save_tables(done: AgentStats) -> None:  # atomic: temp file, fsync, rename
             if save is not None:
@@ -118,7 +118,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         if isinstance(transport, FaultyTransport):
             state = agent.state()
             planned += (f"; faults injected: {transport.counts.summary()}; {state.retries} retries, "
-                        f"{state.timeouts} calls unanswered, {stats.recovered_lists} lists rebuilt")
+                        f"{state.timeouts} calls unanswered, {agent.sequence.recovered_lists} lists rebuilt")
         print(f"robot {robot_id}: {stats.rounds} rounds, {stats.steps} steps, {stats.lost_wakeups} lost wake-ups"
               f"{rejoined}{planned}", flush=True)
         return 0

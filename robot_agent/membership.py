@@ -1,0 +1,86 @@
+"""A robot's place in the team (thesis §2.8: robots join, die and come back): registering with
+the env, waiting for the team to assemble, following the env's liveliness, and registering
+again after the env came back or dropped this robot."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from protocol.interfaces import ENV_INTERFACE
+from protocol.keys import Keys
+from protocol.models import ErrorKind, RobotData
+from protocol.rpc import Client, RemoteError, Unreachable
+from robot_agent.inbox import ENV_GONE, Inbox, Stopped
+
+__all__ = ["Membership", "EnvLost"]
+
+_ENV_METHODS = frozenset(m.name for m in ENV_INTERFACE.methods)
+
+
+class EnvLost(Exception):
+    """The env service went away mid-round (its liveliness token was deleted)."""
+
+
+class Membership:
+    """Registration and recovery; every wait is cut short by ``stop`` (`Stopped`)."""
+
+    def __init__(self, robot_id: int, n_robots: int, env: Client, keys: Keys, force: float, inbox: Inbox,
+                 stop: threading.Event) -> None:
+        self.robot_id, self.n_robots, self.env, self.keys, self.force = robot_id, n_robots, env, keys, force
+        self._inbox, self._stop = inbox, stop
+        self._env_up = threading.Event()
+        self._env_up.set()
+        self.rejoins = 0  # re-registrations after the env came back or after being dropped from the team
+
+    def env_presence(self, alive: bool) -> None:
+        """The env's liveliness token came or went (called from the process's watch)."""
+        if alive:
+            self._env_up.set()
+        else:
+            self._env_up.clear()
+            self._inbox.put(ENV_GONE)
+
+    def _check_stop(self) -> None:
+        if self._stop.is_set():
+            raise Stopped
+
+    def register(self) -> int:
+        """``addRobot`` (idempotent: the env may still hold this robot's registration)."""
+        self._check_stop()
+        reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
+                                                     force=self.force))
+        return reply.robot_id
+
+    def wait_for_team(self, timeout: float) -> None:
+        """Block until every robot of the team has registered (so every peer is serving)."""
+        deadline = time.monotonic() + timeout
+        while len(self.env.call("get_robot_url_list").urls) < self.n_robots:
+            self._check_stop()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"robot {self.robot_id}: the team of {self.n_robots} did not assemble "
+                                   f"within {timeout:.0f} s")
+            time.sleep(0.05)
+
+    def await_env(self, timeout: float) -> None:
+        """Until the env's token is back (in slices: a stop must not wait for the env)."""
+        deadline = time.monotonic() + timeout
+        while not self._env_up.wait(0.1):
+            self._check_stop()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"robot {self.robot_id}: the env did not come back within {timeout:.0f} s")
+
+    def lost_place(self, exc: RemoteError) -> bool:
+        """Does this failed call mean the robot lost its place (dropped from the team, or the env
+        gone), so it should register again rather than fail?"""
+        if exc.kind in (ErrorKind.NOT_MEMBER, ErrorKind.UNKNOWN_ROBOT):
+            return True
+        return isinstance(exc, Unreachable) and exc.method in _ENV_METHODS and self._env_down_soon()
+
+    def _env_down_soon(self, grace: float = 2.0) -> bool:
+        """An env call found nobody: is the env really gone? (Its token's deletion may lag the call.)"""
+        for _ in range(int(grace / 0.05)):
+            if not self._env_up.is_set():
+                return True
+            time.sleep(0.05)
+        return not self._env_up.is_set()

@@ -1,0 +1,158 @@
+"""One step of the sequential protocol as one robot plays it (thesis §4.2.1, Fig 4.2): wait for
+the action list of the robots before it, choose against it, hand the list on; and how the
+list is rebuilt from the env when its sender died or it was lost (§2.8)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Callable
+
+from protocol.actions import N_ACTIONS
+from protocol.models import ABSENT, ActionList, RoundState
+from protocol.rpc import Client, RemoteError
+from robot_agent.inbox import InboxEvent, StepArrived, TeammateStatus
+from robot_agent.learners import Learner
+from robot_agent.observation import Observation
+from robot_agent.planning.arbitrator import PLANNING, Arbitrator
+from robot_agent.team_order import TeamOrder
+
+if TYPE_CHECKING:
+    from robot_agent.planning.box_planner import BoxPlanner
+
+__all__ = ["ActionSequence", "StepPassed", "fill_absent"]
+
+
+class StepPassed(Exception):
+    """The step this robot waited in was applied without it (it was out of the team)."""
+
+
+def fill_absent(actions: tuple[int, ...]) -> tuple[int, ...]:
+    """The joint action as a Q-table index sees it: each absent robot's slot (−1) takes the
+    lowest action no other robot in the tuple took, so the SQKF prefix stays a tuple of
+    distinct actions (§4.2.1). The world applied no force for that slot."""
+    if ABSENT not in actions:
+        return actions
+    used = {a for a in actions if a != ABSENT}
+    out = []
+    for a in actions:
+        if a == ABSENT:
+            a = next((k for k in range(N_ACTIONS) if k not in used), 0)  # all taken: only non-SQKF teams, repeats fine
+            used.add(a)
+        out.append(a)
+    return tuple(out)
+
+
+class ActionSequence:
+    """The action list's passage through one robot: ``choose`` this step's action, and
+    afterwards ``joint_for_learning`` the joint action as this robot chose against it."""
+
+    def __init__(self, robot_id: int, n_robots: int, learner: Learner, team: TeamOrder,
+                 peers: dict[int, Client], round_state: Callable[[], RoundState],
+                 next_event: Callable[[], InboxEvent | None], seen: Observation,
+                 arbitrator: Arbitrator | None = None, planner: "BoxPlanner | None" = None) -> None:
+        self.robot_id, self.n_robots, self.learner, self.team = robot_id, n_robots, learner, team
+        self._peers, self._round_state, self._next_event, self._seen = peers, round_state, next_event, seen
+        self.arbitrator, self.planner = arbitrator, planner
+        self._early: list[ActionList] = []  # lists that arrived while waiting for something else
+        self._used: tuple[int, ...] = ()  # the prefix this robot chose against, plus its own action
+        self.recovered_lists = 0  # lists rebuilt from the env's record (the sender died or the list was lost)
+        self.planned_steps = 0
+
+    def keep(self, action_list: ActionList) -> None:
+        """A list that came while this robot waited for something else (the next step's list may
+        come before this step's event)."""
+        self._early.append(action_list)
+
+    def forget(self) -> None:
+        """What the old env (or the old team) sent is void."""
+        self._early.clear()
+
+    def _list_from_env(self, step: int, round_index: int) -> ActionList | None:
+        """After a timeout or a teammate's death: the list rebuilt from the env's record of this
+        step, once every member before this robot has set its action; else None (wait on)."""
+        state = self._round_state()
+        if state.round != round_index or state.step != step or state.done:
+            raise StepPassed
+        self.team.update(state.members)
+        if self.robot_id not in state.members:
+            raise StepPassed  # dropped from the team (it thought this robot died): rejoin
+        before = [m for m in state.members if m < self.robot_id]
+        if any(state.chosen[m] == ABSENT for m in before):
+            return None
+        self.recovered_lists += 1
+        prefix = tuple(state.chosen[j] if j in state.members else ABSENT for j in range(self.robot_id))
+        return ActionList(actions=prefix, is_initial_action=not before, step=step)
+
+    def _await_list(self, step: int, round_index: int) -> ActionList:
+        """The action list of the members before this robot for ``step``. A lost list, or a
+        sender that died holding it, costs one wait: then the list is rebuilt from the env (each
+        robot sets its action at the env after handing the list on)."""
+        while True:
+            self._early = [e for e in self._early if e.step < 0 or e.step >= step]  # duplicates of old lists
+            for i, early in enumerate(self._early):
+                if early.step == step:
+                    return self._early.pop(i)
+            if self.team.predecessor() is None:  # the leader left: this robot now starts the sequence
+                return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step)
+            event = self._next_event()
+            if event is None or isinstance(event, (TeammateStatus, StepArrived)):
+                rebuilt = self._list_from_env(step, round_index)
+                if rebuilt is not None:
+                    return rebuilt
+
+    def _hand_on(self, handed: ActionList) -> None:
+        """Give the list to the next member; if it is unreachable, its successor rebuilds the
+        list from the env after a wait (so a dead teammate never blocks the sequence)."""
+        nxt = self.team.successor()
+        if nxt is None:
+            return
+        if not handed.planned:  # members between this robot and the next left: their slots are absent
+            handed = handed.model_copy(update={"actions": handed.actions + (ABSENT,) * (nxt - len(handed.actions))})
+        try:
+            self._peers[nxt].call("receive_robot_action_list", handed)
+        except RemoteError:
+            pass
+
+    def _plan(self, received: ActionList | None) -> tuple[int, ...] | None:
+        """The team's planned joint action this step, if planning holds the decision rights."""
+        if received is not None:
+            return tuple(received.actions) if received.planned else None
+        if self.arbitrator is None or self.arbitrator.mode != PLANNING or self.planner is None:
+            return None  # only the leader (robot 0) carries a planner; without it the team learns
+        # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
+        return self.planner.suggest(self._seen.box, self._seen.goal, self._seen.obstacles)
+
+    def choose(self, step: int, round_index: int, s: int) -> int:
+        """This robot's action for ``step``: its place in the leader's plan, or its learner's
+        choice given the actions before it (sequential), or on its own (independent, team)."""
+        lr = self.learner
+        if not lr.sequential:
+            self._used = ()
+            return lr.select(s, ())
+        received = self._await_list(step, round_index) if self.team.predecessor() is not None else None
+        plan = self._plan(received)
+        if plan is not None:  # the leader decides for the team (§2.5): take my place in its plan
+            action = plan[self.robot_id]
+            self.planned_steps += 1
+            handed = ActionList(actions=plan, is_initial_action=self.team.predecessor() is None, step=step,
+                                planned=True)
+            self._used = fill_absent(tuple(plan[: self.robot_id + 1]))
+        else:
+            prefix = tuple(received.actions[: self.robot_id]) if received is not None else ()
+            prefix = prefix + (ABSENT,) * (self.robot_id - len(prefix))  # members before me that left
+            seen_as = fill_absent(prefix)
+            action = lr.select(s, seen_as)
+            handed = ActionList(actions=(*prefix, action), is_initial_action=self.team.predecessor() is None,
+                                step=step)
+            self._used = (*seen_as, action)
+        self._hand_on(handed)
+        return action
+
+    def joint_for_learning(self, actions: tuple[int, ...], own: int) -> tuple[int, ...]:
+        """The step's joint action with this robot's own view of the prefix it chose against
+        (a list rebuilt after a death may differ from the env's record) and absent slots filled;
+        ``own``: this robot's action (the slot a non-sequential learner fills)."""
+        joint = list(actions) if len(actions) == self.n_robots else [ABSENT] * self.n_robots
+        joint[: len(self._used)] = self._used
+        if not self._used:
+            joint[self.robot_id] = own
+        return fill_absent(tuple(joint))
