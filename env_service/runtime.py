@@ -15,6 +15,7 @@ from pathlib import Path
 
 from env_service.loop import EnvLoop, env_front
 from env_service.observed import VisionGate
+from env_service.reports import StepReports
 from env_service.service import EnvService, Notice, Publish, Wake
 from env_service.world import World
 from protocol.codec import encode
@@ -67,6 +68,7 @@ class EnvRuntime:
         self._notices.put(Publish(self.service.world_event()))
         self._world_every, self._last_world = world_every, time.monotonic()
         self._ticker = Ticker(tick, self._tick, name="env-ticks")
+        self._reports = StepReports(transport, keys, self.service, tracer)
         self._presence = transport.watch(keys.alive("robot", None) + "/*", self._on_presence)
         self._token = transport.declare_token(keys.alive(ENV))  # last: after the queryables (zenoh#588)
 
@@ -136,6 +138,7 @@ class EnvRuntime:
     def close(self) -> None:
         self._ticker.close()
         self._presence.close()
+        self._reports.close()
         for h in self._handles:  # no new requests; the world thread ends after the work it has
             h.close()
         self.loop.close()

@@ -27,7 +27,7 @@ from env_service.view import EnvView
 from env_service.world import StepResult, World
 from protocol.models import (ABSENT, EMPTY, Empty, ErrorKind, Message, Obstacle, Point, Pose, RobotData, RobotId,
                              RobotIdReply, RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus,
-                             StepEvent, WorldEvent)
+                             StepEvent, StepReport, WorldEvent)
 from protocol.rpc import ServiceError
 
 __all__ = ["EnvService", "Notice", "Publish", "Wake"]
@@ -273,6 +273,13 @@ class EnvService:
         self.ready.add(req.robot_id)
         self._maybe_advance()  # the step runs on the world thread: a slow one delays no caller
         return EMPTY
+
+    @_locked
+    def report_step(self, req: StepReport) -> None:
+        """``set_robot_action`` then ``set_robot_ready``, atomically: a refused report changes
+        nothing (both checks pass before either records)."""
+        self.set_robot_action(req)
+        self.set_robot_ready(RobotId(robot_id=req.robot_id, round=req.round, step=req.step))
 
     @_locked
     def clear_all_robot_ready(self, req: Empty) -> Empty:

@@ -42,6 +42,15 @@ class Keys:
     def robot_rpc(self, robot_id: int, method: str) -> str:
         return f"{self.robot_prefix(robot_id)}/rpc/{method}"
 
+    def step_report(self, robot_id: int | str = "*") -> str:
+        """Where a robot publishes its `StepReport` (its action and readiness in one message)."""
+        return f"{self.root}/env/report/{robot_id}"
+
+    def action_list(self, robot_id: int) -> str:
+        """Where robot ``robot_id`` receives the action list as a publication (the one-way
+        counterpart of its ``receive_robot_action_list`` method)."""
+        return f"{self.robot_prefix(robot_id)}/actions"
+
     @property
     def env_events(self) -> str:
         return f"{self.root}/env/events"

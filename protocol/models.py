@@ -18,7 +18,7 @@ from protocol.actions import N_ACTIONS
 __all__ = [
     "EMPTY", "ABSENT", "SlotAction", "Message", "Empty", "Pose", "Point", "Obstacle", "BoxDimension", "RobotData", "RobotStatus",
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
-    "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "SetRobotPose",
+    "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "StepReport", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "StepEvent", "RoundEvent", "RoundPhase", "RoundState",
     "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "PushCommand", "StrategyCommand", "TransportState", "ErrorKind", "ErrorReply",
 ]
@@ -146,6 +146,13 @@ class SetRobotAction(Message):
     action: int = Field(ge=0, lt=N_ACTIONS)
     round: int = Field(-1, ge=-1, description="as in RobotId: a retry for a finished round is ignored")
     step: int = Field(-1, ge=-1, description="as in RobotId: a retry for an applied step is ignored")
+
+
+class StepReport(SetRobotAction):
+    """``setRobotAction`` and ``setRobotReady`` in one publication: the step-critical message a
+    robot sends the env without waiting for a reply. The step event is its acknowledgement; a
+    robot that sees none within its wait timeout sends both again as calls (which are
+    idempotent and report a refusal)."""
 
 
 class SetRobotPose(Message):

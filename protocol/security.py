@@ -5,8 +5,9 @@ The env's session is the router every robot, vision agent and monitor connects t
 the common name of their client certificate (`deploy/tls/make-certs.sh`): ``robot-<id>``,
 ``vision``, and observer names such as ``monitor``. What each may do:
 
-- robot-<id>: serve and answer only under ``robot/<id>/rpc``, publish only its own state
-  and trace, declare only its own liveliness token, call the env's read-only methods and
+- robot-<id>: serve and answer only under ``robot/<id>/rpc``, publish only its own state,
+  trace and step report (``env/report/<id>``) and action lists to its peers
+  (``robot/*/actions``), declare only its own liveliness token, call the env's read-only methods and
   its robot-scoped ones on its own key only (``env/rpc/<method>/robot/<id>``, where the env
   refuses another robot's id), call its peers, and receive the env's events. It cannot
   place the box (``set_box_pose``), wake the team or clear its readiness.
@@ -50,12 +51,13 @@ def _robot_rules(root: str, robot_id: int) -> list[dict[str, Any]]:
     p = f"robot-{robot_id}"
     return [
         _rule(f"{p}-serve", "ingress", ["declare_queryable", "reply"], [f"{own}/rpc/*"]),
-        _rule(f"{p}-publish", "ingress", ["put"], [f"{own}/state", f"{root}/trace/robot/{robot_id}"]),
+        _rule(f"{p}-publish", "ingress", ["put"], [f"{own}/state", f"{root}/trace/robot/{robot_id}",
+                                                  f"{root}/env/report/{robot_id}", f"{root}/robot/*/actions"]),
         _rule(f"{p}-token", "ingress", ["liveliness_token"], [f"{root}/alive/robot/{robot_id}"]),
         _rule(f"{p}-call", "ingress", ["query"], [*env_calls, f"{root}/robot/*/rpc/*"]),
-        _rule(f"{p}-listen", "ingress", ["declare_subscriber"], [f"{root}/env/events"]),
+        _rule(f"{p}-listen", "ingress", ["declare_subscriber"], [f"{root}/env/events", f"{own}/actions"]),
         _rule(f"{p}-presence", "ingress", ["declare_liveliness_subscriber", "liveliness_query"], [f"{root}/alive/**"]),
-        _rule(f"{p}-receive", "egress", ["put"], [f"{root}/env/events"]),
+        _rule(f"{p}-receive", "egress", ["put"], [f"{root}/env/events", f"{own}/actions"]),
         _rule(f"{p}-be-called", "egress", ["query"], [f"{own}/rpc/*"]),
         _rule(f"{p}-answers", "egress", ["reply"], [f"{root}/env/rpc/**", f"{root}/robot/*/rpc/*"]),
         _rule(f"{p}-see-presence", "egress", ["liveliness_token"], [f"{root}/alive/**"]),

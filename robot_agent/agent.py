@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Literal, get_args
 
-from protocol.codec import DecodeError, decode, peek_schema
+from protocol.codec import DecodeError, decode, encode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotId, RobotState, RobotStatus,
-                             RoundState, SetRobotAction, StepEvent)
+                             RoundState, SetRobotAction, StepEvent, StepReport)
 from protocol.rpc import Client, RemoteError
 from protocol.transport import Transport
 from robot_agent.bodies import Body, SimBody
@@ -38,7 +38,11 @@ from robot_agent.team_order import TeamOrder
 if TYPE_CHECKING:
     from robot_agent.planning.box_planner import BoxPlanner
 
-__all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "Stopped", "fill_absent"]
+__all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "Stopped", "fill_absent", "StepMessages",
+           "STEP_MESSAGES"]
+
+StepMessages = Literal["publish", "rpc"]
+STEP_MESSAGES: tuple[str, ...] = get_args(StepMessages)
 
 
 @dataclass(frozen=True)
@@ -87,11 +91,18 @@ class RobotAgent:
     def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
                  force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0, rpc_retries: int = 2,
                  arbitrator: "Arbitrator | None" = None, planner: "BoxPlanner | None" = None,
-                 body: Body | None = None) -> None:
+                 body: Body | None = None, step_messages: StepMessages = "publish") -> None:
         """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
-        protocol only); ``planner``: given to the leader (robot 0), who plans for the team."""
+        protocol only); ``planner``: given to the leader (robot 0), who plans for the team.
+        ``step_messages``: how the step-critical messages go (the action list to the next
+        robot, this robot's action and readiness to the env): ``publish``, one-way, with the
+        step event as the acknowledgement; or ``rpc``, as calls that wait for their replies."""
         if arbitrator is not None and not learner.sequential:
             raise ValueError("arbitrator: the learning/planning switch runs on the sequential (SQKF) protocol")
+        if step_messages not in STEP_MESSAGES:
+            raise ValueError(f"step_messages: {step_messages!r} is not one of {', '.join(STEP_MESSAGES)}")
+        self.step_messages = step_messages
+        self.transport, self.keys = transport, keys
         self.robot_id = robot_id
         self.learner = learner
         self.n_robots = n_robots
@@ -111,13 +122,14 @@ class RobotAgent:
         self.seen = Observation(self.env)  # box, goal and obstacles as of the last step
         self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop)
         self.arbitrator, self.planner = arbitrator, planner
-        self.sequence = ActionSequence(robot_id, n_robots, learner, self.team, self._peers, self._round_state,
+        self.sequence = ActionSequence(robot_id, n_robots, learner, self.team, self._send_list, self._round_state,
                                        self._next_event, self.seen, arbitrator, planner)
         self.last_action = -1
         self.round = -1
         self.step = -1
         self.body: Body = body if body is not None else SimBody()  # what carries out the pushes
         self._events = transport.subscribe(keys.env_events, self._on_event)
+        self._lists = transport.subscribe(keys.action_list(robot_id), self._on_list)
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
     def become_waiting(self, timeout: float) -> InboxEvent | None:
@@ -146,6 +158,7 @@ class RobotAgent:
     def close(self) -> None:
         self.stop()
         self._events.close()
+        self._lists.close()
 
     @property
     def planned_steps(self) -> int:
@@ -172,6 +185,34 @@ class RobotAgent:
                 self._inbox.put(TeammateStatus(decode(payload, RobotStatus)))
         except DecodeError:
             pass  # someone else's traffic; a lost wake-up is recovered by get_round_state
+
+    def _on_list(self, key: str, payload: bytes) -> None:
+        """The action list as a publication: what ``receive_robot_action_list`` does, one-way."""
+        try:
+            self.modi_robot_action_list(decode(payload, ActionList))
+        except DecodeError:
+            pass  # not a list: the sequence recovers the step's list from the env after a wait
+
+    def _send_list(self, to: int, action_list: ActionList) -> None:
+        if self.step_messages == "publish":
+            self.transport.publish(self.keys.action_list(to), encode(action_list))
+            return
+        try:
+            self._peers[to].call("receive_robot_action_list", action_list)
+        except RemoteError:
+            pass  # unreachable: its successor rebuilds the list from the env after a wait
+
+    def _report(self, action: int, round_index: int, step: int, *, as_calls: bool = False) -> None:
+        """This robot's action and readiness for ``step``, to the env: one publication, or the
+        two calls (in ``rpc`` mode, and to recover a report that got no step event)."""
+        if self.step_messages == "publish" and not as_calls:
+            self.transport.publish(self.keys.step_report(self.robot_id),
+                                   encode(StepReport(robot_id=self.robot_id, action=action, round=round_index,
+                                                     step=step)))
+            return
+        self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action,
+                                                         round=round_index, step=step))
+        self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=round_index, step=step))
 
     def register(self) -> int:
         """Join the team at the env, and read the detection radius the world is played with."""
@@ -222,6 +263,8 @@ class RobotAgent:
                 box = self.env.call("get_box_pose").pose
                 return StepOutcome(state.last_actions, self.env.call("get_global_reward").value,
                                    (box.x, box.y, box.theta), state.reached, state.done, state.world_version)
+            if event is None and self.step_messages == "publish":  # the report may be lost: say it again
+                self._report(self.last_action, round_index, step, as_calls=True)
 
     def _await_round(self, round_index: int) -> None:
         """Sleep until the env has started the round after ``round_index`` (it wakes every robot)."""
@@ -274,9 +317,7 @@ class RobotAgent:
         """Choose, push, report to the env, wait for the box response, learn: DESIGN §5."""
         action = self.sequence.choose(step, round_index, s)
         self._took(action, round_index, step)
-        self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action,
-                                                         round=round_index, step=step))
-        self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=round_index, step=step))
+        self._report(action, round_index, step)
         outcome = self._await_outcome(step, round_index)
         s2 = self.seen.state(outcome.world_version, outcome.box)
         if self.arbitrator is not None:

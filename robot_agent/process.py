@@ -4,6 +4,7 @@ team, plays its rounds and (optionally) saves its tables."""
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import threading
@@ -16,7 +17,7 @@ from protocol.keys import ENV, Keys
 from protocol.rpc import RemoteError, serve_interface
 from protocol.faults import FaultyTransport, LinkOptions
 from protocol.zenoh_transport import ZenohTransport
-from robot_agent.agent import AgentStats, RobotAgent, RobotServer
+from robot_agent.agent import AgentStats, RobotAgent, RobotServer, StepMessages
 from robot_agent.bodies import BodyError, make_body
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.inbox import Stopped
@@ -50,7 +51,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               team_timeout: float = 60.0, zenoh_config: str | None = None, trace: bool = True,
               tick: float = 0.25, keep_threshold: float | None = None, world_config: WorldConfig | None = None,
               overrides: dict[str, Any] | None = None, body: str = "sim", body_options: dict[str, Any] | None = None,
-              link: LinkOptions = LinkOptions(), checkpoint_every: int = 0) -> int:
+              link: LinkOptions = LinkOptions(), checkpoint_every: int = 0,
+              step_messages: StepMessages = "publish") -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s.
     With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round.
     ``overrides`` change the parameters of loaded ``tables``; the leader plans in ``world_config``."""
@@ -76,7 +78,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     transport = link.wrap(ZenohTransport.open("client", connect=connect, config_file=zenoh_config))
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
                        rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
-                       planner=planner, body=robot_body)
+                       planner=planner, body=robot_body, step_messages=step_messages)
     robot_body.on_lost(agent.stop)  # e.g. a lost serial link stops the robot's part in the round
     signal.signal(signal.SIGTERM, lambda *_: agent.stop())
     if asked_to_stop.is_set():  # it came while the learner loaded or the session opened
@@ -106,6 +108,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
             if checkpoint_every > 0 and done.rounds % checkpoint_every == 0:
                 save_tables(done)
 
+        gc.freeze()  # the start-up objects (numba, pydantic, zenoh) leave the collector: no 30 ms full passes mid-step
         stats = agent.run(rounds, env_timeout=team_timeout, after_round=checkpoint)
         agent.stop()
         broadcast.close()

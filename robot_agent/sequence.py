@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING, Callable
 
 from protocol.actions import N_ACTIONS
 from protocol.models import ABSENT, ActionList, RoundState
-from protocol.rpc import Client, RemoteError
 from robot_agent.inbox import InboxEvent, StepArrived, TeammateStatus
 from robot_agent.learners import Learner
 from robot_agent.observation import Observation
@@ -46,11 +45,11 @@ class ActionSequence:
     afterwards ``joint_for_learning`` the joint action as this robot chose against it."""
 
     def __init__(self, robot_id: int, n_robots: int, learner: Learner, team: TeamOrder,
-                 peers: dict[int, Client], round_state: Callable[[], RoundState],
+                 send_list: Callable[[int, ActionList], None], round_state: Callable[[], RoundState],
                  next_event: Callable[[], InboxEvent | None], seen: Observation,
                  arbitrator: Arbitrator | None = None, planner: "BoxPlanner | None" = None) -> None:
         self.robot_id, self.n_robots, self.learner, self.team = robot_id, n_robots, learner, team
-        self._peers, self._round_state, self._next_event, self._seen = peers, round_state, next_event, seen
+        self._send_list, self._round_state, self._next_event, self._seen = send_list, round_state, next_event, seen
         self.arbitrator, self.planner = arbitrator, planner
         self._early: list[ActionList] = []  # lists that arrived while waiting for something else
         self._used: tuple[int, ...] = ()  # the prefix this robot chose against, plus its own action
@@ -100,17 +99,15 @@ class ActionSequence:
                     return rebuilt
 
     def _hand_on(self, handed: ActionList) -> None:
-        """Give the list to the next member; if it is unreachable, its successor rebuilds the
-        list from the env after a wait (so a dead teammate never blocks the sequence)."""
+        """Give the list to the next member. If it never arrives (the list was lost, or the next
+        died and its successor waits), the waiting robot rebuilds it from the env's record after
+        a wait, so a dead teammate never blocks the sequence."""
         nxt = self.team.successor()
         if nxt is None:
             return
         if not handed.planned:  # members between this robot and the next left: their slots are absent
             handed = handed.model_copy(update={"actions": handed.actions + (ABSENT,) * (nxt - len(handed.actions))})
-        try:
-            self._peers[nxt].call("receive_robot_action_list", handed)
-        except RemoteError:
-            pass
+        self._send_list(nxt, handed)
 
     def _plan(self, received: ActionList | None) -> tuple[int, ...] | None:
         """The team's planned joint action this step, if planning holds the decision rights."""

@@ -24,8 +24,8 @@ CFG = WorldConfig(max_steps=60, dynamic_rate=0.05, removable_fraction=1.0)  # ob
 
 
 class LosesStepEvents(InProcessTransport):
-    """Fault injection at the transport's edge: the first subscriber (robot 0's wake-ups)
-    misses the step event of every ``every``-th step."""
+    """Fault injection at the transport's edge: the first subscriber to the env's events
+    (robot 0's wake-ups) misses the step event of every ``every``-th step."""
 
     def __init__(self, every: int) -> None:
         super().__init__()
@@ -34,7 +34,7 @@ class LosesStepEvents(InProcessTransport):
         self._victim: object = None
 
     def subscribe(self, key_expr, listener):
-        if self._victim is None:
+        if self._victim is None and key_expr.endswith("/env/events"):
             self._victim = listener
 
             def lossy(key: str, payload: bytes) -> None:
@@ -48,13 +48,14 @@ class LosesStepEvents(InProcessTransport):
 
 
 def run_distributed(kind: str, rounds: int, seed: int, transport: InProcessTransport | None = None,
-                    wait_timeout: float = 0.5) -> tuple[list[StepEvent], list[RobotAgent]]:
+                    wait_timeout: float = 0.5, step_messages: str = "publish"
+                    ) -> tuple[list[StepEvent], list[RobotAgent]]:
     transport = transport or InProcessTransport()
     keys = Keys("inproc")
     env = EnvRuntime(transport, keys, World(CFG), seed=seed)
     learners = make_team(LearnerConfig(kind=kind), seed=seed)
-    agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=wait_timeout)
-              for i, lr in enumerate(learners)]
+    agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=wait_timeout,
+                         step_messages=step_messages) for i, lr in enumerate(learners)]
     events: list[StepEvent] = []
     transport.subscribe(keys.env_events, lambda k, p: events.append(decode(p, StepEvent))
                         if b"StepEvent" in p else None)

@@ -16,7 +16,8 @@ import zenoh
 
 from protocol.codec import decode, encode
 from protocol.keys import Keys
-from protocol.models import EMPTY, ErrorReply, Pose, PoseReply, RobotState, SetBoxPose, SetRobotPose
+from protocol.models import (EMPTY, ActionList, ErrorReply, Pose, PoseReply, RobotState, SetBoxPose, SetRobotPose,
+                             StepReport)
 from protocol.models import SetRobotStatus as RobotStatusChange
 from protocol.transport import Reply
 from protocol.zenoh_transport import ZenohTransport, make_config
@@ -92,6 +93,20 @@ def test_a_tls_only_env_admits_certified_robots_and_refuses_everyone_else(local_
             assert system.transport.request(keys.robot_rpc(2, "get_pose"), encode(EMPTY), 1.0) is None
             assert wait_until(states_sent_and_own_seen, 10)
             assert not seen[2].is_set()
+            # the one-way step report (issue #17): its own key only, and the action list to any peer
+            reports: set[str] = set()
+            system.transport.subscribe(keys.step_report("*"), lambda k, _p: reports.add(k.rsplit("/", 1)[1]))
+            lists: set[int] = set()
+            system.transport.subscribe(keys.root + "/robot/*/actions", lambda k, _p: lists.add(int(k.split("/")[-2])))
+
+            def reports_sent_and_own_seen() -> bool:
+                for rid in (2, 1):
+                    impostor.publish(keys.step_report(rid), encode(StepReport(robot_id=rid, action=0, round=0,
+                                                                              step=0)))
+                impostor.publish(keys.action_list(2), encode(ActionList(actions=(0, 1), is_initial_action=False)))
+                return "1" in reports and 2 in lists
+            assert wait_until(reports_sent_and_own_seen, 10)
+            assert "2" not in reports
             # only the env places the box: robot 1 may read the env, but not call set_box_pose
             assert impostor.request(keys.env_rpc("get_box_pose"), encode(EMPTY), 2.0) is not None
             assert impostor.request(keys.env_rpc("set_box_pose"), encode(SetBoxPose(pose=Pose(x=100.0, y=100.0))),

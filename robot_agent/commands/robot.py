@@ -43,7 +43,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      world_config=world, overrides=overrides_from_args(args), body=args.backend,
                      body_options=_body_options(args),
                      zenoh_config=args.zenoh_config, team_timeout=args.team_timeout,
-                     link=link_from_args(args, args.id), checkpoint_every=args.checkpoint_every)
+                     link=link_from_args(args, args.id), checkpoint_every=args.checkpoint_every,
+                     step_messages=args.step_messages)
 
 
 def cmd_pioneer_emulator(args: argparse.Namespace) -> int:
@@ -80,6 +81,7 @@ def cmd_first_version(args: argparse.Namespace) -> int:
 
 
 def _add_robot(sub: argparse._SubParsersAction) -> None:
+    from robot_agent.agent import STEP_MESSAGES
     from robot_agent.bodies import BODIES
 
     ro = sub.add_parser("robot", help="one robot agent process")
@@ -98,6 +100,9 @@ def _add_robot(sub: argparse._SubParsersAction) -> None:
     ro.add_argument("--team-timeout", type=float, default=60.0,
                     help="seconds to wait for the team to assemble, and for a lost env to come back")
     ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
+    ro.add_argument("--step-messages", default="publish", choices=STEP_MESSAGES,
+                    help="publish: the action list and this robot's action and readiness go one-way, the step "
+                         "event acknowledging them (default); rpc: as the thesis's calls, each waiting for its reply")
     ro.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
                     help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
     ro.add_argument("--backend", default="sim", choices=sorted(BODIES), help="who carries out the pushes")
