@@ -12,10 +12,10 @@ __all__ = ["steps_per_second"]
 
 
 def steps_per_second(n_robots: int, learner: str, rounds: int, max_steps: int, warmup: int,
-                     observers: Sequence[Sequence[str]] = ()) -> tuple[float, int]:
+                     observers: Sequence[Sequence[str]] = (), robot_args: Sequence[str] = ()) -> tuple[float, int]:
     """(steady-state steps/s after ``warmup`` steps, steps measured)."""
     with LocalSystem(n_robots, learner=learner, rounds=rounds, max_steps=max_steps, connect_session=False,
-                     observers=observers) as system:
+                     observers=observers, robot_args=robot_args, quiet=True) as system:
         system.wait_robots(1800)
         times = [row["t"] for row in system.event_rows("StepEvent")]
     warm = times[warmup:]

@@ -52,10 +52,12 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               tick: float = 0.25, keep_threshold: float | None = None, world_config: WorldConfig | None = None,
               overrides: dict[str, Any] | None = None, body: str = "sim", body_options: dict[str, Any] | None = None,
               link: LinkOptions = LinkOptions(), checkpoint_every: int = 0,
-              step_messages: StepMessages = "publish") -> int:
+              step_messages: StepMessages = "publish", mode: str = "client", listen: list[str] | None = None) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s.
     With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round.
-    ``overrides`` change the parameters of loaded ``tables``; the leader plans in ``world_config``."""
+    ``overrides`` change the parameters of loaded ``tables``; the leader plans in ``world_config``.
+    ``mode`` ``peer`` (with ``listen``): the robots also link to each other directly, learning of
+    one another through the env (Zenoh gossip), so an action list skips the env's hop."""
     if checkpoint_every < 0:
         raise ValueError(f"checkpoint_every: must be >= 0 rounds, got {checkpoint_every}")
     asked_to_stop = threading.Event()  # a SIGTERM at any moment ends the robot cleanly, exit code 0
@@ -75,7 +77,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     except BodyError as exc:
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
         return 1
-    transport = link.wrap(ZenohTransport.open("client", connect=connect, config_file=zenoh_config))
+    transport = link.wrap(ZenohTransport.open(mode, listen=listen or (), connect=connect, config_file=zenoh_config))
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
                        rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
                        planner=planner, body=robot_body, step_messages=step_messages)

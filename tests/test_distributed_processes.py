@@ -27,10 +27,15 @@ def expected_rounds(kind: str, seed: int, rounds: int, max_steps: int):
     return [run_round_stepwise(world, learners) for _ in range(rounds)]
 
 
-@pytest.mark.parametrize("kind", ["sqkf", "team"])
-def test_separate_processes_reproduce_the_in_process_rounds(kind):
-    """Same seed → identical actions, box poses and rewards, robots as real subprocesses."""
-    with LocalSystem(3, learner=kind, rounds=2, seed=5, max_steps=80) as system:
+@pytest.mark.parametrize("kind, robot_args", [("sqkf", []), ("team", []),
+                                              ("sqkf", ["--mode", "peer", "--listen", "tcp/127.0.0.1:0"]),
+                                              ("sqkf", ["--step-messages", "rpc"])],
+                         ids=["sqkf", "team", "sqkf-peer-links", "sqkf-rpc-wire"])
+def test_separate_processes_reproduce_the_in_process_rounds(kind, robot_args):
+    """Same seed → identical actions, box poses and rewards, robots as real subprocesses;
+    whether the robots link to each other directly or only through the env, and whether the
+    step's messages go one-way or as the thesis's calls (§6.3)."""
+    with LocalSystem(3, learner=kind, rounds=2, seed=5, max_steps=80, robot_args=robot_args) as system:
         assert system.wait_robots(120) == [0, 0, 0]
         steps = system.events("StepEvent")
         rounds = system.events("RoundEvent")

@@ -44,7 +44,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      body_options=_body_options(args),
                      zenoh_config=args.zenoh_config, team_timeout=args.team_timeout,
                      link=link_from_args(args, args.id), checkpoint_every=args.checkpoint_every,
-                     step_messages=args.step_messages)
+                     step_messages=args.step_messages, mode=args.mode,
+                     listen=args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else []))
 
 
 def cmd_pioneer_emulator(args: argparse.Namespace) -> int:
@@ -100,6 +101,12 @@ def _add_robot(sub: argparse._SubParsersAction) -> None:
     ro.add_argument("--team-timeout", type=float, default=60.0,
                     help="seconds to wait for the team to assemble, and for a lost env to come back")
     ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
+    ro.add_argument("--mode", default="client", choices=["client", "peer"],
+                    help="client: every message goes through the env's router (default; its access rules see "
+                         "everything); peer: robots also link to each other directly, for a trusted network")
+    ro.add_argument("--listen", action="append", default=[],
+                    help="peer mode: where this robot accepts its teammates' links (default tcp/127.0.0.1:0, this "
+                         "host only; on a LAN e.g. tcp/0.0.0.0:0)")
     ro.add_argument("--step-messages", default="publish", choices=STEP_MESSAGES,
                     help="publish: the action list and this robot's action and readiness go one-way, the step "
                          "event acknowledging them (default); rpc: as the thesis's calls, each waiting for its reply")

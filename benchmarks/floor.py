@@ -1,0 +1,200 @@
+"""The floor of one step, measured with raw zenoh-python in separate processes (the same
+runtime setting as ours): the one-way latency of the two kinds of hop a step's messages take,
+client → router (a robot to the env) and client → router → client (one robot to the next
+through the env), and the steps per second of a ring that sends exactly a sequential step's
+messages with no application code at all (the transport's ceiling for our protocol)."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import time
+
+__all__ = ["one_way_latencies", "ring_steps_per_second", "step_floor_us"]
+
+# a client that echoes every ping back on the pong key: what a robot's subscription does, minus the robot
+ECHO = r"""
+import os, signal, sys, threading
+sys.path[:0] = [sys.argv[2]]
+from protocol.zenoh_transport import make_config
+import zenoh
+stop = threading.Event()
+signal.signal(signal.SIGTERM, lambda *_: stop.set())
+with zenoh.open(make_config("client", connect=[sys.argv[1]])) as s:
+    pub = s.declare_publisher("floor/pong", congestion_control=zenoh.CongestionControl.BLOCK)
+    sub = s.declare_subscriber("floor/ping/peer", lambda smp: pub.put(smp.payload))
+    token = s.liveliness().declare_token("floor/alive/echo")
+    stop.wait()
+"""
+
+PINGER = r"""
+import sys, threading, time, statistics
+sys.path[:0] = [sys.argv[2]]
+from protocol.zenoh_transport import make_config
+import zenoh
+n = int(sys.argv[3])
+with zenoh.open(make_config("client", connect=[sys.argv[1]])) as s:
+    got = threading.Event()
+    sub = s.declare_subscriber("floor/pong", lambda smp: got.set())
+    for target in ("router", "peer"):
+        pub = s.declare_publisher(f"floor/ping/{target}", congestion_control=zenoh.CongestionControl.BLOCK)
+        time.sleep(0.3)
+        rtts = []
+        for i in range(n + 200):
+            got.clear()
+            t0 = time.perf_counter()
+            pub.put(b"x" * 40)
+            if not got.wait(2.0):
+                continue
+            if i >= 200:
+                rtts.append(time.perf_counter() - t0)
+        print(target, statistics.median(rtts) * 1e6, flush=True)
+"""
+
+
+# one robot of the ring: on the step event (robot 0) or the list (the others) it hands the list
+# on and reports to the env, as our robots do; every robot also receives the event
+RING_ROBOT = r"""
+import signal, sys, threading
+sys.path[:0] = [sys.argv[2]]
+from protocol.zenoh_transport import make_config
+import zenoh
+i, n, mode = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
+stop = threading.Event()
+signal.signal(signal.SIGTERM, lambda *_: stop.set())
+cfg = make_config(mode, connect=[sys.argv[1]], listen=["tcp/127.0.0.1:0"] if mode == "peer" else [])
+block = zenoh.CongestionControl.BLOCK
+with zenoh.open(cfg) as s:
+    report = s.declare_publisher(f"ring/report/{i}", congestion_control=block)
+    hand_on = s.declare_publisher(f"ring/list/{i + 1}", congestion_control=block) if i < n - 1 else None
+    sequential = n <= 6
+
+    def act(sample):
+        if hand_on is not None and sequential:
+            hand_on.put(sample.payload)
+        report.put(sample.payload)
+
+    on_event = s.declare_subscriber("ring/event", act if i == 0 or not sequential else (lambda _s: None))
+    on_list = s.declare_subscriber(f"ring/list/{i}", act) if i > 0 and sequential else None
+    token = s.liveliness().declare_token(f"ring/alive/{i}")
+    stop.wait()
+"""
+
+
+def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0) -> float:
+    """Steps/s of the bare message pattern of our step with ``n`` robots in ``mode`` (client:
+    everything through the env's router; peer: robots also linked directly): the env publishes
+    the step event, the list runs down the sequence (n ≤ 6; beyond, every robot answers the
+    event at once), each robot reports, and the last report starts the next step."""
+    import threading
+
+    import zenoh
+
+    from protocol.zenoh_transport import make_config
+
+    endpoint = _free_endpoint()
+    procs = [subprocess.Popen([sys.executable, "-c", RING_ROBOT, endpoint, root, str(i), str(n), mode])
+             for i in range(n)]
+    try:
+        with zenoh.open(make_config("router", listen=[endpoint])) as hub:
+            event = hub.declare_publisher("ring/event", congestion_control=zenoh.CongestionControl.BLOCK)
+            alive = hub.liveliness().declare_subscriber("ring/alive/*", history=True)
+            seen: set[str] = set()
+            deadline = time.monotonic() + 60
+            while len(seen) < n:
+                sample = alive.try_recv()
+                if sample is None:
+                    if time.monotonic() > deadline:
+                        raise RuntimeError(f"ring: {len(seen)} of {n} robots started")
+                    time.sleep(0.05)
+                    continue
+                seen.add(str(sample.key_expr))
+            time.sleep(1.0 + 0.1 * n)  # peer links form after the tokens
+            lock, got, stamps, done = threading.Lock(), [0], [], threading.Event()
+
+            def on_report(_sample: zenoh.Sample) -> None:
+                with lock:
+                    got[0] += 1
+                    if got[0] == n:
+                        got[0] = 0
+                        stamps.append(time.perf_counter())
+                        if not done.is_set():
+                            event.put(b"e" * 60)
+
+            reports = hub.declare_subscriber("ring/report/*", on_report)
+            event.put(b"e" * 60)
+            time.sleep(seconds)
+            done.set()
+            time.sleep(0.2)
+            reports.undeclare()
+            alive.undeclare()
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.wait(10)
+    warm = stamps[len(stamps) // 5:]
+    return (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
+
+
+def step_floor_us(n: int, hops: dict[str, float]) -> float:
+    """The one-way hops on a step's critical path times their latency: the step event to robot
+    0, the list through the env to each next robot (n ≤ 6), the last robot's report to the env;
+    beyond six robots, the event and the reports only."""
+    direct, routed = hops["router"], hops["peer"]
+    return 2 * direct + (n - 1) * routed if n <= 6 else 2 * direct
+
+
+def _free_endpoint() -> str:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{sock.getsockname()[1]}"
+
+
+def one_way_latencies(root: str, n: int = 2000) -> dict[str, float]:
+    """Median one-way latency in µs (half the measured round trip) of a client → router hop
+    (the router echoes) and of a client → router → client hop (another client echoes)."""
+    import zenoh
+
+    from protocol.zenoh_transport import make_config
+
+    endpoint = _free_endpoint()
+    echo = subprocess.Popen([sys.executable, "-c", ECHO, endpoint, root])  # before this process opens a session
+    out: dict[str, float] = {}
+    try:
+        with zenoh.open(make_config("router", listen=[endpoint])) as hub:
+            pub = hub.declare_publisher("floor/pong", congestion_control=zenoh.CongestionControl.BLOCK)
+            sub = hub.declare_subscriber("floor/ping/router", lambda smp: pub.put(smp.payload))
+            alive = hub.liveliness().declare_subscriber("floor/alive/**", history=True)
+            deadline = time.monotonic() + 30
+            while alive.try_recv() is None:
+                if time.monotonic() > deadline:
+                    raise RuntimeError("the echo client did not start")
+                time.sleep(0.05)
+            pinger = subprocess.run([sys.executable, "-c", PINGER, endpoint, root, str(n)], capture_output=True,
+                                    text=True, timeout=300)
+            for line in pinger.stdout.splitlines():
+                target, rtt = line.split()
+                out[target] = float(rtt) / 2
+            sub.undeclare()
+            alive.undeclare()
+    finally:
+        echo.terminate()
+        echo.wait(10)
+    if set(out) != {"router", "peer"}:
+        raise RuntimeError(f"floor measurement incomplete: {pinger.stderr[-2000:]}")
+    return out
+
+
+if __name__ == "__main__":
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parent.parent)
+    sys.path.insert(0, root)
+    figures = one_way_latencies(root)
+    print(f"one-way, client → router: {figures['router']:.0f} µs; client → router → client: {figures['peer']:.0f} µs")
+    for n in (3, 6):
+        for mode in ("client", "peer"):
+            print(f"{n} robots, bare message ring ({mode}): {ring_steps_per_second(n, mode, root):.0f} steps/s; "
+                  f"floor {step_floor_us(n, figures):.0f} µs per step")
