@@ -16,6 +16,10 @@ class PhysicsParams(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     dt: float = Field(1 / 60, gt=0, le=0.1, description="simulation step")
+    control_dt: float = Field(0.1, gt=0, le=1.0, description=(
+        "period of the robots' drive controllers (going to a site, touching, holding still): the "
+        "Pioneer's 100 ms server-information cycle (reference/arcos.md); the physics steps at dt in "
+        "between, and the force servo of the push runs at dt"))
     box_mass: float = Field(10.0, gt=0)
     ground_friction: float = Field(1.5, ge=0, description="μ·g: friction force per unit mass (one robot's "
                                    "F = 10 cannot move the 10-mass box alone: 15 > 10)")

@@ -269,8 +269,8 @@ class PhysicsWorld(World):
         control.position = body.position  # the motors act on velocity, not on a drifting target
         control.angle = body.angle
         off = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
-        if not final:
-            return off < 3 * self.p.site_tolerance
+        if not final:  # a waypoint on the way counts as passed within one control tick's travel
+            return off < max(3 * self.p.site_tolerance, 1.5 * self.p.robot_speed * self.p.control_dt)
         return off < self.p.site_tolerance and abs(wrap_angle(goal[2] - pose[2])) < 0.1
 
     def _box_frame(self, point) -> tuple[float, float]:  # type: ignore[no-untyped-def]
@@ -331,8 +331,24 @@ class PhysicsWorld(World):
                     c.velocity, moving = (p.touch_speed * nx, p.touch_speed * ny), True
             if not moving:
                 break
-            self._simulate(p.dt, trace)
-            t += p.dt
+            t += self._tick(trace)
+
+    def _hold(self, i: int) -> None:
+        """Robot i stands still where it is, facing as it faces (its motors brake)."""
+        c, body = self.controls[i], self.robots[i]
+        c.velocity, c.angular_velocity = (0.0, 0.0), 0.0
+        c.position, c.angle = body.position, body.angle
+
+    def _tick(self, trace: StepTrace) -> float:
+        """One period of the drive controllers: the physics steps at dt until it is over; the
+        simulated seconds it took."""
+        assert self.space is not None
+        n, dt, step = max(1, round(self.p.control_dt / self.p.dt)), self.p.dt, self.space.step
+        for _ in range(n):
+            step(dt)
+        trace.sim_time += n * dt
+        trace.substeps += n
+        return n * dt
 
     def _simulate(self, dt: float, trace: StepTrace) -> None:
         assert self.space is not None
@@ -357,17 +373,15 @@ class PhysicsWorld(World):
         order = sorted(present, key=lambda i: math.dist(self.robots[i].position, plans[i][-1][:2]))
         done = [i not in plans for i in range(cfg.n_robots)]
         for i in order:
+            for j in range(cfg.n_robots):  # the others hold still where they are
+                if j != i:
+                    self._hold(j)
             t = 0.0
             while not done[i] and t < p.approach_timeout:
-                for j, c in enumerate(self.controls):
-                    if j != i:
-                        c.velocity, c.angular_velocity = (0.0, 0.0), 0.0
-                        c.position, c.angle = self.robots[j].position, self.robots[j].angle
                 if self._drive(i, plans[i][0], final=len(plans[i]) == 1):
                     plans[i].pop(0)
                     done[i] = not plans[i]
-                self._simulate(dt, trace)
-                t += dt
+                t += self._tick(trace)
             self.controls[i].velocity, self.controls[i].angular_velocity = (0.0, 0.0), 0.0
         trace.reached_sites = list(done)
         board, team = TeamBoard(), frozenset(present)
@@ -401,12 +415,11 @@ class PhysicsWorld(World):
         trace.contact_force = [float(np.mean(f)) if f else 0.0 for f in felt]
         for i in range(cfg.n_robots):
             self._motors[i][0].max_force = p.motor_force
-        t = 0.0  # 3. let the box come to rest on its friction
+        for i in range(cfg.n_robots):  # 3. let the box come to rest on its friction
+            self._hold(i)
+        t = 0.0
         while t < p.settle_time and self.box.velocity.length > 1e-3:
-            for c in self.controls:
-                c.velocity, c.angular_velocity = (0.0, 0.0), 0.0
-            self._simulate(dt, trace)
-            t += dt
+            t += self._tick(trace)
         trace.collided = self._box_hit
         x1, y1, a1 = float(self.box.position.x), float(self.box.position.y), float(self.box.angle)
         self.pose[:] = (x1, y1, a1)

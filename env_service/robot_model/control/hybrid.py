@@ -30,11 +30,19 @@ class HybridController:
 
     def command(self, selection: np.ndarray, pose_error: np.ndarray, force_desired: float,
                 force_measured: float) -> np.ndarray:
-        """The (n, t, θ) command: a force along n where L′ selects it, position feedback elsewhere."""
-        L = np.asarray(selection, dtype=float)
-        if L.shape != (3, 3) or not np.allclose(L, np.diag(np.diag(L))) or not np.all(np.isin(np.diag(L), (0, 1))):
-            raise ValueError("selection: a 3×3 diagonal matrix of 0s and 1s (L of the hybrid controller)")
-        e = np.asarray(pose_error, dtype=float).reshape(3)
-        position = L @ (np.asarray(self.kp) * e)
-        force = (np.eye(3) - L) @ np.array([force_desired + self.kf * (force_desired - force_measured), 0.0, 0.0])
-        return position + force
+        """The (n, t, θ) command: a force along n where L′ selects it, position feedback elsewhere.
+        In plain arithmetic on the diagonal: the physics world's force servo calls this every substep."""
+        d = _diagonal(selection)
+        e = np.asarray(pose_error, dtype=float).reshape(3).tolist()
+        push = force_desired + self.kf * (force_desired - force_measured)
+        return np.array([d[k] * self.kp[k] * e[k] + (1.0 - d[k]) * (push if k == 0 else 0.0) for k in range(3)])
+
+
+def _diagonal(selection: np.ndarray) -> tuple[float, float, float]:
+    """L's diagonal, once L is checked to be a 3×3 diagonal matrix of 0s and 1s."""
+    rows = np.asarray(selection, dtype=float).tolist()
+    if (len(rows) != 3 or any(len(r) != 3 for r in rows)
+            or any(rows[i][j] != 0.0 for i in range(3) for j in range(3) if i != j)
+            or any(rows[k][k] not in (0.0, 1.0) for k in range(3))):
+        raise ValueError("selection: a 3×3 diagonal matrix of 0s and 1s (L of the hybrid controller)")
+    return rows[0][0], rows[1][1], rows[2][2]
