@@ -130,12 +130,21 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0) ->
             reports.undeclare()
             alive.undeclare()
     finally:
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            p.wait(10)
+        _stop_all(procs)
     warm = stamps[len(stamps) // 5:]
     return (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
+
+
+def _stop_all(procs: list[subprocess.Popen]) -> None:
+    """SIGTERM, then a kill for any that has not closed its session within 30 s."""
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(10)
 
 
 def step_floor_us(n: int, hops: dict[str, float]) -> float:
