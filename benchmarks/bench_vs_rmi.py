@@ -27,7 +27,7 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distributed import steps_per_second  # noqa: E402
-from floor import one_way_latencies, ring_steps_per_second, step_floor_us  # noqa: E402
+from floor import agents_without_transport, one_way_latencies, ring_steps_per_second, step_floor_us  # noqa: E402
 from machine import machine  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -79,16 +79,19 @@ def main() -> None:
                 print(f"  {n} robots, pair {pair + 1}: RMI {rmi[-1]:.0f}; "
                       + ", ".join(f"{v} {mine[v][-1]:.0f}" for v in variants), flush=True)
             ring = {m: ring_steps_per_second(n, m, str(ROOT)) for m in ("client", "peer")}
+            ring["hand-off"] = ring_steps_per_second(n, "client", str(ROOT), hand_off=True)
+            alone = agents_without_transport(n)
             rows.append((n, statistics.median(rmi), {v: statistics.median(x) for v, x in mine.items()}, ring,
-                         step_floor_us(n, hops)))
+                         step_floor_us(n, hops), alone))
     print()
     head = " | ".join(f"ours {v} | ÷ RMI" for v in variants)
-    print(f"| robots | Java RMI steps/s | {head} | bare ring client / peer | floor µs (steps/s) |")
-    print("|---:|---:|" + "---:|---:|" * len(variants) + "---:|---:|")
-    for n, r, m, ring, floor in rows:
+    print(f"| robots | Java RMI steps/s | {head} | bare ring client / peer / client with hand-off | "
+          "floor µs (steps/s) | our agents, no transport: steps/s, CPU µs/step |")
+    print("|---:|---:|" + "---:|---:|" * len(variants) + "---:|---:|---:|")
+    for n, r, m, ring, floor, alone in rows:
         cells = " | ".join(f"{m[v]:,.0f} | {m[v] / r:.2f}" for v in variants)
-        print(f"| {n} | {r:,.0f} | {cells} | {ring['client']:,.0f} / {ring['peer']:,.0f} | "
-              f"{floor:.0f} ({1e6 / floor:,.0f}) |")
+        print(f"| {n} | {r:,.0f} | {cells} | {ring['client']:,.0f} / {ring['peer']:,.0f} / {ring['hand-off']:,.0f} | "
+              f"{floor:.0f} ({1e6 / floor:,.0f}) | {alone[0]:,.0f}, {alone[1]:,.0f} |")
     print(f"(medians of {args.pairs} alternations; RMI window {args.meas} s after its warm-up; ours "
           f"{args.rounds} × 500 steps after 50)")
 

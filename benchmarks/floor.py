@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["one_way_latencies", "ring_steps_per_second", "step_floor_us"]
+__all__ = ["one_way_latencies", "ring_steps_per_second", "step_floor_us", "agents_without_transport"]
 
 # a client that echoes every ping back on the pong key: what a robot's subscription does, minus the robot
 ECHO = r"""
@@ -54,13 +54,15 @@ with zenoh.open(make_config("client", connect=[sys.argv[1]])) as s:
 
 
 # one robot of the ring: on the step event (robot 0) or the list (the others) it hands the list
-# on and reports to the env, as our robots do; every robot also receives the event
+# on and reports to the env, as our robots do; every robot also receives the event. With
+# hand-off, the callback gives the message to a robot thread that sends, as the thesis's robot
+# thread is woken by its server (becomeWaiting / awakeMe) and ours by its inbox
 RING_ROBOT = r"""
-import signal, sys, threading
+import queue, signal, sys, threading
 sys.path[:0] = [sys.argv[2]]
 from protocol.zenoh_transport import make_config
 import zenoh
-i, n, mode = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
+i, n, mode, hand_off = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6] == "1"
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
 cfg = make_config(mode, connect=[sys.argv[1]], listen=["tcp/127.0.0.1:0"] if mode == "peer" else [])
@@ -70,23 +72,30 @@ with zenoh.open(cfg) as s:
     hand_on = s.declare_publisher(f"ring/list/{i + 1}", congestion_control=block) if i < n - 1 else None
     sequential = n <= 6
 
-    def act(sample):
+    def send(payload):
         if hand_on is not None and sequential:
-            hand_on.put(sample.payload)
-        report.put(sample.payload)
+            hand_on.put(payload)
+        report.put(payload)
 
+    inbox = queue.SimpleQueue()
+    act = (lambda sample: inbox.put(sample.payload.to_bytes())) if hand_off else (lambda sample: send(sample.payload))
     on_event = s.declare_subscriber("ring/event", act if i == 0 or not sequential else (lambda _s: None))
     on_list = s.declare_subscriber(f"ring/list/{i}", act) if i > 0 and sequential else None
     token = s.liveliness().declare_token(f"ring/alive/{i}")
-    stop.wait()
+    while not stop.is_set():
+        try:
+            send(inbox.get(timeout=0.25))
+        except queue.Empty:
+            pass
 """
 
 
-def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0) -> float:
+def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, hand_off: bool = False) -> float:
     """Steps/s of the bare message pattern of our step with ``n`` robots in ``mode`` (client:
     everything through the env's router; peer: robots also linked directly): the env publishes
     the step event, the list runs down the sequence (n ≤ 6; beyond, every robot answers the
-    event at once), each robot reports, and the last report starts the next step."""
+    event at once), each robot reports, and the last report starts the next step. ``hand_off``:
+    each robot sends from its own thread, woken by the callback."""
     import threading
 
     import zenoh
@@ -94,8 +103,8 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0) ->
     from protocol.zenoh_transport import make_config
 
     endpoint = _free_endpoint()
-    procs = [subprocess.Popen([sys.executable, "-c", RING_ROBOT, endpoint, root, str(i), str(n), mode])
-             for i in range(n)]
+    procs = [subprocess.Popen([sys.executable, "-c", RING_ROBOT, endpoint, root, str(i), str(n), mode,
+                               "1" if hand_off else "0"]) for i in range(n)]
     try:
         with zenoh.open(make_config("router", listen=[endpoint])) as hub:
             event = hub.declare_publisher("ring/event", congestion_control=zenoh.CongestionControl.BLOCK)
@@ -133,6 +142,45 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0) ->
         _stop_all(procs)
     warm = stamps[len(stamps) // 5:]
     return (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
+
+
+def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500) -> tuple[float, float]:
+    """Our own work per step with no network at all: the env and ``n`` SQKF robots as threads of
+    this process over the in-process transport. (steps/s, CPU µs per step) after 50 steps."""
+    import threading
+
+    from env_service.config import WorldConfig
+    from env_service.runtime import EnvRuntime
+    from env_service.world import World
+    from protocol.interfaces import ROBOT_INTERFACE
+    from protocol.keys import Keys
+    from protocol.rpc import serve_interface
+    from protocol.transport import InProcessTransport
+    from robot_agent.agent import RobotAgent, RobotServer
+    from robot_agent.learners import LearnerConfig, make_team
+
+    cfg = WorldConfig(max_steps=max_steps, n_robots=n)
+    transport, keys = InProcessTransport(), Keys("alone")
+    env = EnvRuntime(transport, keys, World(cfg), seed=1, trace=False)
+    team = make_team(LearnerConfig(kind="sqkf" if n <= 6 else "independent", n_robots=n), seed=1)
+    agents = [RobotAgent(i, lr, transport, keys, n) for i, lr in enumerate(team)]
+    stamps: list[tuple[float, float]] = []
+    transport.subscribe(keys.env_events, lambda _k, p: stamps.append((time.perf_counter(), time.process_time()))
+                        if b"StepEvent" in p else None)
+    for agent in agents:
+        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m, i=agent.robot_id: keys.robot_rpc(i, m))
+        agent.register()
+    threads = [threading.Thread(target=a.run, args=(rounds,)) for a in agents]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(600)
+    env.close()
+    for agent in agents:
+        agent.close()
+    (w0, c0), (w1, c1) = stamps[50], stamps[-1]
+    steps = len(stamps) - 51
+    return steps / (w1 - w0), (c1 - c0) / steps * 1e6
 
 
 def _stop_all(procs: list[subprocess.Popen]) -> None:
@@ -199,11 +247,21 @@ def one_way_latencies(root: str, n: int = 2000) -> dict[str, float]:
 if __name__ == "__main__":
     from pathlib import Path
 
+    from robot_agent.threads import single_thread_blas
+
+    single_thread_blas()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
     root = str(Path(__file__).resolve().parent.parent)
     sys.path.insert(0, root)
+    from machine import machine
+
+    print(f"machine: {machine()}")
     figures = one_way_latencies(root)
     print(f"one-way, client → router: {figures['router']:.0f} µs; client → router → client: {figures['peer']:.0f} µs")
     for n in (3, 6):
-        for mode in ("client", "peer"):
-            print(f"{n} robots, bare message ring ({mode}): {ring_steps_per_second(n, mode, root):.0f} steps/s; "
-                  f"floor {step_floor_us(n, figures):.0f} µs per step")
+        rings = {mode: ring_steps_per_second(n, mode, root) for mode in ("client", "peer")}
+        rings["client, hand-off"] = ring_steps_per_second(n, "client", root, hand_off=True)
+        alone, cpu = agents_without_transport(n)
+        print(f"{n} robots: hops × latency {step_floor_us(n, figures):.0f} µs per step; bare ring "
+              + ", ".join(f"{m} {r:.0f}" for m, r in rings.items())
+              + f" steps/s; our agents with no transport {alone:.0f} steps/s, {cpu:.0f} µs CPU per step")
