@@ -7,7 +7,9 @@ the common name of their client certificate (`deploy/tls/make-certs.sh`): ``robo
 
 - robot-<id>: serve and answer only under ``robot/<id>/rpc``, publish only its own state,
   trace and step report (``env/report/<id>``) and action lists to its peers
-  (``robot/*/actions``), declare only its own liveliness token, call the env's read-only methods and
+  (``robot/*/actions``), and see its world's subscriptions (a Zenoh publisher stops sending
+  while it knows of no matching subscriber: without them only its first message got through),
+  declare only its own liveliness token, call the env's read-only methods and
   its robot-scoped ones on its own key only (``env/rpc/<method>/robot/<id>``, where the env
   refuses another robot's id), call its peers, and receive the env's events. It cannot
   place the box (``set_box_pose``), wake the team or clear its readiness.
@@ -49,10 +51,15 @@ def _robot_rules(root: str, robot_id: int) -> list[dict[str, Any]]:
     env_calls = [*(f"{root}/env/rpc/{m}" for m in OBSERVER_ENV_METHODS),
                  *(f"{root}/env/rpc/{m.name}/robot/{robot_id}" for m in ENV_INTERFACE.methods if m.robot_scoped)]
     p = f"robot-{robot_id}"
+    published = [f"{own}/state", f"{root}/trace/robot/{robot_id}", f"{root}/env/report/{robot_id}",
+                 f"{root}/robot/*/actions"]
     return [
         _rule(f"{p}-serve", "ingress", ["declare_queryable", "reply"], [f"{own}/rpc/*"]),
-        _rule(f"{p}-publish", "ingress", ["put"], [f"{own}/state", f"{root}/trace/robot/{robot_id}",
-                                                  f"{root}/env/report/{robot_id}", f"{root}/robot/*/actions"]),
+        _rule(f"{p}-publish", "ingress", ["put"], published),
+        # a publisher sends only while it knows of a matching subscriber, and a subscriber declares its
+        # own key expression (the env's env/report/*, a monitor's sqkf/<world>/**): a robot sees every
+        # subscription in its world, which tells it what is listened to, not what is said
+        _rule(f"{p}-see-subscribers", "egress", ["declare_subscriber"], [f"{root}/**"]),
         _rule(f"{p}-token", "ingress", ["liveliness_token"], [f"{root}/alive/robot/{robot_id}"]),
         _rule(f"{p}-call", "ingress", ["query"], [*env_calls, f"{root}/robot/*/rpc/*"]),
         _rule(f"{p}-listen", "ingress", ["declare_subscriber"], [f"{root}/env/events", f"{own}/actions"]),
@@ -100,6 +107,7 @@ def access_control(n_robots: int, world: str = "*", observers: Sequence[str] = (
     for name in vision:
         grant(name, [name], [*_reader_rules(root, name),
                              _rule(f"{name}-publish", "ingress", ["put"], [f"{root}/vision/poses"]),
+                             _rule(f"{name}-see-subscribers", "egress", ["declare_subscriber"], [f"{root}/**"]),
                              _rule(f"{name}-token", "ingress", ["liveliness_token"], [f"{root}/alive/vision"])])
     for name in observers:
         grant(name, [name], _reader_rules(root, name))

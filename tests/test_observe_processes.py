@@ -124,7 +124,7 @@ def test_the_monitor_draws_in_a_real_terminal(recording_path):
 
     try:
         assert wait_until(lambda: "RPC calls" in pane() and "robots" in pane(), 60)
-        assert wait_until(lambda: "set_robot_action" in pane() and "env/events" in pane(), 30), pane()
+        assert wait_until(lambda: "report_step" in pane() and "env/events" in pane(), 30), pane()
         assert "map (y up)" in pane() and "round / step           2 / –" in pane()
     finally:
         subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)

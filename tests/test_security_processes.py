@@ -78,7 +78,13 @@ def test_a_tls_only_env_admits_certified_robots_and_refuses_everyone_else(local_
                 answer = Reply(True, encode(PoseReply(pose=Pose(x=float(rid), y=0.0))))
                 impostor.serve(keys.robot_rpc(rid, "get_pose"), lambda _p, a=answer: a)
             seen = {1: threading.Event(), 2: threading.Event()}
-            system.transport.subscribe(keys.robot_state(), lambda k, p: seen[decode(p, RobotState).robot_id].set())
+            own_states = [0]
+
+            def on_state(_k: str, p: bytes) -> None:
+                rid = decode(p, RobotState).robot_id
+                seen[rid].set()
+                own_states[0] += rid == 1
+            system.transport.subscribe(keys.robot_state(), on_state)
 
             def own_answer() -> bool:
                 got = system.transport.request(keys.robot_rpc(1, "get_pose"), encode(EMPTY), 1.0)
@@ -88,7 +94,7 @@ def test_a_tls_only_env_admits_certified_robots_and_refuses_everyone_else(local_
                 for rid in (2, 1):
                     impostor.publish(keys.robot_state(rid), encode(RobotState(robot_id=rid, alive=True, sleeping=False,
                                                                                pose=Pose(x=0.0, y=0.0))))
-                return seen[1].is_set()
+                return own_states[0] >= 3  # every one gets through, not only the first (it sees our subscription)
             assert wait_until(own_answer, 10)
             assert system.transport.request(keys.robot_rpc(2, "get_pose"), encode(EMPTY), 1.0) is None
             assert wait_until(states_sent_and_own_seen, 10)
