@@ -26,8 +26,8 @@ from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseRepl
 from protocol.rpc import Client, RemoteError
 from protocol.transport import Transport
 from robot_agent.bodies import Body, SimBody
-from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived, StepArrived, Stopped,
-                               StopRequested, TeammateStatus, WakeUp)
+from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived, ListHandled,
+                               StepArrived, Stopped, StopRequested, TeammateStatus, WakeUp)
 from robot_agent.learners import Learner
 from robot_agent.membership import EnvLost, Membership
 from robot_agent.observation import Observation
@@ -122,12 +122,15 @@ class RobotAgent:
         self.seen = Observation(self.env)  # box, goal and obstacles as of the last step
         self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop)
         self.arbitrator, self.planner = arbitrator, planner
-        self.sequence = ActionSequence(robot_id, n_robots, learner, self.team, self._send_list, self._round_state,
-                                       self._next_event, self.seen, arbitrator, planner)
         self.last_action = -1
         self.round = -1
         self.step = -1
         self.body: Body = body if body is not None else SimBody()  # what carries out the pushes
+        # the list's fast path needs a push that takes no time and a report that waits for nothing
+        fast = isinstance(self.body, SimBody) and step_messages == "publish"
+        self.sequence = ActionSequence(robot_id, n_robots, learner, self.team, self._send_list, self._round_state,
+                                       self._next_event, self.seen, arbitrator, planner,
+                                       on_decided=self._decided if fast else None)
         self._events = transport.subscribe(keys.env_events, self._on_event)
         self._lists = transport.subscribe(keys.action_list(robot_id), self._on_list)
 
@@ -189,9 +192,17 @@ class RobotAgent:
     def _on_list(self, key: str, payload: bytes) -> None:
         """The action list as a publication: what ``receive_robot_action_list`` does, one-way."""
         try:
-            self.modi_robot_action_list(decode(payload, ActionList))
+            action_list = decode(payload, ActionList)
         except DecodeError:
-            pass  # not a list: the sequence recovers the step's list from the env after a wait
+            return  # not a list: the sequence recovers the step's list from the env after a wait
+        if not self.sequence.offer(action_list):
+            self.modi_robot_action_list(action_list)
+
+    def _decided(self, action: int, round_index: int, step: int) -> None:
+        """The fast path chose ``action`` on the receiving thread: carry it out, report, tell the robot thread."""
+        self._took(action, round_index, step)
+        self._report(action, round_index, step)
+        self._inbox.put(ListHandled(step, action))
 
     def _send_list(self, to: int, action_list: ActionList) -> None:
         if self.step_messages == "publish":
@@ -255,7 +266,7 @@ class RobotAgent:
                     return StepOutcome(ev.actions, ev.reward, (ev.box.x, ev.box.y, ev.box.theta), ev.reached,
                                        ev.done, ev.world_version)
                 continue  # a stale event of an earlier step
-            if isinstance(event, (ListArrived, TeammateStatus)):
+            if isinstance(event, (ListArrived, ListHandled, TeammateStatus)):
                 continue
             state = self._round_state()
             if state.step > step or state.done or state.round != round_index:
@@ -315,9 +326,10 @@ class RobotAgent:
 
     def _play_step(self, s: int, step: int, round_index: int) -> tuple[int, StepOutcome]:
         """Choose, push, report to the env, wait for the box response, learn: DESIGN §5."""
-        action = self.sequence.choose(step, round_index, s)
-        self._took(action, round_index, step)
-        self._report(action, round_index, step)
+        action, reported = self.sequence.choose(step, round_index, s)
+        if not reported:
+            self._took(action, round_index, step)
+            self._report(action, round_index, step)
         outcome = self._await_outcome(step, round_index)
         s2 = self.seen.state(outcome.world_version, outcome.box)
         if self.arbitrator is not None:

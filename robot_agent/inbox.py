@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from protocol.models import ActionList, RobotStatus, StepEvent
 
-__all__ = ["WakeUp", "ListArrived", "StepArrived", "TeammateStatus", "EnvGone", "StopRequested", "InboxEvent",
+__all__ = ["WakeUp", "ListArrived", "ListHandled", "StepArrived", "TeammateStatus", "EnvGone", "StopRequested", "InboxEvent",
            "WAKE_UP", "ENV_GONE", "STOP_REQUESTED", "Stopped", "Inbox"]
 
 
@@ -23,6 +23,15 @@ class ListArrived:
     """``receiveRobotActionList``: the actions of the robots before this one (sequential SQKF)."""
 
     actions: ActionList
+
+
+@dataclass(frozen=True)
+class ListHandled:
+    """The action list came while this robot waited for it, and the receiving thread already
+    chose, handed the list on and reported (`robot_agent.sequence.Express`)."""
+
+    step: int
+    action: int
 
 
 @dataclass(frozen=True)
@@ -49,7 +58,7 @@ class StopRequested:
     """SIGTERM, a lost serial link or ``close``: end the run."""
 
 
-InboxEvent = WakeUp | ListArrived | StepArrived | TeammateStatus | EnvGone | StopRequested
+InboxEvent = WakeUp | ListArrived | ListHandled | StepArrived | TeammateStatus | EnvGone | StopRequested
 WAKE_UP, ENV_GONE, STOP_REQUESTED = WakeUp(), EnvGone(), StopRequested()
 
 

@@ -117,3 +117,12 @@ def test_the_rpc_step_messages_play_the_same_rounds(kind):
     one protocol: both give exactly the in-process trainer's rounds."""
     events, _ = run_distributed(kind, rounds=1, seed=31, step_messages="rpc")
     assert_same_as_in_process(events, kind, rounds=1, seed=31)
+
+
+def test_a_list_that_comes_while_its_robot_waits_is_acted_on_at_once_and_the_rounds_are_unchanged():
+    """§4.2.1's hand-on without a thread hand-off: the thread that receives the list for the step
+    its robot waits on chooses, hands on and reports; the rounds equal the in-process trainer's."""
+    events, agents = run_distributed("sqkf", rounds=2, seed=37)
+    acted = [a.sequence.express.acted for a in agents]
+    assert acted[0] == 0 and all(n > 0 for n in acted[1:])  # robot 0 starts the sequence: nobody hands it a list
+    assert_same_as_in_process(events, "sqkf", rounds=2, seed=37)
