@@ -147,16 +147,13 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
 def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500) -> tuple[float, float]:
     """Our own work per step with no network at all: the env and ``n`` SQKF robots as threads of
     this process over the in-process transport. (steps/s, CPU µs per step) after 50 steps."""
-    import threading
-
     from env_service.config import WorldConfig
     from env_service.runtime import EnvRuntime
     from env_service.world import World
-    from protocol.interfaces import ROBOT_INTERFACE
     from protocol.keys import Keys
-    from protocol.rpc import serve_interface
     from protocol.transport import InProcessTransport
-    from robot_agent.agent import RobotAgent, RobotServer
+    from robot_agent.agent import RobotAgent
+    from robot_agent.inprocess import play
     from robot_agent.learners import LearnerConfig, make_team
 
     cfg = WorldConfig(max_steps=max_steps, n_robots=n)
@@ -167,17 +164,7 @@ def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500) -> t
     stamps: list[tuple[float, float]] = []
     transport.subscribe(keys.env_events, lambda _k, p: stamps.append((time.perf_counter(), time.process_time()))
                         if b"StepEvent" in p else None)
-    for agent in agents:
-        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m, i=agent.robot_id: keys.robot_rpc(i, m))
-        agent.register()
-    threads = [threading.Thread(target=a.run, args=(rounds,)) for a in agents]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(600)
-    env.close()
-    for agent in agents:
-        agent.close()
+    play(transport, keys, env, agents, rounds, timeout=600)
     (w0, c0), (w1, c1) = stamps[50], stamps[-1]
     steps = len(stamps) - 51
     return steps / (w1 - w0), (c1 - c0) / steps * 1e6

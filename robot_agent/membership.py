@@ -31,7 +31,6 @@ class Membership:
         self._inbox, self._stop = inbox, stop
         self._env_up = threading.Event()
         self._env_up.set()
-        self.rejoins = 0  # re-registrations after the env came back or after being dropped from the team
 
     def env_presence(self, alive: bool) -> None:
         """The env's liveliness token came or went (called from the process's watch)."""

@@ -1,37 +1,5 @@
-"""Play rounds of the step protocol (DESIGN §5) with the env and every robot as agents
-(threads) over the in-process transport: the shared body of several tests."""
+"""The in-process harness several tests share (`robot_agent.inprocess.play`)."""
 
-from __future__ import annotations
+from robot_agent.inprocess import play
 
-import threading
-from typing import Callable, Sequence
-
-from env_service.runtime import EnvRuntime
-from protocol.interfaces import ROBOT_INTERFACE
-from protocol.keys import Keys
-from protocol.rpc import serve_interface
-from protocol.trace import Tracer
-from protocol.transport import Transport
-from robot_agent.agent import RobotAgent, RobotServer
-
-
-def play(transport: Transport, keys: Keys, env: EnvRuntime, agents: Sequence[RobotAgent], rounds: int,
-         tracers: Sequence[Tracer | None] | None = None, before_close: Callable[[], None] = lambda: None) -> None:
-    """Serve each robot, register, run ``rounds`` rounds in threads, then close everything."""
-    tracers = tracers or [None] * len(agents)
-    for agent, tracer in zip(agents, tracers):
-        serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent),
-                        lambda m, i=agent.robot_id: keys.robot_rpc(i, m), trace=tracer)
-        agent.register()
-    threads = [threading.Thread(target=a.run, args=(rounds,)) for a in agents]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
-    for agent in agents:
-        agent.stop()
-    before_close()
-    env.close()
-    for agent in agents:
-        agent.close()
-    assert not any(t.is_alive() for t in threads), "robots did not finish"
+__all__ = ["play"]

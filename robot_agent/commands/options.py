@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from env_service.command import world_from_args  # the world the options name; the env's command owns it
+
 __all__ = ["world_opts", "learner_opts", "zenoh_opts", "link_opts", "world_from_args", "learner_from_args",
            "overrides_from_args", "link_from_args", "connect_from_args"]
 
@@ -34,13 +36,6 @@ def link_opts(sp: argparse.ArgumentParser) -> None:
                     help="inject faults into what this process sends, e.g. drop=0.05,delay=0.1,duplicate=0.01,"
                          "reorder=0.01,delay_ms=20 (§1.2: the channel as a disturbance)")
     sp.add_argument("--fault-seed", type=int, default=None, help="seed of the fault draws (default: --seed)")
-
-
-def world_from_args(args: argparse.Namespace) -> Any:
-    """The world the options name (`env_service.command.world_from_args`, imported when needed)."""
-    from env_service.command import world_from_args as read
-
-    return read(args)
 
 
 def learner_from_args(args: argparse.Namespace, n_robots: int, **overrides: Any) -> Any:
