@@ -31,6 +31,7 @@ bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_rpc.py
 	$(BIN)/python benchmarks/floor.py
 	$(BIN)/python benchmarks/bench_vs_rmi.py
+	$(BIN)/python benchmarks/footprint.py
 	$(BIN)/python benchmarks/bench_monitor.py
 	$(BIN)/python benchmarks/bench_physics.py
 	$(BIN)/python benchmarks/bench_vision.py

@@ -17,10 +17,7 @@ from robot_agent.threads import single_thread_blas
 single_thread_blas()  # before numpy loads
 
 import argparse  # noqa: E402
-import os  # noqa: E402
-import re  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -29,21 +26,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distributed import steps_per_second  # noqa: E402
 from floor import agents_without_transport, one_way_latencies, ring_steps_per_second, step_floor_us  # noqa: E402
 from machine import machine  # noqa: E402
+from rmi_anchor import RMI, rmi_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-RMI = ROOT.parent / "shared" / "anchors" / "rmi-step"
 OURS = {"client": [], "peer": ["--mode", "peer", "--listen", "tcp/127.0.0.1:0"], "rpc": ["--step-messages", "rpc"]}
-
-
-def rmi_steps_per_second(anchor: Path, n: int, work: Path, run: int, meas: int) -> float:
-    """One run of the anchor at ``n`` robots (its own warm-up, then a ``meas`` s window)."""
-    env = {**os.environ, "RMI_WORK": str(work), "RUNS": "1", "FIRST_RUN": str(run), "MEAS": str(meas)}
-    done = subprocess.run(["bash", str(anchor / "run.sh"), str(n)], capture_output=True, text=True, env=env,
-                          timeout=600)
-    found = re.search(rf"^N={n} run={run} .*?steps_per_s=([0-9.]+)", done.stdout, re.M)
-    if found is None:
-        raise RuntimeError(f"rmi anchor, {n} robots: no result\n{done.stdout[-1500:]}{done.stderr[-1500:]}")
-    return float(found.group(1))
 
 
 def ours(n: int, variant: str, rounds: int, steps: int) -> float:
@@ -73,7 +59,7 @@ def main() -> None:
             rmi: list[float] = []
             mine: dict[str, list[float]] = {v: [] for v in variants}
             for pair in range(args.pairs):
-                rmi.append(rmi_steps_per_second(Path(args.rmi), n, Path(work), pair + 1, args.meas))
+                rmi.append(rmi_run(Path(args.rmi), n, Path(work), pair + 1, args.meas)["steps_per_s"])
                 for v in variants:
                     mine[v].append(ours(n, v, args.rounds, 500))
                 print(f"  {n} robots, pair {pair + 1}: RMI {rmi[-1]:.0f}; "

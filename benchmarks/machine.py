@@ -42,3 +42,24 @@ def median_time(fn: Callable[[], object], repeats: int = 5) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def process_memory_mb(pid: int) -> dict[str, float]:
+    """A live process's resident memory from /proc: ``rss`` (what `top` shows), ``pss`` (its
+    fair share of pages shared with other processes, e.g. the same libraries in every robot)
+    and ``private`` (pages no other process maps: what one more such process costs)."""
+    out = {"rss": 0.0, "pss": 0.0, "private": 0.0}
+    with open(f"/proc/{pid}/smaps_rollup") as fh:
+        for line in fh:
+            key, _, rest = line.partition(":")
+            value = rest.split()
+            if not value or not value[0].isdigit():
+                continue
+            kb = int(value[0]) / 1024
+            if key == "Rss":
+                out["rss"] = kb
+            elif key == "Pss":
+                out["pss"] = kb
+            elif key in ("Private_Clean", "Private_Dirty"):
+                out["private"] += kb
+    return out
