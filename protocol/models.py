@@ -371,6 +371,7 @@ class ErrorKind(enum.StrEnum):
     NOT_MEMBER = "not_member"  # the robot left the team; add_robot to rejoin
     WRONG_PHASE = "wrong_phase"  # not now: another step, round or phase of the barrier
     INTERNAL = "internal"  # a bug at the far end; it keeps serving
+    OVERLOADED = "overloaded"  # too many requests wait at the far end: nothing done, try again later
     TIMEOUT = "timeout"  # delivered, but no reply in time
     UNREACHABLE = "unreachable"  # nobody serves the key
     TRANSPORT = "transport"  # an error reply that is not ours

@@ -141,8 +141,10 @@ class Client:
                 if attempt < self.retries:
                     time.sleep(min(self.backoff * (2 ** attempt), 0.5))
                 continue
-            if reply.ok or not meth.idempotent or not _is_timeout(reply):
+            if reply.ok or not meth.idempotent or not (_is_timeout(reply) or _is_overloaded(reply)):
                 break
+            if attempt < self.retries and _is_overloaded(reply):  # nothing was done: try again after a pause
+                time.sleep(min(self.backoff * (2 ** attempt), 0.5))
         if reply is None:
             self.unreachable += 1
             raise Unreachable(ErrorKind.UNREACHABLE, f"no reply on {key}", name)
@@ -159,6 +161,13 @@ class Client:
             return decode(reply.payload, meth.reply)
         except DecodeError as exc:
             raise RemoteError(ErrorKind.BAD_REPLY, str(exc), name) from None
+
+
+def _is_overloaded(reply: Reply) -> bool:
+    try:
+        return decode(reply.payload, ErrorReply).kind == ErrorKind.OVERLOADED
+    except DecodeError:
+        return False
 
 
 def _is_timeout(reply: Reply) -> bool:

@@ -6,10 +6,13 @@ always off. One `ZenohTransport` owns one session and closes it.
 
 Zenoh runs its I/O on several tokio runtimes (rx, tx, acceptor, net, app); every message
 then crosses threads several times. On a small machine with a process per robot those
-hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is already set we hand all
-of them to the app runtime (zenoh-runtime's documented knob): a loopback get/queryable
-round trip fell from about 230 to 140 µs and SQKF steps/s rose by a third here
-(benchmarks/bench_rpc.py). It takes effect at the process's first session.
+hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is already set we hand the
+tx, acceptor and net runtimes to the app runtime (zenoh-runtime's documented knob): a
+loopback get/queryable round trip fell from about 230 to 140 µs and SQKF steps/s rose by a
+third here (benchmarks/bench_rpc.py). The receive runtime keeps its own threads: a receive
+task waits when a callback's queue is full, and with every runtime handed over that wait
+held the threads the replies needed, so a burst of 2,000 queries froze the session until
+Zenoh closed the link 5 s later (issue #18). It takes effect at the process's first session.
 """
 
 from __future__ import annotations
@@ -21,12 +24,14 @@ from typing import Callable, Sequence
 
 import zenoh
 
-from protocol.codec import ENCODING
+from protocol.admission import Admission
+from protocol.codec import ENCODING, encode
+from protocol.models import ErrorKind, ErrorReply
 from protocol.transport import Handle, Handler, Listener, PresenceSet, Reply, Transport
 
 __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 
-RUNTIME = "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))"
+RUNTIME = "(tx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 
 def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
@@ -95,8 +100,12 @@ class LivelinessWatch(PresenceSet):
 
 
 class ZenohTransport(Transport):
-    def __init__(self, session: zenoh.Session) -> None:
+    """``admission`` bounds what requests may wait and for how long (`protocol.admission`);
+    one is made with its defaults unless given."""
+
+    def __init__(self, session: zenoh.Session, admission: Admission | None = None) -> None:
         self.session = session
+        self.admission = admission or Admission()
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._lock = threading.Lock()
         self._closed = False
@@ -115,13 +124,28 @@ class ZenohTransport(Transport):
         return cls(zenoh.open(make_config(mode, listen, connect, lease_ms, admin, config_file)))
 
     def serve(self, key: str, handler: Handler) -> Handle:
+        """The callback only admits the query (`Admission`); the admission's worker runs
+        ``handler`` and replies, then finalises the query so its caller sees the end at once."""
+        encoding = self._encoding
+
         def on_query(query: zenoh.Query) -> None:
             body = query.payload
-            reply = handler(body.to_bytes() if body is not None else b"")
-            if reply.ok:
-                query.reply(key, reply.payload, encoding=self._encoding)
-            else:
-                query.reply_err(reply.payload, encoding=self._encoding)
+            payload = body.to_bytes() if body is not None else b""
+
+            def serve() -> None:
+                with query:
+                    reply = handler(payload)
+                    if reply.ok:
+                        query.reply(key, reply.payload, encoding=encoding)
+                    else:
+                        query.reply_err(reply.payload, encoding=encoding)
+
+            def refuse(reason: str) -> None:
+                with query:
+                    query.reply_err(encode(ErrorReply(kind=ErrorKind.OVERLOADED, message=f"{key}: {reason}")),
+                                    encoding=encoding)
+
+            self.admission.submit(key, len(payload), serve, refuse)
 
         return self._keep(self.session.declare_queryable(key, on_query))
 
@@ -181,4 +205,5 @@ class ZenohTransport(Transport):
     def close(self) -> None:
         if not self._closed:
             self._closed = True
+            self.admission.close()
             self.session.close()

@@ -1,0 +1,82 @@
+"""Overload and resource safety with real processes and real Zenoh (issue #18): a client that
+floods the env, or sends what no robot sends, gets answers and refusals, and nobody else waits
+for it. The env is the thesis's env server (§6.3), which every robot's step goes through."""
+
+from __future__ import annotations
+
+import statistics
+import threading
+import time
+
+import zenoh
+
+from protocol.codec import decode, encode
+from protocol.models import EMPTY, ErrorKind, ErrorReply
+from protocol.zenoh_transport import make_config
+from waiting import wait_until
+
+
+def _raw(endpoint: str) -> zenoh.Session:
+    """A plain zenoh-python client session, as a user's script (or an attacker) would open one."""
+    return zenoh.open(make_config("client", connect=[endpoint]))
+
+
+class PoliteCaller:
+    """Calls ``get_goal`` every 5 ms on its own session and keeps the round trips."""
+
+    def __init__(self, session: zenoh.Session, key: str) -> None:
+        self.session, self.key = session, key
+        self.latencies_ms: list[float] = []
+        self.failures = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            replies = list(self.session.get(self.key, payload=encode(EMPTY), timeout=5))
+            if replies and replies[0].ok is not None:
+                self.latencies_ms.append((time.perf_counter() - t0) * 1e3)
+            else:
+                self.failures += 1
+            self._stop.wait(0.005)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(10)
+
+
+def test_a_burst_of_2000_queries_is_answered_within_2_s_and_a_polite_client_is_not_held_up(local_system):
+    """2,000 get_obstacle_group queries sent at once from one session each get an answer or an
+    `overloaded` refusal within 2 s, and another client's get_goal calls during the burst keep
+    p99 under 50 ms (§6.3's env server, which every robot's calls go through)."""
+    with local_system(3, start_robots=False, connect_session=False) as system:
+        hostile, polite_session = _raw(system.endpoint), _raw(system.endpoint)
+        try:
+            polite = PoliteCaller(polite_session, system.keys.env_rpc("get_goal"))
+            assert wait_until(lambda: len(polite.latencies_ms) >= 5, 10)
+            before = len(polite.latencies_ms)
+            t0 = time.perf_counter()
+            pending = [hostile.get(system.keys.env_rpc("get_obstacle_group"), payload=encode(EMPTY), timeout=10)
+                       for _ in range(2000)]
+            answered, refused, silent = 0, [], 0
+            for handler in pending:
+                replies = list(handler)
+                if not replies:
+                    silent += 1
+                elif replies[0].ok is not None:
+                    answered += 1
+                else:
+                    refused.append(decode(replies[0].err.payload.to_bytes(), ErrorReply))
+            elapsed = time.perf_counter() - t0
+            polite.stop()
+            during = polite.latencies_ms[before:]
+        finally:
+            hostile.close()
+            polite_session.close()
+    assert silent == 0 and answered + len(refused) == 2000
+    assert answered > 0 and all(r.kind == ErrorKind.OVERLOADED for r in refused)
+    assert elapsed < 2.0
+    assert polite.failures == 0 and len(during) >= 3
+    assert statistics.quantiles(during, n=100, method="inclusive")[98] < 50.0
