@@ -11,7 +11,7 @@ from env_service.config import WorldConfig
 from env_service.runtime import EnvRuntime
 from env_service.backends import make_world
 from protocol.faults import FaultyTransport, LinkOptions
-from protocol.keys import Keys
+from protocol.keys import ENV, Keys
 from protocol.zenoh_transport import ZenohTransport
 
 __all__ = ["run_env"]
@@ -27,6 +27,7 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
     bus = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
     transport = link.wrap(bus)
     try:
+        _refuse_a_second_env(bus, keys)
         runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log,
                              observed=observed, rpc_timeout=link.rpc_timeout)
         locators = bus.router_locators()
@@ -43,3 +44,16 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
     return 0
 
 
+
+
+def _refuse_a_second_env(bus: ZenohTransport, keys: Keys) -> None:
+    """One env per world: two would each run the barrier, and robots would get the other's
+    ``wrong_phase`` errors. The first env's liveliness token names the world; the session it
+    was seen through (in the default set-up, the first env itself) names where it is."""
+    if not bus.token_holders(keys.alive(ENV)):
+        return
+    info = bus.session.info
+    through = [f"{zid} ({', '.join(bus.router_locators(str(zid))) or 'locators unknown'})"
+               for zid in [*info.routers_zid(), *info.peers_zid()]]
+    raise ValueError(f"world {keys.world!r} already has an env: its token {keys.alive(ENV)} is live, seen through "
+                     f"{'; '.join(through) or 'this session'}. Stop that env first, or give this one another --world")

@@ -195,12 +195,17 @@ class ZenohTransport(Transport):
     def watch(self, key_expr: str, on_change: Callable[[str, bool], None] | None = None) -> LivelinessWatch:
         return LivelinessWatch(self.session, key_expr, on_change)
 
-    def router_locators(self) -> list[str]:
-        """Where this router-mode session listens (needs ``admin=True``): for ``listen …:0``."""
-        for r in self.session.get(f"@/{self.session.zid()}/router", timeout=2.0):
+    def router_locators(self, zid: str | None = None) -> list[str]:
+        """Where a router-mode session listens, this one's by default (it needs ``admin=True``):
+        for ``listen …:0``, and to name another process to a user."""
+        for r in self.session.get(f"@/{zid or self.session.zid()}/router", timeout=2.0):
             if r.ok is not None:
                 return list(json.loads(r.ok.payload.to_string()).get("locators", []))
         return []
+
+    def token_holders(self, key: str, timeout: float = 1.0) -> list[str]:
+        """The Zenoh ids that answer for a live liveliness token on ``key`` (empty: nobody holds it)."""
+        return [str(r.replier_id) for r in self.session.liveliness().get(key, timeout=timeout) if r.ok is not None]
 
     def close(self) -> None:
         if not self._closed:

@@ -5,6 +5,8 @@ for it. The env is the thesis's env server (§6.3), which every robot's step goe
 from __future__ import annotations
 
 import statistics
+import subprocess
+import sys
 import threading
 import time
 
@@ -80,3 +82,33 @@ def test_a_burst_of_2000_queries_is_answered_within_2_s_and_a_polite_client_is_n
     assert elapsed < 2.0
     assert polite.failures == 0 and len(during) >= 3
     assert statistics.quantiles(during, n=100, method="inclusive")[98] < 50.0
+
+
+def _second_env(endpoint: str, world: str) -> list[str]:
+    return [sys.executable, "-m", "robot_agent.cli", "env", "--mode", "client", "--connect", endpoint,
+            "--world", world, "--robots", "3"]
+
+
+def test_a_second_env_for_a_live_world_exits_non_zero_naming_the_first(local_system):
+    """One env server per world (§6.3: the env is the one synchronisation point): a second one,
+    joining the first's network for the same world, refuses to start and says where the first is."""
+    with local_system(3, start_robots=False, connect_session=False) as system:
+        done = subprocess.run(_second_env(system.endpoint, system.keys.world), capture_output=True, text=True,
+                              timeout=60)
+    said = " ".join((done.stdout + done.stderr).split())
+    assert done.returncode != 0
+    assert f"world '{system.keys.world}' already has an env" in said and system.endpoint in said
+    assert "Traceback" not in said
+
+
+def test_an_env_for_another_world_on_the_same_network_starts(local_system):
+    """The refusal is per world: a second world's env beside the first serves (DESIGN §5's worlds)."""
+    with local_system(3, start_robots=False, connect_session=False) as system:
+        proc = subprocess.Popen(_second_env(system.endpoint, system.keys.world + "b"), stdout=subprocess.PIPE,
+                                text=True)
+        try:
+            line = proc.stdout.readline() if proc.stdout else ""
+        finally:
+            proc.terminate()
+            proc.wait(20)
+    assert line.startswith("READY")
