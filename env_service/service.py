@@ -26,7 +26,7 @@ from env_service.dynamics import pose_is_free
 from env_service.view import EnvView
 from env_service.world import StepResult, World
 from protocol.models import (ABSENT, EMPTY, Empty, ErrorKind, Message, Obstacle, Point, Pose, RobotData, RobotId,
-                             RobotIdReply, RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus,
+                             RobotIdReply, RobotStatus, RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus,
                              StepEvent, StepReport, WorldEvent)
 from protocol.rpc import ServiceError
 
@@ -155,12 +155,15 @@ class EnvService:
             return False
         self.status[robot_id] = alive
         if not alive:
-            self.departed.add(robot_id)
-            self.members.discard(robot_id)
-            self.ready.discard(robot_id)
-            self.actions.pop(robot_id, None)
-            self._maybe_advance()
+            self._depart(robot_id)
         return True
+
+    def _depart(self, robot_id: int) -> None:
+        self.departed.add(robot_id)
+        self.members.discard(robot_id)
+        self.ready.discard(robot_id)
+        self.actions.pop(robot_id, None)
+        self._maybe_advance()
 
     def _maybe_advance(self) -> None:
         """Once every member is ready, hand the step (or the next round) to the world thread."""
@@ -179,8 +182,15 @@ class EnvService:
 
     @_locked
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
+        """A robot's status (§2.8's robot status list). A robot that sets its own to False is
+        leaving: it leaves the team at once, as if its liveliness token had gone, so nobody
+        waits for it; ``add_robot`` brings it back."""
         self._known(req.robot_id)
+        was = self.status[req.robot_id]
         self.status[req.robot_id] = req.status
+        if was and not req.status:
+            self._depart(req.robot_id)
+            self.notify(Publish(RobotStatus(robot_id=req.robot_id, alive=False)))
         return EMPTY
 
     # -- world ---------------------------------------------------------------------

@@ -22,7 +22,7 @@ from protocol.codec import DecodeError, decode, encode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotId, RobotState, RobotStatus,
-                             RoundState, SetRobotAction, StepEvent, StepReport)
+                             RoundState, SetRobotAction, SetRobotStatus, StepEvent, StepReport)
 from protocol.rpc import Client, RemoteError
 from protocol.transport import Transport
 from robot_agent.bodies import Body, SimBody
@@ -339,8 +339,9 @@ class RobotAgent:
         self.stats.steps += 1
         return s2, outcome
 
-    def play_round(self) -> None:
-        """One round of the step protocol; returns after the next round has started."""
+    def play_round(self, last: bool = False) -> None:
+        """One round of the step protocol; returns after the next round has started, or, for
+        this robot's ``last`` round, once it has left the team (nobody then waits for it)."""
         self._start_round()
         start = self._round_state()
         self.team.update(start.members)
@@ -361,11 +362,18 @@ class RobotAgent:
             at = (s2, step + 1) if self.robot_id in self.team else self._catch_up(start.round)
         else:
             ended = ended or self._round_state().round == start.round
-        if ended:
+        if last:
+            self.leave()
+        elif ended:
             # learned from the last step (a retry of this after the next round began is ignored)
             self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=start.round))
             self._await_round(start.round)
         self.stats.rounds += 1
+
+    def leave(self) -> None:
+        """Leave the team now (§2.8's robot status set to False): the next step forms without
+        this robot instead of waiting for it, or for its liveliness token to go."""
+        self.env.call("set_robot_status", SetRobotStatus(robot_id=self.robot_id, status=False))
 
     # -- the run and its recovery --------------------------------------------------------
     def _rejoin(self, env_timeout: float) -> None:
@@ -387,7 +395,7 @@ class RobotAgent:
         try:
             while self.stats.rounds < rounds and not self._stop.is_set():
                 try:
-                    self.play_round()
+                    self.play_round(last=self.stats.rounds + 1 >= rounds)
                     if after_round is not None:
                         after_round(self.stats)
                 except EnvLost:

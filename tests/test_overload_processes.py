@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 
+import pytest
 import zenoh
 
 from protocol.codec import decode, encode
@@ -112,3 +113,20 @@ def test_an_env_for_another_world_on_the_same_network_starts(local_system):
             proc.terminate()
             proc.wait(20)
     assert line.startswith("READY")
+
+
+@pytest.mark.parametrize("wire", ["publish", "rpc"])
+def test_a_robot_that_ends_its_rounds_leaves_the_team_without_stalling_the_others(local_system, wire):
+    """§2.8: a robot that stops leaves the team and the rest play on. One that ends its rounds
+    says so (its status set to False) before the next round forms, so that round starts
+    within 100 ms without it, instead of the others waiting for it to time out."""
+    extra = [] if wire == "publish" else ["--step-messages", "rpc"]
+    with local_system(3, rounds=2, max_steps=40, connect_session=False, quiet=True, robot_args=extra,
+                      robot_extra={1: ["--rounds", "1"]}) as system:
+        codes = system.wait_robots(300)
+        steps = system.event_rows("StepEvent")
+    assert codes == [0, 0, 0]
+    last_of_first = max((r for r in steps if r["data"]["round"] == 0), key=lambda r: r["data"]["step"])
+    second = sorted((r for r in steps if r["data"]["round"] == 1), key=lambda r: r["data"]["step"])
+    assert second and all(1 not in r["data"]["members"] for r in second)
+    assert second[0]["t"] - last_of_first["t"] < 0.1
