@@ -26,6 +26,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Sequence
 
+from protocol.limits import with_limits
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 
 __all__ = ["access_control", "env_tls_config", "client_tls_config", "OBSERVER_ENV_METHODS"]
@@ -131,10 +132,10 @@ def env_tls_config(certs: Path, n_robots: int, listen: Sequence[str] = ("tls/0.0
     bad = [e for e in listen if not e.startswith("tls/")]
     if bad:
         raise ValueError(f"listen: {bad} are not tls/ endpoints (a TLS-only env listens on nothing else)")
-    return {"mode": "router", "listen": {"endpoints": list(listen)}, "connect": {"endpoints": []},
-            "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-            "transport": {"link": {"protocols": ["tls"], "tls": _tls(certs, name, "listen")}},
-            "access_control": access_control(n_robots, world, observers, vision)}
+    return with_limits({"mode": "router", "listen": {"endpoints": list(listen)}, "connect": {"endpoints": []},
+                        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+                        "transport": {"link": {"protocols": ["tls"], "tls": _tls(certs, name, "listen")}},
+                        "access_control": access_control(n_robots, world, observers, vision)})
 
 
 def client_tls_config(certs: Path, name: str, connect: Sequence[str] = ("tls/127.0.0.1:7447",)) -> dict[str, Any]:
@@ -142,7 +143,7 @@ def client_tls_config(certs: Path, name: str, connect: Sequence[str] = ("tls/127
     bad = [e for e in connect if not e.startswith("tls/")]
     if bad:
         raise ValueError(f"connect: {bad} are not tls/ endpoints")
-    return {"mode": "client", "connect": {"endpoints": list(connect), "timeout_ms": 10000},
-            "scouting": {"multicast": {"enabled": False}},
-            "transport": {"link": {"protocols": ["tls"], "tls": _tls(certs, name, "connect")}}}
+    return with_limits({"mode": "client", "connect": {"endpoints": list(connect), "timeout_ms": 10000},
+                        "scouting": {"multicast": {"enabled": False}},
+                        "transport": {"link": {"protocols": ["tls"], "tls": _tls(certs, name, "connect")}}})
 

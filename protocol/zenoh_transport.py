@@ -25,7 +25,8 @@ from typing import Callable, Sequence
 import zenoh
 
 from protocol.admission import Admission
-from protocol.codec import ENCODING, encode
+from protocol.codec import ENCODING, MAX_PAYLOAD, encode
+from protocol.limits import ZENOH_LIMITS
 from protocol.models import ErrorKind, ErrorReply
 from protocol.transport import Handle, Handler, Listener, PresenceSet, Reply, Transport
 
@@ -36,7 +37,8 @@ RUNTIME = "(tx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
                 lease_ms: int | None = None, admin: bool = False, config_file: str | None = None) -> zenoh.Config:
-    """A session config with scouting off and explicit endpoints only.
+    """A session config with scouting off, explicit endpoints only and our resource limits
+    (`protocol.limits`).
 
     With ``config_file`` (a Zenoh JSON5 file, e.g. from ``deploy/``) that file is the base
     and only the endpoints given here are overridden.
@@ -57,6 +59,8 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
             cfg.insert_json5("adminspace/enabled", "true")
         return cfg
     cfg = zenoh.Config()
+    for path, value in ZENOH_LIMITS.items():
+        cfg.insert_json5(path, json.dumps(value))
     cfg.insert_json5("mode", json.dumps(mode))
     cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
@@ -130,6 +134,11 @@ class ZenohTransport(Transport):
 
         def on_query(query: zenoh.Query) -> None:
             body = query.payload
+            if body is not None and len(body) > MAX_PAYLOAD:  # refused before it is copied, let alone queued
+                with query:
+                    query.reply_err(encode(ErrorReply(kind=ErrorKind.BAD_REQUEST, message=(
+                        f"{key}: payload is {len(body)} bytes, over the {MAX_PAYLOAD} byte limit"))), encoding=encoding)
+                return
             payload = body.to_bytes() if body is not None else b""
 
             def serve() -> None:
@@ -185,7 +194,8 @@ class ZenohTransport(Transport):
 
     def subscribe(self, key_expr: str, listener: Listener) -> Handle:
         def on_sample(sample: zenoh.Sample) -> None:
-            listener(str(sample.key_expr), sample.payload.to_bytes())
+            if len(sample.payload) <= MAX_PAYLOAD:  # a larger one is not ours: dropped before it is copied
+                listener(str(sample.key_expr), sample.payload.to_bytes())
 
         return self._keep(self.session.declare_subscriber(key_expr, on_sample))
 

@@ -9,7 +9,9 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
+import numpy as np
 import pytest
 import zenoh
 
@@ -17,6 +19,14 @@ from protocol.codec import decode, encode
 from protocol.models import EMPTY, ErrorKind, ErrorReply
 from protocol.zenoh_transport import make_config
 from waiting import wait_until
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
 
 
 def _raw(endpoint: str) -> zenoh.Session:
@@ -130,3 +140,62 @@ def test_a_robot_that_ends_its_rounds_leaves_the_team_without_stalling_the_other
     second = sorted((r for r in steps if r["data"]["round"] == 1), key=lambda r: r["data"]["step"])
     assert second and all(1 not in r["data"]["members"] for r in second)
     assert second[0]["t"] - last_of_first["t"] < 0.1
+
+
+def _rss_after_large_payloads(endpoint: str, key: str, pid: int) -> tuple[float, float]:
+    """(RSS before, RSS after) of process ``pid`` while one client session sends 300 requests
+    carrying 2 MiB each to ``key`` and waits for their replies."""
+    before = _rss_mb(pid)
+    blob = np.random.default_rng(18).bytes(2 << 20)
+    session = _raw(endpoint)
+    try:
+        pending = [session.get(key, payload=blob, timeout=10) for _ in range(300)]
+        replies = [list(h) for h in pending]
+    finally:
+        session.close()
+    assert all(replies)  # each answered (with the refusal), none left to time out
+    return before, _rss_mb(pid)
+
+
+def _rss_mb(pid: int) -> float:
+    with open(f"/proc/{pid}/status") as fh:
+        return next(int(line.split()[1]) for line in fh if line.startswith("VmRSS")) / 1024
+
+
+def test_large_payloads_cost_the_env_no_more_memory_than_they_cost_zenoh_itself(local_system, tmp_path):
+    """300 requests of 2 MiB (twice our message limit) are refused before they are copied: the
+    env's RSS grows by at most 5 MB more than a plain zenoh-python router's does for the same
+    traffic (§6.3's env server, open to every client). Zenoh's own growth is the floor: it keeps
+    about 20 MB per session that sent large messages, in a router with no code of ours."""
+    port = _free_port()
+    router = subprocess.Popen([sys.executable, str(Path(__file__).parent / "procs" / "raw_router.py"),
+                               f"tcp/127.0.0.1:{port}", "bench/raw"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert router.stdout is not None and router.stdout.readline().startswith("READY")
+        raw_before, raw_after = _rss_after_large_payloads(f"tcp/127.0.0.1:{port}", "bench/raw", router.pid)
+    finally:
+        router.terminate()
+        router.wait(20)
+    with local_system(3, start_robots=False, connect_session=False) as system:
+        assert system.env_proc is not None
+        env_before, env_after = _rss_after_large_payloads(system.endpoint, system.keys.env_rpc("get_goal"),
+                                                          system.env_proc.pid)
+    assert env_after - env_before <= (raw_after - raw_before) + 5.0
+
+
+def test_a_request_over_the_message_limit_is_refused_with_its_size(local_system):
+    """A 2 MiB request (our limit is 1 MiB) is answered `bad_request`, naming its size and the
+    limit, without being copied or queued. Zenoh's own receive limit drops the first such
+    message of a session unanswered (its caller times out), so the test sends two."""
+    with local_system(3, start_robots=False, connect_session=False) as system:
+        session = _raw(system.endpoint)
+        try:
+            blob = np.random.default_rng(18).bytes(2 << 20)
+            key = system.keys.env_rpc("get_goal")
+            first = list(session.get(key, payload=blob, timeout=2))
+            second = list(session.get(key, payload=blob, timeout=10))
+        finally:
+            session.close()
+    assert len(first) <= 1 and len(second) == 1 and second[0].err is not None
+    refusal = decode(second[0].err.payload.to_bytes(), ErrorReply)
+    assert refusal.kind == ErrorKind.BAD_REQUEST and "2097152 bytes, over the 1048576 byte limit" in refusal.message
