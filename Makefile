@@ -10,7 +10,7 @@ $(BIN)/sqkf: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,plots]'
 	touch $(BIN)/sqkf
 
-.PHONY: run demo test experiment bench clean
+.PHONY: run demo test experiment bench soak clean
 run: $(BIN)/sqkf
 	$(BIN)/sqkf run
 
@@ -36,6 +36,9 @@ bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_physics.py
 	$(BIN)/python benchmarks/bench_vision.py
 	$(BIN)/python benchmarks/bench_load.py
+
+soak: $(BIN)/sqkf
+	$(BIN)/python benchmarks/soak.py
 
 clean:
 	rm -rf $(VENV) results
