@@ -69,7 +69,8 @@ def test_recording_is_a_standard_mcap_file_with_json_schemas(recording):
 def test_monitor_screen_from_a_replayed_recording_shows_world_robots_reward_and_calls(recording):
     """Issue #4 item 1, rendered into a recording console: the box and its distance to the
     goal, the robots, the reward and the RPC table of the barrier (§6.3: each robot sets
-    its action and readiness once per step, one `StepReport` since issue #17)."""
+    its action and readiness once per step, one `StepReport` since issue #17; a robot leaves
+    the team after its last round, since issue #18)."""
     path, seen = recording
     text = _text(screen(view_of_recording(path, WORLD), width=140))
     steps = [decode(p, StepEvent) for k, p in seen if peek_schema(p)[0] == "StepEvent"]
@@ -86,7 +87,9 @@ def test_monitor_screen_from_a_replayed_recording_shows_world_robots_reward_and_
         assert f"│  {rid} │" in text
     rounds = len({s.round for s in steps})
     assert _cells(text, "report_step")[-1] == str(3 * len(steps))  # each robot, each step
-    assert _cells(text, "set_robot_ready")[-1] == str(3 * rounds)  # each round's acknowledgement
+    # each round's acknowledgement, but for the last: there each robot leaves the team instead (§2.8)
+    assert _cells(text, "set_robot_ready")[-1] == str(3 * (rounds - 1))
+    assert _cells(text, "set_robot_status")[-1] == "3"
     assert _cells(text, "env/events")[4] == str(sum(1 for k, _ in seen if k.endswith("/env/events")))
     assert "robot/1/state" in text and "trace/env" in text
     assert "undecodable" not in text
