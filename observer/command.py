@@ -4,6 +4,7 @@ the implementations are the other modules of `observer`)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Callable
 
@@ -21,7 +22,10 @@ def _session(args: argparse.Namespace):
     elif getattr(args, "nice", 0):
         os.nice(args.nice)  # an observer yields the CPU to the system it watches
 
-    return ZenohTransport.open("client", connect=args.connect or [DEFAULT_CONNECT], config_file=args.zenoh_config)
+    connect = args.connect or [DEFAULT_CONNECT]
+    print(f"waiting up to {args.wait:g} s for world {args.world!r} at {', '.join(connect)}", file=sys.stderr,
+          flush=True)
+    return ZenohTransport.open("client", connect=connect, config_file=args.zenoh_config, wait=args.wait)
 
 
 def cmd_monitor(args: argparse.Namespace) -> int:
@@ -97,6 +101,8 @@ def add_observer_commands(sub: argparse._SubParsersAction,
                           zenoh_opts: Callable[[argparse.ArgumentParser], None]) -> None:
     mo = sub.add_parser("monitor", help="live console view of a world's traffic, robots, box and RPC latencies")
     zenoh_opts(mo)
+    mo.add_argument("--wait", type=float, default=60.0,
+                    help="seconds to wait for the env's router to answer (default: %(default)s)")
     mo.add_argument("--refresh", type=float, default=2.0, help="screen updates per second")
     mo.add_argument("--duration", type=float, help="stop after this many seconds")
     mo.add_argument("--from", dest="from_file", help="watch a recording (.mcap) instead of the bus")
@@ -108,6 +114,8 @@ def add_observer_commands(sub: argparse._SubParsersAction,
 
     rec = sub.add_parser("record", help="record every publication of a world to an MCAP file")
     zenoh_opts(rec)
+    rec.add_argument("--wait", type=float, default=60.0,
+                    help="seconds to wait for the env's router to answer (default: %(default)s)")
     rec.add_argument("file", help="output .mcap file")
     rec.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     rec.add_argument("--nice", type=int, default=10, help="scheduling niceness increment (0: none)")
@@ -116,6 +124,8 @@ def add_observer_commands(sub: argparse._SubParsersAction,
 
     rp = sub.add_parser("replay", help="republish a recording")
     zenoh_opts(rp)
+    rp.add_argument("--wait", type=float, default=60.0,
+                    help="seconds to wait for the env's router to answer (default: %(default)s)")
     rp.add_argument("file", help="an .mcap recording")
     rp.add_argument("--speed", type=float, default=1.0, help="1: as recorded, 10: ten times faster, 0: no pauses")
     rp.add_argument("--into", help="republish under this world name instead of the recorded one")

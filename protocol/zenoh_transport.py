@@ -36,7 +36,8 @@ RUNTIME = "(tx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 
 def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
-                lease_ms: int | None = None, admin: bool = False, config_file: str | None = None) -> zenoh.Config:
+                lease_ms: int | None = None, admin: bool = False, config_file: str | None = None,
+                connect_timeout: float | None = None) -> zenoh.Config:
     """A session config with scouting off, explicit endpoints only and our resource limits
     (`protocol.limits`).
 
@@ -57,6 +58,8 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
             cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
         if admin:
             cfg.insert_json5("adminspace/enabled", "true")
+        if connect_timeout is not None:
+            cfg.insert_json5("connect/timeout_ms", str(int(connect_timeout * 1000)))
         return cfg
     cfg = zenoh.Config()
     for path, value in ZENOH_LIMITS.items():
@@ -66,7 +69,7 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
     cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
     cfg.insert_json5("scouting/multicast/enabled", "false")
     if mode == "client":
-        cfg.insert_json5("connect/timeout_ms", "10000")
+        cfg.insert_json5("connect/timeout_ms", str(int((connect_timeout or 10.0) * 1000)))
     if lease_ms:
         cfg.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
     if admin:
@@ -124,8 +127,20 @@ class ZenohTransport(Transport):
 
     @classmethod
     def open(cls, mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
-             lease_ms: int | None = None, admin: bool = False, config_file: str | None = None) -> "ZenohTransport":
-        return cls(zenoh.open(make_config(mode, listen, connect, lease_ms, admin, config_file)))
+             lease_ms: int | None = None, admin: bool = False, config_file: str | None = None,
+             wait: float | None = None) -> "ZenohTransport":
+        """Open a session. A client waits up to ``wait`` s (10 by default) for its router, as a
+        ROS 2 node waits for its peers; if none answers, a `ConnectionError` says where it looked."""
+        config = make_config(mode, listen, connect, lease_ms, admin, config_file, connect_timeout=wait)
+        try:
+            return cls(zenoh.open(config))
+        except zenoh.ZError as exc:
+            where = ", ".join(connect) or (f"the endpoints of {config_file}" if config_file else "no endpoint")
+            if "Timeout" in str(exc) or "Unable to connect" in str(exc):
+                raise ConnectionError(f"nothing answered at {where} within {wait or 10.0:g} s: is `sqkf env` (or "
+                                      "`sqkf router`) running there?") from None
+            raise ConnectionError(f"zenoh could not open a {mode} session ({where}): {str(exc).split(' at /')[0]}"
+                                  ) from None
 
     def serve(self, key: str, handler: Handler) -> Handle:
         """The callback only admits the query (`Admission`); the admission's worker runs

@@ -23,6 +23,20 @@ from robot_agent.commands.options import link_from_args, link_opts, world_opts, 
 __all__ = ["main", "build_parser"]
 
 
+DESCRIPTION = ("Robots that learn to push a box to a goal together (Sequential Q-learning with Kalman "
+               "filtering, Wang 2008), as a distributed system over Zenoh: an env, one process per robot, a "
+               "vision agent and observers. `sqkf run` runs the main job on this machine.")
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("sqkf")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     from env_service.command import add_env_command
     from observer.command import add_observer_commands
@@ -33,7 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     from robot_agent.commands.training import add_training_commands
     from vision_service.command import add_vision_command
 
-    p = argparse.ArgumentParser(prog="sqkf", description=(__doc__ or "").split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="sqkf", description=DESCRIPTION)
+    p.add_argument("--version", action="version", version=f"sqkf {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     add_experiment_command(sub)
     add_training_commands(sub)

@@ -8,9 +8,10 @@ import threading
 import time
 
 from protocol.interfaces import ENV_INTERFACE
-from protocol.keys import Keys
+from protocol.keys import ENV, Keys
 from protocol.models import ErrorKind, RobotData
 from protocol.rpc import Client, RemoteError, Unreachable
+from protocol.transport import Presence
 from robot_agent.inbox import ENV_GONE, Inbox, Stopped
 
 __all__ = ["Membership", "EnvLost"]
@@ -57,8 +58,7 @@ class Membership:
         while len(self.env.call("get_robot_url_list").urls) < self.n_robots:
             self._check_stop()
             if time.monotonic() > deadline:
-                raise TimeoutError(f"robot {self.robot_id}: the team of {self.n_robots} did not assemble "
-                                   f"within {timeout:.0f} s")
+                raise TimeoutError(f"the team of {self.n_robots} did not assemble within {timeout:.0f} s")
             time.sleep(0.05)
 
     def await_env(self, timeout: float) -> None:
@@ -67,7 +67,16 @@ class Membership:
         while not self._env_up.wait(0.1):
             self._check_stop()
             if time.monotonic() > deadline:
-                raise TimeoutError(f"robot {self.robot_id}: the env did not come back within {timeout:.0f} s")
+                raise TimeoutError(f"the env did not come back within {timeout:.0f} s")
+
+    def await_first_env(self, watch: Presence, timeout: float) -> None:
+        """Until the env's token is seen for the first time: the env declares it after its
+        queryables, so from then on every method is served (a robot may start first)."""
+        deadline = time.monotonic() + timeout
+        while not watch.wait_for(lambda alive: self.keys.alive(ENV) in alive, 0.1):
+            self._check_stop()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no env for world {self.keys.world!r} appeared within {timeout:.0f} s")
 
     def lost_place(self, exc: RemoteError) -> bool:
         """Does this failed call mean the robot lost its place (dropped from the team, or the env

@@ -77,7 +77,11 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     except BodyError as exc:
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
         return 1
-    transport = link.wrap(ZenohTransport.open(mode, listen=listen or (), connect=connect, config_file=zenoh_config))
+    if mode == "client":
+        print(f"robot {robot_id}: waiting up to {team_timeout:g} s for the env at {', '.join(connect) or zenoh_config}",
+              file=sys.stderr, flush=True)
+    transport = link.wrap(ZenohTransport.open(mode, listen=listen or (), connect=connect, config_file=zenoh_config,
+                                              wait=team_timeout))
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
                        rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
                        planner=planner, body=robot_body, step_messages=step_messages)
@@ -98,6 +102,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(robot_id, m),
                         trace=broadcast.tracer)
         transport.declare_token(keys.alive("robot", robot_id))
+        agent.membership.await_first_env(watch, team_timeout)
         agent.register()
         agent.membership.wait_for_team(team_timeout)
 

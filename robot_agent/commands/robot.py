@@ -35,6 +35,9 @@ def cmd_robot(args: argparse.Namespace) -> int:
     from robot_agent.process import run_robot
 
     world = world_from_args(args)
+    if not 0 <= args.id < world.n_robots:
+        raise ValueError(f"--id {args.id}: a {world.n_robots}-robot world has robots 0..{world.n_robots - 1} "
+                         "(--robots sets the team's size)")
     return run_robot(args.id, learner_from_args(args, world.n_robots), args.seed, Keys(args.world),
                      connect_from_args(args), args.rounds,
                      tables=Path(args.tables) if args.tables else None,
