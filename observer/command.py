@@ -137,6 +137,6 @@ def add_observer_commands(sub: argparse._SubParsersAction,
     rn.add_argument("file", help="an .mcap recording")
     rn.add_argument("--out", required=True, help="round.png | round.gif | round.mp4")
     rn.add_argument("--round", type=int, help="which round (default: the first recorded)")
-    rn.add_argument("--fps", type=float, default=20.0)
-    rn.add_argument("--max-frames", type=int, default=300)
+    rn.add_argument("--fps", type=float, default=20.0, help="frames per second of a .gif or .mp4")
+    rn.add_argument("--max-frames", type=int, default=300, help="at most this many frames (steps are skipped evenly)")
     rn.set_defaults(func=cmd_render)

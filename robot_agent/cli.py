@@ -14,7 +14,7 @@ single_thread_blas()  # before numpy loads
 import argparse
 import logging
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 from rich.console import Console
 
@@ -26,6 +26,14 @@ __all__ = ["main", "build_parser"]
 DESCRIPTION = ("Robots that learn to push a box to a goal together (Sequential Q-learning with Kalman "
                "filtering, Wang 2008), as a distributed system over Zenoh: an env, one process per robot, a "
                "vision agent and observers. `sqkf run` runs the main job on this machine.")
+
+
+class Parser(argparse.ArgumentParser):
+    """Every command's parser shows each option's default beside its help."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
 
 
 def _version() -> str:
@@ -47,9 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     from robot_agent.commands.training import add_training_commands
     from vision_service.command import add_vision_command
 
-    p = argparse.ArgumentParser(prog="sqkf", description=DESCRIPTION)
+    p = Parser(prog="sqkf", description=DESCRIPTION)
     p.add_argument("--version", action="version", version=f"sqkf {_version()}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     add_experiment_command(sub)
     add_training_commands(sub)
     add_env_command(sub, zenoh_opts, link_opts, world_opts, lambda a: link_from_args(a, 1000))

@@ -159,7 +159,8 @@ def _bounds(cases: Sequence[tuple[str, Any, Any]], protocol: Any, seeds: Sequenc
 def add_experiment_command(sub: argparse._SubParsersAction) -> None:
     ex = sub.add_parser("experiment", help="thesis protocol, a comparison, a parameter sweep or a study")
     ex.add_argument("which", choices=["thesis", "compare", "sweep", "p_threshold", "detection_radius", "forces",
-                                      "robots"])
+                                      "robots"],
+                    help="thesis: §4.3's protocol; compare: every learner; sweep: one parameter; the rest: Fig 3.27–3.30")
     ex.add_argument("param", nargs="?", help="sweep: PARAM=V1,V2,… (a learner or world parameter)")
     ex.add_argument("--learners", default=None,
                     help="thesis: default independent,team,sqkf,sqkf+planner,sequential; compare: all eleven; sweep: sqkf")
@@ -172,10 +173,10 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--optimal", type=int, nargs="?", const=0, default=None, metavar="N",
                     help="also compute the optimal-planner bound of the first N evaluation layouts of each seed "
                          "(all without N; always on for compare)")
-    ex.add_argument("--checkpoint-every", type=int, default=1000)
-    ex.add_argument("--jobs", type=int, default=2)
-    ex.add_argument("--out", default="results")
-    ex.add_argument("--quiet", action="store_true")
+    ex.add_argument("--checkpoint-every", type=int, default=1000, help="training rounds between checkpoints (a run resumes from the last)")
+    ex.add_argument("--jobs", type=int, default=2, help="learner × seed runs at once (processes)")
+    ex.add_argument("--out", default="results", help="folder for the results (a later run adds to it)")
+    ex.add_argument("--quiet", action="store_true", help="no progress bars")
     world_opts(ex, seed=None)
     ex.set_defaults(func=_checked)
 

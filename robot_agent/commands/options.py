@@ -11,11 +11,17 @@ __all__ = ["world_opts", "learner_opts", "zenoh_opts", "link_opts", "world_from_
            "overrides_from_args", "link_from_args", "connect_from_args"]
 
 
+# every learner `--learner` accepts: the kinds and the named readings of `robot_agent.training.variants`
+# (written out so that `--help` need not load the learners; a test holds the two to each other)
+LEARNERS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf", "sqkf+planner",
+            "sqkf-state", "sequential")
+
+
 def world_opts(sp: argparse.ArgumentParser, seed: int | None = 0) -> None:
     sp.add_argument("--world-config", help="JSON file of WorldConfig fields")
     sp.add_argument("--robots", type=int, help="number of robots (default 3)")
     sp.add_argument("--max-steps", type=int, help="step cap per round (default 5000)")
-    sp.add_argument("--seed", type=int, default=seed)
+    sp.add_argument("--seed", type=int, default=seed, help="seed of the layouts and the learners' draws")
 
 
 def learner_opts(sp: argparse.ArgumentParser) -> None:
@@ -26,7 +32,7 @@ def learner_opts(sp: argparse.ArgumentParser) -> None:
 def zenoh_opts(sp: argparse.ArgumentParser) -> None:
     sp.add_argument("--world", default="default", help="namespace: experiments sharing a LAN use different ones")
     sp.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
-    sp.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (see deploy/); --listen/--connect override")
+    sp.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (see deploy/); --connect overrides its endpoints")
 
 
 def link_opts(sp: argparse.ArgumentParser) -> None:

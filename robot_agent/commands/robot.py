@@ -8,8 +8,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from robot_agent.commands.options import (connect_from_args, learner_from_args, learner_opts, link_from_args, link_opts,
-                                 overrides_from_args, world_from_args, world_opts, zenoh_opts)
+from robot_agent.commands.options import (LEARNERS, connect_from_args, learner_from_args, learner_opts, link_from_args,
+                                          link_opts, overrides_from_args, world_from_args, world_opts, zenoh_opts)
 
 __all__ = ["add_robot_commands"]
 
@@ -92,9 +92,9 @@ def _add_robot(sub: argparse._SubParsersAction) -> None:
     zenoh_opts(ro)
     ro.add_argument("--id", type=int, required=True, help="position in the sequence, 0-based")
     link_opts(ro)
-    ro.add_argument("--learner", default="sqkf")
+    ro.add_argument("--learner", default="sqkf", choices=LEARNERS, help="this robot's learner (every robot of a team uses the same)")
     learner_opts(ro)
-    ro.add_argument("--rounds", type=int, default=1)
+    ro.add_argument("--rounds", type=int, default=1, help="rounds to play, then leave the team")
     ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
     ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
     ro.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
@@ -117,7 +117,7 @@ def _add_robot(sub: argparse._SubParsersAction) -> None:
                     help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
     ro.add_argument("--backend", default="sim", choices=sorted(BODIES), help="who carries out the pushes")
     ro.add_argument("--port", help="pioneer: the serial port (e.g. /dev/ttyUSB0, or an emulator's pty)")
-    ro.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"])
+    ro.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"], help="with --backend pioneer: which Pioneer")
     ro.add_argument("--mm-per-unit", type=float, default=10.0, help="pioneer: millimetres per world unit")
     ro.add_argument("--origin", default="0,0,0", help="pioneer: world pose x,y,theta of the odometry origin")
     ro.add_argument("--arbitrate", action="store_true",
@@ -129,11 +129,11 @@ def _add_robot(sub: argparse._SubParsersAction) -> None:
 def _add_first_version(sub: argparse._SubParsersAction) -> None:
     fv = sub.add_parser("first-version", help="the first-version system's agents (§3.3): world, learner, assistant")
     zenoh_opts(fv)
-    fv.add_argument("role", choices=["world", "learner", "assistant"])
+    fv.add_argument("role", choices=["world", "learner", "assistant"], help="which agent of §3.3 to run")
     fv.add_argument("--id", type=int, default=0, help="assistant: which robot")
-    fv.add_argument("--robots", type=int, default=3)
-    fv.add_argument("--seed", type=int, default=0)
-    fv.add_argument("--max-steps", type=int, default=400)
+    fv.add_argument("--robots", type=int, default=3, help="robots in the team")
+    fv.add_argument("--seed", type=int, default=0, help="seed of the layouts and the learners' draws")
+    fv.add_argument("--max-steps", type=int, default=400, help="step cap of a round")
     fv.add_argument("--goal-switch", help="world: STEP:X,Y moves the goal at that step (Fig 3.11: 40:385,60)")
     fv.add_argument("--search", action="store_true", help="world: the robots first wander to find the box (§3.3.3)")
     fv.add_argument("--hold", type=float, help="world: after this many seconds without a new command the robots "
@@ -148,7 +148,7 @@ def add_robot_commands(sub: argparse._SubParsersAction) -> None:
     _add_robot(sub)
     _add_first_version(sub)
     pe = sub.add_parser("pioneer-emulator", help="an ARCOS robot emulator on a pty (prints PTY <path>)")
-    pe.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"])
-    pe.add_argument("--name", default="sqkf-emulator")
+    pe.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"], help="which Pioneer to emulate")
+    pe.add_argument("--name", default="sqkf-emulator", help="the robot name its SYNC reply gives")
     pe.add_argument("--pose", default="0,0,0", help="start pose x,y (mm), theta (rad)")
     pe.set_defaults(func=cmd_pioneer_emulator)

@@ -13,7 +13,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from robot_agent.commands.options import learner_from_args, learner_opts, world_from_args, world_opts
+from robot_agent.commands.options import LEARNERS, learner_from_args, learner_opts, world_from_args, world_opts
 
 __all__ = ["add_run_command"]
 
@@ -85,15 +85,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 def add_run_command(sub: argparse._SubParsersAction) -> None:
     ru = sub.add_parser("run", help="train in-process, then env + N robots as separate processes on loopback; "
                                     "K rounds; a summary")
-    ru.add_argument("--learner", default="sqkf+planner",
+    ru.add_argument("--learner", default="sqkf+planner", choices=LEARNERS,
                     help="default: SQKF with §2.5's arbitrator and the leader's planner (Fig 2.1's top level)")
     learner_opts(ru)
-    ru.add_argument("--rounds", type=int, default=2)
+    ru.add_argument("--rounds", type=int, default=2, help="rounds the processes play")
     ru.add_argument("--train", type=int, default=1000,
                     help="rounds to train in-process first (0: untrained robots); not with --tables")
     ru.add_argument("--arbitrate", action="store_true", help="§2.5's learning/planning switch, in training and play")
-    ru.add_argument("--world", default=None)
+    ru.add_argument("--world", default=None, help="namespace of the run (default: a fresh one, so runs never meet)")
     ru.add_argument("--tables", help="play with these tables (from `sqkf train`) instead of training first")
-    ru.add_argument("--timeout", type=float, default=600.0)
+    ru.add_argument("--timeout", type=float, default=600.0, help="seconds the processes may take")
     world_opts(ru)
     ru.set_defaults(func=cmd_run, robots=3)

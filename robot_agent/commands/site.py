@@ -51,8 +51,8 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 def add_site_commands(sub: argparse._SubParsersAction) -> None:
     se = sub.add_parser("security", help="Zenoh configs for mutual TLS and access control (deploy/tls/)")
-    se.add_argument("action", choices=["config"])
-    se.add_argument("role", choices=["env", "robot", "vision", "observer"])
+    se.add_argument("action", choices=["config"], help="what to do: write a config")
+    se.add_argument("role", choices=["env", "robot", "vision", "observer"], help="whose config to write")
     se.add_argument("--certs", required=True, help="the folder deploy/tls/make-certs.sh wrote")
     se.add_argument("--out", required=True, help="the JSON5 config file to write")
     se.add_argument("--id", type=int, help="robot: its id (its certificate is robot-<id>)")
@@ -66,7 +66,7 @@ def add_site_commands(sub: argparse._SubParsersAction) -> None:
     se.set_defaults(func=cmd_security)
 
     rt = sub.add_parser("router", help="a standalone Zenoh router (for the router set-up in deploy/)")
-    rt.add_argument("--listen", action="append", default=[])
-    rt.add_argument("--connect", action="append", default=[])
-    rt.add_argument("--zenoh-config")
+    rt.add_argument("--listen", action="append", default=[], help="endpoint to listen on, repeatable (default tcp/0.0.0.0:7447)")
+    rt.add_argument("--connect", action="append", default=[], help="another router to connect to, repeatable")
+    rt.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (see deploy/); --listen/--connect override")
     rt.set_defaults(func=cmd_router)

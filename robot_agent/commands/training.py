@@ -10,7 +10,7 @@ from typing import Any, Callable
 
 from rich.console import Console
 
-from robot_agent.commands.options import learner_from_args, learner_opts, world_from_args, world_opts
+from robot_agent.commands.options import LEARNERS, learner_from_args, learner_opts, world_from_args, world_opts
 
 __all__ = ["add_training_commands", "train_tables"]
 
@@ -83,23 +83,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def add_training_commands(sub: argparse._SubParsersAction) -> None:
     tr = sub.add_parser("train", help="train a team in-process and export its tables")
-    tr.add_argument("--learner", default="sqkf")
-    tr.add_argument("--rounds", type=int, default=1000)
-    tr.add_argument("--out", default="tables.npz")
+    tr.add_argument("--learner", default="sqkf", choices=LEARNERS, help="the learner to train")
+    tr.add_argument("--rounds", type=int, default=1000, help="training rounds")
+    tr.add_argument("--out", default="tables.npz", help="where to write the tables (with a .json of metadata)")
     learner_opts(tr)
     world_opts(tr)
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("evaluate", help="evaluate exported tables (reloaded at each round start)")
-    ev.add_argument("--tables", required=True)
-    ev.add_argument("--rounds", type=int, default=100)
+    ev.add_argument("--tables", required=True, help="tables written by `sqkf train` (their metadata give the learner and team)")
+    ev.add_argument("--rounds", type=int, default=100, help="rounds to evaluate")
     world_opts(ev)
     ev.set_defaults(func=cmd_evaluate)
 
     de = sub.add_parser("demo", help="short seeded training + evaluation of every learner")
-    de.add_argument("--train", type=int, default=300)
-    de.add_argument("--seed", type=int, default=0)
-    de.add_argument("--jobs", type=int, default=2)
-    de.add_argument("--out", default="results/demo")
-    de.add_argument("--quiet", action="store_true")
+    de.add_argument("--train", type=int, default=300, help="training rounds of each learner")
+    de.add_argument("--seed", type=int, default=0, help="seed of the layouts and the learners' draws")
+    de.add_argument("--jobs", type=int, default=2, help="learners trained at once (processes)")
+    de.add_argument("--out", default="results/demo", help="folder for the results")
+    de.add_argument("--quiet", action="store_true", help="no progress bars")
     de.set_defaults(func=cmd_demo)

@@ -1,0 +1,41 @@
+"""Help that tells (issue #19): every option of every `sqkf` sub-command has help text and
+shows its default, and `--learner` lists the learners there are (the thesis's and ours)."""
+
+from __future__ import annotations
+
+import argparse
+
+from robot_agent.cli import build_parser
+from robot_agent.commands.options import LEARNERS
+
+
+def _options(parser: argparse.ArgumentParser, path: str) -> list[tuple[str, argparse.Action]]:
+    found = []
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                found += _options(sub, f"{path} {name}")
+        elif not isinstance(action, (argparse._HelpAction, argparse._VersionAction)):
+            found.append((path, action))
+    return found
+
+
+def test_every_option_of_every_command_has_help_text():
+    """No option is left for the user to guess: each has a line of help."""
+    bare = [f"{path} {a.option_strings or a.dest}" for path, a in _options(build_parser(), "sqkf") if not a.help]
+    assert bare == []
+
+
+def test_every_command_shows_the_defaults_in_its_help():
+    """`sqkf robot --help` prints `--team-timeout`'s default (60.0) beside its text, as every command does."""
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    text = sub.choices["robot"].format_help()
+    assert "(default: 60.0)" in " ".join(text.split())
+
+
+def test_learner_lists_every_learner_the_variants_define():
+    """The names `--learner` offers are exactly the kinds and readings `training.variants` defines."""
+    from robot_agent.training.variants import VARIANTS
+
+    assert sorted(LEARNERS) == sorted(VARIANTS)
