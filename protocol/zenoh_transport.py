@@ -135,7 +135,8 @@ class ZenohTransport(Transport):
         try:
             return cls(zenoh.open(config))
         except zenoh.ZError as exc:
-            where = ", ".join(connect) or (f"the endpoints of {config_file}" if config_file else "no endpoint")
+            where = (", ".join(connect) or (f"listening on {', '.join(listen)}" if listen else "")
+                     or (f"the endpoints of {config_file}" if config_file else "no endpoint"))
             if "Timeout" in str(exc) or "Unable to connect" in str(exc):
                 raise ConnectionError(f"nothing answered at {where} within {wait or 10.0:g} s: is `sqkf env` (or "
                                       "`sqkf router`) running there?") from None

@@ -78,3 +78,40 @@ def test_sqkf_version_prints_the_installed_version():
 
     done = subprocess.run([*CLI, "--version"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and done.stdout.strip() == f"sqkf {version('sqkf')}"
+
+
+@pytest.fixture(scope="module")
+def tables(tmp_path_factory) -> str:
+    """A 3-robot SQKF team's tables after 3 short training rounds (§6.4: what robots load)."""
+    out = str(tmp_path_factory.mktemp("tables") / "t.npz")
+    subprocess.run([*CLI, "train", "--learner", "sqkf", "--rounds", "3", "--max-steps", "50", "--out", out],
+                   check=True, capture_output=True, timeout=300)
+    return out
+
+
+def test_evaluate_refuses_a_team_size_its_tables_were_not_trained_for(tables):
+    """`--robots 4` with a 3-robot team's tables: exit 2, one line naming both sizes, instead of being ignored."""
+    done = subprocess.run([*CLI, "evaluate", "--tables", tables, "--robots", "4", "--rounds", "1"],
+                          capture_output=True, text=True, timeout=120)
+    said = _said(done)
+    assert done.returncode == 2 and "--robots 4" in said and "3-robot team" in said and "Traceback" not in said
+
+
+def test_evaluate_caps_rounds_at_the_max_steps_given(tables):
+    """`--max-steps 7` wins over the tables' world: every evaluated round stops at 7 steps or fewer."""
+    done = subprocess.run([*CLI, "evaluate", "--tables", tables, "--max-steps", "7", "--rounds", "2"],
+                          capture_output=True, text=True, timeout=300)
+    rows = [line for line in done.stdout.splitlines() if "trained" in line]
+    assert done.returncode == 0 and rows
+    cells = [c.strip() for c in rows[0].split("│")]
+    assert float(cells[5]) <= 7  # steps mean
+
+
+def test_an_env_on_a_port_already_taken_says_so_in_one_line(local_system):
+    """A second `sqkf env --listen` on the first one's port: exit 2 and one line, not a Zenoh traceback."""
+    with local_system(3, start_robots=False, connect_session=False) as system:
+        done = subprocess.run([*CLI, "env", "--listen", system.endpoint, "--world", "other"], capture_output=True,
+                              text=True, timeout=60)
+    said = _said(done)
+    assert done.returncode == 2 and f"listening on {system.endpoint}" in said and "Address already in use" in said
+    assert "Traceback" not in said

@@ -53,6 +53,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     meta = read_metadata(Path(args.tables))
     lc = LearnerConfig(**meta["config"])
     world = WorldConfig(**meta.get("world", {})) if not args.world_config else world_from_args(args)
+    if args.robots and args.robots != lc.n_robots:  # a team's tables fit only its own size
+        raise ValueError(f"--robots {args.robots}: {args.tables} holds the tables of a {lc.n_robots}-robot team")
+    if args.max_steps:  # the cap is the user's to choose: it wins over the tables' world
+        world = WorldConfig(**{**world.model_dump(), "max_steps": args.max_steps})
     robots, _ = load_team_arrays(Path(args.tables), lc)
     trainer = Trainer(world, lc, seed=args.seed)
     team = make_team(lc, args.seed)
