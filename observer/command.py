@@ -70,9 +70,9 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from observer.live import run_replay
+    from protocol.mcap_log import recording
 
-    if not Path(args.file).is_file():
-        raise ValueError(f"{args.file}: no such recording")
+    recording(args.file)
     transport = _session(args)
     try:
         n = run_replay(transport, Path(args.file), args.speed, world=args.into, wait_subscribers=args.wait_subscribers)
@@ -89,8 +89,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     from protocol.mcap_log import read_log
     from observer.render import round_from_log, write_round
 
-    if not Path(args.file).is_file():
-        raise ValueError(f"{args.file}: no such recording")
     rec = round_from_log(read_log(args.file), args.round)
     out = write_round(rec, args.out, fps=args.fps, max_frames=args.max_frames)
     print(f"round {rec.round} ({len(rec.steps)} steps) -> {out}", flush=True)

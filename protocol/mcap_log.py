@@ -5,26 +5,30 @@ channel named by its key expression, with its schema: the pydantic model's JSON 
 under the model's name (schema encoding ``jsonschema``, message encoding ``msgpack``), so
 ``mcap info`` / ``mcap cat`` and other MCAP tools can list and read it. A payload that
 does not decode is still recorded, on a schemaless channel. The file is written as
-``FILE.part`` in small chunks and renamed when complete; after a crash ``mcap recover``
-salvages the chunks already written.
+``FILE.part`` in small chunks and renamed when complete; after a crash the ``.part`` is
+read as far as it goes (`read_log`), or ``mcap recover`` repairs it.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import struct
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import BinaryIO, Callable, Iterator
 
+from mcap.exceptions import InvalidMagic, McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from protocol.codec import DecodeError, peek_schema, schemas
 
-__all__ = ["Recorder", "LoggedMessage", "read_log", "replay", "MESSAGE_ENCODING"]
+__all__ = ["Recorder", "LoggedMessage", "RecordingError", "recording", "read_log", "replay", "MESSAGE_ENCODING"]
 
 MESSAGE_ENCODING = "msgpack"
 PROFILE = "sqkf"
@@ -108,13 +112,62 @@ class Recorder:
         self.close()
 
 
+class RecordingError(ValueError):
+    """A recording that is missing or cannot be read at all; the message says what to do."""
+
+
+def recording(path: Path | str) -> Path:
+    """``path`` if it is a recording; otherwise an error that names what is there instead (a
+    ``.part`` left by a recorder that was killed before it closed its file)."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    part = path.with_name(path.name + ".part")
+    if part.is_file():
+        raise RecordingError(f"{path}: not there, but {part} is: its recorder stopped before closing it (killed?). "
+                             f"Read it as it is (`sqkf render {part}`), or repair it with `mcap recover`")
+    raise RecordingError(f"{path}: no such recording")
+
+
 def read_log(path: Path | str) -> Iterator[LoggedMessage]:
-    """The messages of a recording in log-time order."""
+    """The messages of a recording in log-time order. A file cut short (a crash, a copy that
+    stopped) is read up to where it ends, its records in file order; one that is not MCAP at
+    all is a `RecordingError`."""
+    path = recording(path)
+    try:
+        with open(path, "rb") as f:
+            messages = list(_indexed(f))
+    except (McapError, struct.error, ValueError, IndexError):
+        messages = _salvaged(path)
+    yield from messages
+
+
+def _indexed(f: BinaryIO) -> Iterator[LoggedMessage]:
+    reader = make_reader(f)
+    for schema, channel, message in reader.iter_messages(log_time_order=True):
+        yield LoggedMessage(channel.topic, bytes(message.data), message.log_time, schema.name if schema else "")
+
+
+def _salvaged(path: Path) -> list[LoggedMessage]:
+    """Every whole message before the damage, by reading the records one by one."""
+    out: list[LoggedMessage] = []
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, int]] = {}
     with open(path, "rb") as f:
-        reader = make_reader(f)
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            yield LoggedMessage(channel.topic, bytes(message.data), message.log_time,
-                                schema.name if schema is not None else "")
+        try:
+            for record in StreamReader(f, emit_chunks=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = (record.topic, record.schema_id)
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    topic, schema_id = channels[record.channel_id]
+                    out.append(LoggedMessage(topic, bytes(record.data), record.log_time, schemas.get(schema_id, "")))
+        except InvalidMagic:
+            raise RecordingError(f"{path}: not an MCAP recording") from None
+        except (McapError, struct.error, ValueError, IndexError, EOFError):
+            pass  # the file ends mid-record: what came before stands
+    return sorted(out, key=lambda m: m.log_time_ns)
 
 
 def replay(messages: Iterator[LoggedMessage], publish: Callable[[str, bytes], None], speed: float = 1.0,
