@@ -43,7 +43,7 @@ class AdmissionStats:
 class Admission:
     """Lanes of waiting requests (one per key) served in turn by one worker thread."""
 
-    def __init__(self, *, lane_depth: int = 64, max_bytes: int = 16 << 20, max_wait: float = 1.0,
+    def __init__(self, *, lane_depth: int = 1024, max_bytes: int = 16 << 20, max_wait: float = 1.0,
                  name: str = "serve", clock: Callable[[], float] = time.monotonic) -> None:
         if lane_depth < 1 or max_bytes < 1 or max_wait <= 0:
             raise ValueError("lane_depth, max_bytes: must be >= 1; max_wait: must be > 0 s")

@@ -7,16 +7,19 @@ always off. One `ZenohTransport` owns one session and closes it.
 Zenoh runs its I/O on several tokio runtimes (rx, tx, acceptor, net, app); every message
 then crosses threads several times. On a small machine with a process per robot those
 hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is already set we hand the
-tx, acceptor and net runtimes to the app runtime (zenoh-runtime's documented knob): a
+rx, acceptor and net runtimes to the app runtime (zenoh-runtime's documented knob): a
 loopback get/queryable round trip fell from about 230 to 140 µs and SQKF steps/s rose by a
-third here (benchmarks/bench_rpc.py). The receive runtime keeps its own threads: a receive
+third here (benchmarks/bench_rpc.py). The transmit runtime keeps its own threads: a receive
 task waits when a callback's queue is full, and with every runtime handed over that wait
 held the threads the replies needed, so a burst of 2,000 queries froze the session until
-Zenoh closed the link 5 s later (issue #18). It takes effect at the process's first session.
+Zenoh closed the link 5 s later (issue #18). (Keeping the receive runtime apart instead
+also ended the freeze, but then a subscriber declared after a publisher started missed
+every sample in about one run of six.) It takes effect at the process's first session.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import threading
@@ -32,7 +35,7 @@ from protocol.transport import Handle, Handler, Listener, PresenceSet, Reply, Tr
 
 __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 
-RUNTIME = "(tx: (handover: app), acc: (handover: app), net: (handover: app))"
+RUNTIME = "(rx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 
 def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
@@ -75,6 +78,12 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
     if admin:
         cfg.insert_json5("adminspace/enabled", "true")
     return cfg
+
+
+@functools.lru_cache(maxsize=1024)
+def _refusal(key: str, reason: str) -> bytes:
+    """The encoded `overloaded` reply; a burst repeats the same few, so they are built once."""
+    return encode(ErrorReply(kind=ErrorKind.OVERLOADED, message=f"{key}: {reason}"))
 
 
 class _Undeclare:
@@ -167,8 +176,7 @@ class ZenohTransport(Transport):
 
             def refuse(reason: str) -> None:
                 with query:
-                    query.reply_err(encode(ErrorReply(kind=ErrorKind.OVERLOADED, message=f"{key}: {reason}")),
-                                    encoding=encoding)
+                    query.reply_err(_refusal(key, reason), encoding=encoding)
 
             self.admission.submit(key, len(payload), serve, refuse)
 
