@@ -73,8 +73,11 @@ def test_cli_train_then_evaluate(tmp_path: Path, capsys):
 
 
 def test_cli_reports_a_bad_learner_name_without_a_traceback(capsys):
-    assert main(["train", "--learner", "nope", "--rounds", "1"]) == 2
-    assert "unknown learner" in capsys.readouterr().out
+    """An unknown `--learner` is refused by the parser, exit 2, with the learners there are (issue #19)."""
+    with pytest.raises(SystemExit) as stopped:
+        main(["train", "--learner", "nope", "--rounds", "1"])
+    said = capsys.readouterr().err
+    assert stopped.value.code == 2 and "invalid choice: 'nope'" in said and "sqkf+planner" in said
 
 
 def test_cli_experiment_writes_results_and_merges_later_cases(tmp_path: Path):
