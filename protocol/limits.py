@@ -3,8 +3,10 @@ sessions `make_config` builds, the configs `sqkf security config` writes, and `d
 files (a test holds them to these values).
 
 Zenoh reassembles a message in full before any callback of ours sees it, so our codec's
-1 MiB limit alone let a client make the env hold many 2 MiB messages: the receive side's
-``max_message_size`` refuses a larger one while its fragments arrive. The rest bound what
+1 MiB limit alone let a client make the env hold many 2 MiB messages. The receive side's
+``max_message_size`` is meant to refuse a larger one while its fragments arrive; measured in
+zenoh 1.10.2 it drops only a session's first (unanswered), so `ZenohTransport` also refuses
+an oversized request before copying it (README, "Overload and resource limits"). The rest bound what
 a crowd of clients can make a process hold: how many sessions and half-open connections it
 keeps, and how long a blocked send may wait before its link is closed.
 """
