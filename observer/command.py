@@ -95,6 +95,29 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bridge_foxglove(args: argparse.Namespace) -> int:
+    from observer.foxglove_bridge import FoxgloveBridge
+    from protocol.signals import stop_on_signals
+
+    stop = stop_on_signals()
+    transport = _session(args)
+    try:
+        bridge = FoxgloveBridge(transport, args.world, host=args.host, port=args.port)
+    except Exception as exc:  # the SDK raises its own error type for a port in use
+        transport.close()
+        print(f"bridge: cannot serve on {args.host}:{args.port}: {exc}", file=sys.stderr, flush=True)
+        return 2
+    print(f"BRIDGING world {args.world!r} to Foxglove at {bridge.url} (Open connection > Foxglove WebSocket; "
+          f"Ctrl-C to stop)", flush=True)
+    try:
+        stop.wait(args.duration)
+    finally:
+        bridge.close()
+        transport.close()
+    print(f"bridged {bridge.forwarded} messages", flush=True)
+    return 0
+
+
 def add_observer_commands(sub: argparse._SubParsersAction,
                           zenoh_opts: Callable[[argparse.ArgumentParser], None]) -> None:
     mo = sub.add_parser("monitor", help="live console view of a world's traffic, robots, box and RPC latencies")
@@ -130,6 +153,17 @@ def add_observer_commands(sub: argparse._SubParsersAction,
     rp.add_argument("--wait-subscribers", type=float, default=0.0,
                     help="first wait up to this many seconds for a subscriber (e.g. a recorder)")
     rp.set_defaults(func=cmd_replay)
+
+    br = sub.add_parser("bridge", help="serve a live world to another tool")
+    tools = br.add_subparsers(dest="tool", required=True, parser_class=type(br))
+    fox = tools.add_parser("foxglove", help="a live world in Foxglove or Lichtblick, over Foxglove's WebSocket "
+                           "protocol: each message as JSON with its schema, and the 3-D scene")
+    zenoh_opts(fox)
+    fox.add_argument("--wait", type=float, default=60.0, help="seconds to wait for the env's router to answer")
+    fox.add_argument("--host", default="127.0.0.1", help="address to serve on (0.0.0.0: every interface)")
+    fox.add_argument("--port", type=int, default=8765, help="WebSocket port (0: any free one, printed)")
+    fox.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    fox.set_defaults(func=cmd_bridge_foxglove)
 
     rn = sub.add_parser("render", help="draw a recorded round as .png, .gif or .mp4")
     rn.add_argument("file", help="an .mcap recording")

@@ -18,7 +18,8 @@ from rich.console import Console
 from rich.live import Live
 
 from protocol.keys import Keys
-from protocol.mcap_log import Recorder, read_log, replay
+from protocol.mcap_log import read_log, replay
+from observer.world_recorder import WorldRecorder
 from observer.screen import screen
 from observer.world_view import WorldView
 from protocol.transport import Transport
@@ -118,7 +119,7 @@ def run_record(transport: Transport, world: str, path: Path, stop: threading.Eve
     """Record every publication of ``world`` into ``path`` until stopped; returns the count."""
     keys = Keys(world)
     inbox: queue.SimpleQueue[tuple[str, bytes, int] | None] = queue.SimpleQueue()
-    recorder = Recorder(path, metadata={"world": world})
+    recorder = WorldRecorder(path, world)
 
     def write_all() -> None:
         while (item := inbox.get()) is not None:

@@ -1,17 +1,21 @@
 """Recording to and replaying from MCAP, the robotics log format (mcap.dev).
 
-Each message is stored exactly as it crossed the wire (the msgpack envelope), on a
-channel named by its key expression, with its schema: the pydantic model's JSON Schema
-under the model's name (schema encoding ``jsonschema``, message encoding ``msgpack``), so
-``mcap info`` / ``mcap cat`` and other MCAP tools can list and read it. A payload that
-does not decode is still recorded, on a schemaless channel. The file is written as
-``FILE.part`` in small chunks and renamed when complete; after a crash the ``.part`` is
-read as far as it goes (`read_log`), or ``mcap recover`` repairs it.
+Format 2, the one written, is what Foxglove and Lichtblick open without plugins: each
+message is its fields as JSON (message encoding ``json``) on a channel of its own type,
+topic ``<key>/<Model>`` (so a key that carries several types, like the env's events, is a
+topic per type), whose schema is the model's exact JSON Schema named ``sqkf.<Model>``
+(`protocol.json_schema`); the channel's metadata keeps the wire key and schema version.
+Observers may add derived channels (`Recorder.write_derived`: the Foxglove scene), which
+reading skips. A payload that does not decode is kept as it came, on a schemaless
+``msgpack`` channel. Format 1 (earlier recordings) stored the msgpack envelopes on
+``msgpack`` channels; `read_log` reads both and yields wire payloads either way.
+
+The file is written as ``FILE.part`` in small chunks and renamed when complete; after a
+crash the ``.part`` is read as far as it goes (`read_log`), or ``mcap recover`` repairs it.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import struct
 import threading
@@ -22,16 +26,20 @@ from typing import BinaryIO, Callable, Iterator
 
 from mcap.exceptions import InvalidMagic, McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from protocol.codec import DecodeError, peek_schema, schemas
+from protocol.codec import DecodeError, decode_any, encode
+from protocol.json_schema import SCHEMA_PREFIX, from_json, json_schema_bytes, to_json
+from protocol.models import Message as WireMessage
 
-__all__ = ["Recorder", "LoggedMessage", "RecordingError", "recording", "read_log", "replay", "MESSAGE_ENCODING"]
+__all__ = ["Recorder", "LoggedMessage", "RecordingError", "SchemaRecord", "recording", "read_log", "read_metadata",
+           "replay", "FORMAT"]
 
-MESSAGE_ENCODING = "msgpack"
+RAW_ENCODING = "msgpack"  # undecodable payloads, and every message of format 1
 PROFILE = "sqkf"
+FORMAT = "2"
 
 
 @dataclass(frozen=True)
@@ -40,6 +48,15 @@ class LoggedMessage:
     payload: bytes
     log_time_ns: int
     schema: str  # "" for a payload that did not decode
+
+
+@dataclass(frozen=True)
+class SchemaRecord:
+    """An MCAP schema: its name, encoding and definition."""
+
+    name: str
+    encoding: str
+    data: bytes
 
 
 class Recorder:
@@ -53,8 +70,7 @@ class Recorder:
         self._file = open(self._part, "wb")
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile=PROFILE, library="sqkf")
-        if metadata:
-            self._writer.add_metadata("sqkf", dict(metadata))
+        self._writer.add_metadata("sqkf", {**(metadata or {}), "format": FORMAT})
         self._schemas: dict[str, int] = {}
         self._channels: dict[tuple[str, str], int] = {}
         self._sequence = 0
@@ -62,36 +78,49 @@ class Recorder:
         self._closed = False
         self._lock = threading.Lock()
 
-    def _schema_id(self, name: str) -> int:
-        if name not in self._schemas:
-            model = schemas()[name]
-            self._schemas[name] = self._writer.register_schema(
-                name=name, encoding="jsonschema", data=json.dumps(model.model_json_schema()).encode())
-        return self._schemas[name]
+    def _schema_id(self, schema: SchemaRecord) -> int:
+        if schema.name not in self._schemas:
+            self._schemas[schema.name] = self._writer.register_schema(name=schema.name, encoding=schema.encoding,
+                                                                      data=schema.data)
+        return self._schemas[schema.name]
 
-    def _channel(self, key: str, schema: str) -> int:
-        ch = self._channels.get((key, schema))
+    def _channel(self, topic: str, schema: SchemaRecord | None, encoding: str, metadata: dict[str, str]) -> int:
+        name = schema.name if schema else ""
+        ch = self._channels.get((topic, name))
         if ch is None:
             schema_id = self._schema_id(schema) if schema else 0
-            ch = self._channels[(key, schema)] = self._writer.register_channel(
-                topic=key, message_encoding=MESSAGE_ENCODING, schema_id=schema_id)
+            ch = self._channels[(topic, name)] = self._writer.register_channel(
+                topic=topic, message_encoding=encoding, schema_id=schema_id, metadata=metadata)
         return ch
 
-    def write(self, key: str, payload: bytes, log_time_ns: int | None = None) -> None:
+    def _add(self, topic: str, schema: SchemaRecord | None, encoding: str, metadata: dict[str, str], data: bytes,
+             log_time_ns: int | None) -> None:
         t = time.time_ns() if log_time_ns is None else log_time_ns
-        try:
-            name = peek_schema(payload)[0]
-            if name not in schemas():
-                name = ""
-        except DecodeError:
-            name = ""
         with self._lock:
             if self._closed:
                 raise ValueError(f"{self.path}: the recording is closed")
-            self._writer.add_message(self._channel(key, name), log_time=t, data=payload, publish_time=t,
-                                     sequence=self._sequence)
+            self._writer.add_message(self._channel(topic, schema, encoding, metadata), log_time=t, data=data,
+                                     publish_time=t, sequence=self._sequence)
             self._sequence += 1
             self.count += 1
+
+    def write(self, key: str, payload: bytes, log_time_ns: int | None = None) -> WireMessage | None:
+        """Record a wire payload seen on ``key``; returns it decoded (None if it does not decode)."""
+        try:
+            message = decode_any(payload)
+        except DecodeError:
+            self._add(key, None, RAW_ENCODING, {"key": key}, payload, log_time_ns)
+            return None
+        cls = type(message)
+        schema = SchemaRecord(SCHEMA_PREFIX + cls.__name__, "jsonschema", json_schema_bytes(cls))
+        self._add(f"{key}/{cls.__name__}", schema, "json", {"key": key, "schema_version": str(cls.schema_version)},
+                  to_json(message), log_time_ns)
+        return message
+
+    def write_derived(self, topic: str, schema: SchemaRecord, encoding: str, data: bytes,
+                      log_time_ns: int | None = None) -> None:
+        """Record a message that observers derived (not wire traffic: replay leaves it out)."""
+        self._add(topic, schema, encoding, {"derived": "true"}, data, log_time_ns)
 
     def close(self) -> None:
         """Finish the file (summary and index) and move it into place."""
@@ -142,32 +171,63 @@ def read_log(path: Path | str) -> Iterator[LoggedMessage]:
     yield from messages
 
 
+def _logged(channel: Channel, schema_name: str, data: bytes, log_time: int) -> LoggedMessage | None:
+    """A recorded message as the wire payload it was; None for a derived channel."""
+    key = channel.metadata.get("key", channel.topic)
+    if channel.message_encoding == RAW_ENCODING:  # format 1, or a payload that did not decode
+        return LoggedMessage(key, bytes(data), log_time, schema_name)
+    if channel.message_encoding != "json" or not schema_name.startswith(SCHEMA_PREFIX):
+        return None
+    try:
+        message = from_json(schema_name, data)
+    except DecodeError:
+        return LoggedMessage(key, bytes(data), log_time, "")  # an observer shows it as a bad message
+    return LoggedMessage(key, encode(message), log_time, type(message).__name__)
+
+
 def _indexed(f: BinaryIO) -> Iterator[LoggedMessage]:
     reader = make_reader(f)
     for schema, channel, message in reader.iter_messages(log_time_order=True):
-        yield LoggedMessage(channel.topic, bytes(message.data), message.log_time, schema.name if schema else "")
+        logged = _logged(channel, schema.name if schema else "", message.data, message.log_time)
+        if logged is not None:
+            yield logged
+
+
+def _records(path: Path) -> Iterator[object]:
+    """The records of a file one by one, up to where it ends or is damaged."""
+    with open(path, "rb") as f:
+        try:
+            yield from StreamReader(f, emit_chunks=False).records
+        except InvalidMagic:
+            raise RecordingError(f"{path}: not an MCAP recording") from None
+        except (McapError, struct.error, ValueError, IndexError, EOFError):
+            return  # the file ends mid-record: what came before stands
 
 
 def _salvaged(path: Path) -> list[LoggedMessage]:
     """Every whole message before the damage, by reading the records one by one."""
     out: list[LoggedMessage] = []
     schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, int]] = {}
-    with open(path, "rb") as f:
-        try:
-            for record in StreamReader(f, emit_chunks=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, record.schema_id)
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    topic, schema_id = channels[record.channel_id]
-                    out.append(LoggedMessage(topic, bytes(record.data), record.log_time, schemas.get(schema_id, "")))
-        except InvalidMagic:
-            raise RecordingError(f"{path}: not an MCAP recording") from None
-        except (McapError, struct.error, ValueError, IndexError, EOFError):
-            pass  # the file ends mid-record: what came before stands
+    channels: dict[int, Channel] = {}
+    for record in _records(path):
+        if isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message) and record.channel_id in channels:
+            channel = channels[record.channel_id]
+            logged = _logged(channel, schemas.get(channel.schema_id, ""), record.data, record.log_time)
+            if logged is not None:
+                out.append(logged)
     return sorted(out, key=lambda m: m.log_time_ns)
+
+
+def read_metadata(path: Path | str) -> dict[str, str]:
+    """The recorder's metadata (``world``, ``format``; empty for a file without any)."""
+    for record in _records(recording(path)):
+        if isinstance(record, Metadata) and record.name == PROFILE:
+            return dict(record.metadata)
+    return {}
 
 
 def replay(messages: Iterator[LoggedMessage], publish: Callable[[str, bytes], None], speed: float = 1.0,

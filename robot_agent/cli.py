@@ -28,11 +28,19 @@ DESCRIPTION = ("Robots that learn to push a box to a goal together (Sequential Q
                "vision agent and observers. `sqkf run` runs the main job on this machine.")
 
 
+class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Adds the default unless the help already says what it is."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        return text if "(default" in text else super()._get_help_string(action)
+
+
 class Parser(argparse.ArgumentParser):
     """Every command's parser shows each option's default beside its help."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
         super().__init__(*args, **kwargs)
 
 

@@ -98,7 +98,7 @@ class LocalSystem:
                     self.observer_procs.append(subprocess.Popen(
                         self._cli(*args, "--world", self.keys.world, "--connect", self.endpoint),
                         stdout=f, stderr=subprocess.STDOUT, text=True))
-                self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING", "VISION"))
+                self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING", "VISION", "BRIDGING"))
             if self.start_robots:
                 self.start_robot_processes()
             if self.connect_session:

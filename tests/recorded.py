@@ -11,7 +11,7 @@ from env_service.config import WorldConfig
 from env_service.runtime import EnvRuntime
 from env_service.world import World
 from protocol.keys import Keys
-from protocol.mcap_log import Recorder
+from observer.world_recorder import WorldRecorder
 from protocol.transport import InProcessTransport
 from robot_agent.agent import RobotAgent
 from robot_agent.broadcast import RobotBroadcast
@@ -29,7 +29,7 @@ def record_inprocess_run(path: Path) -> list[tuple[str, bytes]]:
     transport, keys = InProcessTransport(), Keys(WORLD)
     seen: list[tuple[str, bytes]] = []
     lock = threading.Lock()
-    recorder = Recorder(path)
+    recorder = WorldRecorder(path, WORLD)
 
     def tap(key: str, payload: bytes) -> None:
         with lock:  # one order for both

@@ -52,18 +52,19 @@ def test_recording_keeps_every_payload_byte_for_byte_with_its_schema(recording):
 
 
 def test_recording_is_a_standard_mcap_file_with_json_schemas(recording):
-    """The file opens with the MCAP reader's summary: channels named by key, jsonschema schemas."""
+    """The file opens with the MCAP reader's summary: channels named by key and type,
+    jsonschema schemas, JSON messages (issue #19: what Foxglove reads)."""
     from mcap.reader import make_reader
 
     path, _ = recording
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     schemas = {s.name: s for s in summary.schemas.values()}
-    assert schemas["StepEvent"].encoding == "jsonschema"
-    assert b'"reward"' in schemas["StepEvent"].data
+    assert schemas["sqkf.StepEvent"].encoding == "jsonschema"
+    assert b'"reward"' in schemas["sqkf.StepEvent"].data
     topics = {c.topic for c in summary.channels.values()}
-    assert f"sqkf/{WORLD}/env/events" in topics and f"sqkf/{WORLD}/robot/0/state" in topics
-    assert all(c.message_encoding == "msgpack" for c in summary.channels.values())
+    assert f"sqkf/{WORLD}/env/events/StepEvent" in topics and f"sqkf/{WORLD}/robot/0/state/RobotState" in topics
+    assert {c.message_encoding for c in summary.channels.values()} == {"json", "protobuf"}
 
 
 def test_monitor_screen_from_a_replayed_recording_shows_world_robots_reward_and_calls(recording):
