@@ -21,7 +21,7 @@ from env_service.world import World
 from protocol.codec import encode
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
-from protocol.models import Pose, RobotStatus, StepEvent, TraceBatch
+from protocol.models import Pose, RobotStatus, RoundEvent, StepEvent, TraceBatch
 from protocol.rpc import Client, RemoteError, serve_interface, serve_robot_scoped
 from protocol.ticker import Ticker
 from protocol.trace import TraceBuffer
@@ -117,6 +117,11 @@ class EnvRuntime:
         if isinstance(data, StepEvent) and self.vision is not None:
             data = self._through_the_camera(data)
         self.transport.publish(self.keys.env_events, encode(data))
+        if isinstance(data, RoundEvent):
+            log.info("round %d ended: %s after %d steps, reward sum %.2f", data.round,
+                     "goal reached" if data.reached else "step cap", data.steps, data.reward_sum)
+        elif isinstance(data, RobotStatus):
+            log.info("robot %d %s", data.robot_id, "is up" if data.alive else "left the team")
         if self._log is not None:
             line = json.dumps({"t": time.time(), "schema": type(data).__name__, "data": data.model_dump(mode="json")})
             with self._log_lock:

@@ -18,6 +18,7 @@ never waits for a box response; the reads answer from the scene the world thread
 from __future__ import annotations
 
 import functools
+import logging
 import threading
 from dataclasses import dataclass
 from typing import Callable, TypeVar
@@ -31,6 +32,8 @@ from protocol.models import (ABSENT, EMPTY, Empty, ErrorKind, Message, Obstacle,
 from protocol.rpc import ServiceError
 
 __all__ = ["EnvService", "Notice", "Publish", "Wake"]
+
+log = logging.getLogger(__name__)
 
 T = TypeVar("T")
 
@@ -124,13 +127,17 @@ class EnvService:
         if not 0 <= req.robot_id < self.n_robots:
             raise ServiceError(ErrorKind.BAD_REQUEST, f"robot_id {req.robot_id} outside 0..{self.n_robots - 1} for a "
                                f"{self.n_robots}-robot world")
+        rejoined = req.robot_id in self.departed
         self.departed.discard(req.robot_id)
         self.robots[req.robot_id] = req
+        log.info("robot %d %s (%d of %d registered)", req.robot_id, "rejoined" if rejoined else "registered",
+                 len(self.robots), self.n_robots)
         self.status[req.robot_id] = req.status
         self.poses[req.robot_id] = req.pose
         if not self.assembled and len(self.robots) == self.n_robots:
             self.assembled = True
             self.members = self._team()
+            log.info("the team of %d is assembled: round %d starts", self.n_robots, self.round_index)
         elif self.assembled and not self.members:  # the whole team had gone: start again with this one
             self.members = self._team()
         return RobotIdReply(robot_id=req.robot_id)

@@ -38,11 +38,14 @@ def cmd_monitor(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     console = Console()
     if args.from_file:
+        from protocol.mcap_log import read_metadata
+
         path = Path(args.from_file)
+        world = read_metadata(path).get("world", args.world)  # the recorded world, whatever --world says
         if args.once:
-            console.print(screen(view_of_recording(path, args.world), width=console.width))
+            console.print(screen(view_of_recording(path, world), width=console.width))
         else:
-            monitor_file(path, args.world, args.speed, args.refresh, stop, console)
+            monitor_file(path, world, args.speed, args.refresh, stop, console)
         return 0
     transport = _session(args)
     try:

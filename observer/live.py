@@ -63,7 +63,8 @@ def run_monitor(transport: Transport, world: str, refresh: float, stop: threadin
         with Live(console=console, refresh_per_second=refresh, screen=False, auto_refresh=False) as live:
             while not stop.wait(1.0 / refresh):
                 with tap.lock:
-                    live.update(screen(view, time.time(), width=live.console.width), refresh=True)
+                    live.update(screen(view, time.time(), width=live.console.width, height=live.console.height),
+                                refresh=True)
                 if deadline is not None and time.monotonic() > deadline:
                     break
     finally:
@@ -107,10 +108,10 @@ def monitor_file(path: Path, world: str, speed: float, refresh: float, stop: thr
     with Live(console=console, refresh_per_second=refresh, auto_refresh=False) as live:
         while worker.is_alive() and not stop.wait(1.0 / refresh):
             with lock:
-                live.update(screen(view, width=live.console.width), refresh=True)
+                live.update(screen(view, width=live.console.width, height=live.console.height), refresh=True)
         worker.join()
         with lock:
-            live.update(screen(view, width=live.console.width), refresh=True)
+            live.update(screen(view, width=live.console.width, height=live.console.height), refresh=True)
     return view
 
 

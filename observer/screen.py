@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+from rich.box import HEAVY_HEAD, SIMPLE_HEAD
 from rich.console import Group, RenderableType
 from rich.panel import Panel
 from rich.table import Table
@@ -76,66 +77,96 @@ def _fmt(v: float | None, spec: str = ".1f", none: str = "–") -> str:
     return none if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
 
-def _status(view: WorldView) -> RenderableType:
+def _status(view: WorldView, width: int) -> tuple[RenderableType, int]:
+    """The world panel and its height in lines."""
     s, w = view.last_step, view.world
     box, goal = view.box, view.goal
-    t = Table.grid(padding=(0, 2))
-    t.add_column(style="bold")
-    t.add_column()
+    t = Table.grid(padding=(0, 1))
+    t.add_column(style="bold", no_wrap=True, min_width=12)
+    t.add_column(no_wrap=True, overflow="ellipsis")
     if w is not None and (s is None or w.round > s.round):  # a new round, no step yet
         round_index, step = w.round, None
     else:
         round_index, step = (s.round, s.step) if s is not None else (None, None)
+    dist = view.distance_to_goal
     t.add_row("round / step", f"{_fmt(round_index, 'd')} / {_fmt(step, 'd')}")
-    t.add_row("box (x, y, θ°)", "–" if box is None else f"({box[0]:.1f}, {box[1]:.1f}, {math.degrees(box[2]):.1f})")
-    t.add_row("goal", "–" if goal is None else f"({goal[0]:.1f}, {goal[1]:.1f})")
-    t.add_row("distance to goal", _fmt(view.distance_to_goal))
+    t.add_row("box x, y, θ°", "–" if box is None else f"{box[0]:.1f}, {box[1]:.1f}, {math.degrees(box[2]):.1f}")
+    t.add_row("goal", "–" if goal is None else f"{goal[0]:.1f}, {goal[1]:.1f}  ({_fmt(dist)} away)")
     t.add_row("obstacles", "–" if w is None else str(len(w.obstacles)))
-    t.add_row("reward: last", _fmt(s.reward if s else None, ".3f"))
-    t.add_row("reward: round average", _fmt(view.average_reward, ".3f"))
-    t.add_row("reward", Text(sparkline(list(view.rewards), width=_STATUS_WIDTH - 29), style="cyan"))
+    t.add_row("reward", f"last {_fmt(s.reward if s else None, '.3f')}, round avg {_fmt(view.average_reward, '.3f')}")
+    t.add_row("", Text(sparkline(list(view.rewards), width=max(8, width - 18)), style="cyan"))
     if view.rounds:
         r = view.rounds[-1]
-        t.add_row("last round", f"{r.round}: {r.steps} steps, {'reached' if r.reached else 'not reached'}, "
-                                f"reward {r.reward_sum:.2f}")
-    return Panel(t, title="world", border_style="blue", width=_STATUS_WIDTH)
+        t.add_row("last round", f"{r.round}: {r.steps} steps, {'reached' if r.reached else 'missed'}, "
+                                f"Σ {r.reward_sum:.2f}")
+    return Panel(t, title="world", border_style="blue", width=width), t.row_count + 2
 
 
-def _robots(view: WorldView) -> RenderableType:
-    t = Table(title="robots", expand=False)
+def _table(title: str, compact: bool) -> Table:
+    # compact: no outer border, so a row costs one line and 80 columns hold the columns
+    return Table(title=title, box=SIMPLE_HEAD if compact else HEAVY_HEAD, expand=False, show_edge=not compact,
+                 pad_edge=not compact)
+
+
+def _overhead(compact: bool) -> int:
+    return 3 if compact else 5  # title, header (and its rule); the borders when not compact
+
+
+def _robots(view: WorldView, compact: bool, rows: int | None = None) -> RenderableType:
+    robots = sorted(view.robots.items())
+    shown = robots if rows is None else robots[:rows]
+    t = _table("robots" + (f", {len(shown)} of {len(robots)}" if len(shown) < len(robots) else ""), compact)
     numeric = ("id", "force", "retries", "unanswered", "lost wakes")
-    for col in ("id", "alive", "state", "last action", "pose (x, y, θ°)", "force", "retries", "unanswered",
-                "lost wakes"):
-        t.add_column(col, justify="right" if col in numeric else "left")
-    for rid, rv in sorted(view.robots.items()):
+    cols = ["id", "alive", "state", "last action", "pose (x, y, θ°)"]
+    if not compact:
+        cols += ["force", "retries", "unanswered", "lost wakes"]
+    for col in cols:
+        t.add_column(col, justify="right" if col in numeric else "left", no_wrap=True)
+    for rid, rv in shown:
         st = rv.state
         alive = rv.alive if rv.alive is not None else (st.alive if st is not None else None)
         action = ACTIONS[st.last_action].name if st is not None and 0 <= st.last_action < len(ACTIONS) else "–"
-        t.add_row(str(rid), {True: "[green]yes[/]", False: "[red]no[/]", None: "?"}[alive],
-                  "–" if st is None else ("sleeping" if st.sleeping else "awake"), action,
-                  "–" if st is None else f"({st.pose.x:.1f}, {st.pose.y:.1f}, {math.degrees(st.pose.theta):.0f})",
-                  "–" if st is None else f"{st.force:g}",
-                  *(("–",) * 3 if st is None else (str(st.retries), str(st.timeouts), str(st.lost_wakeups))))
+        if st is None:
+            state = "–"
+        elif alive is False:
+            state = "[dim]gone[/]"  # its last state is stale: it has left (or died)
+        else:
+            state = "sleeping" if st.sleeping else "awake"
+        row = [str(rid), {True: "[green]yes[/]", False: "[red]no[/]", None: "?"}[alive], state, action,
+               "–" if st is None else f"({st.pose.x:.1f}, {st.pose.y:.1f}, {math.degrees(st.pose.theta):.0f})"]
+        if not compact:
+            row += ["–" if st is None else f"{st.force:g}",
+                    *(("–",) * 3 if st is None else (str(st.retries), str(st.timeouts), str(st.lost_wakeups)))]
+        t.add_row(*row)
     return t
 
 
-def _calls(view: WorldView) -> RenderableType:
-    t = Table(title="RPC calls (from the services' traces)")
-    for col in ("service", "method", "calls/s", "p50 µs", "p90 µs", "p99 µs", "errors", "total"):
+def _calls(view: WorldView, compact: bool, rows: int | None) -> RenderableType:
+    calls = view.calls()
+    shown = calls if rows is None else calls[:rows]
+    more = f", busiest {len(shown)} of {len(calls)}" if len(shown) < len(calls) else ""
+    t = _table(f"RPC calls (from the services' traces{more})", compact)
+    cols = ("service", "method", "calls/s", "p50 µs", "p99 µs", "total") if compact else \
+        ("service", "method", "calls/s", "p50 µs", "p90 µs", "p99 µs", "errors", "total")
+    for col in cols:
         t.add_column(col, justify="left" if col in ("service", "method") else "right",
-                     no_wrap=True, min_width=25 if col == "method" else None)  # method names whole
-    for c in view.calls():
-        t.add_row(c.service, c.method, f"{c.rate:.1f}", _fmt(c.p50_us, ".0f"), _fmt(c.p90_us, ".0f"),
-                  _fmt(c.p99_us, ".0f"), str(c.errors), str(c.calls))
+                     no_wrap=True, min_width=25 if col == "method" and not compact else None)  # method names whole
+    for c in shown:
+        row = [c.service, c.method, f"{c.rate:.1f}", _fmt(c.p50_us, ".0f")]
+        row += [_fmt(c.p99_us, ".0f")] if compact else [_fmt(c.p90_us, ".0f"), _fmt(c.p99_us, ".0f"), str(c.errors)]
+        t.add_row(*row, str(c.calls))
     return t
 
 
-def _traffic(view: WorldView, now: float) -> RenderableType:
-    t = Table(title="traffic per key expression")
+def _traffic(view: WorldView, now: float, compact: bool, rows: int | None) -> RenderableType:
+    found = sorted(view.traffic.rows(now), key=lambda r: -r.rate)
+    shown = found if rows is None else found[:rows]
+    more = f", busiest {len(shown)} of {len(found)}" if len(shown) < len(found) else ""
+    t = _table(f"traffic per key expression{more}", compact)
     for col in ("key", "msgs/s", "KiB/s", "last seen", "count", "errors"):
-        t.add_column(col, justify="left" if col == "key" else "right")
+        t.add_column(col, justify="left" if col == "key" else "right", no_wrap=True)
     prefix = view.keys.root + "/"
-    for r in view.traffic.rows(now):
+    for r in shown:
         t.add_row(r.key.removeprefix(prefix), f"{r.rate:.1f}", f"{r.bandwidth / 1024:.2f}", f"{r.age:.1f} s ago",
                   str(r.count), f"[red]{r.errors}[/]" if r.errors else "0")
     return t
@@ -151,16 +182,41 @@ def _errors(view: WorldView) -> RenderableType:
     return t
 
 
-def screen(view: WorldView, now: float | None = None, width: int = 120, map_rows: int = 18) -> RenderableType:
+def screen(view: WorldView, now: float | None = None, width: int = 120, height: int | None = None) -> RenderableType:
     """The whole monitor screen for ``view`` at time ``now`` (default: the view's latest time),
-    laid out for a terminal ``width`` columns wide."""
+    laid out for a terminal ``width`` × ``height`` (None: as tall as it needs). Narrower than
+    110 columns it is compact (80 × 24 holds the world, map, robots and the busiest keys); the
+    tables get what height is left, split between traffic and calls, busiest rows first."""
     now = view.now if now is None else now
-    map_cols = max(16, min(72, width - _STATUS_WIDTH - 7))
+    compact = width < 110
+    status_width = 46 if compact else _STATUS_WIDTH
+    status, status_lines = _status(view, status_width)
+    map_cols = max(16, min(72, width - status_width - 7))  # the panel's border and padding, the map's own
     top = Table.grid(padding=(0, 1))
-    top.add_row(_status(view), Panel(Text("\n".join(world_map(view, map_cols, map_rows)), no_wrap=True,
-                                          overflow="crop"), title="map (y up)", border_style="blue"))
-    parts: list[RenderableType] = [Text(f"sqkf monitor — world {view.keys.world!r}", style="bold"), top,
-                                   _robots(view), _calls(view), _traffic(view, now)]
+    map_rows = max(4, status_lines - 4) if compact else 14
+    top.add_row(status, Panel(Text("\n".join(world_map(view, map_cols, map_rows)), no_wrap=True,
+                                   overflow="crop"), title="map (y up)", border_style="blue"))
+    header = Text(f"sqkf monitor — world {view.keys.world!r} — {view.message_count} messages", style="bold",
+                  no_wrap=True, overflow="ellipsis")
+    calls_rows = traffic_rows = robot_rows = None
+    if height is not None:
+        over = _overhead(compact)
+        errors = 7 + min(5, len(view.errors)) if view.error_count else 0
+        left = height - 1 - 1 - max(status_lines, map_rows + 4) - errors - over  # the cursor has the last line
+        n = len(view.robots)  # a team of up to 8 is shown whole; a larger one gets half of what is left
+        robot_rows = min(n, max(min(n, 8), (left - 2 * over) // 2), max(1, left - over - 1))
+        left -= robot_rows
+        n_calls, n_keys = len(view.calls()), len(view.traffic.rows(now))
+        if left >= 2 * over + 2 and n_calls:
+            traffic_rows = max(1, min(n_keys, (left - 2 * over) // 2))
+            calls_rows = max(0, left - 2 * over - traffic_rows)
+        else:
+            traffic_rows, calls_rows = max(0, left - over), 0
+    parts: list[RenderableType] = [header, top, _robots(view, compact, robot_rows)]
+    if traffic_rows != 0:
+        parts.append(_traffic(view, now, compact, traffic_rows))
+    if calls_rows != 0:
+        parts.append(_calls(view, compact, calls_rows))
     if view.error_count:
         parts.append(_errors(view))
     return Group(*parts)

@@ -4,6 +4,7 @@ arrives as a `RemoteError` carrying the server's message."""
 
 from __future__ import annotations
 
+import logging
 import time
 from typing import Callable
 
@@ -15,6 +16,8 @@ from protocol.transport import Handle, Reply, Transport
 
 __all__ = ["ServiceError", "RemoteError", "Unreachable", "CallTimeout", "serve_interface", "serve_robot_scoped",
            "Client"]
+
+log = logging.getLogger(__name__)
 
 
 class ServiceError(Exception):
@@ -62,10 +65,13 @@ def _handler(meth: Method, fn: Callable[[Message], Message], trace: Tracer | Non
                 raise TypeError(f"{meth.name} returned {type(result).__name__}, not {reply_type.__name__}")
             reply = Reply(True, encode(result))
         except DecodeError as exc:
+            log.warning("%s: refused a malformed request: %s", meth.name, exc)
             reply = _error(ErrorKind.BAD_REQUEST, str(exc), meth.name)
-        except ServiceError as exc:
+        except ServiceError as exc:  # the protocol's own refusals (wrong phase, not a member): routine
+            log.debug("%s: %s: %s", meth.name, exc.kind.value, exc)
             reply = _error(exc.kind, str(exc), meth.name)
         except Exception as exc:  # a service bug must not kill the server; the caller is told
+            log.error("%s failed", meth.name, exc_info=exc)
             reply = _error(ErrorKind.INTERNAL, f"{type(exc).__name__}: {exc}", meth.name)
         if trace is not None:
             trace(meth.name, reply.ok, (time.perf_counter() - t0) * 1e6, time.time())

@@ -44,6 +44,22 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
 
+LOG_FORMAT = "%(asctime)s.%(msecs)03d %(levelname)s %(name)s: %(message)s"  # one format for every process
+LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR")
+
+
+def _add_log_level(parser: argparse.ArgumentParser) -> None:
+    """``--log-level`` on every command that runs (the leaves of the sub-command tree)."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        parser.add_argument("--log-level", default="INFO", choices=LOG_LEVELS, type=str.upper,
+                            help="least severe log lines shown on stderr (the env's INFO lines: robots joining "
+                                 "and leaving, rounds ending; WARNING and above: faults)")
+    for sub in subs:
+        for child in dict.fromkeys(sub.choices.values()):
+            _add_log_level(child)
+
+
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -74,12 +90,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_command(sub)
     add_observer_commands(sub, zenoh_opts)
     add_vision_command(sub, zenoh_opts)
+    _add_log_level(p)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    logging.basicConfig(level=logging.WARNING, format="%(name)s: %(levelname)s: %(message)s")
     args = build_parser().parse_args(argv)
+    logging.basicConfig(level=args.log_level, format=LOG_FORMAT, datefmt="%Y-%m-%dT%H:%M:%S")
     try:
         return int(args.func(args))
     except (ValueError, OSError) as exc:

@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
@@ -35,7 +35,7 @@ class LocalSystem:
                  robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True,
                  observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
                  robot_extra: dict[int, Sequence[str]] | None = None, listen: str = "tcp/127.0.0.1:0",
-                 session_config: Path | None = None, quiet: bool = False) -> None:
+                 session_config: Path | None = None, quiet: bool = False, log_level: str = "WARNING") -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -53,6 +53,8 @@ class LocalSystem:
         self.listen = listen  # tls/127.0.0.1:0 with a TLS env config in env_args
         self.session_config = session_config  # the harness's own Zenoh config (e.g. a monitor's certificate)
         self.quiet = quiet  # robots' summaries to /dev/null (benchmarks with many robots)
+        self.log_level = log_level  # the env's and robots' --log-level (a harness shows only faults)
+        self._tail = 0  # how far `new_events` has read the event log
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
         self.env_proc: subprocess.Popen[str] | None = None
@@ -63,9 +65,11 @@ class LocalSystem:
     def _cli(self, *args: str) -> list[str]:
         return [sys.executable, "-m", "robot_agent.cli", *args]
 
-    def _world_args(self) -> list[str]:
-        out = ["--world", self.keys.world, "--seed", str(self.seed), "--robots", str(self.n_robots)]
-        if self.max_steps:
+    def _world_args(self, env: bool = True) -> list[str]:
+        """What the env and robots are told of the world (the step cap only the env: it ends rounds)."""
+        out = ["--world", self.keys.world, "--seed", str(self.seed), "--robots", str(self.n_robots),
+               "--log-level", self.log_level]
+        if self.max_steps and env:
             out += ["--max-steps", str(self.max_steps)]
         if self.world_config:
             out += ["--world-config", str(self.world_config)]
@@ -130,7 +134,7 @@ class LocalSystem:
 
     def _start_robot(self, i: int, rounds: int) -> subprocess.Popen[str]:
         args = ["robot", "--id", str(i), "--learner", self.learner, "--rounds", str(rounds),
-                "--connect", self.endpoint, *self._world_args(), *self.robot_args, *self.robot_extra.get(i, [])]
+                "--connect", self.endpoint, *self._world_args(env=False), *self.robot_args, *self.robot_extra.get(i, [])]
         if self.tables:
             args += ["--tables", str(self.tables)]
         return subprocess.Popen(self._cli(*args), text=True, stdout=subprocess.DEVNULL if self.quiet else None)
@@ -187,13 +191,34 @@ class LocalSystem:
             raise RuntimeError("no session: LocalSystem(connect_session=True) gives typed clients")
         return Client(self.transport, ENV_INTERFACE, self.keys.env_rpc, timeout=timeout)
 
-    def wait_robots(self, timeout: float) -> list[int]:
-        """Wait for every robot process to finish its rounds; returns their exit codes."""
+    def wait_robots(self, timeout: float, progress: Callable[[], None] | None = None,
+                    every: float = 0.5) -> list[int]:
+        """Wait for every robot process to finish its rounds (calling ``progress`` every
+        ``every`` s meanwhile); returns their exit codes."""
         deadline = time.monotonic() + timeout
         codes = []
         for p in self.robot_procs:
-            codes.append(p.wait(max(0.1, deadline - time.monotonic())))
+            while True:
+                try:
+                    codes.append(p.wait(max(0.01, min(every, deadline - time.monotonic()))))
+                    break
+                except subprocess.TimeoutExpired:
+                    if time.monotonic() >= deadline:
+                        raise
+                    if progress is not None:
+                        progress()
         return codes
+
+    def new_events(self) -> list[dict[str, Any]]:
+        """The env's event log rows written since the last call (whole lines only)."""
+        if not self.event_log.exists():
+            return []
+        with open(self.event_log, "rb") as f:
+            f.seek(self._tail)
+            data = f.read()
+        end = data.rfind(b"\n") + 1
+        self._tail += end
+        return [json.loads(line) for line in data[:end].splitlines() if line.strip()]
 
     def events(self, schema: str | None = None) -> list[dict[str, Any]]:
         """The env's events so far (``schema`` 'StepEvent' / 'RoundEvent' to filter)."""

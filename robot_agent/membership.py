@@ -14,13 +14,17 @@ from protocol.rpc import Client, RemoteError, Unreachable
 from protocol.transport import Presence
 from robot_agent.inbox import ENV_GONE, Inbox, Stopped
 
-__all__ = ["Membership", "EnvLost"]
+__all__ = ["Membership", "EnvLost", "TeamMismatch"]
 
 _ENV_METHODS = frozenset(m.name for m in ENV_INTERFACE.methods)
 
 
 class EnvLost(Exception):
     """The env service went away mid-round (its liveliness token was deleted)."""
+
+
+class TeamMismatch(ValueError):
+    """This robot was started for another team than the env runs."""
 
 
 class Membership:
@@ -77,6 +81,16 @@ class Membership:
             self._check_stop()
             if time.monotonic() > deadline:
                 raise TimeoutError(f"no env for world {self.keys.world!r} appeared within {timeout:.0f} s")
+
+    def check_team(self) -> None:
+        """The env's team must be the one this robot was started for: a robot outside it would
+        find nobody serving its keys, one of a smaller team would wait for robots that never come.
+        The team's size is the length of the round state's per-robot slots."""
+        team = len(self.env.call("get_round_state").chosen)
+        if team != self.n_robots or not 0 <= self.robot_id < team:
+            raise TeamMismatch(f"the env of world {self.keys.world!r} runs a team of {team} (robots 0..{team - 1}); "
+                               f"this robot was started as robot {self.robot_id} of {self.n_robots} "
+                               f"(--id, --robots): start it with --robots {team} and an --id in 0..{team - 1}")
 
     def lost_place(self, exc: RemoteError) -> bool:
         """Does this failed call mean the robot lost its place (dropped from the team, or the env

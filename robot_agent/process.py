@@ -25,6 +25,7 @@ from robot_agent.learners import LearnerConfig, make_learner, team_seeds
 from robot_agent.learners.config import checked_config
 from robot_agent.learners.keep_policy import KeepUnlessPoorReward
 from robot_agent.learners.persistence import load_robot_arrays, read_metadata, save_team
+from robot_agent.membership import TeamMismatch
 
 __all__ = ["run_robot", "robot_learner"]
 
@@ -103,6 +104,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
                         trace=broadcast.tracer)
         transport.declare_token(keys.alive("robot", robot_id))
         agent.membership.await_first_env(watch, team_timeout)
+        agent.membership.check_team()
         agent.register()
         agent.membership.wait_for_team(team_timeout)
 
@@ -135,6 +137,9 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     except Stopped:
         print(f"robot {robot_id}: stopped before the team played", flush=True)
         return 0
+    except TeamMismatch as exc:
+        print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
+        return 2
     except (RemoteError, TimeoutError) as exc:
         if agent.stopping:  # a call or wait that the stop cut short
             print(f"robot {robot_id}: stopped", flush=True)

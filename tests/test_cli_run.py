@@ -35,3 +35,30 @@ def test_the_main_job_trains_first_and_every_distributed_round_reaches_the_goal(
     rows = re.findall(r"│\s+(\d+) │\s+(\d+) │\s+(yes|no) │", out.stdout)
     assert len(rows) == 2 and all(reached == "yes" for _, _, reached in rows)
     assert all(int(steps) < 1000 for _, steps, _ in rows)
+
+
+def test_the_live_line_follows_round_step_and_the_rounds_reward():
+    """`sqkf run` is not silent while it plays: its line shows the round, the step and the
+    reward summed over the round so far (eq 3.15's global reward, step by step)."""
+    from robot_agent.commands.run import LiveLine
+
+    line = LiveLine(rounds=2)
+
+    def step(r: int, k: int, reward: float) -> dict:
+        return {"schema": "StepEvent", "data": {"round": r, "step": k, "reward": reward}}
+
+    line.add([step(0, 0, 0.5), step(0, 1, -0.25), step(0, 2, 1.0)])
+    assert "round 1/2, step 3," in line.text() and "reward so far +1.25" in line.text()
+    line.add([{"schema": "RoundEvent", "data": {}}, step(1, 0, 0.125)])
+    assert "round 2/2, step 1," in line.text() and "reward so far +0.12" in line.text()
+    assert "(1 rounds done)" in line.text()
+
+
+def test_sqkf_run_ends_with_the_live_lines_last_state():
+    """Written to a file (no terminal), the live line is printed once, as the run ended."""
+    out = subprocess.run([sys.executable, "-m", "robot_agent.cli", "run", "--train", "0", "--rounds", "1",
+                          "--max-steps", "20", "--seed", "5"], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "COLUMNS": "120"})
+    assert out.returncode == 0, out.stderr
+    assert re.search(r"playing: round 1/1, step 20, \d+ steps/s, reward so far [+-]\d+\.\d\d \(1 rounds done\)\n",
+                     out.stdout)

@@ -5,6 +5,7 @@ and exit code 2 rather than a traceback. The thesis's robots are started one per
 
 from __future__ import annotations
 
+import re
 import socket
 import subprocess
 import sys
@@ -45,11 +46,46 @@ def test_a_robot_id_outside_the_team_is_refused_in_one_line():
     assert "Traceback" not in said
 
 
+@pytest.fixture(scope="module")
+def env_of_three():
+    """A 3-robot env on a free loopback port: its endpoint and world."""
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    env = subprocess.Popen([*CLI, "env", "--listen", endpoint, "--world", "three", "--robots", "3"],
+                           stdout=subprocess.PIPE, text=True)
+    assert env.stdout is not None and env.stdout.readline().startswith("READY")
+    yield endpoint
+    env.terminate()
+    env.wait(20)
+    env.stdout.close()
+
+
+@pytest.mark.parametrize("robot", [["--id", "3", "--robots", "4"], ["--id", "1", "--robots", "4"],
+                                   ["--id", "1", "--robots", "2"]], ids=["outside", "larger", "smaller"])
+def test_a_robot_started_for_another_team_size_is_refused_in_one_line(robot, env_of_three):
+    """The env runs a team of 3 (§3.5's sequence of robots 0..2): a robot started for 4 or 2
+    is told so at once (exit 2), instead of finding nobody or waiting for robots that never come."""
+    done = subprocess.run([*CLI, "robot", *robot, "--world", "three", "--connect", env_of_three,
+                           "--team-timeout", "30"], capture_output=True, text=True, timeout=60)
+    said = _said(done)
+    assert done.returncode == 2, said
+    assert "runs a team of 3 (robots 0..2)" in said and "start it with --robots 3" in said
+    assert "Traceback" not in said and "unreachable" not in said
+
+
+def test_a_robot_does_not_offer_the_step_cap_the_env_owns():
+    """`--max-steps` is the env's (§3.4: the env ends a round); `sqkf robot` refuses it as unknown."""
+    done = subprocess.run([*CLI, "robot", "--id", "0", "--max-steps", "5"], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2 and "unrecognized arguments: --max-steps 5" in done.stderr
+    assert "--max-steps" not in subprocess.run([*CLI, "robot", "--help"], capture_output=True, text=True,
+                                               timeout=60).stdout
+
+
 def test_robots_started_before_the_env_wait_for_it_and_play(tmp_path):
     """Three robots started first, the env 3 s later on the endpoint they wait for: they join
     and play their round (exit 0), as ROS 2 nodes wait for their peers."""
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
-    world = ["--world", "early", "--robots", "3", "--max-steps", "20", "--seed", "0"]
+    world = ["--world", "early", "--robots", "3", "--seed", "0"]
     robots = [subprocess.Popen([*CLI, "robot", "--id", str(i), "--rounds", "1", "--connect", endpoint,
                                 "--team-timeout", "60", *world], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True) for i in range(3)]
@@ -60,7 +96,7 @@ def test_robots_started_before_the_env_wait_for_it_and_play(tmp_path):
         except subprocess.TimeoutExpired:
             pass
         assert all(r.poll() is None for r in robots)
-        env = subprocess.Popen([*CLI, "env", "--listen", endpoint, *world], stdout=subprocess.PIPE, text=True)
+        env = subprocess.Popen([*CLI, "env", "--listen", endpoint, *world, "--max-steps", "20"], stdout=subprocess.PIPE, text=True)
         codes = [r.wait(120) for r in robots]
     finally:
         for r in robots:
@@ -115,3 +151,45 @@ def test_an_env_on_a_port_already_taken_says_so_in_one_line(local_system):
     said = _said(done)
     assert done.returncode == 2 and f"listening on {system.endpoint}" in said and "Address already in use" in said
     assert "Traceback" not in said
+
+
+def test_sqkf_run_refuses_a_team_its_learner_cannot_play_before_starting_anything():
+    """SQKF's robots take distinct actions (§4.2), so 7 robots cannot share Fig 3.16's 6:
+    one line, exit 2, before any training or process starts."""
+    done = subprocess.run([*CLI, "run", "--robots", "7"], capture_output=True, text=True, timeout=60)
+    said = _said(done)
+    assert done.returncode == 2 and "7 robots need at least 7 actions" in said
+    assert said.count("need at least") == 1 and "training" not in said and "Traceback" not in said
+
+
+def test_the_env_logs_joins_rounds_and_departures_in_one_format():
+    """Like a ROS 2 node's INFO lines: each robot registering, the team assembling, the round
+    ending (§2.8: robots join and leave; the round ends at the goal or the cap), each robot leaving,
+    and a malformed request as a WARNING; every line ``time LEVEL logger: message``."""
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    world = ["--world", "logs", "--robots", "3", "--seed", "0"]
+    env = subprocess.Popen([*CLI, "env", "--listen", endpoint, *world, "--max-steps", "15", "--log-level", "info"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert env.stdout is not None and env.stdout.readline().startswith("READY")
+        robots = [subprocess.Popen([*CLI, "robot", "--id", str(i), "--connect", endpoint, *world],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for i in range(3)]
+        assert [r.wait(120) for r in robots] == [0, 0, 0]
+        from protocol.zenoh_transport import ZenohTransport
+
+        probe = ZenohTransport.open("client", connect=[endpoint])
+        try:
+            probe.request("sqkf/logs/env/rpc/set_box_pose", b"\xc1 not msgpack", 5.0)
+        finally:
+            probe.close()
+    finally:
+        env.terminate()
+        _, err = env.communicate(timeout=30)
+    lines = err.splitlines()
+    line = r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3} (INFO|WARNING) [\w.]+: "
+    said = [x for x in lines if re.match(line, x)]
+    assert any(re.search(r"INFO env_service\.service: robot 2 registered \(\d of 3 registered\)", x) for x in said)
+    assert any("the team of 3 is assembled" in x for x in said)
+    assert any(re.search(r"round 0 ended: (goal reached|step cap) after \d+ steps, reward sum -?\d", x) for x in said)
+    assert sum("left the team" in x for x in said) == 3
+    assert any("WARNING protocol.rpc: set_box_pose: refused a malformed request" in x for x in said)

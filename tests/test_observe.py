@@ -5,6 +5,7 @@ messages), made once per session over the in-process transport (tests/recorded.p
 from __future__ import annotations
 
 import math
+import re
 
 import cv2
 import numpy as np
@@ -13,10 +14,10 @@ from PIL import Image
 from rich.console import Console
 
 from protocol.codec import decode, encode, peek_schema
-from protocol.models import Pose, RobotState, StepEvent, WorldEvent
+from protocol.models import Pose, RobotState, RoundEvent, StepEvent, WorldEvent
 from observer.live import view_of_recording
 from protocol.mcap_log import read_log, replay
-from observer.render import draw_frame, round_from_log, write_round
+from observer.render import COLOURS, draw_frame, layout, outcome, round_from_log, write_round
 from observer.screen import screen, sparkline, world_map
 from observer.traffic import TrafficStats
 from observer.world_view import WorldView
@@ -79,10 +80,10 @@ def test_monitor_screen_from_a_replayed_recording_shows_world_robots_reward_and_
     last, goal = steps[-1], worlds[-1].goal
     if worlds[-1].round > last.round:  # the env already drew the next round's layout
         box = worlds[-1].box
-        assert f"round / step           {worlds[-1].round} / –" in text
+        assert f"round / step {worlds[-1].round} / –" in text
     else:
         box = last.box
-    assert f"({box.x:.1f}, {box.y:.1f}" in text
+    assert f"{box.x:.1f}, {box.y:.1f}, " in text
     assert f"{math.hypot(box.x - goal.x, box.y - goal.y):.1f}" in text
     for rid in range(3):
         assert f"│  {rid} │" in text
@@ -157,9 +158,11 @@ def test_render_writes_png_gif_and_mp4_of_a_recorded_round(recording, tmp_path):
     png = write_round(rec, tmp_path / "round.png", max_side=720)
     img = cv2.imread(str(png))
     scale = 720 / max(rec.world.width, rec.world.height)
-    assert img.shape == (round(rec.world.height * scale), 720, 3)
+    lay = layout(rec.world, 720)
+    assert lay.scale == pytest.approx(scale) and img.shape[:2] == (lay.height, lay.width)
+    assert lay.width > 720 and lay.height > round(rec.world.height * scale)  # room for the axes and the legend
     end = rec.steps[-1].box
-    bx, by = int(end.x * scale), int(img.shape[0] - end.y * scale)
+    bx, by = lay.left + int(end.x * scale), lay.top + int(round(rec.world.height * scale) - end.y * scale)
     assert tuple(img[by + 3, bx + 3]) == (40, 140, 240) or tuple(img[by - 3, bx - 3]) == (40, 140, 240)  # box fill
     gif = write_round(rec, tmp_path / "round.gif", fps=10, max_frames=40)
     with Image.open(gif) as im:
@@ -180,6 +183,37 @@ def test_render_refuses_an_unknown_round_or_format_and_writes_nothing(recording,
     with pytest.raises(ValueError, match="must end in one of"):
         write_round(rec, tmp_path / "round.bmp")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_outcome_gives_the_rounds_total_and_average_reward_not_the_last_steps(recording):
+    """Issue #19: reached or not, the steps, and eq 3.15's reward summed over the round."""
+    path, seen = recording
+    rec = round_from_log(read_log(path), 0)
+    rounds = [decode(p, RoundEvent) for _, p in seen if peek_schema(p)[0] == "RoundEvent"]
+    ended = next(r for r in rounds if r.round == 0)
+    lines = outcome(rec)
+    assert lines[0] == "round 0"
+    assert lines[1] == (f"goal reached in {ended.steps} steps" if ended.reached else f"not reached: {ended.steps} steps")
+    assert lines[2] == f"total reward {ended.reward_sum:+.2f}"
+    assert lines[3] == f"average {ended.reward_sum / ended.steps:+.3f} / step"
+    assert outcome(rec, 10)[1] == f"step 10 of {len(rec.steps)}"
+
+
+def test_the_legend_shows_every_kind_of_thing_and_the_trail_shows_over_the_box(recording):
+    """The panel right of the world holds a swatch of each colour of the legend; the box's
+    trail (its centre's path) is drawn over the box, so it stays visible under it."""
+    path, _ = recording
+    rec = round_from_log(read_log(path), 0)
+    img = draw_frame(rec, len(rec.steps))
+    lay = layout(rec.world)
+    panel = img[:, lay.width - 230:]
+    for name, colour in COLOURS.items():
+        assert (panel == np.array(colour, dtype=np.uint8)).all(axis=2).sum() >= 10, name
+    end = rec.steps[-1].box
+    scale, h = lay.scale, round(rec.world.height * lay.scale)
+    cx, cy = lay.left + int(round(end.x * scale)), lay.top + int(round(h - end.y * scale))
+    around = img[cy - 3:cy + 4, cx - 3:cx + 4]
+    assert (around == np.array(COLOURS["box's trail"], dtype=np.uint8)).all(axis=2).any()
 
 
 def test_the_first_frame_shows_the_start_and_differs_from_the_last(recording):
@@ -204,3 +238,59 @@ def test_zenoh_cli_codec_prints_and_sends_our_messages():
     assert "not msgpack" in json.loads(cli_decode("k", b"\xc1"))["error"]
     with pytest.raises(ValueError, match="robot_id"):
         encode_json("k", '{"schema": "RobotId", "data": {"robot_id": -1}}')
+
+
+def _screen_text(view, width: int, height: int | None) -> str:
+    console = Console(record=True, width=width, height=height or 500, file=open("/dev/null", "w"))
+    console.print(screen(view, width=width, height=height))
+    return console.export_text()
+
+
+def test_at_80_by_24_the_screen_fits_with_map_robots_and_traffic(recording):
+    """Issue #19: laid out for 80 × 24 first: no line wider than 80, at most 23 lines (the
+    cursor has the last), a map wider than 16 columns, one line per robot, the busiest keys."""
+    path, _ = recording
+    text = _screen_text(view_of_recording(path, WORLD), 80, 24)
+    lines = text.splitlines()
+    assert len(lines) <= 23 and max(len(x) for x in lines) <= 80
+    map_line = next(x for x in lines if x.count("+-") or "+---" in x)
+    assert map_line.split("+")[1].count("-") >= 24  # at 80 columns the old layout left it 16
+    robot_rows = [x for x in lines if re.match(r"^\s*[0-2]\s+(yes|no)\s", x)]
+    assert len(robot_rows) == 3
+    assert "traffic per key expression" in text and "env/events" in text
+
+
+def test_a_tall_terminal_shows_traffic_and_calls_mid_run_not_only_at_the_end():
+    """At 120 × 50, with more keys and calls than fit, both tables show their busiest rows."""
+    view = WorldView(WORLD)
+    for i in range(40):  # 40 keys, 40 methods: more than 50 lines can hold
+        for k in range(i + 1):
+            view.ingest(f"sqkf/{WORLD}/robot/{i}/state", encode(RobotState(robot_id=i, alive=True, sleeping=False,
+                                                                          pose=Pose(x=1, y=2))), 10.0 + k * 0.01)
+    text = _screen_text(view, 120, 50)
+    assert len(text.splitlines()) <= 49
+    assert "traffic per key expression, busiest" in text and "robot/39/state" in text
+
+
+def test_robots_that_left_show_as_gone_not_awake():
+    """After a robot's liveliness token goes (§2.8: it left or died), its last state is stale."""
+    view = WorldView(WORLD)
+    view.ingest(f"sqkf/{WORLD}/robot/0/state", encode(RobotState(robot_id=0, alive=True, sleeping=False,
+                                                                 pose=Pose(x=1, y=2))), 1.0)
+    assert re.search(r"│\s+0 │ yes\s+│ awake", _screen_text(view, 140, None))
+    view.liveliness(f"sqkf/{WORLD}/alive/robot/0", False, 2.0)
+    text = _screen_text(view, 140, None)
+    assert re.search(r"│\s+0 │ no\s+│ gone", text) and "awake" not in text
+
+
+def test_monitor_from_a_recording_names_the_recorded_world(recording):
+    """`sqkf monitor --from FILE --once` shows the world the file's metadata names, not 'default'."""
+    import os
+    import subprocess
+    import sys
+
+    path, _ = recording
+    done = subprocess.run([sys.executable, "-m", "robot_agent.cli", "monitor", "--from", str(path), "--once"],
+                          capture_output=True, text=True, timeout=120, env={**os.environ, "COLUMNS": "100"})
+    assert done.returncode == 0, done.stderr
+    assert f"world {WORLD!r}" in done.stdout and "world 'default'" not in done.stdout

@@ -17,10 +17,12 @@ LEARNERS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed
             "sqkf-state", "sequential")
 
 
-def world_opts(sp: argparse.ArgumentParser, seed: int | None = 0) -> None:
+def world_opts(sp: argparse.ArgumentParser, seed: int | None = 0, max_steps: bool = True) -> None:
+    """``max_steps=False`` for a command that does not run rounds itself (a robot: the env caps them)."""
     sp.add_argument("--world-config", help="JSON file of WorldConfig fields")
     sp.add_argument("--robots", type=int, help="number of robots (default 3)")
-    sp.add_argument("--max-steps", type=int, help="step cap per round (default 5000)")
+    if max_steps:
+        sp.add_argument("--max-steps", type=int, help="step cap per round (default 5000)")
     sp.add_argument("--seed", type=int, default=seed, help="seed of the layouts and the learners' draws")
 
 

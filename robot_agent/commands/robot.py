@@ -122,7 +122,7 @@ def _add_robot(sub: argparse._SubParsersAction) -> None:
     ro.add_argument("--origin", default="0,0,0", help="pioneer: world pose x,y,theta of the odometry origin")
     ro.add_argument("--arbitrate", action="store_true",
                     help="§2.5: hand decisions to the leader's planner (robot 0) when a local minimum is detected")
-    world_opts(ro)
+    world_opts(ro, max_steps=False)
     ro.set_defaults(func=cmd_robot)
 
 

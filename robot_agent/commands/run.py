@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.live import Live
 from rich.table import Table
 
 from robot_agent.commands.options import LEARNERS, learner_from_args, learner_opts, world_from_args, world_opts
@@ -49,11 +50,37 @@ def _summary(args: argparse.Namespace, seed: int, rounds: list[dict[str, Any]]) 
     return table
 
 
+class LiveLine:
+    """The one line `sqkf run` keeps up to date while the processes play: round, step,
+    steps/s and the round's reward so far, folded from the env's event log."""
+
+    def __init__(self, rounds: int) -> None:
+        self.rounds = rounds
+        self.round, self.step, self.reward, self.done = 0, 0, 0.0, 0
+        self.t0, self.steps = time.monotonic(), 0
+
+    def add(self, rows: list[dict[str, Any]]) -> None:
+        for row in rows:
+            data = row["data"]
+            if row["schema"] == "StepEvent":
+                if data["round"] != self.round or data["step"] == 0:
+                    self.round, self.reward = data["round"], 0.0
+                self.step, self.reward, self.steps = data["step"] + 1, self.reward + data["reward"], self.steps + 1
+            elif row["schema"] == "RoundEvent":
+                self.done += 1
+
+    def text(self) -> str:
+        rate = self.steps / max(time.monotonic() - self.t0, 1e-9)
+        return (f"playing: round {min(self.round + 1, self.rounds)}/{self.rounds}, step {self.step}, "
+                f"{rate:.0f} steps/s, reward so far {self.reward:+.2f} ({self.done} rounds done)")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from robot_agent.launch import LocalSystem
     from robot_agent.training.experiment import Protocol
 
     world = world_from_args(args)
+    learner_from_args(args, world.n_robots)  # a learner that cannot play this team is refused before anything starts
     t0 = time.monotonic()
     tables = Path(args.tables) if args.tables else None
     seed = args.seed
@@ -70,7 +97,16 @@ def cmd_run(args: argparse.Namespace) -> int:
                          max_steps=args.max_steps, tables=tables, robot_args=robot_args,
                          world_config=Path(args.world_config) if args.world_config else None,
                          connect_session=False) as system:
-            codes = system.wait_robots(args.timeout)
+            line = LiveLine(args.rounds)
+            with Live(line.text(), console=console, auto_refresh=False) as live:
+                def progress() -> None:
+                    line.add(system.new_events())
+                    live.update(line.text(), refresh=True)
+
+                codes = system.wait_robots(args.timeout, progress)
+                progress()  # the line as the run ended
+            if not console.is_terminal:
+                console.print()  # a terminal's Live ends its line itself
             rounds = system.events("RoundEvent")
             steps = len(system.events("StepEvent"))
     elapsed = time.monotonic() - t1
