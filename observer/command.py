@@ -98,10 +98,24 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _port_free(host: str, port: int) -> None:
+    import socket
+
+    if port == 0:
+        return
+    with socket.socket() as sock:
+        try:
+            sock.bind((host, port))
+        except OSError as exc:
+            raise OSError(f"bridge: cannot serve on {host}:{port} ({exc.strerror}); choose another --port "
+                          "(0: any free one)") from None
+
+
 def cmd_bridge_foxglove(args: argparse.Namespace) -> int:
     from observer.foxglove_bridge import FoxgloveBridge
     from protocol.signals import stop_on_signals
 
+    _port_free(args.host, args.port)  # before waiting for the env: a taken port is said at once
     stop = stop_on_signals()
     transport = _session(args)
     try:

@@ -100,3 +100,20 @@ def test_a_live_round_is_seen_in_foxglove_as_json_channels_and_a_scene(local_sys
         assert system.wait_robots(120) == [0, 0, 0]
         assert system.stop_observers() == [0]
         assert re.search(r"bridged \d+ messages", system.observer_output(0).read_text())
+
+
+def test_a_bridge_on_a_taken_port_says_so_in_one_line_at_once():
+    """A port already in use ends the bridge before it waits for any env: exit 2, one line."""
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        done = subprocess.run([sys.executable, "-m", "robot_agent.cli", "bridge", "foxglove", "--port", str(port),
+                               "--wait", "30"], capture_output=True, text=True, timeout=60)
+    said = " ".join((done.stdout + done.stderr).split())
+    assert done.returncode == 2 and f"cannot serve on 127.0.0.1:{port}" in said and "choose another --port" in said
+    assert "waiting up to" not in said and "Traceback" not in said
