@@ -185,7 +185,8 @@ def test_sqkf_vision_calibrate_writes_classes_a_tracker_can_use(tmp_path):
                   for a in ("--floor-point", f"{p[0]:.3f},{p[1]:.3f}={w[0]},{w[1]}")]
     out = tmp_path / "colours.json"
     run = subprocess.run([sys.executable, "-m", "robot_agent.cli", "vision", "calibrate", str(image), *patches,
-                          *floor_args, "--out", str(out)], capture_output=True, text=True, timeout=120)
+                          *floor_args, "--out", str(out), "--floor-out", str(tmp_path / "colours.floor.json")],
+                         capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     loaded = load_classes(out)
     assert {c.name for c in loaded} == {"red", "yellow", "green", "cyan", "magenta", "blue"}

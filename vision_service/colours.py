@@ -33,10 +33,15 @@ class ColourClass(BaseModel):
     linear_mean: float = Field(description="the thesis's plain mean of hue (wrong across red's wrap)")
     linear_sigma: float = Field(ge=0)
     template: tuple[tuple[int, int, int, int], ...] = Field(description="4×4 hue template")
+    # set by `vision_service.calibration.calibrate_set` (issue #20); the defaults are the method as before
+    band: float | None = Field(None, gt=0, description="calibrated band half-width, hue units (None: k·σ, ≥ min_width)")
+    c_min: int = Field(0, ge=0, le=255, description="chroma gate: max − min of B, G, R (0: none)")
+    area: float | None = Field(None, gt=0, description="the blob's area at calibration, pixels (None: no size limits)")
+    area_range: tuple[float, float] = Field((0.3, 2.2), description="accepted blob area, as multiples of `area`")
 
     @property
     def half_width(self) -> float:
-        return max(self.k * self.sigma, self.min_width)
+        return self.band if self.band is not None else max(self.k * self.sigma, self.min_width)
 
 
 def _patch_hues(image_bgr: np.ndarray, regions: Sequence[Region], s_min: int, v_min: int) -> np.ndarray:

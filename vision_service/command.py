@@ -15,16 +15,57 @@ def cmd_vision(args: argparse.Namespace) -> int:
     from vision_service.process import run_calibrate, run_vision
 
     if args.action == "calibrate":
+        from pydantic import ValidationError
+
+        from vision_service.tuning import Tuning
+
         if not args.image or not args.out:
             raise ValueError("sqkf vision calibrate IMAGE --patch name:x,y,w,h … --out colours.json")
-        classes = run_calibrate(Path(args.image), args.patch, Path(args.out), args.floor_point)
+        given = {name: getattr(args, name) for name in Tuning.model_fields}
+        given["area_range"] = _pair(args.area_range, "--area-range")
+        try:
+            tuning = Tuning(**given)
+        except ValidationError as exc:
+            raise ValueError("; ".join(f"--{str(e['loc'][0]).replace('_', '-')}: {e['msg']}"
+                                       for e in exc.errors())) from None
+        classes = run_calibrate(Path(args.image), args.patch, Path(args.out), args.floor_point,
+                                Path(args.floor_out) if args.floor_out else None, tuning,
+                                Path(args.markers) if args.markers else None, args.method)
         for c in classes:
-            print(f"{c.name}: hue {c.mean:.1f} ± {c.half_width:.1f} (σ {c.sigma:.2f}) -> {args.out}")
+            area = f", blob {c.area:.0f} px" if c.area else ""
+            print(f"{c.name}: hue {c.mean:.1f} ± {c.half_width:.1f} (σ {c.sigma:.2f}), gate S ≥ {c.s_min}, "
+                  f"chroma ≥ {c.c_min}{area}")
+        print(f"colours -> {args.out}" + (f"; floor -> {args.floor_out}" if args.floor_out else ""))
         return 0
     return run_vision(Keys(args.world), args.connect or [DEFAULT_CONNECT], args.source,
                       Path(args.classes) if args.classes else None, Path(args.floor) if args.floor else None,
                       args.seed, args.robots, args.zenoh_config,
-                      tuple(float(v) for v in args.world_size.split(",")))  # type: ignore[arg-type]
+                      _pair(args.world_size, "--world-size"), Path(args.markers) if args.markers else None)
+
+
+def _pair(text: str, what: str) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"{what} {text!r}: expected two numbers A,B") from None
+    return a, b
+
+
+def _tuning_flags(group: argparse._ArgumentGroup) -> None:
+    """One flag per `Tuning` field, with its default and description."""
+    from vision_service.tuning import Tuning
+
+    group.add_argument("--method", default="adaptive", choices=["adaptive", "as-written"],
+                       help="adaptive: bands and gates sized from the data; as-written: each colour alone, "
+                            "mean ± k·σ")
+    for name, f in Tuning.model_fields.items():
+        flag = "--" + name.replace("_", "-")
+        if name == "area_range":
+            group.add_argument(flag, default=",".join(f"{v:g}" for v in f.default), help=f.description + ": LO,HI")
+        elif f.default is None:
+            group.add_argument(flag, type=int, help=f"{f.description}")
+        else:
+            group.add_argument(flag, type=type(f.default), default=f.default, help=f.description)
 
 
 def add_vision_command(sub: argparse._SubParsersAction, zenoh_opts: Callable[[argparse.ArgumentParser], None]) -> None:
@@ -43,4 +84,9 @@ def add_vision_command(sub: argparse._SubParsersAction, zenoh_opts: Callable[[ar
     vi.add_argument("--patch", action="append", default=[], help="calibrate: name:x,y,w,h (repeatable)")
     vi.add_argument("--floor-point", action="append", default=[], help="calibrate: px,py=wx,wy (four or more)")
     vi.add_argument("--out", help="calibrate: where to write the colour classes")
+    vi.add_argument("--markers", help="a marker file (JSON or TOML: each object's front and back colour, spacing, "
+                                      "size); serve: what to track (default: the synthetic world's markers for "
+                                      "--robots); calibrate: every marker colour must have a --patch")
+    vi.add_argument("--floor-out", help="calibrate: where to write the floor homography fitted to --floor-point")
+    _tuning_flags(vi.add_argument_group("calibrate: bands and gates (README's vision section)"))
     vi.set_defaults(func=cmd_vision)

@@ -53,13 +53,15 @@ def reconstruct(blobs: dict[str, list[Blob]], layout: Sequence[MarkedObject], ca
                 d = math.dist(f, b)
                 err = abs(d - obj.spacing) / obj.spacing
                 if err <= obj.tolerance:
-                    candidates.append((err, obj, fi, bi, f, b))
+                    # of pairs that both fit the spacing, the one of marker-sized blobs first
+                    odd = abs(math.log(blobs[obj.front][fi].size)) + abs(math.log(blobs[obj.back][bi].size))
+                    candidates.append((err / obj.tolerance + 0.5 * odd, err, obj, fi, bi, f, b))
     candidates.sort(key=lambda c: c[0])
     used_front: set[tuple[str, int]] = set()
     used_back: set[tuple[str, int]] = set()
     done: set[str] = set()
     out = []
-    for err, obj, fi, bi, f, b in candidates:
+    for _, err, obj, fi, bi, f, b in candidates:
         if obj.name in done or (obj.front, fi) in used_front or (obj.back, bi) in used_back:
             continue
         done.add(obj.name)

@@ -31,8 +31,10 @@ __all__ = ["SyntheticVision", "CameraVision", "poses_message"]
 
 
 def poses_message(estimates: Sequence[PoseEstimate], frame: int, round_index: int = -1,
-                  step: int = -1) -> VisionPoses:
-    return VisionPoses(stamp=time.time(), frame=frame, round=round_index, step=step,
+                  step: int = -1, stamp: float | None = None) -> VisionPoses:
+    """``stamp``: when the frame was taken (default: now); a robot fusing its pose compares
+    the estimate with where it was then (`robot_agent.pioneer.fusion`)."""
+    return VisionPoses(stamp=time.time() if stamp is None else stamp, frame=frame, round=round_index, step=step,
                        poses=tuple(VisionPose(name=p.name, x=p.x, y=p.y, theta=p.theta,
                                               confidence=min(1.0, max(0.0, p.confidence))) for p in estimates))
 
@@ -148,9 +150,11 @@ class CameraVision:
 
     def run(self, stop: threading.Event) -> int:
         for frame in self.source.frames():
+            taken = time.time()  # as the frame arrives: processing must not age it
             if stop.is_set():
                 break
             estimates = reconstruct(self.tracker.detect(frame), self.layout, self.floor)
-            self.transport.publish(self.keys.vision_poses, encode(poses_message(estimates, self.frames)))
+            self.transport.publish(self.keys.vision_poses, encode(poses_message(estimates, self.frames,
+                                                                                stamp=taken)))
             self.frames += 1
         return self.frames

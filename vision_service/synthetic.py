@@ -16,7 +16,7 @@ from vision_service.camera import FloorCamera
 from vision_service.colours import ColourClass, calibrate
 from vision_service.markers import MarkedObject
 
-__all__ = ["HUES", "SceneObject", "Camera", "bgr_of_hue", "default_camera", "random_scene", "sample_classes"]
+__all__ = ["HUES", "Palette", "DEFAULT_PALETTE", "SceneObject", "Camera", "bgr_of_hue", "default_camera", "random_scene", "sample_classes", "blob_patches"]
 
 # COLOR_BGR2HSV_FULL hue of each blob colour (0..255 for 0..360°)
 HUES = {"red": 0, "orange": 21, "yellow": 43, "lime": 64, "green": 85, "cyan": 128, "blue": 170, "violet": 191,
@@ -44,12 +44,18 @@ def default_camera(width: int = 768, height: int = 492, world: tuple[float, floa
     return FloorCamera.fit(corners_px, corners_world)
 
 
+Palette = dict[str, tuple[int, int, int]]  # colour name -> (hue, saturation, value), HSV_FULL
+DEFAULT_PALETTE: Palette = {name: (hue, 255, 230) for name, hue in HUES.items()}
+
+
 class Camera:
     def __init__(self, floor: FloorCamera, size: tuple[int, int] = (768, 492), *, gradient: float = 3.0,
-                 vignette: float = 0.25, noise: float = 4.0, blob_radius: float = 8.0) -> None:
+                 vignette: float = 0.25, noise: float = 4.0, blob_radius: float = 8.0,
+                 palette: Palette | None = None) -> None:
         if gradient < 1 or not 0 <= vignette < 1 or noise < 0 or blob_radius <= 0:
             raise ValueError("gradient >= 1, 0 <= vignette < 1, noise >= 0, blob_radius > 0")
         self.floor, self.size = floor, size
+        self.palette = dict(DEFAULT_PALETTE if palette is None else palette)
         self.gradient, self.vignette, self.noise, self.blob_radius = gradient, vignette, noise, blob_radius
         w, h = size
         xs = np.linspace(1.0 / gradient, 1.0, w)  # brightest at the right, `gradient`:1 across the frame
@@ -66,9 +72,17 @@ class Camera:
         pf, pb = self.floor.to_pixel([f, b])
         return {"front": (float(pf[0]), float(pf[1])), "back": (float(pb[0]), float(pb[1]))}
 
+    def _colour(self, name: str) -> tuple[int, int, int]:
+        if name not in self.palette:
+            raise ValueError(f"colour {name!r}: not in the camera's palette ({', '.join(sorted(self.palette))})")
+        return bgr_of_hue(*self.palette[name])
+
     def render(self, objects: Sequence[SceneObject], obstacles: Sequence[Sequence[float]] = (),
-               rng: np.random.Generator | None = None) -> np.ndarray:
-        """One BGR frame; ``rng`` (seeded by the caller) draws the noise."""
+               rng: np.random.Generator | None = None, occluders: Sequence[tuple[int, int, int, int]] = (),
+               distractors: Sequence[tuple[float, float, float, str]] = ()) -> np.ndarray:
+        """One BGR frame; ``rng`` (seeded by the caller) draws the noise. ``occluders`` (x, y, w, h
+        pixel rectangles) cover what is under them with a pale body; ``distractors`` (x, y, radius
+        in pixels, colour name) are stray discs of a marker colour."""
         w, h = self.size
         img = np.full((h, w, 3), 128, np.uint8)  # grey floor: no stable hue, the S/V gate's job
         for ox, oy, r in obstacles:
@@ -86,7 +100,12 @@ class Camera:
             for part, colour in (("front", obj.marker.front), ("back", obj.marker.back)):
                 px = self.blob_pixels(obj)[part]
                 cv2.circle(img, (int(round(px[0] * 16)), int(round(px[1] * 16))), int(round(self.blob_radius * 16)),
-                           bgr_of_hue(HUES[colour]), -1, cv2.LINE_AA, shift=4)
+                           self._colour(colour), -1, cv2.LINE_AA, shift=4)
+        for x, y, r, colour in distractors:
+            cv2.circle(img, (int(round(x * 16)), int(round(y * 16))), int(round(r * 16)), self._colour(colour), -1,
+                       cv2.LINE_AA, shift=4)
+        for x, y, w_, h_ in occluders:
+            cv2.rectangle(img, (x, y), (x + w_ - 1, y + h_ - 1), (150, 165, 175), -1)
         frame = img.astype(np.float32) * self._gain
         if self.noise > 0:
             gen = rng if rng is not None else np.random.default_rng(0)
@@ -118,13 +137,19 @@ def random_scene(rng: np.random.Generator, layout: Sequence[MarkedObject],
     return objs
 
 
-def sample_classes(camera: "Camera", objects: Sequence[SceneObject], frame: np.ndarray,
-                   patch: int = 6) -> list[ColourClass]:
-    """§5.4.2's off-line step on a synthetic frame: a patch at every blob of each colour."""
+def blob_patches(camera: "Camera", objects: Sequence[SceneObject],
+                 size: int = 6) -> dict[str, list[tuple[int, int, int, int]]]:
+    """A ``size``-pixel square patch at every blob, by colour: what a user marks to calibrate."""
     regions: dict[str, list[tuple[int, int, int, int]]] = {}
     for o in objects:
         px = camera.blob_pixels(o)
         for part, colour in (("front", o.marker.front), ("back", o.marker.back)):
             x, y = px[part]
-            regions.setdefault(colour, []).append((int(x) - patch // 2, int(y) - patch // 2, patch, patch))
-    return [calibrate(c, frame, r) for c, r in regions.items()]
+            regions.setdefault(colour, []).append((int(x) - size // 2, int(y) - size // 2, size, size))
+    return regions
+
+
+def sample_classes(camera: "Camera", objects: Sequence[SceneObject], frame: np.ndarray,
+                   patch: int = 6) -> list[ColourClass]:
+    """§5.4.2's off-line step on a synthetic frame, each colour alone: a patch at every blob."""
+    return [calibrate(c, frame, r) for c, r in blob_patches(camera, objects, patch).items()]
