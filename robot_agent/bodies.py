@@ -70,13 +70,32 @@ class PioneerBody:
         self.controller = PositionController(k_rho=2.0, k_alpha=5.0, k_beta=-2.0, v_max=m.max_velocity / self.mm / 3,
                                              w_max=math.radians(m.max_rvelocity) / 3, arrive=tolerance / 2)
         self.reached: list[bool] = []
+        self.fusion = None  # a robot_agent.pioneer.fusion.PoseFusion once the camera has seen it
 
-    def pose(self) -> tuple[float, float, float]:
+    def odometry(self) -> tuple[float, float, float]:
         """Odometry in world coordinates."""
         x, y, th = self.client.pose()
         ox, oy, oth = self.origin
         c, s = math.cos(oth), math.sin(oth)
         return ox + (c * x - s * y) / self.mm, oy + (s * x + c * y) / self.mm, wrap_angle(oth + th)
+
+    def pose(self) -> tuple[float, float, float]:
+        """Where the robot is: odometry, corrected by the camera's fixes when it has any."""
+        odo = self.odometry()
+        if self.fusion is None:
+            return odo
+        return self.fusion.odometry(odo, time.time())
+
+    def camera_fix(self, pose: tuple[float, float, float], stamp: float, confidence: float) -> bool:
+        """The camera saw this robot's marker at ``pose`` in the frame taken at ``stamp``
+        (wall clock); False if it was refused. Starts the fusion on the first fix."""
+        if self.fusion is None:
+            from robot_agent.pioneer.fusion import PoseFusion
+
+            self.fusion = PoseFusion()
+            self.fusion.seed((100.0, 100.0, 0.05))  # the origin given is a guess: trust the camera at once
+        self.pose()  # odometry up to now first, so the history covers the frame
+        return self.fusion.fix(pose, stamp, confidence)
 
     def carry_out(self, action: int, box: tuple[float, float, float]) -> tuple[float, float, float]:
         cx, cy = contact_point_world(box, action)
@@ -105,7 +124,10 @@ class PioneerBody:
         self.client.on_link_lost = callback
 
     def summary(self) -> str:
-        return f"{sum(self.reached)}/{len(self.reached)} sites reached on the Pioneer"
+        said = f"{sum(self.reached)}/{len(self.reached)} sites reached on the Pioneer"
+        if self.fusion is not None:
+            said += f", {self.fusion.fixes} camera fixes ({self.fusion.refused} refused)"
+        return said
 
     def close(self) -> None:
         self.client.close()

@@ -20,6 +20,7 @@ from protocol.zenoh_transport import ZenohTransport
 from robot_agent.agent import AgentStats, RobotAgent, RobotServer, StepMessages
 from robot_agent.bodies import BodyError, make_body
 from robot_agent.broadcast import RobotBroadcast
+from robot_agent.camera_fixes import follow_camera
 from robot_agent.inbox import Stopped
 from robot_agent.learners import LearnerConfig, make_learner, team_seeds
 from robot_agent.learners.config import checked_config
@@ -53,12 +54,15 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               tick: float = 0.25, keep_threshold: float | None = None, world_config: WorldConfig | None = None,
               overrides: dict[str, Any] | None = None, body: str = "sim", body_options: dict[str, Any] | None = None,
               link: LinkOptions = LinkOptions(), checkpoint_every: int = 0,
-              step_messages: StepMessages = "publish", mode: str = "client", listen: list[str] | None = None) -> int:
+              step_messages: StepMessages = "publish", mode: str = "client", listen: list[str] | None = None,
+              camera_fix: bool = True) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s.
     With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round.
     ``overrides`` change the parameters of loaded ``tables``; the leader plans in ``world_config``.
     ``mode`` ``peer`` (with ``listen``): the robots also link to each other directly, learning of
-    one another through the env (Zenoh gossip), so an action list skips the env's hop."""
+    one another through the env (Zenoh gossip), so an action list skips the env's hop.
+    ``camera_fix``: a hardware body corrects its odometry with the vision agent's estimates of
+    this robot's marker, when a camera runs (`robot_agent.camera_fixes`)."""
     if checkpoint_every < 0:
         raise ValueError(f"checkpoint_every: must be >= 0 rounds, got {checkpoint_every}")
     asked_to_stop = threading.Event()  # a SIGTERM at any moment ends the robot cleanly, exit code 0
@@ -100,6 +104,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     try:
         watch = transport.watch(keys.alive(ENV), on_env)
         broadcast = RobotBroadcast(transport, keys, agent, tick=tick, trace=trace)
+        fixes = follow_camera(transport, keys, robot_id, robot_body) if camera_fix else None
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(robot_id, m),
                         trace=broadcast.tracer)
         transport.declare_token(keys.alive("robot", robot_id))
@@ -122,6 +127,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         agent.stop()
         broadcast.close()
         watch.close()
+        if fixes is not None:
+            fixes.close()
         save_tables(stats)
         planned = f", {agent.planned_steps} planned by the leader" if arbitrator is not None else ""
         if body_said := robot_body.summary():

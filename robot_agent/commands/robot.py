@@ -48,7 +48,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      zenoh_config=args.zenoh_config, team_timeout=args.team_timeout,
                      link=link_from_args(args, args.id), checkpoint_every=args.checkpoint_every,
                      step_messages=args.step_messages, mode=args.mode,
-                     listen=args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else []))
+                     listen=args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else []),
+                     camera_fix=not args.no_camera_fix)
 
 
 def cmd_pioneer_emulator(args: argparse.Namespace) -> int:
@@ -120,6 +121,9 @@ def _add_robot(sub: argparse._SubParsersAction) -> None:
     ro.add_argument("--model", default="p3dx", choices=["p3dx", "p3at"], help="with --backend pioneer: which Pioneer")
     ro.add_argument("--mm-per-unit", type=float, default=10.0, help="pioneer: millimetres per world unit")
     ro.add_argument("--origin", default="0,0,0", help="pioneer: world pose x,y,theta of the odometry origin")
+    ro.add_argument("--no-camera-fix", action="store_true",
+                    help="pioneer: odometry only, even when the vision agent sees this robot's marker (by default "
+                         "its estimates correct the odometry; without a camera nothing changes)")
     ro.add_argument("--arbitrate", action="store_true",
                     help="§2.5: hand decisions to the leader's planner (robot 0) when a local minimum is detected")
     world_opts(ro, max_steps=False)

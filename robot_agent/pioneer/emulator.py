@@ -4,7 +4,10 @@ The sync state machine 0 → 1 → 2 (SYNC0 and SYNC1 echoed, SYNC2 answered wit
 class and subclass; an out-of-order packet restarts it at 0, as real ARCOS does); OPEN
 starts a standard SIP every ``sip_cycle`` seconds; ENABLE, SONAR, SETV/SETRV caps, VEL,
 RVEL, VEL2, STOP, ESTOP, SETO, CONFIG, CLOSE; the firmware watchdog stops the robot when
-no packet has come for ``watchdog`` seconds. The body moves as a unicycle. A client that
+no packet has come for ``watchdog`` seconds. The body moves as a unicycle; ``x``, ``y``,
+``theta`` are where it truly is, and the SIP reports odometry, which with ``odometry_drift``
+(say 0.05) overstates every distance and turn by that fraction, as a worn or slipping
+wheel does (SETO resets odometry, not the robot). A client that
 vanishes without CLOSE leaves the session open: the next SYNC0 meets a SIP (the stale
 session a client must recover from).
 """
@@ -38,13 +41,16 @@ def _int_arg(payload: bytes) -> int | None:
 
 class ArcosEmulator:
     def __init__(self, model: str = "p3dx", *, sip_cycle: float = 0.1, watchdog: float = 2.0,
-                 name: str = "sqkf-emulator", pose: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+                 name: str = "sqkf-emulator", pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 odometry_drift: float = 0.0) -> None:
         if model not in MODELS:
             raise ValueError(f"model: {model!r} is not one of {sorted(MODELS)}")
         self.model = MODELS[model]
         self.subclass = self.model.name
         self.name, self.sip_cycle, self.watchdog = name, sip_cycle, watchdog
-        self.x, self.y, self.theta = pose  # mm, mm, rad
+        self.x, self.y, self.theta = pose  # mm, mm, rad: the truth
+        self.drift = odometry_drift
+        self.odometry = list(pose)  # what the SIP reports
         self.v = 0.0  # mm/s, as commanded (after caps)
         self.w = 0.0  # °/s
         self.max_v, self.max_w = 750.0, 100.0  # SETV / SETRV defaults of the firmware
@@ -97,14 +103,8 @@ class ArcosEmulator:
 
     def _integrate(self, dt: float) -> None:
         w = math.radians(self.w)
-        if abs(w) < 1e-9:
-            self.x += self.v * dt * math.cos(self.theta)
-            self.y += self.v * dt * math.sin(self.theta)
-        else:
-            th2 = self.theta + w * dt
-            self.x += self.v / w * (math.sin(th2) - math.sin(self.theta))
-            self.y -= self.v / w * (math.cos(th2) - math.cos(self.theta))
-            self.theta = math.atan2(math.sin(th2), math.cos(th2))
+        self.x, self.y, self.theta = _unicycle((self.x, self.y, self.theta), self.v, w, dt)
+        self.odometry = list(_unicycle(tuple(self.odometry), self.v * (1 + self.drift), w * (1 + self.drift), dt))
 
     def sip(self) -> Sip:
         with self._lock:
@@ -115,8 +115,9 @@ class ArcosEmulator:
             flags = (FLAG_MOTORS if self.motors else 0) | (FLAG_SONAR if self.sonar_on else 0) | \
                 (FLAG_ESTOP if self.estopped else 0)
             moving = bool(self.v or self.w)
-            return Sip(0x33 if moving else 0x32, int(round(self.x / m.dist_conv)) & 0x7FFF,
-                       int(round(self.y / m.dist_conv)) & 0x7FFF, int(round(self.theta / m.angle_conv)),
+            ox, oy, oth = self.odometry
+            return Sip(0x33 if moving else 0x32, int(round(ox / m.dist_conv)) & 0x7FFF,
+                       int(round(oy / m.dist_conv)) & 0x7FFF, int(round(oth / m.angle_conv)),
                        int(round(left / m.vel_conv)), int(round(right / m.vel_conv)), 121, 0, 0, flags, 0, ())
 
     # -- protocol ----------------------------------------------------------------------
@@ -156,7 +157,7 @@ class ArcosEmulator:
                 self.v = self.w = 0.0
                 self.estopped, self.motors = True, False
             elif cmd == Cmd.SETO:
-                self.x = self.y = self.theta = 0.0
+                self.odometry = [0.0, 0.0, 0.0]
         if cmd == Cmd.CONFIG:
             self._send(bytes([0x20]) + b"Pioneer\0" + self.subclass.encode() + b"\0" + b"EMU\0")
 
@@ -191,6 +192,15 @@ class ArcosEmulator:
                 os.close(fd)
             except OSError:
                 pass
+
+
+def _unicycle(pose: tuple[float, float, float], v: float, w: float, dt: float) -> tuple[float, float, float]:
+    x, y, th = pose
+    if abs(w) < 1e-9:
+        return x + v * dt * math.cos(th), y + v * dt * math.sin(th), th
+    th2 = th + w * dt
+    return (x + v / w * (math.sin(th2) - math.sin(th)), y - v / w * (math.cos(th2) - math.cos(th)),
+            math.atan2(math.sin(th2), math.cos(th2)))
 
 
 def _int8(b: int) -> int:
