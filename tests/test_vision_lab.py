@@ -101,7 +101,7 @@ def test_a_dark_noisy_grey_floor_makes_no_blobs(classes):
     hsv = cv2.cvtColor(dark, cv2.COLOR_BGR2HSV_FULL)
     assert (hsv[..., 1] >= 60).mean() > 0.05  # the saturation gate alone lets much of it through
     assert sum(len(b) for b in Tracker(classes).detect(dark).values()) == 0
-    ungated = [c.model_copy(update={"c_min": 0, "s_min": 60}) for c in classes]
+    ungated = [c.model_copy(update={"c_min": 0, "s_min": 60, "floor": None, "area": None}) for c in classes]
     assert sum(len(b) for b in Tracker(ungated).detect(dark).values()) > 0
 
 
@@ -228,3 +228,26 @@ def test_the_method_as_written_is_kept_beside_ours(classes):
     assert all(c.band is None and c.half_width == max(1.2 * c.sigma, 3.0) for c in alone)
     together = calibrate_set(frame, regions)
     assert all(c.band is not None and c.area is not None and c.c_min > 0 for c in together)
+
+
+def test_the_white_balance_is_held_to_the_calibration_floors(classes):
+    """A green tint (no cast the bands were sized for) and a 15 % cast: each frame's greys are
+    brought back to the calibration background's colour first, so every object is found;
+    without that hold, the shifted colours fall out of their bands."""
+    from vision_service.synthetic import random_scene
+
+    def tinted(frame, gains):
+        return np.clip(frame.astype(np.float32) * np.array(gains, np.float32), 0, 255).astype(np.uint8)
+
+    held, loose = Tracker(classes), Tracker([c.model_copy(update={"floor": None}) for c in classes])
+    found = {"held": 0, "loose": 0}
+    for f in range(10):
+        rng = np.random.default_rng([13, f])
+        objects = random_scene(rng, LAB_MARKERS)
+        frame = CAMERA.render(objects, rng=rng)
+        for gains in ((0.92, 1.12, 0.92), (1.15, 1.0, 0.85)):
+            lit = tinted(frame, gains)
+            for name, tracker in (("held", held), ("loose", loose)):
+                found[name] += len(reconstruct(tracker.detect(lit), LAB_MARKERS, CAMERA.floor))
+    assert found["held"] == 10 * 2 * 4
+    assert found["loose"] < found["held"]

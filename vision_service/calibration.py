@@ -98,15 +98,19 @@ def calibrate_set(image: np.ndarray, regions: Mapping[str, Sequence[Region]], tu
         ch = (sat.astype(np.float64) * px[keep, 2] / 255.0)
         stats[name] = (float(np.percentile(sat, 5)), float(np.percentile(ch, 5)))
     s_min = t.s_min if t.s_min is not None else int(np.clip(0.45 * min(s for s, _ in stats.values()), 40, 90))
+    if background is None:
+        claimed = np.zeros(hsv.shape[:2], bool)
+        for c in loose.values():
+            claimed |= (hue_distance(hsv[..., 0], c.mean) <= t.max_width) & (hsv[..., 1] >= s_min)
+        background = ~claimed
+    if not background.any():
+        raise ValueError("image: no background left once the marker colours are taken out")
+    reference = tuple(float(v) for v in np.median(image[background & (hsv[..., 1] < s_min)].reshape(-1, 3), axis=0)) \
+        if (background & (hsv[..., 1] < s_min)).any() else None
     if t.c_min is not None:
         c_min = t.c_min
     else:
-        if background is None:
-            claimed = np.zeros(hsv.shape[:2], bool)
-            for c in loose.values():
-                claimed |= (hue_distance(hsv[..., 0], c.mean) <= t.max_width) & (hsv[..., 1] >= s_min)
-            background = ~claimed
-        floor = float(np.percentile(chroma[background], 99.5)) if background.any() else 0.0
+        floor = float(np.percentile(chroma[background], 99.5))
         weakest = min(ch for _, ch in stats.values())
         c_min = int(np.clip(max(12.0, 1.3 * floor), 0, 0.5 * t.dim * weakest if weakest > 0 else 255))
     out = []
@@ -123,6 +127,7 @@ def calibrate_set(image: np.ndarray, regions: Mapping[str, Sequence[Region]], tu
         if limit < t.min_width:
             raise ValueError(f"{name}: its hue ({c.mean:.0f}) is too close to another colour's to tell them apart")
         cls = c.model_copy(update={"band": band, "s_min": s_min, "v_min": t.v_min, "c_min": c_min,
+                                   "floor": reference if t.balance else None,
                                    "area_range": t.area_range})
         out.append(cls.model_copy(update={"area": _blob_area(image, cls, regions[name])}))
     return out

@@ -38,6 +38,9 @@ class ColourClass(BaseModel):
     c_min: int = Field(0, ge=0, le=255, description="chroma gate: max − min of B, G, R (0: none)")
     area: float | None = Field(None, gt=0, description="the blob's area at calibration, pixels (None: no size limits)")
     area_range: tuple[float, float] = Field((0.3, 2.2), description="accepted blob area, as multiples of `area`")
+    floor: tuple[float, float, float] | None = Field(None, description="the background's median B, G, R at "
+                                                                       "calibration: each frame's white balance is "
+                                                                       "brought back to it (None: not)")
 
     @property
     def half_width(self) -> float:

@@ -123,6 +123,8 @@ class Tracker:
         self._gate_lo = np.array([0, min(c.s_min for c in classes), min(c.v_min for c in classes)], np.uint8)
         self._gate_hi = np.array([255, 255, 255], np.uint8)
         self._c_min = min(c.c_min for c in classes)
+        floors = {c.floor for c in classes if c.floor is not None}
+        self._floor = np.array(floors.pop(), np.float64) if len(floors) == 1 and method == "ours" else None
         # templates on hue rotated so each class's mean sits at 128: SQDIFF is then right across red's wrap
         self._shift = [np.uint8(int(round(128 - c.mean)) % 256) for c in self.classes]
         self._templates = [((np.array(c.template, np.int32) + int(s)) % 256).astype(np.uint8)
@@ -131,9 +133,27 @@ class Tracker:
     def detect(self, frame_bgr: np.ndarray) -> dict[str, list[Blob]]:
         if frame_bgr.ndim != 3 or frame_bgr.shape[2] != 3 or frame_bgr.dtype != np.uint8:
             raise ValueError(f"frame: expected an 8-bit BGR image, got {frame_bgr.dtype} {frame_bgr.shape}")
+        if self._floor is not None:
+            frame_bgr = self._balanced(frame_bgr)
         hsv = cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2HSV_FULL)
         hue = cv2.extractChannel(hsv, 0)
         return self._ours(hsv, hue) if self.method == "ours" else self._thesis(hue)
+
+    def _balanced(self, frame: np.ndarray) -> np.ndarray:
+        """The frame with its colour cast taken out: the greys of a sparse grid (mostly floor)
+        brought back to the calibration background's chromaticity, brightness left alone (grey
+        world, anchored to the calibration frame)."""
+        sample = frame[::12, ::12].reshape(-1, 3).astype(np.int16)
+        hi, lo = sample.max(axis=1), sample.min(axis=1)
+        grey = (hi - lo < 0.3 * hi) & (hi > 24)
+        if grey.sum() < 50:
+            return frame  # too little floor in view to tell a cast
+        seen = np.median(sample[grey], axis=0)
+        gains = (self._floor / self._floor.mean()) / (seen / max(seen.mean(), 1e-6))
+        if np.abs(gains - 1).max() < 0.015:
+            return frame
+        lut = np.clip(np.rint(np.arange(256, dtype=np.float64)[:, None] * gains[None, :]), 0, 255)
+        return cv2.LUT(frame, lut.astype(np.uint8).reshape(256, 1, 3))
 
     def classify(self, frame_bgr: np.ndarray) -> np.ndarray:
         """Every pixel's colour classes at once, one bit per class (0: none), S/V-gated."""
@@ -187,7 +207,7 @@ class Tracker:
         ones found (hysteresis, as Canny's edges): in dim light a blob's rim falls below the gate on
         its darker side first, which would pull its centre toward the light."""
         c = self.classes[bit]
-        if c.area is None or c.c_min == 0:
+        if c.area is None or c.c_min == 0 or len(xs) >= 0.9 * c.area:  # whole already: nothing to grow
             return xs, ys
         h, w = hue.shape
         x0, y0 = max(0, int(xs.min()) - 3), max(0, int(ys.min()) - 3)

@@ -27,5 +27,6 @@ class Tuning(BaseModel):
     s_min: int | None = Field(None, ge=0, le=255, description="saturation gate (default: from the markers)")
     v_min: int = Field(20, ge=0, le=255, description="value gate")
     c_min: int | None = Field(None, ge=0, le=255, description="chroma gate (default: above the background's)")
+    balance: bool = Field(True, description="hold each frame's white balance to the background's at calibration")
     area_range: tuple[float, float] = Field((0.3, 2.2), description="accepted blob area, multiples of the "
                                                                      "calibrated one")
