@@ -35,6 +35,7 @@ bench: $(BIN)/sqkf
 	$(BIN)/python benchmarks/bench_monitor.py
 	$(BIN)/python benchmarks/bench_physics.py
 	$(BIN)/python benchmarks/bench_vision.py
+	$(BIN)/python benchmarks/vision_trials.py
 	$(BIN)/python benchmarks/bench_load.py
 
 soak: $(BIN)/sqkf
