@@ -77,7 +77,7 @@ class FoxgloveBridge:
                 self.undecodable += 1  # a viewer has no use for it; the monitor shows it
                 continue
             self._channel(key, type(message)).log(to_json(message), log_time=t)
-            scene = self._feed.update(message)
+            scene = self._feed.update(message, t)
             if scene is not None:
                 self._scene.log(scene, log_time=t)
             self.forwarded += 1

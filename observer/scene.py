@@ -4,7 +4,10 @@ obstacles (removable ones lighter), the box, its trail this round and the robots
 
 A world unit is drawn as 1 cm (the thesis's 950 × 700 world is 9.5 m × 7 m), in frame
 ``world``: x right, y up, as DESIGN §3 has it. Each update replaces the whole scene (one
-delete-all, then every entity), so a player that seeks anywhere shows a whole world.
+delete-all, then every entity), so a player that seeks anywhere shows a whole world. A
+world steps hundreds of times a second, so scenes come at most ``rate`` times a second of
+the traffic's own time (and at every round's end and every new layout), and the trail
+keeps at most ``max_trail`` points, thinned evenly, so a scene stays a few kilobytes.
 """
 
 from __future__ import annotations
@@ -47,29 +50,48 @@ class SceneFeed:
     """Folds wire messages into the scene; `update` returns a new scene when the box or the
     world changed (a step or a world snapshot), else None."""
 
-    def __init__(self) -> None:
+    def __init__(self, rate: float = 10.0, max_trail: int = 400) -> None:
         self.world: WorldEvent | None = None
         self.box: tuple[float, float, float] | None = None
         self.trail: list[tuple[float, float]] = []
         self.round = -1
         self.robots: dict[int, RobotState] = {}
+        self.interval_ns, self.max_trail = int(1e9 / rate), max_trail
+        self._last_ns: int | None = None
 
-    def update(self, message: Message) -> SceneUpdate | None:
+    def update(self, message: Message, t_ns: int = 0) -> SceneUpdate | None:
+        """Fold in ``message`` seen at ``t_ns``; the scene if one is due."""
+        urgent = False
         if isinstance(message, RobotState):
             self.robots[message.robot_id] = message
             return None
         if isinstance(message, WorldEvent):
+            urgent = self.world is None or message.world_version != self.world.world_version
             self.world = message
             if message.round != self.round:
                 self._new_round(message.round, (message.box.x, message.box.y, message.box.theta))
+                urgent = True
         elif isinstance(message, StepEvent):
             if message.round != self.round:
                 self._new_round(message.round, None)
             self.box = (message.box.x, message.box.y, message.box.theta)
-            self.trail.append(self.box[:2])
+            self._extend(self.box[:2])
+            urgent = message.done
         else:
             return None
-        return self.scene() if self.world is not None and self.box is not None else None
+        if self.world is None or self.box is None:
+            return None
+        if not urgent and self._last_ns is not None and t_ns - self._last_ns < self.interval_ns:
+            return None
+        self._last_ns = t_ns
+        return self.scene()
+
+    def _extend(self, point: tuple[float, float]) -> None:
+        if self.trail and math.dist(self.trail[-1], point) < 1.0:
+            return  # the box barely moved: no new corner in its path
+        self.trail.append(point)
+        if len(self.trail) > self.max_trail:
+            self.trail = self.trail[::2] + ([self.trail[-1]] if len(self.trail) % 2 == 0 else [])
 
     def _new_round(self, round_index: int, start: tuple[float, float, float] | None) -> None:
         self.round, self.box = round_index, start
@@ -101,11 +123,12 @@ class SceneFeed:
             pose=_pose(bx, by, _BOX_HEIGHT / 2, bt),
             size=Vector3(x=w.box_length * METRES_PER_UNIT, y=w.box_width * METRES_PER_UNIT, z=_BOX_HEIGHT),
             color=_BOX)], texts=[_label(bx, by, _BOX_HEIGHT + 0.1, f"round {self.round}")]))
-        if len(self.trail) > 1:  # drawn above the box's top, so it stays visible under it
+        path = self.trail + ([(bx, by)] if self.trail and self.trail[-1] != (bx, by) else [])
+        if len(path) > 1:  # drawn above the box's top, so it stays visible under it; it ends at the box
             entities.append(entity("trail", lines=[LinePrimitive(
                 type=LinePrimitiveLineType.LineStrip, thickness=3.0, scale_invariant=True, color=_TRAIL,
                 points=[Point3(x=x * METRES_PER_UNIT, y=y * METRES_PER_UNIT, z=_BOX_HEIGHT + 0.01)
-                        for x, y in self.trail])]))
+                        for x, y in path])]))
         for rid, r in sorted(self.robots.items()):
             if r.round not in (-1, self.round) or not r.alive:
                 continue

@@ -37,7 +37,7 @@ class WorldRecorder:
     def write(self, key: str, payload: bytes, log_time_ns: int | None = None) -> None:
         t = time.time_ns() if log_time_ns is None else log_time_ns
         message = self.recorder.write(key, payload, t)
-        scene = self._feed.update(message) if message is not None else None
+        scene = self._feed.update(message, t) if message is not None else None
         if scene is not None:
             self.recorder.write_derived(self.topic, self._schema, "protobuf", scene.encode(), t)
             self.scenes += 1

@@ -140,3 +140,25 @@ def test_a_recording_of_the_earlier_msgpack_format_still_reads(tmp_path):
         w.finish()
     assert [m.payload for m in read_log(path)] == events
     assert {m.key for m in read_log(path)} == {f"sqkf/{WORLD}/env/events"}
+
+
+def test_scenes_come_at_most_ten_a_second_and_the_trail_stays_bounded():
+    """A world stepping 1,000 times a second for 5 s (a fast trained team, §6.3): 50 scenes
+    and the round's end, not 5,000; the trail thinned to at most 400 points, still ending at the box."""
+    from observer.scene import SceneFeed
+
+    feed = SceneFeed()
+    world = WorldEvent(round=0, step=0, world_version=1, width=950, height=700, box_length=120, box_width=80,
+                       detection_radius=200, box=Pose(x=100, y=100), goal=Point(x=800, y=600), goal_tolerance=40,
+                       obstacles=())
+    scenes = [feed.update(world, 0)]
+    for k in range(5000):
+        x, y = 100 + 0.14 * k, 100 + 0.1 * k
+        scenes.append(feed.update(StepEvent(round=0, step=k, actions=(0, 1, 2), reward=0.1, r_distance=0.1,
+                                            r_rotation=0.0, r_obstacle=0.0, box=Pose(x=x, y=y), goal=Point(x=800, y=600),
+                                            moved=True, reached=k == 4999, done=k == 4999), (k + 1) * 1_000_000))
+    made = [s for s in scenes if s is not None]
+    assert 50 <= len(made) <= 53
+    assert made[-1] is scenes[-1]  # the round's end is always drawn
+    assert len(feed.trail) <= 400
+    assert feed.trail[0] == (100.0, 100.0)
