@@ -53,7 +53,7 @@ def main() -> None:
     cam = Camera(floor)  # 3:1 illumination gradient, vignetting, noise σ = 4
     objs = random_scene(rng, layout)
     first = cam.render(objs, rng=rng)
-    alone, adaptive = sample_classes(cam, objs, first), calibrate_set(first, blob_patches(cam, objs))
+    alone, adaptive = sample_classes(cam, objs, first, adaptive=False), calibrate_set(first, blob_patches(cam, objs))
     frames = [cam.render(random_scene(rng, layout), rng=rng) for _ in range(args.frames)]
     lab = lab_camera()
     lab_frames = [lab.render(random_scene(rng, LAB_MARKERS), rng=rng) for _ in range(args.frames)]

@@ -224,7 +224,7 @@ def test_the_method_as_written_is_kept_beside_ours(classes):
     objects = random_scene(rng, LAB_MARKERS)
     frame = CAMERA.render(objects, rng=rng)
     regions = _patches(CAMERA, objects)
-    alone = [calibrate(n, frame, rs) for n, rs in regions.items()]
+    alone = [calibrate(n, frame, rs, adaptive=False) for n, rs in regions.items()]
     assert all(c.band is None and c.half_width == max(1.2 * c.sigma, 3.0) for c in alone)
     together = calibrate_set(frame, regions)
     assert all(c.band is not None and c.area is not None and c.c_min > 0 for c in together)
@@ -251,3 +251,23 @@ def test_the_white_balance_is_held_to_the_calibration_floors(classes):
                 found[name] += len(reconstruct(tracker.detect(lit), LAB_MARKERS, CAMERA.floor))
     assert found["held"] == 10 * 2 * 4
     assert found["loose"] < found["held"]
+
+
+@pytest.mark.parametrize("cond", [c for c in CONDITIONS if c.name in ("white balance −10 %", "exposure +40 %",
+                                                                      "half a blob occluded", "lighting combined")],
+                         ids=lambda c: c.name)
+def test_colours_calibrated_one_by_one_hold_too(cond):
+    """`calibrate(name, image, patches)` per colour, as code written before issue #20 calls it,
+    now sizes each class from the data too; the tracker gives a hue two bands claim to the
+    nearer colour, so such classes meet the same goals."""
+    from vision_service.synthetic import random_scene
+
+    rng = np.random.default_rng(0)
+    objects = random_scene(rng, LAB_MARKERS)
+    frame = CAMERA.render(objects, rng=rng)
+    classes = [calibrate(n, frame, rs) for n, rs in _patches(CAMERA, objects).items()]
+    tracker = Tracker(classes)
+    claimed = [bin(int(v)).count("1") for v in tracker._lut]
+    assert max(claimed) == 1  # no hue in two classes
+    r = run_condition(cond, lambda: tracker, CAMERA, frames=20)
+    assert r.worst_rate >= 0.95 and r.false_poses == 0

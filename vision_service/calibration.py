@@ -24,14 +24,47 @@ from typing import Mapping, Sequence
 import cv2
 import numpy as np
 
-from vision_service.colours import ColourClass, Region, calibrate
-from vision_service.hue import band_lut, circular_stats, hue_distance
+from vision_service.classes import ColourClass, Region
+from vision_service.hue import band_lut, circular_stats, hue_distance, linear_stats
 from vision_service.tuning import Tuning
 
-__all__ = ["Tuning", "calibrate_set"]
+__all__ = ["Tuning", "calibrate_set", "calibrate_alone"]
 
 log = logging.getLogger(__name__)
 _OPEN = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+
+
+def _patch_hues(image_bgr: np.ndarray, regions: Sequence[Region], s_min: int, v_min: int) -> np.ndarray:
+    hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV_FULL)
+    hues = []
+    for x, y, w, h in regions:
+        if w <= 0 or h <= 0 or x < 0 or y < 0 or x + w > hsv.shape[1] or y + h > hsv.shape[0]:
+            raise ValueError(f"region {(x, y, w, h)}: outside the {hsv.shape[1]}×{hsv.shape[0]} image")
+        patch = hsv[y:y + h, x:x + w].reshape(-1, 3)
+        keep = (patch[:, 1] >= s_min) & (patch[:, 2] >= v_min)
+        hues.append(patch[keep, 0])
+    out = np.concatenate(hues) if hues else np.zeros(0, np.uint8)
+    if out.size == 0:
+        raise ValueError("regions: no coloured pixels (all below the saturation/value gate)")
+    return out
+
+
+def calibrate_alone(name: str, image_bgr: np.ndarray, regions: Sequence[Region], *, k: float = 1.2, s_min: int = 60,
+              v_min: int = 30) -> ColourClass:
+    """A colour class from sample patches of one blob colour alone (§5.4.2's off-line sampling:
+    circular mean and σ, the band k·σ at least ``min_width``, fixed gates), as before issue #20."""
+    hues = _patch_hues(image_bgr, regions, s_min, v_min)
+    mean, sigma = circular_stats(hues)
+    lmean, lsigma = linear_stats(hues)
+    x, y, w, h = regions[0]
+    hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV_FULL)
+    cx, cy = x + w // 2, y + h // 2
+    tpl = hsv[max(0, cy - 2):cy + 2, max(0, cx - 2):cx + 2, 0]
+    if tpl.shape != (4, 4):
+        raise ValueError(f"region {regions[0]}: too close to the edge for a 4×4 template")
+    return ColourClass(name=name, mean=mean, sigma=sigma, k=k, s_min=s_min, v_min=v_min, linear_mean=lmean,
+                       linear_sigma=lsigma, template=tuple(tuple(int(v) for v in row) for row in tpl))
+
 
 
 def _pixels(hsv: np.ndarray, regions: Sequence[Region]) -> np.ndarray:
@@ -89,7 +122,7 @@ def calibrate_set(image: np.ndarray, regions: Mapping[str, Sequence[Region]], tu
         raise ValueError("regions: give at least one colour's patches")
     hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV_FULL)
     chroma = _chroma(image)
-    loose = {name: calibrate(name, image, rs, k=t.k, s_min=40, v_min=t.v_min) for name, rs in regions.items()}
+    loose = {name: calibrate_alone(name, image, rs, k=t.k, s_min=40, v_min=t.v_min) for name, rs in regions.items()}
     stats: dict[str, tuple[float, float]] = {}
     for name, rs in regions.items():
         px = _pixels(hsv, rs)
@@ -110,7 +143,8 @@ def calibrate_set(image: np.ndarray, regions: Mapping[str, Sequence[Region]], tu
     if t.c_min is not None:
         c_min = t.c_min
     else:
-        floor = float(np.percentile(chroma[background], 99.5))
+        grey = background & (hsv[..., 1] < s_min)  # markers not calibrated here are not background
+        floor = float(np.percentile(chroma[grey], 99.5)) if grey.any() else 0.0
         weakest = min(ch for _, ch in stats.values())
         c_min = int(np.clip(max(12.0, 1.3 * floor), 0, 0.5 * t.dim * weakest if weakest > 0 else 255))
     out = []

@@ -1,98 +1,29 @@
-"""Colour classes: each blob colour's hue statistics and 4×4 hue template, calibrated
-off-line from sample patches (thesis §5.4.2) and kept as JSON."""
+"""Colour calibration's front door (thesis §5.4.2): `calibrate` one colour from its sample
+patches, the class kept as JSON (`save_classes`, `load_classes`). By default the class is
+sized from the data as `vision_service.calibration` does for a set of colours (its band from
+the noise at the darkest light and the hue shift casts cause, gates from the markers and
+the background, its blob's area, the background's colour for the white-balance hold);
+colours calibrated one by one may then overlap, and the tracker gives each hue to the
+nearest colour. ``adaptive=False`` is the calibration as before issue #20."""
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
-from pathlib import Path
 from typing import Sequence
 
-import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
-from vision_service.hue import circular_stats, linear_stats
+from vision_service.calibration import calibrate_alone, calibrate_set
+from vision_service.classes import ColourClass, Region, load_classes, save_classes
+from vision_service.tuning import Tuning
 
 __all__ = ["ColourClass", "calibrate", "save_classes", "load_classes", "Region"]
 
-Region = tuple[int, int, int, int]  # x, y, width, height in pixels
 
-
-class ColourClass(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    name: str = Field(min_length=1)
-    mean: float = Field(ge=0, lt=256, description="hue, COLOR_BGR2HSV_FULL units")
-    sigma: float = Field(ge=0)
-    k: float = Field(1.2, gt=0, description="band half-width in σ (the thesis: mean ± 1.2σ)")
-    min_width: float = Field(3.0, ge=0, description="least band half-width, hue units (σ of clean patches is tiny)")
-    s_min: int = Field(60, ge=0, le=255, description="saturation gate: grey has no stable hue")
-    v_min: int = Field(30, ge=0, le=255, description="value gate: black has no stable hue")
-    linear_mean: float = Field(description="the thesis's plain mean of hue (wrong across red's wrap)")
-    linear_sigma: float = Field(ge=0)
-    template: tuple[tuple[int, int, int, int], ...] = Field(description="4×4 hue template")
-    # set by `vision_service.calibration.calibrate_set` (issue #20); the defaults are the method as before
-    band: float | None = Field(None, gt=0, description="calibrated band half-width, hue units (None: k·σ, ≥ min_width)")
-    c_min: int = Field(0, ge=0, le=255, description="chroma gate: max − min of B, G, R (0: none)")
-    area: float | None = Field(None, gt=0, description="the blob's area at calibration, pixels (None: no size limits)")
-    area_range: tuple[float, float] = Field((0.3, 2.2), description="accepted blob area, as multiples of `area`")
-    floor: tuple[float, float, float] | None = Field(None, description="the background's median B, G, R at "
-                                                                       "calibration: each frame's white balance is "
-                                                                       "brought back to it (None: not)")
-
-    @property
-    def half_width(self) -> float:
-        return self.band if self.band is not None else max(self.k * self.sigma, self.min_width)
-
-
-def _patch_hues(image_bgr: np.ndarray, regions: Sequence[Region], s_min: int, v_min: int) -> np.ndarray:
-    hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV_FULL)
-    hues = []
-    for x, y, w, h in regions:
-        if w <= 0 or h <= 0 or x < 0 or y < 0 or x + w > hsv.shape[1] or y + h > hsv.shape[0]:
-            raise ValueError(f"region {(x, y, w, h)}: outside the {hsv.shape[1]}×{hsv.shape[0]} image")
-        patch = hsv[y:y + h, x:x + w].reshape(-1, 3)
-        keep = (patch[:, 1] >= s_min) & (patch[:, 2] >= v_min)
-        hues.append(patch[keep, 0])
-    out = np.concatenate(hues) if hues else np.zeros(0, np.uint8)
-    if out.size == 0:
-        raise ValueError("regions: no coloured pixels (all below the saturation/value gate)")
-    return out
-
-
-def calibrate(name: str, image_bgr: np.ndarray, regions: Sequence[Region], *, k: float = 1.2, s_min: int = 60,
-              v_min: int = 30) -> ColourClass:
-    """A colour class from sample patches of one blob colour (§5.4.2's off-line sampling)."""
-    hues = _patch_hues(image_bgr, regions, s_min, v_min)
-    mean, sigma = circular_stats(hues)
-    lmean, lsigma = linear_stats(hues)
-    x, y, w, h = regions[0]
-    hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV_FULL)
-    cx, cy = x + w // 2, y + h // 2
-    tpl = hsv[max(0, cy - 2):cy + 2, max(0, cx - 2):cx + 2, 0]
-    if tpl.shape != (4, 4):
-        raise ValueError(f"region {regions[0]}: too close to the edge for a 4×4 template")
-    return ColourClass(name=name, mean=mean, sigma=sigma, k=k, s_min=s_min, v_min=v_min, linear_mean=lmean,
-                       linear_sigma=lsigma, template=tuple(tuple(int(v) for v in row) for row in tpl))
-
-
-def save_classes(path: Path | str, classes: Sequence[ColourClass]) -> None:
-    """Write atomically (a temporary file in the same directory, then rename)."""
-    path = Path(path)
-    data = json.dumps({"classes": [c.model_dump(mode="json") for c in classes]}, indent=2)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-    with os.fdopen(fd, "w") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def load_classes(path: Path | str) -> list[ColourClass]:
-    try:
-        raw = json.loads(Path(path).read_text())
-        return [ColourClass.model_validate(c) for c in raw["classes"]]
-    except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise ValueError(f"{path}: not a colour calibration ({type(exc).__name__}: {exc})") from None
+def calibrate(name: str, image_bgr: np.ndarray, regions: Sequence[Region], *, k: float = 1.2,
+              s_min: int | None = None, v_min: int | None = None, adaptive: bool = True) -> ColourClass:
+    """A colour class from sample patches of one blob colour."""
+    if not adaptive:
+        return calibrate_alone(name, image_bgr, regions, k=k, s_min=60 if s_min is None else s_min,
+                               v_min=30 if v_min is None else v_min)
+    tuning = Tuning(k=k, s_min=s_min, **({} if v_min is None else {"v_min": v_min}))
+    return calibrate_set(image_bgr, {name: regions}, tuning)[0]

@@ -11,8 +11,8 @@ import numpy as np
 
 from protocol.keys import Keys
 from vision_service.camera import FloorCamera
-from vision_service.calibration import Tuning, calibrate_set
-from vision_service.colours import ColourClass, calibrate, load_classes, save_classes
+from vision_service.calibration import Tuning, calibrate_alone, calibrate_set
+from vision_service.classes import ColourClass, load_classes, save_classes
 from vision_service.marker_file import load_markers, marker_colours
 from vision_service.markers import default_layout
 from vision_service.synthetic import Camera, blob_patches, default_camera, random_scene
@@ -71,7 +71,7 @@ def run_calibrate(image: Path, patches: Sequence[str], out: Path, floor_points: 
     if method == "adaptive":
         classes = calibrate_set(frame, regions, t)
     elif method == "as-written":
-        classes = [calibrate(name, frame, rs, k=t.k) for name, rs in regions.items()]
+        classes = [calibrate_alone(name, frame, rs, k=t.k) for name, rs in regions.items()]
     else:
         raise ValueError(f"--method: adaptive or as-written, not {method!r}")
     floor = FloorCamera.fit(*zip(*(parse_floor_point(p) for p in floor_points))) if floor_points else None

@@ -13,7 +13,8 @@ import cv2
 import numpy as np
 
 from vision_service.camera import FloorCamera
-from vision_service.colours import ColourClass, calibrate
+from vision_service.calibration import calibrate_alone, calibrate_set
+from vision_service.classes import ColourClass
 from vision_service.markers import MarkedObject
 
 __all__ = ["HUES", "Palette", "DEFAULT_PALETTE", "SceneObject", "Camera", "bgr_of_hue", "default_camera", "random_scene", "sample_classes", "blob_patches"]
@@ -150,6 +151,10 @@ def blob_patches(camera: "Camera", objects: Sequence[SceneObject],
 
 
 def sample_classes(camera: "Camera", objects: Sequence[SceneObject], frame: np.ndarray,
-                   patch: int = 6) -> list[ColourClass]:
-    """§5.4.2's off-line step on a synthetic frame, each colour alone: a patch at every blob."""
-    return [calibrate(c, frame, r) for c, r in blob_patches(camera, objects, patch).items()]
+                   patch: int = 6, adaptive: bool = True) -> list[ColourClass]:
+    """§5.4.2's off-line step on a synthetic frame, a patch at every blob: every colour sized
+    from the data together (`calibrate_set`), or (``adaptive=False``) each alone, as before issue #20."""
+    regions = blob_patches(camera, objects, patch)
+    if adaptive:
+        return calibrate_set(frame, regions)
+    return [calibrate_alone(c, frame, r) for c, r in regions.items()]

@@ -23,14 +23,27 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from vision_service.colours import ColourClass
-from vision_service.hue import band_lut
+from vision_service.classes import ColourClass
+from vision_service.hue import hue_distance
 
 __all__ = ["Blob", "Tracker"]
 
 _OPEN = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 MAX_CLASSES = 16
 _LEAST_PIECE = 4  # pixels: a fragment smaller than this is noise
+
+
+def _class_lut(classes: Sequence[ColourClass], dtype: type) -> np.ndarray:
+    """Each hue level's class bit: a hue in two bands (colours calibrated one by one may
+    overlap) goes to the colour whose mean is nearer, in units of its band."""
+    levels = np.arange(256, dtype=np.float64)
+    reach = np.stack([hue_distance(levels, c.mean) / max(c.half_width, 1e-9) for c in classes])
+    inside = reach <= 1.0
+    best = np.where(inside, reach, np.inf).argmin(axis=0)
+    lut = np.zeros(256, dtype)
+    for bit in range(len(classes)):
+        lut[(best == bit) & inside[bit]] |= dtype(1 << bit)
+    return lut
 
 
 def _segment_offset(fraction: float, radius: float) -> float:
@@ -116,15 +129,14 @@ class Tracker:
         self.classes, self.method = list(classes), method
         self.min_area, self.max_template_error = min_area, max_template_error
         self._wide = len(self.classes) > 8  # 16-bit class masks
-        lut = np.zeros(256, np.uint16 if self._wide else np.uint8)
-        for bit, c in enumerate(self.classes):
-            lut |= band_lut(c.mean, c.half_width).astype(lut.dtype) << bit
-        self._lut = lut
+        self._lut = _class_lut(self.classes, np.uint16 if self._wide else np.uint8)
         self._gate_lo = np.array([0, min(c.s_min for c in classes), min(c.v_min for c in classes)], np.uint8)
         self._gate_hi = np.array([255, 255, 255], np.uint8)
         self._c_min = min(c.c_min for c in classes)
-        floors = {c.floor for c in classes if c.floor is not None}
-        self._floor = np.array(floors.pop(), np.float64) if len(floors) == 1 and method == "ours" else None
+        floors = np.array([c.floor for c in classes if c.floor is not None], np.float64).reshape(-1, 3)
+        # classes calibrated on one frame agree on its background (one by one, to within a few levels)
+        agree = len(floors) > 0 and float(np.ptp(floors, axis=0).max()) < 4.0
+        self._floor = floors.mean(axis=0) if agree and method == "ours" else None
         # templates on hue rotated so each class's mean sits at 128: SQDIFF is then right across red's wrap
         self._shift = [np.uint8(int(round(128 - c.mean)) % 256) for c in self.classes]
         self._templates = [((np.array(c.template, np.int32) + int(s)) % 256).astype(np.uint8)

@@ -14,8 +14,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from vision_service.calibration import Tuning, calibrate_set
-from vision_service.colours import ColourClass, calibrate
+from vision_service.calibration import Tuning, calibrate_alone, calibrate_set
+from vision_service.classes import ColourClass
 from vision_service.lighting import Lighting, apply
 from vision_service.markers import MarkedObject, reconstruct
 from vision_service.synthetic import (BOX_BODY, ROBOT_BODY, Camera, Palette, SceneObject, blob_patches,
@@ -79,7 +79,7 @@ def lab_classes(camera: Camera, markers: Sequence[MarkedObject] = LAB_MARKERS, s
     regions = blob_patches(camera, objects)
     if adaptive:
         return calibrate_set(frame, regions, tuning)
-    return [calibrate(name, frame, rs) for name, rs in regions.items()]
+    return [calibrate_alone(name, frame, rs) for name, rs in regions.items()]
 
 
 @dataclass
