@@ -23,7 +23,7 @@ from foxglove.channels import SceneUpdateChannel
 from observer.scene import SceneFeed
 from observer.world_recorder import scene_topic
 from protocol.codec import DecodeError, decode_any
-from protocol.json_schema import SCHEMA_PREFIX, json_schema_bytes, to_json
+from protocol.json_schema import json_channel, to_json
 from protocol.keys import Keys
 from protocol.models import RobotStatus, RoundEvent, StepEvent, WorldEvent
 from protocol.transport import Transport
@@ -61,11 +61,10 @@ class FoxgloveBridge:
     def _channel(self, key: str, cls: type) -> foxglove.Channel:
         ch = self._channels.get((key, cls.__name__))
         if ch is None:
-            schema = foxglove.Schema(name=SCHEMA_PREFIX + cls.__name__, encoding="jsonschema",
-                                     data=json_schema_bytes(cls))
+            spec = json_channel(key, cls)
             ch = self._channels[(key, cls.__name__)] = foxglove.Channel(
-                f"{key}/{cls.__name__}", schema=schema, message_encoding="json", context=self.context,
-                metadata={"key": key, "schema_version": str(cls.schema_version)})
+                spec.topic, schema=foxglove.Schema(name=spec.schema_name, encoding="jsonschema", data=spec.schema),
+                message_encoding="json", context=self.context, metadata=spec.metadata)
         return ch
 
     def _run(self) -> None:

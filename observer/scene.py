@@ -115,7 +115,7 @@ class SceneFeed:
             color=_GOAL)], texts=[_label(w.goal.x, w.goal.y, 0.05, "goal")]))
         for i, o in enumerate(w.obstacles):
             d = 2 * o.radius * METRES_PER_UNIT
-            entities.append(entity(f"obstacle/{i}", metadata=None, cylinders=[CylinderPrimitive(
+            entities.append(entity(f"obstacle/{i}", cylinders=[CylinderPrimitive(
                 pose=_pose(o.x, o.y, _OBSTACLE_HEIGHT / 2), size=Vector3(x=d, y=d, z=_OBSTACLE_HEIGHT),
                 bottom_scale=1.0, top_scale=1.0, color=_REMOVABLE if o.removable else _FIXED)]))
         bx, by, bt = self.box

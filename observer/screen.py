@@ -12,7 +12,8 @@ from rich.table import Table
 from rich.text import Text
 
 from protocol.actions import ACTIONS, box_to_world
-from observer.world_view import WorldView
+from observer.traffic import TrafficRow
+from observer.world_view import CallStats, WorldView
 
 __all__ = ["screen", "sparkline", "world_map"]
 
@@ -141,8 +142,7 @@ def _robots(view: WorldView, compact: bool, rows: int | None = None) -> Renderab
     return t
 
 
-def _calls(view: WorldView, compact: bool, rows: int | None) -> RenderableType:
-    calls = view.calls()
+def _calls(calls: list[CallStats], compact: bool, rows: int | None) -> RenderableType:
     shown = calls if rows is None else calls[:rows]
     more = f", busiest {len(shown)} of {len(calls)}" if len(shown) < len(calls) else ""
     t = _table(f"RPC calls (from the services' traces{more})", compact)
@@ -158,8 +158,8 @@ def _calls(view: WorldView, compact: bool, rows: int | None) -> RenderableType:
     return t
 
 
-def _traffic(view: WorldView, now: float, compact: bool, rows: int | None) -> RenderableType:
-    found = sorted(view.traffic.rows(now), key=lambda r: -r.rate)
+def _traffic(view: WorldView, found: list[TrafficRow], compact: bool, rows: int | None) -> RenderableType:
+    """``found``: the traffic rows, busiest first."""
     shown = found if rows is None else found[:rows]
     more = f", busiest {len(shown)} of {len(found)}" if len(shown) < len(found) else ""
     t = _table(f"traffic per key expression{more}", compact)
@@ -198,6 +198,7 @@ def screen(view: WorldView, now: float | None = None, width: int = 120, height: 
                                    overflow="crop"), title="map (y up)", border_style="blue"))
     header = Text(f"sqkf monitor — world {view.keys.world!r} — {view.message_count} messages", style="bold",
                   no_wrap=True, overflow="ellipsis")
+    calls, keys = view.calls(), sorted(view.traffic.rows(now), key=lambda r: -r.rate)  # each once a screen
     calls_rows = traffic_rows = robot_rows = None
     if height is not None:
         over = _overhead(compact)
@@ -206,7 +207,7 @@ def screen(view: WorldView, now: float | None = None, width: int = 120, height: 
         n = len(view.robots)  # a team of up to 8 is shown whole; a larger one gets half of what is left
         robot_rows = min(n, max(min(n, 8), (left - 2 * over) // 2), max(1, left - over - 1))
         left -= robot_rows
-        n_calls, n_keys = len(view.calls()), len(view.traffic.rows(now))
+        n_calls, n_keys = len(calls), len(keys)
         if left >= 2 * over + 2 and n_calls:
             traffic_rows = max(1, min(n_keys, (left - 2 * over) // 2))
             calls_rows = max(0, left - 2 * over - traffic_rows)
@@ -214,9 +215,9 @@ def screen(view: WorldView, now: float | None = None, width: int = 120, height: 
             traffic_rows, calls_rows = max(0, left - over), 0
     parts: list[RenderableType] = [header, top, _robots(view, compact, robot_rows)]
     if traffic_rows != 0:
-        parts.append(_traffic(view, now, compact, traffic_rows))
+        parts.append(_traffic(view, keys, compact, traffic_rows))
     if calls_rows != 0:
-        parts.append(_calls(view, compact, calls_rows))
+        parts.append(_calls(calls, compact, calls_rows))
     if view.error_count:
         parts.append(_errors(view))
     return Group(*parts)

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import json
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 from protocol.codec import DecodeError, schemas
 from protocol.models import Message
 
-__all__ = ["SCHEMA_PREFIX", "json_schema", "json_schema_bytes", "to_json", "from_json", "model_of"]
+__all__ = ["SCHEMA_PREFIX", "JsonChannel", "json_channel", "json_schema", "json_schema_bytes", "to_json", "from_json",
+           "model_of"]
 
 SCHEMA_PREFIX = "sqkf."  # schema names as "sqkf.StepEvent", beside Foxglove's "foxglove.SceneUpdate"
 
@@ -50,6 +51,21 @@ def json_schema(cls: type[Message]) -> dict[str, Any]:
 
 def json_schema_bytes(cls: type[Message]) -> bytes:
     return _schema_text(cls).encode()
+
+
+class JsonChannel(NamedTuple):
+    """Where a wire message of one type on one key goes, in a recording and in a live view:
+    its topic ``<key>/<Model>``, its schema, and the metadata that keeps the wire key."""
+
+    topic: str
+    schema_name: str
+    schema: bytes
+    metadata: dict[str, str]
+
+
+def json_channel(key: str, cls: type[Message]) -> JsonChannel:
+    return JsonChannel(f"{key}/{cls.__name__}", SCHEMA_PREFIX + cls.__name__, json_schema_bytes(cls),
+                       {"key": key, "schema_version": str(cls.schema_version)})
 
 
 def to_json(message: Message) -> bytes:

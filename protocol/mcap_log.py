@@ -31,7 +31,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from protocol.codec import DecodeError, decode_any, encode
-from protocol.json_schema import SCHEMA_PREFIX, from_json, json_schema_bytes, to_json
+from protocol.json_schema import SCHEMA_PREFIX, from_json, json_channel, to_json
 from protocol.models import Message as WireMessage
 
 __all__ = ["Recorder", "LoggedMessage", "RecordingError", "SchemaRecord", "recording", "read_log", "read_metadata",
@@ -111,9 +111,8 @@ class Recorder:
         except DecodeError:
             self._add(key, None, RAW_ENCODING, {"key": key}, payload, log_time_ns)
             return None
-        cls = type(message)
-        schema = SchemaRecord(SCHEMA_PREFIX + cls.__name__, "jsonschema", json_schema_bytes(cls))
-        self._add(f"{key}/{cls.__name__}", schema, "json", {"key": key, "schema_version": str(cls.schema_version)},
+        ch = json_channel(key, type(message))
+        self._add(ch.topic, SchemaRecord(ch.schema_name, "jsonschema", ch.schema), "json", ch.metadata,
                   to_json(message), log_time_ns)
         return message
 

@@ -81,12 +81,11 @@ def _chroma(bgr: np.ndarray) -> np.ndarray:
     return (bgr.max(axis=2).astype(np.int16) - bgr.min(axis=2)).astype(np.uint8)
 
 
-def _blob_area(image: np.ndarray, c: ColourClass, regions: Sequence[Region]) -> float | None:
+def _blob_area(hsv: np.ndarray, chroma: np.ndarray, c: ColourClass, regions: Sequence[Region]) -> float | None:
     """The median area of the blobs the patches sit in, as the tracker would see them."""
-    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV_FULL)
     inside = cv2.LUT(cv2.extractChannel(hsv, 0), band_lut(c.mean, c.half_width) * 255)
     gate = cv2.inRange(hsv, np.array([0, c.s_min, c.v_min], np.uint8), np.array([255, 255, 255], np.uint8))
-    gate &= cv2.compare(_chroma(image), c.c_min, cv2.CMP_GE)
+    gate &= cv2.compare(chroma, c.c_min, cv2.CMP_GE)
     mask = cv2.morphologyEx(inside & gate, cv2.MORPH_OPEN, _OPEN)
     _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     areas = []
@@ -163,5 +162,5 @@ def calibrate_set(image: np.ndarray, regions: Mapping[str, Sequence[Region]], tu
         cls = c.model_copy(update={"band": band, "s_min": s_min, "v_min": t.v_min, "c_min": c_min,
                                    "floor": reference if t.balance else None,
                                    "area_range": t.area_range})
-        out.append(cls.model_copy(update={"area": _blob_area(image, cls, regions[name])}))
+        out.append(cls.model_copy(update={"area": _blob_area(hsv, chroma, cls, regions[name])}))
     return out
