@@ -114,17 +114,19 @@ def test_a_malformed_message_on_the_bus_shows_as_an_error_row(tmp_path):
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
 def test_the_monitor_draws_in_a_real_terminal(recording_path):
     """`sqkf monitor` in a tmux pane (a real terminal): its screen appears and updates."""
-    session = f"sqkf-monitor-test-{abs(hash(str(recording_path))) % 10**6}"  # the pane is tmux's default size
+    session = f"sqkf-monitor-test-{abs(hash(str(recording_path))) % 10**6}"
     command = " ".join([sys.executable, "-m", "robot_agent.cli", "monitor", "--from", str(recording_path),
                         "--world", WORLD, "--speed", "0.5", "--refresh", "4", ";", "sleep", "120"])
     subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "150", "-y", "80", command], check=True)
+    # and keep it that size: a server's default size (80 × 24) leaves no room for the calls table
+    subprocess.run(["tmux", "resize-window", "-t", session, "-x", "150", "-y", "80"], capture_output=True)
 
     def pane() -> str:
         return subprocess.run(["tmux", "capture-pane", "-p", "-t", session], capture_output=True,
                               text=True).stdout
 
     try:
-        assert wait_until(lambda: "RPC calls" in pane() and "robots" in pane(), 60)
+        assert wait_until(lambda: "RPC calls" in pane() and "robots" in pane(), 60), pane()
         assert wait_until(lambda: "report_step" in pane() and "env/events" in pane(), 30), pane()
         # the recording's 2 rounds (0 and 1) end it: every robot leaves after its last, so no round 2 starts
         assert wait_until(lambda: re.search(r"round / step\s+1 / \d+", pane()) is not None, 60), pane()
