@@ -8,7 +8,7 @@ of the same model measured at small sizes and extrapolated; and its memory after
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
 
@@ -25,12 +25,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_kalman import dense_filterpy_step_seconds  # noqa: E402  (the dense filter over n values + b)
 from machine import machine, peak_rss_mb  # noqa: E402
 
-from env_service.config import WorldConfig  # noqa: E402
-from robot_agent.learners import LearnerConfig  # noqa: E402
-from robot_agent.learners.entry_filter import EntryFilter, ef_grown, ef_nbytes, ef_needs_room, ef_step  # noqa: E402
-from robot_agent.learners.joint import extend_code, n_prefixes  # noqa: E402
-from robot_agent.training.experiment import run_training  # noqa: E402
-from robot_agent.training.trainer import Trainer  # noqa: E402
+from world.config import WorldConfig  # noqa: E402
+from learning.learners import LearnerConfig  # noqa: E402
+from learning.learners.entry_filter import EntryFilter, ef_grown, ef_nbytes, ef_needs_room, ef_step  # noqa: E402
+from learning.learners.joint import extend_code, n_prefixes  # noqa: E402
+from learning.training.experiment import run_training  # noqa: E402
+from learning.training.trainer import Trainer  # noqa: E402
 
 
 @njit(cache=True)

@@ -7,7 +7,7 @@ the dense rank-1 form measured at full size (issue #2, Performance).
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
 
@@ -23,10 +23,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine, peak_rss_mb  # noqa: E402
 
-from env_service.config import WorldConfig  # noqa: E402
-from robot_agent.learners import LearnerConfig  # noqa: E402
-from robot_agent.learners.kalman import RewardFilter  # noqa: E402
-from robot_agent.training.trainer import Trainer  # noqa: E402
+from world.config import WorldConfig  # noqa: E402
+from learning.learners import LearnerConfig  # noqa: E402
+from learning.learners.kalman import RewardFilter  # noqa: E402
+from learning.training.trainer import Trainer  # noqa: E402
 
 
 def record_stream(steps: int, seed: int) -> tuple[np.ndarray, np.ndarray, int]:

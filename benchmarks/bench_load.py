@@ -11,7 +11,7 @@ figures are medians.
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()
 
@@ -27,8 +27,8 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine  # noqa: E402
 
-from robot_agent.launch import LocalSystem  # noqa: E402
-from protocol.rpc import RemoteError  # noqa: E402
+from sqkf.harness import LocalSystem  # noqa: E402
+from transport.rpc import RemoteError  # noqa: E402
 
 
 @dataclass

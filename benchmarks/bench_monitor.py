@@ -7,7 +7,7 @@ process) with nothing attached, with `sqkf monitor`, and with the monitor and
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()
 

@@ -7,7 +7,7 @@ round is.
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()
 
@@ -22,8 +22,8 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine  # noqa: E402
 
-from env_service.backends import make_world  # noqa: E402
-from env_service.config import WorldConfig  # noqa: E402
+from world.backends import make_world  # noqa: E402
+from world.config import WorldConfig  # noqa: E402
 
 
 def rate(backend: str, steps: int, seed: int) -> tuple[float, float]:

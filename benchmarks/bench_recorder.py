@@ -58,7 +58,7 @@ def main() -> None:
     args = ap.parse_args()
     print(f"machine: {machine()}")
     messages = traffic(args.messages)
-    makers = {"Recorder": lambda p: __import__("protocol.mcap_log", fromlist=["Recorder"]).Recorder(p)}
+    makers = {"Recorder": lambda p: __import__("transport.mcap_log", fromlist=["Recorder"]).Recorder(p)}
     try:
         from observer.world_recorder import WorldRecorder
 

@@ -7,7 +7,7 @@ of the SQKF sequential protocol with each robot its own process (issue #3, Perfo
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
 
@@ -26,10 +26,10 @@ SERVER = r"""
 import sys, threading, signal
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
-from protocol.rpc import serve_interface
-from protocol.zenoh_transport import ZenohTransport
+from transport.rpc import serve_interface
+from transport.zenoh_session import ZenohTransport
 from robot_agent.agent import RobotAgent, RobotServer
-from robot_agent.learners import LearnerConfig, make_learner
+from learning.learners import LearnerConfig, make_learner
 
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
@@ -53,8 +53,8 @@ def rpc_figures(calls: int) -> None:
     from protocol.interfaces import ROBOT_INTERFACE
     from protocol.keys import Keys
     from protocol.models import ActionList
-    from protocol.rpc import Client
-    from protocol.zenoh_transport import ZenohTransport
+    from transport.rpc import Client
+    from transport.zenoh_session import ZenohTransport
 
     with socket.socket() as sock:  # a free port; the server is spawned before any session exists here
         sock.bind(("127.0.0.1", 0))

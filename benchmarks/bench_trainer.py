@@ -7,7 +7,7 @@ memory of the 5-robot team-Q and SQKF studies (issue #2, Performance).
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
 
@@ -22,18 +22,18 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine  # noqa: E402
 
-from env_service.config import WorldConfig  # noqa: E402
-from env_service.world import World  # noqa: E402
-from robot_agent.learners import make_team  # noqa: E402
-from robot_agent.training.stepwise import run_round_stepwise  # noqa: E402
-from robot_agent.training.trainer import Trainer  # noqa: E402
-from robot_agent.training.variants import learner_config  # noqa: E402
+from world.config import WorldConfig  # noqa: E402
+from world.kinematic import World  # noqa: E402
+from learning.learners import make_team  # noqa: E402
+from learning.training.stepwise import run_round_stepwise  # noqa: E402
+from learning.training.trainer import Trainer  # noqa: E402
+from learning.training.variants import learner_config  # noqa: E402
 
 MEMORY_PROBE = """
 import json, resource, sys
-from env_service.config import WorldConfig
-from robot_agent.training.trainer import Trainer
-from robot_agent.training.variants import learner_config
+from world.config import WorldConfig
+from learning.training.trainer import Trainer
+from learning.training.variants import learner_config
 kind, rounds = sys.argv[1], int(sys.argv[2])
 t = Trainer(WorldConfig(n_robots=5), learner_config(kind, 5), seed=0)
 steps = sum(t.run_round().steps for _ in range(rounds))

@@ -12,7 +12,7 @@ and a bare zenoh-python ring sending exactly a step's messages with no applicati
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
 

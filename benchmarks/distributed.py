@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from robot_agent.launch import LocalSystem
+from sqkf.harness import LocalSystem
 
 __all__ = ["steps_per_second"]
 

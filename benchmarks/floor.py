@@ -17,7 +17,7 @@ __all__ = ["one_way_latencies", "ring_steps_per_second", "step_floor_us", "agent
 ECHO = r"""
 import os, signal, sys, threading
 sys.path[:0] = [sys.argv[2]]
-from protocol.zenoh_transport import make_config
+from transport.zenoh_session import make_config
 import zenoh
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
@@ -31,7 +31,7 @@ with zenoh.open(make_config("client", connect=[sys.argv[1]])) as s:
 PINGER = r"""
 import sys, threading, time, statistics
 sys.path[:0] = [sys.argv[2]]
-from protocol.zenoh_transport import make_config
+from transport.zenoh_session import make_config
 import zenoh
 n = int(sys.argv[3])
 with zenoh.open(make_config("client", connect=[sys.argv[1]])) as s:
@@ -60,7 +60,7 @@ with zenoh.open(make_config("client", connect=[sys.argv[1]])) as s:
 RING_ROBOT = r"""
 import queue, signal, sys, threading
 sys.path[:0] = [sys.argv[2]]
-from protocol.zenoh_transport import make_config
+from transport.zenoh_session import make_config
 import zenoh
 i, n, mode, hand_off = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6] == "1"
 stop = threading.Event()
@@ -100,7 +100,7 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
 
     import zenoh
 
-    from protocol.zenoh_transport import make_config
+    from transport.zenoh_session import make_config
 
     endpoint = _free_endpoint()
     procs = [subprocess.Popen([sys.executable, "-c", RING_ROBOT, endpoint, root, str(i), str(n), mode,
@@ -147,14 +147,14 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
 def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500) -> tuple[float, float]:
     """Our own work per step with no network at all: the env and ``n`` SQKF robots as threads of
     this process over the in-process transport. (steps/s, CPU µs per step) after 50 steps."""
-    from env_service.config import WorldConfig
+    from world.config import WorldConfig
     from env_service.runtime import EnvRuntime
-    from env_service.world import World
+    from world.kinematic import World
     from protocol.keys import Keys
-    from protocol.transport import InProcessTransport
+    from transport.inprocess import InProcessTransport
     from robot_agent.agent import RobotAgent
-    from robot_agent.inprocess import play
-    from robot_agent.learners import LearnerConfig, make_team
+    from sqkf.inprocess import play
+    from learning.learners import LearnerConfig, make_team
 
     cfg = WorldConfig(max_steps=max_steps, n_robots=n)
     transport, keys = InProcessTransport(), Keys("alone")
@@ -201,7 +201,7 @@ def one_way_latencies(root: str, n: int = 2000) -> dict[str, float]:
     (the router echoes) and of a client → router → client hop (another client echoes)."""
     import zenoh
 
-    from protocol.zenoh_transport import make_config
+    from transport.zenoh_session import make_config
 
     endpoint = _free_endpoint()
     echo = subprocess.Popen([sys.executable, "-c", ECHO, endpoint, root])  # before this process opens a session
@@ -234,7 +234,7 @@ def one_way_latencies(root: str, n: int = 2000) -> dict[str, float]:
 if __name__ == "__main__":
     from pathlib import Path
 
-    from robot_agent.threads import single_thread_blas
+    from sqkf.threads import single_thread_blas
 
     single_thread_blas()
     sys.path.insert(0, str(Path(__file__).resolve().parent))

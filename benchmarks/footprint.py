@@ -40,10 +40,10 @@ session = zenoh.open(conf)
 stage("+ numpy, pydantic, zenoh session")
 import numba
 stage("+ import numba")
-from protocol.rng import new_state, uniform
+from kernels.rng import new_state, uniform
 uniform(new_state(0))
 stage("+ one cached numba kernel run")
-import robot_agent.process, robot_agent.learners.sqkf, robot_agent.planning.arbitrator
+import robot_agent.process, learning.learners.sqkf, learning.planning.arbitrator
 stage("+ our robot modules")
 session.close()
 print(json.dumps(out))
@@ -75,7 +75,7 @@ def steps_logged(log: Path) -> int:
 
 def ours(n: int) -> dict[str, float]:
     """Spawn of the first robot to the first step, and memory once 300 steps are played."""
-    from robot_agent.launch import LocalSystem
+    from sqkf.harness import LocalSystem
 
     with LocalSystem(n, rounds=1, max_steps=100_000, connect_session=False, quiet=True, start_robots=False) as system:
         t_spawn = time.time()

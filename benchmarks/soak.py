@@ -10,7 +10,7 @@ round trip p50/p99 during bursts and otherwise, the env's RSS over time, and los
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()
 
@@ -29,8 +29,8 @@ from protocol.codec import DecodeError, decode, encode  # noqa: E402
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE  # noqa: E402
 from protocol.keys import Keys  # noqa: E402
 from protocol.models import EMPTY, ErrorReply  # noqa: E402
-from protocol.zenoh_transport import make_config  # noqa: E402
-from robot_agent.launch import LocalSystem  # noqa: E402
+from transport.zenoh_session import make_config  # noqa: E402
+from sqkf.harness import LocalSystem  # noqa: E402
 
 N_ROBOTS = 3
 

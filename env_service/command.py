@@ -1,33 +1,18 @@
 """``sqkf env``: the env service's sub-command (argument parsing; the process is
-`env_service.process`), and the world configuration every command reads from its options."""
+`env_service.process`)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
-from typing import Any, Callable
 
-from env_service.config import WorldConfig
+from transport.options import link_from_args, link_opts, zenoh_opts
+from world.options import world_from_args, world_opts
 
-__all__ = ["add_env_command", "world_from_args"]
-
-Options = Callable[..., None]
+__all__ = ["add_env_command"]
 
 
-def world_from_args(args: argparse.Namespace) -> WorldConfig:
-    """``--world-config FILE.json``, then ``--robots`` and ``--max-steps``."""
-    data: dict[str, Any] = {}
-    if getattr(args, "world_config", None):
-        data = json.loads(Path(args.world_config).read_text())
-    if getattr(args, "robots", None):
-        data["n_robots"] = args.robots
-    if getattr(args, "max_steps", None):
-        data["max_steps"] = args.max_steps
-    return WorldConfig(**data)
-
-
-def _cmd_env(args: argparse.Namespace, link_of: Callable[[argparse.Namespace], Any]) -> int:
+def _cmd_env(args: argparse.Namespace) -> int:
     from env_service.process import run_env
     from protocol.keys import DEFAULT_CONNECT, Keys
 
@@ -36,12 +21,10 @@ def _cmd_env(args: argparse.Namespace, link_of: Callable[[argparse.Namespace], A
         listen = [DEFAULT_CONNECT]  # this host only, unless told otherwise (--listen tcp/0.0.0.0:7447 for a LAN)
     return run_env(world_from_args(args), args.seed, Keys(args.world), listen, args.connect, mode=args.mode,
                    trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
-                   zenoh_config=args.zenoh_config, observed=args.observed, link=link_of(args))
+                   zenoh_config=args.zenoh_config, observed=args.observed, link=link_from_args(args, 1000))
 
 
-def add_env_command(sub: argparse._SubParsersAction, zenoh_opts: Options, link_opts: Options, world_opts: Options,
-                    link_of: Callable[[argparse.Namespace], Any]) -> None:
-    """``link_of``: the process's link options (RPC timeout, retries, faults) from its arguments."""
+def add_env_command(sub: argparse._SubParsersAction) -> None:
     en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
     zenoh_opts(en)
     en.add_argument("--listen", action="append", default=[],
@@ -54,4 +37,4 @@ def add_env_command(sub: argparse._SubParsersAction, zenoh_opts: Options, link_o
                     help="take the box pose from the vision agent (vision/poses) instead of the env's own state")
     link_opts(en)
     world_opts(en)
-    en.set_defaults(func=lambda a: _cmd_env(a, link_of))
+    en.set_defaults(func=_cmd_env)

@@ -7,12 +7,12 @@ import signal
 import threading
 from pathlib import Path
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from env_service.runtime import EnvRuntime
-from env_service.backends import make_world
-from protocol.faults import FaultyTransport, LinkOptions
+from world.backends import make_world
+from transport.faults import FaultyTransport, LinkOptions
 from protocol.keys import ENV, Keys
-from protocol.zenoh_transport import ZenohTransport
+from transport.zenoh_session import ZenohTransport
 
 __all__ = ["run_env"]
 

@@ -12,9 +12,9 @@ from env_service.service import EnvService
 from protocol.codec import DecodeError, decode
 from protocol.keys import Keys
 from protocol.models import ErrorKind, StepReport
-from protocol.rpc import ServiceError
-from protocol.trace import Tracer
-from protocol.transport import Transport
+from transport.rpc import ServiceError
+from transport.trace import Tracer
+from transport.base import Transport
 
 __all__ = ["StepReports"]
 

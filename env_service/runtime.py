@@ -14,18 +14,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from env_service.loop import EnvLoop, env_front
-from env_service.observed import VisionGate
+from transport.vision_gate import VisionGate
 from env_service.reports import StepReports
 from env_service.service import EnvService, Notice, Publish, Wake
-from env_service.world import World
+from world.kinematic import World
 from protocol.codec import encode
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
 from protocol.models import Pose, RobotStatus, RoundEvent, StepEvent, TraceBatch
-from protocol.rpc import Client, RemoteError, serve_interface, serve_robot_scoped
-from protocol.ticker import Ticker
-from protocol.trace import TraceBuffer
-from protocol.transport import Transport
+from transport.rpc import Client, RemoteError, serve_interface, serve_robot_scoped
+from transport.ticker import Ticker
+from transport.trace import TraceBuffer
+from transport.base import Transport
 
 __all__ = ["EnvRuntime"]
 

@@ -23,13 +23,13 @@ import threading
 from dataclasses import dataclass
 from typing import Callable, TypeVar
 
-from env_service.dynamics import pose_is_free
+from world.dynamics import pose_is_free
 from env_service.view import EnvView
-from env_service.world import StepResult, World
+from world.kinematic import StepResult, World
 from protocol.models import (ABSENT, EMPTY, Empty, ErrorKind, Message, Obstacle, Point, Pose, RobotData, RobotId,
                              RobotIdReply, RobotStatus, RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus,
                              StepEvent, StepReport, WorldEvent)
-from protocol.rpc import ServiceError
+from transport.rpc import ServiceError
 
 __all__ = ["EnvService", "Notice", "Publish", "Wake"]
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from protocol.models import (ABSENT, BoolReply, BoxDimension, Empty, FloatReply, Obstacle, ObstacleList, Point,
                              PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList, RobotStatus,
                              RobotStatusList, RoundPhase, RoundState, UrlList, WorldEvent)

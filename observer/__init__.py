@@ -1,4 +1,3 @@
-"""Observers of the wire: the monitor's model and screen, the record and replay processes,
-and the round renderer. They need only `protocol` (plus rich, mcap, OpenCV; the MCAP log
-format itself is `protocol.mcap_log`), so any host can watch a world without the env's or
-the robots' code."""
+"""Observers of the wire: the monitor's model and screen, the record and replay processes, the
+round renderer and the Foxglove bridge. They need the contract, the transport and the world's
+picture, never the env's or the robots' code, so any host can watch a world."""

@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Callable
+
+from transport.options import zenoh_opts
 
 __all__ = ["add_observer_commands"]
 
@@ -15,7 +16,7 @@ def _session(args: argparse.Namespace):
     import os
 
     from protocol.keys import DEFAULT_CONNECT
-    from protocol.zenoh_transport import ZenohTransport
+    from transport.zenoh_session import ZenohTransport
 
     if getattr(args, "idle", False) and hasattr(os, "SCHED_IDLE"):
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))  # runs only on CPU nobody else wants
@@ -32,13 +33,13 @@ def cmd_monitor(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from observer.live import monitor_file, run_monitor, view_of_recording
-    from protocol.signals import stop_on_signals
+    from transport.signals import stop_on_signals
     from observer.screen import screen
 
     stop = stop_on_signals()
     console = Console()
     if args.from_file:
-        from protocol.mcap_log import read_metadata
+        from transport.mcap_log import read_metadata
 
         path = Path(args.from_file)
         world = read_metadata(path).get("world", args.world)  # the recorded world, whatever --world says
@@ -58,7 +59,7 @@ def cmd_monitor(args: argparse.Namespace) -> int:
 
 def cmd_record(args: argparse.Namespace) -> int:
     from observer.live import run_record
-    from protocol.signals import stop_on_signals
+    from transport.signals import stop_on_signals
 
     stop = stop_on_signals()
     transport = _session(args)
@@ -73,7 +74,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from observer.live import run_replay
-    from protocol.mcap_log import recording
+    from transport.mcap_log import recording
 
     recording(args.file)
     transport = _session(args)
@@ -89,7 +90,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from protocol.mcap_log import read_log
+    from transport.mcap_log import read_log
     from observer.render import round_from_log, write_round
 
     rec = round_from_log(read_log(args.file), args.round)
@@ -113,7 +114,7 @@ def _port_free(host: str, port: int) -> None:
 
 def cmd_bridge_foxglove(args: argparse.Namespace) -> int:
     from observer.foxglove_bridge import FoxgloveBridge
-    from protocol.signals import stop_on_signals
+    from transport.signals import stop_on_signals
 
     _port_free(args.host, args.port)  # before waiting for the env: a taken port is said at once
     stop = stop_on_signals()
@@ -135,8 +136,7 @@ def cmd_bridge_foxglove(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_observer_commands(sub: argparse._SubParsersAction,
-                          zenoh_opts: Callable[[argparse.ArgumentParser], None]) -> None:
+def add_observer_commands(sub: argparse._SubParsersAction) -> None:
     mo = sub.add_parser("monitor", help="live console view of a world's traffic, robots, box and RPC latencies")
     zenoh_opts(mo)
     mo.add_argument("--wait", type=float, default=60.0,

@@ -1,6 +1,6 @@
 """``sqkf bridge foxglove``: a live world in Foxglove (or Lichtblick). It serves Foxglove's
 WebSocket protocol through the Foxglove SDK and republishes a world's traffic as the
-channels a recording has (`protocol.mcap_log`, format 2): each wire message as JSON on
+channels a recording has (`transport.mcap_log`, format 2): each wire message as JSON on
 ``<key>/<Model>`` with its exact JSON Schema, and the 3-D scene (``foxglove.SceneUpdate``)
 on ``sqkf/<world>/scene``. Open Foxglove, *Open connection*, *Foxglove WebSocket*,
 ``ws://HOST:PORT``.
@@ -26,7 +26,7 @@ from protocol.codec import DecodeError, decode_any
 from protocol.json_schema import json_channel, to_json
 from protocol.keys import Keys
 from protocol.models import RobotStatus, RoundEvent, StepEvent, WorldEvent
-from protocol.transport import Transport
+from transport.base import Transport
 
 __all__ = ["FoxgloveBridge"]
 

@@ -18,11 +18,11 @@ from rich.console import Console
 from rich.live import Live
 
 from protocol.keys import Keys
-from protocol.mcap_log import read_log, replay
+from transport.mcap_log import read_log, replay
 from observer.world_recorder import WorldRecorder
 from observer.screen import screen
 from observer.world_view import WorldView
-from protocol.transport import Transport
+from transport.base import Transport
 
 __all__ = ["Tap", "run_monitor", "monitor_file", "view_of_recording", "run_record", "run_replay"]
 

@@ -1,5 +1,5 @@
 """A world's traffic into an MCAP file that Foxglove opens as it is: the wire messages as
-JSON (`protocol.mcap_log`) and, derived from them, the 3-D scene (`observer.scene`)."""
+JSON (`transport.mcap_log`) and, derived from them, the 3-D scene (`observer.scene`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 from observer.scene import SceneFeed, scene_schema
 from protocol.keys import Keys
-from protocol.mcap_log import Recorder, SchemaRecord
+from transport.mcap_log import Recorder, SchemaRecord
 
 __all__ = ["WorldRecorder", "scene_topic"]
 

@@ -9,7 +9,7 @@ wake-up costs one timeout, not the run.
 
 Its concerns live beside it: the inbox (`robot_agent.inbox`), the action list's passage
 (`robot_agent.sequence`), registration and recovery (`robot_agent.membership`) and the
-observation cache (`robot_agent.observation`).
+observation cache (`robot_agent.surroundings`).
 """
 
 from __future__ import annotations
@@ -23,20 +23,20 @@ from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotId, RobotState, RobotStatus,
                              RoundState, SetRobotAction, SetRobotStatus, StepEvent, StepReport)
-from protocol.rpc import Client, RemoteError
-from protocol.transport import Transport
+from transport.rpc import Client, RemoteError
+from transport.base import Transport
 from robot_agent.bodies import Body, SimBody
 from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived, ListHandled,
                                StepArrived, Stopped, StopRequested, TeammateStatus, WakeUp)
-from robot_agent.learners import Learner
+from learning.learners import Learner
 from robot_agent.membership import EnvLost, Membership
-from robot_agent.observation import Observation
-from robot_agent.planning.arbitrator import Arbitrator
+from robot_agent.surroundings import Observation
+from learning.planning.arbitrator import Arbitrator
 from robot_agent.sequence import ActionSequence, StepPassed, fill_absent
 from robot_agent.team_order import TeamOrder
 
 if TYPE_CHECKING:
-    from robot_agent.planning.box_planner import BoxPlanner
+    from learning.planning.box_planner import BoxPlanner
 
 __all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "Stopped", "fill_absent", "StepMessages",
            "STEP_MESSAGES"]

@@ -11,8 +11,8 @@ import math
 import time
 from typing import Any, Callable, Mapping, Protocol
 
-from env_service.robot_model.control.kinematics import wrap_angle
-from env_service.robot_model.control.position import PositionController
+from robot_model.control.kinematics import wrap_angle
+from robot_model.control.position import PositionController
 from protocol.actions import contact_point_world, push_direction_world
 
 __all__ = ["Body", "BodyError", "SimBody", "PioneerBody", "BODIES", "make_body"]
@@ -70,7 +70,7 @@ class PioneerBody:
         self.controller = PositionController(k_rho=2.0, k_alpha=5.0, k_beta=-2.0, v_max=m.max_velocity / self.mm / 3,
                                              w_max=math.radians(m.max_rvelocity) / 3, arrive=tolerance / 2)
         self.reached: list[bool] = []
-        self.fusion = None  # a robot_agent.pioneer.fusion.PoseFusion once the camera has seen it
+        self.fusion = None  # a pioneer.fusion.PoseFusion once the camera has seen it
 
     def odometry(self) -> tuple[float, float, float]:
         """Odometry in world coordinates."""
@@ -90,7 +90,7 @@ class PioneerBody:
         """The camera saw this robot's marker at ``pose`` in the frame taken at ``stamp``
         (wall clock); False if it was refused. Starts the fusion on the first fix."""
         if self.fusion is None:
-            from robot_agent.pioneer.fusion import PoseFusion
+            from pioneer.fusion import PoseFusion
 
             self.fusion = PoseFusion()
             self.fusion.seed((100.0, 100.0, 0.05))  # the origin given is a guess: trust the camera at once
@@ -135,7 +135,7 @@ class PioneerBody:
 
 def _pioneer(options: Mapping[str, Any]) -> PioneerBody:
     """``port`` (a serial device or an emulator's pty), ``model``, ``mm_per_unit``, ``origin``."""
-    from robot_agent.pioneer.client import ArcosClient, ArcosError
+    from pioneer.client import ArcosClient, ArcosError
 
     if not options.get("port"):
         raise ValueError("--backend pioneer needs --port (a serial device, or the pty sqkf pioneer-emulator prints)")

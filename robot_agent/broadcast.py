@@ -6,9 +6,9 @@ from __future__ import annotations
 
 from protocol.codec import encode
 from protocol.keys import Keys
-from protocol.ticker import Ticker
-from protocol.trace import TraceBuffer, Tracer
-from protocol.transport import Transport
+from transport.ticker import Ticker
+from transport.trace import TraceBuffer, Tracer
+from transport.base import Transport
 from robot_agent.agent import RobotAgent
 
 __all__ = ["RobotBroadcast"]

@@ -1,6 +1,6 @@
 """A hardware robot's own marker, as the vision agent sees it, fed to its body (issue #20):
 the overhead camera's estimates on ``vision/poses`` (DESIGN §5) correct the Pioneer's
-odometry (`robot_agent.pioneer.fusion`). A body that cannot use them (the sim body) is
+odometry (`pioneer.fusion`). A body that cannot use them (the sim body) is
 not subscribed at all."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from __future__ import annotations
 from protocol.codec import DecodeError, decode
 from protocol.keys import Keys
 from protocol.models import VisionPoses
-from protocol.transport import Handle, Transport
+from transport.base import Handle, Transport
 
 __all__ = ["follow_camera"]
 

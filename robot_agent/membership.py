@@ -10,8 +10,8 @@ import time
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
 from protocol.models import ErrorKind, RobotData
-from protocol.rpc import Client, RemoteError, Unreachable
-from protocol.transport import Presence
+from transport.rpc import Client, RemoteError, Unreachable
+from transport.base import Presence
 from robot_agent.inbox import ENV_GONE, Inbox, Stopped
 
 __all__ = ["Membership", "EnvLost", "TeamMismatch"]

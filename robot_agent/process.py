@@ -11,21 +11,21 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
-from protocol.rpc import RemoteError, serve_interface
-from protocol.faults import FaultyTransport, LinkOptions
-from protocol.zenoh_transport import ZenohTransport
+from transport.rpc import RemoteError, serve_interface
+from transport.faults import FaultyTransport, LinkOptions
+from transport.zenoh_session import ZenohTransport
 from robot_agent.agent import AgentStats, RobotAgent, RobotServer, StepMessages
 from robot_agent.bodies import BodyError, make_body
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.camera_fixes import follow_camera
 from robot_agent.inbox import Stopped
-from robot_agent.learners import LearnerConfig, make_learner, team_seeds
-from robot_agent.learners.config import checked_config
-from robot_agent.learners.keep_policy import KeepUnlessPoorReward
-from robot_agent.learners.persistence import load_robot_arrays, read_metadata, save_team
+from learning.learners import LearnerConfig, make_learner, team_seeds
+from learning.learners.config import checked_config
+from learning.learners.keep_policy import KeepUnlessPoorReward
+from learning.learners.persistence import load_robot_arrays, read_metadata, save_team
 from robot_agent.membership import TeamMismatch
 
 __all__ = ["run_robot", "robot_learner"]
@@ -70,8 +70,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     learner = robot_learner(config, robot_id, seed, tables, overrides)
     arbitrator = planner = None
     if learner.config.arbitrate:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
-        from robot_agent.planning.arbitrator import Arbitrator
-        from robot_agent.planning.box_planner import BoxPlanner
+        from learning.planning.arbitrator import Arbitrator
+        from learning.planning.box_planner import BoxPlanner
 
         arbitrator = Arbitrator()
         planner = BoxPlanner(world_config or WorldConfig(n_robots=learner.config.n_robots)) if robot_id == 0 else None

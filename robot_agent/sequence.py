@@ -10,13 +10,13 @@ from typing import TYPE_CHECKING, Callable
 from protocol.actions import N_ACTIONS
 from protocol.models import ABSENT, ActionList, RoundState
 from robot_agent.inbox import InboxEvent, ListHandled, StepArrived, TeammateStatus
-from robot_agent.learners import Learner
-from robot_agent.observation import Observation
-from robot_agent.planning.arbitrator import PLANNING, Arbitrator
+from learning.learners import Learner
+from robot_agent.surroundings import Observation
+from learning.planning.arbitrator import PLANNING, Arbitrator
 from robot_agent.team_order import TeamOrder
 
 if TYPE_CHECKING:
-    from robot_agent.planning.box_planner import BoxPlanner
+    from learning.planning.box_planner import BoxPlanner
 
 __all__ = ["ActionSequence", "Express", "StepPassed", "fill_absent"]
 

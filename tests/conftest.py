@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from robot_agent.threads import single_thread_blas
+from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
 
@@ -23,8 +23,8 @@ def rng() -> np.random.Generator:
 @pytest.fixture
 def local_system():
     """Factory fixture: ``with local_system(3, rounds=1) as system`` starts the env and robots
-    as real processes (robot_agent.launch.LocalSystem) and tears them down."""
-    from robot_agent.launch import LocalSystem
+    as real processes (sqkf.harness.LocalSystem) and tears them down."""
+    from sqkf.harness import LocalSystem
 
     started: list[LocalSystem] = []
 

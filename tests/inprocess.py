@@ -1,5 +1,5 @@
-"""The in-process harness several tests share (`robot_agent.inprocess.play`)."""
+"""The in-process harness several tests share (`sqkf.inprocess.play`)."""
 
-from robot_agent.inprocess import play
+from sqkf.inprocess import play
 
 __all__ = ["play"]

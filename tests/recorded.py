@@ -7,15 +7,15 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from env_service.runtime import EnvRuntime
-from env_service.world import World
+from world.kinematic import World
 from protocol.keys import Keys
 from observer.world_recorder import WorldRecorder
-from protocol.transport import InProcessTransport
+from transport.inprocess import InProcessTransport
 from robot_agent.agent import RobotAgent
 from robot_agent.broadcast import RobotBroadcast
-from robot_agent.learners import LearnerConfig, make_team
+from learning.learners import LearnerConfig, make_team
 
 from inprocess import play
 

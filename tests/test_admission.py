@@ -1,4 +1,4 @@
-"""Admission of requests (issue #18, `protocol.admission`): every request is answered or
+"""Admission of requests (issue #18, `transport.admission`): every request is answered or
 refused at once, lanes are served in turn, and what may wait is bounded. The env server of
 §6.3 answers many robots' calls; one caller must not hold up the rest."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import threading
 
-from protocol.admission import Admission
+from transport.admission import Admission
 from waiting import wait_until
 
 

@@ -10,12 +10,12 @@ import math
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
-from env_service.kernel import step_box
-from env_service.world import World
-from robot_agent.planning.arbitrator import LEARNING, PLANNING, Arbitrator
-from robot_agent.planning.box_planner import BoxPlanner, local_environment
-from robot_agent.planning.navigation import LocalMinimumDetector
+from world.config import WorldConfig
+from world.kernel import step_box
+from world.kinematic import World
+from learning.planning.arbitrator import LEARNING, PLANNING, Arbitrator
+from learning.planning.box_planner import BoxPlanner, local_environment
+from learning.planning.navigation import LocalMinimumDetector
 
 CFG = WorldConfig(max_steps=1500, n_obstacles=0)
 BOX, GOAL = (300.0, 350.0, 0.0), (800.0, 350.0)
@@ -106,9 +106,9 @@ def test_in_the_distributed_protocol_the_team_takes_the_leaders_plan_once_planni
     from inprocess import play
     from protocol.keys import Keys
     from protocol.models import StepEvent
-    from protocol.transport import InProcessTransport
+    from transport.inprocess import InProcessTransport
     from robot_agent.agent import RobotAgent
-    from robot_agent.learners import LearnerConfig, make_team
+    from learning.learners import LearnerConfig, make_team
 
     cfg = WorldConfig(max_steps=12, n_obstacles=0, fixed_layout={"box": BOX, "goal": GOAL, "obstacles": CUP})
     transport, keys = InProcessTransport(), Keys("arb")
@@ -134,9 +134,9 @@ def test_in_the_distributed_protocol_the_team_takes_the_leaders_plan_once_planni
 
 def test_only_the_sequential_protocol_takes_an_arbitrator():
     from protocol.keys import Keys
-    from protocol.transport import InProcessTransport
+    from transport.inprocess import InProcessTransport
     from robot_agent.agent import RobotAgent
-    from robot_agent.learners import LearnerConfig, make_learner
+    from learning.learners import LearnerConfig, make_learner
 
     with pytest.raises(ValueError, match="sequential"):
         RobotAgent(0, make_learner(LearnerConfig(kind="team"), 0, 1), InProcessTransport(), Keys("x"), 3,

@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from robot_agent.pioneer.packets import Cmd, PacketReader, checksum, packet
-from robot_agent.pioneer.sip import MODELS, Odometry, Sip, decode_sip, encode_sip
+from pioneer.packets import Cmd, PacketReader, checksum, packet
+from pioneer.sip import MODELS, Odometry, Sip, decode_sip, encode_sip
 
 GOLDEN = [  # arcos.md §1e
     ((Cmd.SYNC0, None), "FA FB 03 00 00 00"),

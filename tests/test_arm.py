@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from env_service.robot_model.control.arm import EndEffectorHybrid, JointPD, PlanarArm
+from robot_model.control.arm import EndEffectorHybrid, JointPD, PlanarArm
 
 ARM = PlanarArm()
 

@@ -10,16 +10,16 @@ import msgpack
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from env_service.loop import env_front
 from env_service.service import EnvService
-from env_service.world import World
+from world.kinematic import World
 from protocol.codec import DecodeError, decode, decode_any, encode, schemas
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import ActionList, ErrorReply, RobotData, RoundState
-from protocol.rpc import Client, serve_interface
-from protocol.transport import InProcessTransport
+from transport.rpc import Client, serve_interface
+from transport.inprocess import InProcessTransport
 
 KEYS = Keys("prop")
 SCHEMAS = sorted(schemas())
@@ -52,7 +52,7 @@ SERVICE, TRANSPORT = _env()
 def _robot():  # type: ignore[no-untyped-def]
     from protocol.interfaces import ROBOT_INTERFACE
     from robot_agent.agent import RobotAgent, RobotServer
-    from robot_agent.learners import LearnerConfig, make_learner
+    from learning.learners import LearnerConfig, make_learner
 
     agent = RobotAgent(1, make_learner(LearnerConfig(kind="sqkf"), 1, 7), TRANSPORT, KEYS, 3)
     serve_interface(TRANSPORT, ROBOT_INTERFACE, RobotServer(agent), lambda m: KEYS.robot_rpc(1, m))

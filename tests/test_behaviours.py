@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import pytest
 
-from env_service.robot_model.behaviours.composite import Competitive, Cooperative
-from env_service.robot_model.behaviours.core import Behaviour, Response, SRBehaviour, Status, Stimulus
-from env_service.robot_model.behaviours.fsa import Fsa, FsaRun, Transition
-from env_service.robot_model.behaviours.transport import (AVOID, CARRY, DONE, MEASURE, MOVE, SEARCH, SIGNAL,
+from robot_model.behaviours.composite import Competitive, Cooperative
+from robot_model.behaviours.core import Behaviour, Response, SRBehaviour, Status, Stimulus
+from robot_model.behaviours.fsa import Fsa, FsaRun, Transition
+from robot_model.behaviours.transport import (AVOID, CARRY, DONE, MEASURE, MOVE, SEARCH, SIGNAL,
                                                           TRANSPORT_FSA)
 
 
@@ -139,7 +139,7 @@ def test_fsa_declarations_are_checked(transitions, message):
 
 def test_signal_succeeds_only_once_every_robot_of_the_team_has_signalled():
     """Fig 2.9's Signal (a communication behaviour): RUNNING until the whole formation is in place."""
-    from env_service.robot_model.behaviours.signal import Signal, TeamBoard
+    from robot_model.behaviours.signal import Signal, TeamBoard
 
     board, team = TeamBoard(), frozenset({0, 1, 2})
     s0, s1, s2 = (Signal(i, team, board) for i in range(3))

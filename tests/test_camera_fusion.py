@@ -14,12 +14,12 @@ import pytest
 
 from protocol.codec import encode
 from protocol.keys import Keys
-from protocol.zenoh_transport import ZenohTransport
+from transport.zenoh_session import ZenohTransport
 from robot_agent.bodies import PioneerBody
 from robot_agent.camera_fixes import follow_camera
-from robot_agent.pioneer.client import ArcosClient
-from robot_agent.pioneer.emulator import ArcosEmulator
-from robot_agent.pioneer.fusion import PoseFusion, compose, relative
+from pioneer.client import ArcosClient
+from pioneer.emulator import ArcosEmulator
+from pioneer.fusion import PoseFusion, compose, relative
 from vision_service.markers import MarkedObject, reconstruct
 from vision_service.service import poses_message
 from vision_service.synthetic import ROBOT_BODY, SceneObject

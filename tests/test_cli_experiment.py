@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from robot_agent.cli import main
-from robot_agent.commands.experiment import parse_seeds, parse_sweep
-from robot_agent.training.variants import learner_config, read_learner_config
+from sqkf.cli import main
+from learning.commands.experiment import parse_seeds, parse_sweep
+from learning.training.variants import learner_config, read_learner_config
 
 TINY = ["--untrained", "1", "--train", "2", "--trained", "1", "--max-steps", "150", "--jobs", "1", "--quiet"]
 

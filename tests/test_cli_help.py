@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from robot_agent.cli import build_parser
-from robot_agent.commands.options import LEARNERS
+from sqkf.cli import build_parser
+from learning.options import LEARNERS
 
 
 def _options(parser: argparse.ArgumentParser, path: str) -> list[tuple[str, argparse.Action]]:
@@ -36,6 +36,6 @@ def test_every_command_shows_the_defaults_in_its_help():
 
 def test_learner_lists_every_learner_the_variants_define():
     """The names `--learner` offers are exactly the kinds and readings `training.variants` defines."""
-    from robot_agent.training.variants import VARIANTS
+    from learning.training.variants import VARIANTS
 
     assert sorted(LEARNERS) == sorted(VARIANTS)

@@ -12,7 +12,7 @@ import sys
 
 def test_sqkf_run_plays_the_rounds_in_separate_processes_and_prints_a_summary():
     """§6.3: env and robots as separate processes; each of the K rounds ends at the goal or the step cap."""
-    out = subprocess.run([sys.executable, "-m", "robot_agent.cli", "run", "--rounds", "2", "--max-steps", "30",
+    out = subprocess.run([sys.executable, "-m", "sqkf", "run", "--rounds", "2", "--max-steps", "30",
                           "--seed", "5"], capture_output=True, text=True, timeout=300,
                          env={**os.environ, "COLUMNS": "120"})
     assert out.returncode == 0, out.stderr
@@ -28,7 +28,7 @@ def test_the_main_job_trains_first_and_every_distributed_round_reaches_the_goal(
     """The README's main job (§6.4: tables trained in simulation, loaded into the robots):
     `sqkf run` trains the SQKF team in-process, then every round the separate robot
     processes play on new layouts reaches the goal (Fig 4.3: about 300 steps after training)."""
-    out = subprocess.run([sys.executable, "-m", "robot_agent.cli", "run", "--seed", "0"], capture_output=True,
+    out = subprocess.run([sys.executable, "-m", "sqkf", "run", "--seed", "0"], capture_output=True,
                          text=True, timeout=600, env={**os.environ, "COLUMNS": "120"})
     assert out.returncode == 0, out.stderr
     assert "trained 1000 rounds" in out.stdout and "robot exit codes [0, 0, 0]" in out.stdout
@@ -40,7 +40,7 @@ def test_the_main_job_trains_first_and_every_distributed_round_reaches_the_goal(
 def test_the_live_line_follows_round_step_and_the_rounds_reward():
     """`sqkf run` is not silent while it plays: its line shows the round, the step and the
     reward summed over the round so far (eq 3.15's global reward, step by step)."""
-    from robot_agent.commands.run import LiveLine
+    from sqkf.run import LiveLine
 
     line = LiveLine(rounds=2)
 
@@ -56,7 +56,7 @@ def test_the_live_line_follows_round_step_and_the_rounds_reward():
 
 def test_sqkf_run_ends_with_the_live_lines_last_state():
     """Written to a file (no terminal), the live line is printed once, as the run ended."""
-    out = subprocess.run([sys.executable, "-m", "robot_agent.cli", "run", "--train", "0", "--rounds", "1",
+    out = subprocess.run([sys.executable, "-m", "sqkf", "run", "--train", "0", "--rounds", "1",
                           "--max-steps", "20", "--seed", "5"], capture_output=True, text=True, timeout=300,
                          env={**os.environ, "COLUMNS": "120"})
     assert out.returncode == 0, out.stderr

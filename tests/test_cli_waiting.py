@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-CLI = [sys.executable, "-m", "robot_agent.cli"]
+CLI = [sys.executable, "-m", "sqkf"]
 
 
 def _free_port() -> int:
@@ -175,7 +175,7 @@ def test_the_env_logs_joins_rounds_and_departures_in_one_format():
         robots = [subprocess.Popen([*CLI, "robot", "--id", str(i), "--connect", endpoint, *world],
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for i in range(3)]
         assert [r.wait(120) for r in robots] == [0, 0, 0]
-        from protocol.zenoh_transport import ZenohTransport
+        from transport.zenoh_session import ZenohTransport
 
         probe = ZenohTransport.open("client", connect=[endpoint])
         try:
@@ -192,4 +192,4 @@ def test_the_env_logs_joins_rounds_and_departures_in_one_format():
     assert any("the team of 3 is assembled" in x for x in said)
     assert any(re.search(r"round 0 ended: (goal reached|step cap) after \d+ steps, reward sum -?\d", x) for x in said)
     assert sum("left the team" in x for x in said) == 3
-    assert any("WARNING protocol.rpc: set_box_pose: refused a malformed request" in x for x in said)
+    assert any("WARNING transport.rpc: set_box_pose: refused a malformed request" in x for x in said)

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from env_service.robot_model.control.hybrid import APPROACH, PUSH, HybridController
-from env_service.robot_model.control.kinematics import (body_to_wheels, integrate, wheels_to_body,
+from robot_model.control.hybrid import APPROACH, PUSH, HybridController
+from robot_model.control.kinematics import (body_to_wheels, integrate, wheels_to_body,
                                                         wrap_angle)
-from env_service.robot_model.control.position import PositionController, polar_error
+from robot_model.control.position import PositionController, polar_error
 
 
 def test_equal_wheel_speeds_drive_straight_and_opposite_ones_turn_in_place():

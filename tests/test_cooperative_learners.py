@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robot_agent.learners import LearnerConfig, make_learner, make_team
+from learning.learners import LearnerConfig, make_learner, make_team
 
 CLIMBING = np.array([[11, -30, 0], [-30, 7, 6], [0, 0, 5]], dtype=float)
 PENALTY = np.array([[10, 0, -100], [0, 2, 0], [-100, 0, 10]], dtype=float)

@@ -7,16 +7,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from env_service.runtime import EnvRuntime
-from env_service.world import World
+from world.kinematic import World
 from protocol.codec import decode
 from protocol.keys import Keys
 from protocol.models import StepEvent
-from protocol.transport import InProcessTransport
+from transport.inprocess import InProcessTransport
 from robot_agent.agent import RobotAgent
-from robot_agent.learners import LearnerConfig, make_team
-from robot_agent.training.stepwise import run_round_stepwise
+from learning.learners import LearnerConfig, make_team
+from learning.training.stepwise import run_round_stepwise
 
 from inprocess import play
 

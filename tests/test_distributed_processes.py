@@ -8,14 +8,14 @@ import msgpack
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
-from robot_agent.launch import LocalSystem
-from env_service.world import World
+from world.config import WorldConfig
+from sqkf.harness import LocalSystem
+from world.kinematic import World
 from protocol.codec import decode
 from protocol.models import ErrorReply, RobotData, RobotId
-from protocol.rpc import RemoteError
-from robot_agent.learners import LearnerConfig, make_team
-from robot_agent.training.stepwise import run_round_stepwise
+from transport.rpc import RemoteError
+from learning.learners import LearnerConfig, make_team
+from learning.training.stepwise import run_round_stepwise
 from waiting import wait_until
 
 
@@ -76,7 +76,7 @@ def test_router_setup_runs_a_round_with_the_env_as_a_client(local_system):
 def test_deploy_configs_are_valid_zenoh_configs():
     from pathlib import Path
 
-    from protocol.zenoh_transport import make_config
+    from transport.zenoh_session import make_config
 
     configs = sorted((Path(__file__).resolve().parent.parent / "deploy").glob("*.json5"))
     assert len(configs) == 3
@@ -114,8 +114,8 @@ def test_robots_stop_when_the_env_stays_lost(local_system):
 
 def test_robot_processes_load_trained_tables_and_save_their_own(local_system, tmp_path):
     """§6.4: robots start from tables exported by `sqkf train` and write back what they learned."""
-    from robot_agent.cli import main
-    from robot_agent.learners.persistence import load_robot_arrays, read_metadata
+    from sqkf.cli import main
+    from learning.learners.persistence import load_robot_arrays, read_metadata
 
     trained = tmp_path / "trained.npz"
     assert main(["train", "--learner", "independent", "--rounds", "3", "--max-steps", "200", "--out", str(trained)]) == 0

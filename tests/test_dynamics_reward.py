@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
-from env_service.world import World
+from world.config import WorldConfig
+from world.kinematic import World
 
 F = 10.0  # thesis push force, §3.5.3.4
 

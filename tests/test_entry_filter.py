@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dense_filter import dense_filter, observe, predict
-from robot_agent.learners.entry_filter import EntryFilter
+from learning.learners.entry_filter import EntryFilter
 
 
 def dense_entry_reference(steps, n_states, width, window=201, var0=0.1, mu0=0.0, min_var=1e-9, change_var=0.0,

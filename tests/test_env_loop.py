@@ -10,14 +10,14 @@ from typing import Any, Sequence
 
 import pytest
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from env_service.runtime import EnvRuntime
-from env_service.world import StepResult, World
+from world.kinematic import StepResult, World
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import RobotData, RobotId, RoundPhase, SetRobotAction
-from protocol.rpc import Client
-from protocol.zenoh_transport import ZenohTransport
+from transport.rpc import Client
+from transport.zenoh_session import ZenohTransport
 from waiting import wait_until
 
 CFG = WorldConfig(max_steps=50)

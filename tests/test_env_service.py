@@ -7,16 +7,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from env_service.loop import env_front
 from env_service.service import EnvService, Publish, Wake
-from env_service.world import World
+from world.kinematic import World
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (Pose, RobotData, RobotId, RoundEvent, SetBoxPose, SetRobotAction, SetRobotStatus,
                              StepEvent)
-from protocol.rpc import Client, RemoteError, serve_interface
-from protocol.transport import InProcessTransport
+from transport.rpc import Client, RemoteError, serve_interface
+from transport.inprocess import InProcessTransport
 
 CFG = WorldConfig(max_steps=4)
 

@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
-from env_service.world import World
-from robot_agent.planning.box_planner import BoxPlanner
-from robot_agent.planning.escape import wavefront
+from world.config import WorldConfig
+from world.kinematic import World
+from learning.planning.box_planner import BoxPlanner
+from learning.planning.escape import wavefront
 
 # A trap met in SQKF training (round 241 of seed 0): the box wedged between three obstacles,
 # in front of a gap the point model of the potential planner calls open.
@@ -75,7 +75,7 @@ def test_a_committed_path_is_followed_and_a_surprise_makes_it_search_again():
     elsewhere = np.array([300.0, 400.0, 0.0])
     pushed = planner.plan(elsewhere, WEDGED_GOAL, obstacles)  # not on the path: a new one from here
     out, pose = np.zeros(7), elsewhere.copy()
-    from env_service.kernel import step_box
+    from world.kernel import step_box
 
     step_box(pose, obstacles, np.ones(len(obstacles), dtype=np.bool_), np.array(WEDGED_GOAL), np.array(pushed),
              planner.forces, planner.contacts, planner.directions, planner.params, out)

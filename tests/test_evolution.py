@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from robot_agent.evolution.fitness import FitnessWeights, fitness, polygon_area, removable_in_path
-from robot_agent.evolution.ga import GeneticAlgorithm
-from robot_agent.evolution.learning import Arbitrator, StrategyQ, progress_reward
-from robot_agent.evolution.strategy import SWEEP, Push, boundary_point, net_wrench, state_code
+from first_version.fitness import FitnessWeights, fitness, polygon_area, removable_in_path
+from first_version.ga import GeneticAlgorithm
+from first_version.learning import Arbitrator, StrategyQ, progress_reward
+from first_version.strategy import SWEEP, Push, boundary_point, net_wrench, state_code
 
 HL, HW = 30.0, 20.0  # the §3.3.3 box: 60 × 40
 BOX, GOAL = (100.0, 100.0, 0.0), (380.0, 370.0)
@@ -105,7 +105,7 @@ def test_polygon_area_of_the_push_points():
 def test_the_goal_switch_run_reaches_the_new_goal():
     """Fig 3.11 (§3.3.3, a world without obstacles): the goal moves from (380, 370) to
     (385, 60) mid-run; the team, steered by the learning/evolution agent, gets the box there."""
-    from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent, run
+    from first_version.system import FirstVersionWorld, LearningEvolutionAgent, run
 
     world = FirstVersionWorld()
     result = run(world, LearningEvolutionAgent(rng=np.random.default_rng(1)), max_steps=400,
@@ -117,7 +117,7 @@ def test_the_goal_switch_run_reaches_the_new_goal():
 
 def test_a_removable_obstacle_in_the_way_is_swept_and_the_run_goes_on():
     """Fig 3.12: sweeping clears the path, then the pushing resumes and the goal is reached."""
-    from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent, run
+    from first_version.system import FirstVersionWorld, LearningEvolutionAgent, run
 
     world = FirstVersionWorld(obstacles=np.array([[160.0, 158.0, 12.0]]), removable=np.array([True]))
     result = run(world, LearningEvolutionAgent(rng=np.random.default_rng(2)), max_steps=400)
@@ -126,7 +126,7 @@ def test_a_removable_obstacle_in_the_way_is_swept_and_the_run_goes_on():
 
 def test_an_arms_push_beyond_its_reach_has_no_force():
     """§2.7.1: a fixed-base arm only pushes inside its workspace."""
-    from robot_agent.evolution.system import FirstVersionWorld
+    from first_version.system import FirstVersionWorld
 
     world = FirstVersionWorld(box=(300.0, 300.0, 0.0), team=("arm",), arm_base=(0.0, 0.0), arm_links=(150.0, 100.0))
     assert not world.reaches((270.0, 300.0)) and world.feasible((Push(180.0, 0.0, 10.0),))[0].force == 0.0
@@ -137,7 +137,7 @@ def test_an_arms_push_beyond_its_reach_has_no_force():
 def test_in_the_mixed_team_the_mobile_robot_sweeps_while_the_arm_holds_the_box():
     """Fig 3.12: arm + mobile robot; a removable obstacle in the path is swept by the mobile
     robot (the arm cannot leave its base) while the box stays put, and the box reaches the goal."""
-    from robot_agent.evolution.system import FirstVersionWorld, LearningEvolutionAgent, run
+    from first_version.system import FirstVersionWorld, LearningEvolutionAgent, run
 
     world = FirstVersionWorld(box=(100.0, 100.0, 0.0), goal=(300.0, 300.0), team=("arm", "mobile"),
                               arm_base=(150.0, 150.0), arm_links=(220.0, 180.0),
@@ -150,7 +150,7 @@ def test_in_the_mixed_team_the_mobile_robot_sweeps_while_the_arm_holds_the_box()
 
 def test_the_robots_wander_until_one_finds_the_box_and_leads():
     """§3.3.3 (Fig 3.9): scattered out of sight, the robots wander; the first to see the box leads."""
-    from robot_agent.evolution.system import FirstVersionWorld, search_box
+    from first_version.system import FirstVersionWorld, search_box
 
     world = FirstVersionWorld(box=(200.0, 200.0, 0.0))
     for seed in range(3):

@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import pytest
 
-from protocol.faults import FaultSpec, FaultyTransport
+from transport.faults import FaultSpec, FaultyTransport
 from protocol.interfaces import ENV_INTERFACE
 from protocol.models import Empty, ErrorKind
-from protocol.rpc import CallTimeout, Client, ServiceError, Unreachable, serve_interface
-from protocol.transport import TIMED_OUT, InProcessTransport, Reply
+from transport.rpc import CallTimeout, Client, ServiceError, Unreachable, serve_interface
+from transport.base import TIMED_OUT, Reply
+from transport.inprocess import InProcessTransport
 
 
 def _published(spec: FaultSpec, seed: int, n: int = 2000) -> list[bytes]:

@@ -104,8 +104,8 @@ def test_rounds_end_over_a_lossy_link_and_the_monitor_shows_the_retries(local_sy
 def test_a_robot_killed_mid_run_leaves_its_last_checkpoint_whole(local_system, tmp_path):
     """--checkpoint-every 1 with --save: the tables are written after every round (atomically),
     so a robot killed with SIGKILL in a later round leaves a whole file of the rounds it finished."""
-    from robot_agent.learners import LearnerConfig
-    from robot_agent.learners.persistence import load_robot_arrays, read_metadata
+    from learning.learners import LearnerConfig
+    from learning.learners.persistence import load_robot_arrays, read_metadata
 
     save = tmp_path / "robot{id}.npz"
     with local_system(3, learner="independent", rounds=50, seed=4, max_steps=40,

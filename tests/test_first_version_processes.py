@@ -9,7 +9,7 @@ from typing import Sequence
 
 
 def cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "robot_agent.cli", *args]
+    return [sys.executable, "-m", "sqkf", *args]
 
 
 def run_first_version(world: str, world_args: Sequence[str], learner_args: Sequence[str] = (),

@@ -112,7 +112,7 @@ def test_a_bridge_on_a_taken_port_says_so_in_one_line_at_once():
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        done = subprocess.run([sys.executable, "-m", "robot_agent.cli", "bridge", "foxglove", "--port", str(port),
+        done = subprocess.run([sys.executable, "-m", "sqkf", "bridge", "foxglove", "--port", str(port),
                                "--wait", "30"], capture_output=True, text=True, timeout=60)
     said = " ".join((done.stdout + done.stderr).split())
     assert done.returncode == 2 and f"cannot serve on 127.0.0.1:{port}" in said and "choose another --port" in said

@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from protocol.codec import decode, encode, peek_schema
-from protocol.mcap_log import read_log, read_metadata
+from transport.mcap_log import read_log, read_metadata
 from protocol.models import Point, Pose, RobotStatus, StepEvent, WorldEvent
 from observer.world_recorder import scene_topic
 

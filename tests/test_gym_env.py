@@ -7,8 +7,8 @@ import gymnasium as gym
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from env_service.config import WorldConfig
-from robot_agent.gym_env import ENV_ID, JointBoxPushingEnv
+from world.config import WorldConfig
+from world.gym_env import ENV_ID, JointBoxPushingEnv
 
 
 @pytest.mark.parametrize("action", ["discrete", "multidiscrete"])

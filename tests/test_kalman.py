@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dense_filter import dense_filter, observe, predict
-from robot_agent.learners.kalman import RewardFilter
+from learning.learners.kalman import RewardFilter
 
 
 def dense_reference(states, rewards, n_states, window=201, var0=0.1, mu0=0.0, min_var=1e-9):

@@ -3,8 +3,8 @@ last reward fell below the threshold."""
 
 from __future__ import annotations
 
-from robot_agent.learners import LearnerConfig, make_learner
-from robot_agent.learners.keep_policy import KeepUnlessPoorReward
+from learning.learners import LearnerConfig, make_learner
+from learning.learners.keep_policy import KeepUnlessPoorReward
 
 
 class Scripted:

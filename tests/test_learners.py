@@ -9,10 +9,10 @@ import numpy as np
 import pydantic
 import pytest
 
-from protocol import rng as prng
-from robot_agent.learners import LEARNER_KINDS, LearnerConfig, make_team
-from robot_agent.learners.joint import n_prefixes, prefix_code
-from robot_agent.learners.selection import boltzmann_index, glie_probability, q_update
+from kernels import rng as prng
+from learning.learners import LEARNER_KINDS, LearnerConfig, make_team
+from learning.learners.joint import n_prefixes, prefix_code
+from learning.learners.selection import boltzmann_index, glie_probability, q_update
 
 
 def test_q_update_follows_eq_3_7():
@@ -158,7 +158,7 @@ def test_every_learner_kind_is_built_and_runs_under_its_own_name(kind):
     """§3.4-§4.2 and the extra learners: each kind of `LearnerConfig` has a class, a variant of
     its own name, and a team that selects a legal push (Fig 3.16's six) and learns a step."""
     from protocol.actions import N_ACTIONS
-    from robot_agent.training.variants import learner_config
+    from learning.training.variants import learner_config
 
     config = learner_config(kind, 3)
     assert config.kind == kind

@@ -1,4 +1,4 @@
-"""The resource limits of every Zenoh session (issue #18, `protocol.limits`): the sessions we
+"""The resource limits of every Zenoh session (issue #18, `transport.limits`): the sessions we
 open, the configs `sqkf security config` writes and the files in `deploy/` all carry them, so
 an oversized message is refused by Zenoh's receive side where it can be (DESIGN.md §5: the
 env is the site's rendezvous, open to every client)."""
@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from protocol.limits import ZENOH_LIMITS
-from protocol.security import client_tls_config, env_tls_config
-from protocol.zenoh_transport import make_config
+from transport.limits import ZENOH_LIMITS
+from transport.security import client_tls_config, env_tls_config
+from transport.zenoh_session import make_config
 
 DEPLOY = Path(__file__).resolve().parent.parent / "deploy"
 EXPECTED = {  # written out here, not read from the code: 1 MiB of message plus 64 KiB of headers, and so on

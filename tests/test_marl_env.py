@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 from pettingzoo.test import parallel_api_test
 
-from env_service.config import WorldConfig
-from robot_agent.marl_env import BoxPushingEnv
+from world.config import WorldConfig
+from world.marl_env import BoxPushingEnv
 
 CFG = WorldConfig(max_steps=60)
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from robot_agent.planning.navigation import LocalEnvironment, LocalMinimumDetector, descend, gradient, potential
+from learning.planning.navigation import LocalEnvironment, LocalMinimumDetector, descend, gradient, potential
 
 
 def random_environment(rng: np.random.Generator, n_obstacles: int = 6, radius: float = 200.0) -> LocalEnvironment:

@@ -16,8 +16,9 @@ from rich.console import Console
 from protocol.codec import decode, encode, peek_schema
 from protocol.models import Pose, RobotState, RoundEvent, StepEvent, WorldEvent
 from observer.live import view_of_recording
-from protocol.mcap_log import read_log, replay
-from observer.render import COLOURS, draw_frame, layout, outcome, round_from_log, write_round
+from transport.mcap_log import read_log, replay
+from observer.render import round_from_log, write_round
+from world.drawing import COLOURS, draw_frame, layout, outcome
 from observer.screen import screen, sparkline, world_map
 from observer.traffic import TrafficStats
 from observer.world_view import WorldView
@@ -290,7 +291,7 @@ def test_monitor_from_a_recording_names_the_recorded_world(recording):
     import sys
 
     path, _ = recording
-    done = subprocess.run([sys.executable, "-m", "robot_agent.cli", "monitor", "--from", str(path), "--once"],
+    done = subprocess.run([sys.executable, "-m", "sqkf", "monitor", "--from", str(path), "--once"],
                           capture_output=True, text=True, timeout=120, env={**os.environ, "COLUMNS": "100"})
     assert done.returncode == 0, done.stderr
     assert f"world {WORLD!r}" in done.stdout and "world 'default'" not in done.stdout

@@ -17,7 +17,7 @@ from protocol.keys import Keys
 from protocol.models import StepEvent
 from protocol.codec import decode
 from observer.live import Tap
-from protocol.mcap_log import read_log
+from transport.mcap_log import read_log
 from observer.screen import screen
 from observer.world_view import WorldView
 from recorded import WORLD
@@ -26,7 +26,7 @@ from waiting import wait_until
 
 
 def cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "robot_agent.cli", *args]
+    return [sys.executable, "-m", "sqkf", *args]
 
 
 def start_router() -> tuple[subprocess.Popen[str], str]:
@@ -84,7 +84,7 @@ def test_a_malformed_message_on_the_bus_shows_as_an_error_row(tmp_path):
     router, endpoint = start_router()
     script = (
         "import sys, time, zenoh\n"
-        "from protocol.zenoh_transport import make_config\n"
+        "from transport.zenoh_session import make_config\n"
         "s = zenoh.open(make_config('client', connect=[sys.argv[1]]))\n"
         "try:\n"
         "    while True:\n"
@@ -93,7 +93,7 @@ def test_a_malformed_message_on_the_bus_shows_as_an_error_row(tmp_path):
         "    s.close()\n")
     keys = Keys("badworld")
     bad = subprocess.Popen([sys.executable, "-c", script, endpoint, keys.env_events])
-    from protocol.zenoh_transport import ZenohTransport  # the session opens after every process has started
+    from transport.zenoh_session import ZenohTransport  # the session opens after every process has started
 
     transport = ZenohTransport.open("client", connect=[endpoint])
     try:
@@ -115,7 +115,7 @@ def test_a_malformed_message_on_the_bus_shows_as_an_error_row(tmp_path):
 def test_the_monitor_draws_in_a_real_terminal(recording_path):
     """`sqkf monitor` in a tmux pane (a real terminal): its screen appears and updates."""
     session = f"sqkf-monitor-test-{abs(hash(str(recording_path))) % 10**6}"
-    command = " ".join([sys.executable, "-m", "robot_agent.cli", "monitor", "--from", str(recording_path),
+    command = " ".join([sys.executable, "-m", "sqkf", "monitor", "--from", str(recording_path),
                         "--world", WORLD, "--speed", "0.5", "--refresh", "4", ";", "sleep", "120"])
     subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "150", "-y", "80", command], check=True)
     # and keep it that size: a server's default size (80 × 24) leaves no room for the calls table

@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 
-from env_service.config import WorldConfig
-from env_service.dynamics import net_push
-from env_service.world import World
-from robot_agent.training.optimal import joint_moves, layout_bounds, optimal_steps
+from world.config import WorldConfig
+from world.dynamics import net_push
+from world.kinematic import World
+from learning.training.optimal import joint_moves, layout_bounds, optimal_steps
 
 
 def _world(box, goal, obstacles=()) -> World:
@@ -81,7 +81,7 @@ def test_bounds_of_the_evaluation_layouts_are_cached(tmp_path):
 
 def test_experiment_compare_writes_the_table_with_steps_over_optimal(tmp_path):
     """`sqkf experiment compare`: the learners on the same layouts, each row with its steps ÷ optimal."""
-    from robot_agent.cli import main
+    from sqkf.cli import main
 
     assert main(["experiment", "compare", "--learners", "hysteretic,independent", "--untrained", "2", "--train", "2",
                  "--trained", "2", "--max-steps", "300", "--out", str(tmp_path), "--quiet"]) == 0

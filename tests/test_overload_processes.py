@@ -17,7 +17,7 @@ import zenoh
 
 from protocol.codec import decode, encode
 from protocol.models import EMPTY, ErrorKind, ErrorReply
-from protocol.zenoh_transport import make_config
+from transport.zenoh_session import make_config
 from waiting import wait_until
 
 
@@ -99,7 +99,7 @@ def test_a_burst_of_2000_queries_is_answered_within_2_s_and_a_polite_client_is_n
 
 
 def _second_env(endpoint: str, world: str) -> list[str]:
-    return [sys.executable, "-m", "robot_agent.cli", "env", "--mode", "client", "--connect", endpoint,
+    return [sys.executable, "-m", "sqkf", "env", "--mode", "client", "--connect", endpoint,
             "--world", world, "--robots", "3"]
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from robot_agent.perception import decode_state, state_of
+from world.perception import decode_state, state_of
 
 BOX = (400.0, 300.0, 0.0)
 R = 72.0

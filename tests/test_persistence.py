@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
-from robot_agent.cli import main
-from robot_agent.learners import LearnerConfig, make_team
-from robot_agent.learners.persistence import TableFileError, load_robot_arrays, load_team_arrays, save_team
-from robot_agent.training.trainer import Trainer
+from world.config import WorldConfig
+from sqkf.cli import main
+from learning.learners import LearnerConfig, make_team
+from learning.learners.persistence import TableFileError, load_robot_arrays, load_team_arrays, save_team
+from learning.training.trainer import Trainer
 
 
 def trained(kind: str) -> Trainer:

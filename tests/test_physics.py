@@ -10,11 +10,11 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from env_service.backends import make_world
-from env_service.config import WorldConfig
-from env_service.physics import PhysicsWorld
-from env_service.world import World
-from env_service.robot_model.behaviours.transport import AVOID, CARRY, MEASURE, MOVE, SEARCH, SIGNAL
+from world.backends import make_world
+from world.config import WorldConfig
+from world.physics import PhysicsWorld
+from world.kinematic import World
+from robot_model.behaviours.transport import AVOID, CARRY, MEASURE, MOVE, SEARCH, SIGNAL
 
 
 def physics(n_robots: int = 3, **kw) -> PhysicsWorld:
@@ -109,7 +109,7 @@ def test_a_round_in_the_physics_world_completes_with_robots_in_separate_processe
 def test_robots_wander_until_one_sees_the_box_and_that_one_leads():
     """§3.3.3: scattered out of sight, the robots wander; the first to see the box broadcasts
     it (every robot's FSA leaves Find Object) and takes the leader role."""
-    from env_service.config import PhysicsParams
+    from world.config import PhysicsParams
 
     world = make_world(WorldConfig(backend="physics", max_steps=5, physics=PhysicsParams(search=True)))
     world.reset(2)

@@ -8,9 +8,9 @@ import math
 
 import pytest
 
-from robot_agent.pioneer.client import ArcosClient, ArcosError
-from robot_agent.pioneer.emulator import ArcosEmulator
-from robot_agent.pioneer.packets import Cmd, packet
+from pioneer.client import ArcosClient, ArcosError
+from pioneer.emulator import ArcosEmulator
+from pioneer.packets import Cmd, packet
 from waiting import wait_until
 
 
@@ -144,8 +144,8 @@ def test_a_sim_round_with_one_robots_body_on_the_emulated_pioneer(local_system, 
     robot is stopped and its session closed at the end."""
     import json
 
-    from env_service.config import WorldConfig
-    from env_service.world import World
+    from world.config import WorldConfig
+    from world.kinematic import World
 
     cfg = WorldConfig(max_steps=3)
     start = World(cfg)

@@ -10,9 +10,10 @@ from protocol.codec import DecodeError, decode, encode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import ActionList, BoolReply, Empty, ErrorKind, ErrorReply, Pose, PoseReply, RobotData, TraceBatch
-from protocol.rpc import Client, RemoteError, ServiceError, Unreachable, serve_interface
-from protocol.trace import TraceBuffer
-from protocol.transport import InProcessTransport, key_matches
+from transport.rpc import Client, RemoteError, ServiceError, Unreachable, serve_interface
+from transport.trace import TraceBuffer
+from transport.base import key_matches
+from transport.inprocess import InProcessTransport
 
 
 class FakeRobot:
@@ -213,7 +214,7 @@ def test_a_failing_periodic_publication_is_logged_once_and_the_ticks_go_on(caplo
     failing one: it is reported once per run of failures, and the ticks go on."""
     import logging
 
-    from protocol.ticker import Ticker
+    from transport.ticker import Ticker
     from waiting import wait_until
 
     calls: list[int] = []
@@ -223,7 +224,7 @@ def test_a_failing_periodic_publication_is_logged_once_and_the_ticks_go_on(caplo
         if len(calls) <= 3:
             raise OSError("link down")
 
-    with caplog.at_level(logging.ERROR, logger="protocol.ticker"):
+    with caplog.at_level(logging.ERROR, logger="transport.ticker"):
         ticker = Ticker(0.005, flaky, name="test-ticks")
         assert wait_until(lambda: len(calls) >= 6, 5), "the ticks stopped after a failure"
         ticker.close()

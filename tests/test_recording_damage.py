@@ -10,9 +10,9 @@ import sys
 
 import pytest
 
-from protocol.mcap_log import Recorder, RecordingError, read_log
+from transport.mcap_log import Recorder, RecordingError, read_log
 
-CLI = [sys.executable, "-m", "robot_agent.cli"]
+CLI = [sys.executable, "-m", "sqkf"]
 
 
 def test_a_recording_cut_short_is_read_up_to_where_it_ends(recording_path, tmp_path):

@@ -33,7 +33,7 @@ def alive(pid: int) -> bool:
 
 
 def test_workers_exit_when_the_experiment_is_killed(tmp_path: Path):
-    cmd = [sys.executable, "-m", "robot_agent.cli", "experiment", "thesis", "--learners", "team", "--untrained", "0",
+    cmd = [sys.executable, "-m", "sqkf", "experiment", "thesis", "--learners", "team", "--untrained", "0",
            "--train", "1000000", "--trained", "0", "--jobs", "1", "--quiet", "--out", str(tmp_path)]
     parent = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

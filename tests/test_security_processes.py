@@ -19,8 +19,8 @@ from protocol.keys import Keys
 from protocol.models import (EMPTY, ActionList, ErrorReply, Pose, PoseReply, RobotState, SetBoxPose, SetRobotPose,
                              StepReport)
 from protocol.models import SetRobotStatus as RobotStatusChange
-from protocol.transport import Reply
-from protocol.zenoh_transport import ZenohTransport, make_config
+from transport.base import Reply
+from transport.zenoh_session import ZenohTransport, make_config
 from waiting import wait_until
 
 REPO = Path(__file__).resolve().parent.parent
@@ -28,7 +28,7 @@ WORLD = "tlsworld"
 
 
 def _sqkf(*args: str) -> None:
-    subprocess.run([sys.executable, "-m", "robot_agent.cli", *args], check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "sqkf", *args], check=True, capture_output=True)
 
 
 @pytest.fixture(scope="module")

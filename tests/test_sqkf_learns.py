@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-from env_service.config import WorldConfig
-from robot_agent.training.experiment import Protocol, run_protocol
-from robot_agent.training.variants import learner_config
+from world.config import WorldConfig
+from learning.training.experiment import Protocol, run_protocol
+from learning.training.variants import learner_config
 
 
 @pytest.mark.parametrize("variant, train", [("sqkf", 1000), ("sqkf+planner", 300)])

@@ -7,14 +7,14 @@ from __future__ import annotations
 
 import pytest
 
-from env_service.config import WorldConfig
+from world.config import WorldConfig
 from env_service.reports import StepReports
 from env_service.service import EnvService, Publish
-from env_service.world import World
+from world.kinematic import World
 from protocol.codec import encode
 from protocol.keys import Keys
 from protocol.models import RobotData, SetRobotAction, StepEvent, StepReport
-from protocol.transport import InProcessTransport
+from transport.inprocess import InProcessTransport
 
 from test_distributed_inprocess import assert_same_as_in_process, run_distributed
 

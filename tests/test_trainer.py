@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from env_service.config import WorldConfig
-from env_service.world import World
-from robot_agent.learners import LearnerConfig, make_team
-from robot_agent.training.experiment import Protocol, run_protocol, run_trained, run_untrained
-from robot_agent.training.stepwise import run_round_stepwise
-from robot_agent.training.trainer import Trainer
+from world.config import WorldConfig
+from world.kinematic import World
+from learning.learners import LearnerConfig, make_team
+from learning.training.experiment import Protocol, run_protocol, run_trained, run_untrained
+from learning.training.stepwise import run_round_stepwise
+from learning.training.trainer import Trainer
 
 SMALL = WorldConfig(max_steps=600, dynamic_rate=0.01)
 
@@ -44,8 +44,8 @@ def test_arbitrated_compiled_rounds_equal_step_by_step_rounds():
     """§2.5 in the trainer: the compiled loop asks for the leader's plan whenever the switch
     hands it the rights, and gives exactly the rounds of the step-by-step path with an
     `Arbitrator` and `BoxPlanner` (planned steps included, the robots learning from them)."""
-    from robot_agent.planning.arbitrator import Arbitrator
-    from robot_agent.planning.box_planner import BoxPlanner
+    from learning.planning.arbitrator import Arbitrator
+    from learning.planning.box_planner import BoxPlanner
 
     world_cfg = WorldConfig(max_steps=400)
     cfg = LearnerConfig(kind="sqkf", arbitrate=True)
@@ -163,7 +163,7 @@ def test_thesis_protocol_full_size_sqkf_runs_to_completion(tmp_path: Path):
 def _experiment(out: Path, *extra: str) -> list[str]:
     import sys
 
-    return [sys.executable, "-m", "robot_agent.cli", "experiment", "thesis", "--learners", "sqkf", "--untrained", "2",
+    return [sys.executable, "-m", "sqkf", "experiment", "thesis", "--learners", "sqkf", "--untrained", "2",
             "--train", "400", "--trained", "2", "--checkpoint-every", "20", "--max-steps", "300", "--seed", "6",
             "--out", str(out), "--quiet", *extra]
 
@@ -177,7 +177,7 @@ def test_a_trainer_killed_at_a_random_moment_resumes_to_the_same_tables(tmp_path
 
     import numpy as np
 
-    from robot_agent.learners.persistence import load_team_arrays, read_metadata
+    from learning.learners.persistence import load_team_arrays, read_metadata
     from waiting import wait_until
 
     whole, cut = tmp_path / "whole", tmp_path / "cut"
@@ -207,7 +207,7 @@ def test_a_trainer_killed_at_a_random_moment_resumes_to_the_same_tables(tmp_path
 def test_a_damaged_checkpoint_is_reported_and_never_loaded(tmp_path: Path, damage: str):
     """A truncated file, one flipped byte, or a file that is not a checkpoint: the run stops
     with a message naming the file and the damage, and the file is left as it was."""
-    from robot_agent.training.checkpoint import CheckpointError, read_checkpoint, write_checkpoint
+    from learning.training.checkpoint import CheckpointError, read_checkpoint, write_checkpoint
 
     world = WorldConfig(max_steps=100)
     cfg = LearnerConfig(kind="sqkf")

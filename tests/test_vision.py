@@ -184,7 +184,7 @@ def test_sqkf_vision_calibrate_writes_classes_a_tracker_can_use(tmp_path):
     floor_args = [a for w, p in zip(world, FLOOR.to_pixel(world))
                   for a in ("--floor-point", f"{p[0]:.3f},{p[1]:.3f}={w[0]},{w[1]}")]
     out = tmp_path / "colours.json"
-    run = subprocess.run([sys.executable, "-m", "robot_agent.cli", "vision", "calibrate", str(image), *patches,
+    run = subprocess.run([sys.executable, "-m", "sqkf", "vision", "calibrate", str(image), *patches,
                           *floor_args, "--out", str(out), "--floor-out", str(tmp_path / "colours.floor.json")],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
@@ -201,7 +201,7 @@ def test_a_video_file_source_feeds_the_vision_agent(classes, tmp_path):
     from protocol.codec import decode
     from protocol.keys import Keys
     from protocol.models import VisionPoses
-    from protocol.transport import InProcessTransport
+    from transport.inprocess import InProcessTransport
     from vision_service.service import CameraVision
     from vision_service.sources import open_source
 
@@ -231,8 +231,8 @@ def test_the_synthetic_camera_draws_a_recorded_world_and_finds_its_box(recording
     from protocol.codec import decode
     from protocol.keys import Keys
     from protocol.models import StepEvent, VisionPoses
-    from protocol.mcap_log import read_log
-    from protocol.transport import InProcessTransport
+    from transport.mcap_log import read_log
+    from transport.inprocess import InProcessTransport
     from vision_service.service import SyntheticVision
 
     transport, keys = InProcessTransport(), Keys("obs")

@@ -201,7 +201,7 @@ def test_calibrating_ones_own_markers_from_the_command_line_tracks_them(tmp_path
     corners = [(0, 0), (950, 0), (950, 700), (0, 700)]
     points = [f"--floor-point={p[0]:.2f},{p[1]:.2f}={wx},{wy}"
               for p, (wx, wy) in zip(CAMERA.floor.to_pixel(corners), corners)]
-    cli = [sys.executable, "-m", "robot_agent.cli", "vision", "calibrate", str(image), "--markers", markers,
+    cli = [sys.executable, "-m", "sqkf", "vision", "calibrate", str(image), "--markers", markers,
            "--out", str(tmp_path / "colours.json")]
     done = subprocess.run([*cli, *patches, *points, "--floor-out", str(tmp_path / "floor.json")],
                           capture_output=True, text=True, timeout=120)

@@ -9,7 +9,7 @@ import json
 
 from protocol.codec import decode
 from protocol.models import StepEvent, VisionPoses
-from protocol.mcap_log import read_log
+from transport.mcap_log import read_log
 
 
 def test_a_full_round_in_observed_mode_takes_every_box_pose_from_the_camera(local_system, tmp_path):

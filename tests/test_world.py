@@ -9,9 +9,9 @@ import numpy as np
 import pydantic
 import pytest
 
-from env_service.config import WorldConfig
-from env_service.dynamics import box_overlaps_circle
-from env_service.world import World
+from world.config import WorldConfig
+from world.dynamics import box_overlaps_circle
+from world.kinematic import World
 
 
 def layout(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -136,7 +136,7 @@ def test_bad_actions_are_refused_and_nothing_changes(actions, match):
 
 def test_an_absent_robot_pushes_with_no_force():
     """Eq 3.12-3.14 with a member gone (§2.8): slot −1 moves the box as a robot of force 0 would."""
-    from env_service.dynamics import net_push
+    from world.dynamics import net_push
 
     w = World(seed=4)
     w.reset()

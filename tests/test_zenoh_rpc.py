@@ -15,8 +15,8 @@ from protocol.codec import decode, encode
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import ActionList, BoolReply, ErrorReply, Pose
-from protocol.rpc import Client, RemoteError, Unreachable
-from protocol.zenoh_transport import ZenohTransport
+from transport.rpc import Client, RemoteError, Unreachable
+from transport.zenoh_session import ZenohTransport
 
 HERE = Path(__file__).parent
 WORLD = "zt"

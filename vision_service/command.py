@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Callable
+
+from transport.options import zenoh_opts
 
 __all__ = ["add_vision_command"]
 
@@ -68,7 +69,7 @@ def _tuning_flags(group: argparse._ArgumentGroup) -> None:
             group.add_argument(flag, type=type(f.default), default=f.default, help=f.description)
 
 
-def add_vision_command(sub: argparse._SubParsersAction, zenoh_opts: Callable[[argparse.ArgumentParser], None]) -> None:
+def add_vision_command(sub: argparse._SubParsersAction) -> None:
     vi = sub.add_parser("vision", help="the vision agent (serve), or its off-line colour calibration (calibrate)")
     zenoh_opts(vi)
     vi.add_argument("action", nargs="?", default="serve", choices=["serve", "calibrate"], help="serve poses, or calibrate colours from an image")

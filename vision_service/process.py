@@ -84,8 +84,8 @@ def run_calibrate(image: Path, patches: Sequence[str], out: Path, floor_points: 
 def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path | None, floor_file: Path | None,
                seed: int, n_robots: int, zenoh_config: str | None = None,
                world_size: tuple[float, float] = (950.0, 700.0), markers: Path | None = None) -> int:
-    from protocol.signals import stop_on_signals
-    from protocol.zenoh_transport import ZenohTransport
+    from transport.signals import stop_on_signals
+    from transport.zenoh_session import ZenohTransport
 
     stop = stop_on_signals()
     layout = load_markers(markers) if markers is not None else default_layout(n_robots)
@@ -114,7 +114,7 @@ def run_vision(keys: Keys, connect: list[str], source: str, classes_file: Path |
                 print(f"VISION synthetic camera on {keys.sim_truth} -> {keys.vision_poses}", flush=True)
                 stop.wait()
             else:  # the recorded world, drawn step by step
-                from protocol.mcap_log import read_log
+                from transport.mcap_log import read_log
 
                 print(f"VISION {source} -> {keys.vision_poses}", flush=True)
                 vision.replay(read_log(source.partition(":")[2]))

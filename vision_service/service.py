@@ -19,8 +19,8 @@ from protocol.actions import contact_point_world, push_direction_world
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
 from protocol.models import RobotState, StepEvent, VisionPose, VisionPoses, WorldEvent
-from protocol.mcap_log import LoggedMessage
-from protocol.transport import Transport
+from transport.mcap_log import LoggedMessage
+from transport.base import Transport
 from vision_service.camera import FloorCamera
 from vision_service.markers import MarkedObject, PoseEstimate, reconstruct
 from vision_service.sources import FrameSource
@@ -33,7 +33,7 @@ __all__ = ["SyntheticVision", "CameraVision", "poses_message"]
 def poses_message(estimates: Sequence[PoseEstimate], frame: int, round_index: int = -1,
                   step: int = -1, stamp: float | None = None) -> VisionPoses:
     """``stamp``: when the frame was taken (default: now); a robot fusing its pose compares
-    the estimate with where it was then (`robot_agent.pioneer.fusion`)."""
+    the estimate with where it was then (`pioneer.fusion`)."""
     return VisionPoses(stamp=time.time() if stamp is None else stamp, frame=frame, round=round_index, step=step,
                        poses=tuple(VisionPose(name=p.name, x=p.x, y=p.y, theta=p.theta,
                                               confidence=min(1.0, max(0.0, p.confidence))) for p in estimates))

@@ -11,8 +11,8 @@ import threading
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import ActionList, BoolReply, Empty, ErrorKind, Pose, PoseReply
-from protocol.rpc import ServiceError, serve_interface
-from protocol.zenoh_transport import ZenohTransport
+from transport.rpc import ServiceError, serve_interface
+from transport.zenoh_session import ZenohTransport
 
 
 class Robot:

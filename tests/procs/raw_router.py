@@ -9,7 +9,7 @@ import threading
 
 import zenoh
 
-from protocol.zenoh_transport import make_config
+from transport.zenoh_session import make_config
 
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())

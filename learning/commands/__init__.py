@@ -1,0 +1,1 @@
+"""``sqkf train|evaluate|demo|experiment``: the learning package's sub-commands."""

@@ -1,0 +1,108 @@
+"""Sequential Q-learning with Kalman filtering (SQKF), thesis §4.2.
+
+Robot i (0-based ``position``) sees the actions Ψ already chosen by robots 0..i−1,
+chooses among the rest Δ_i = Λ_i − Ψ with eq 4.1 (τ from 0.99, ×0.999 per step), and
+keeps Q_i(s, a^1..a^i) over tuples of distinct actions only (`joint.extend_code`). It
+learns with eq 4.2 from the Kalman-filtered reward rather than the global one: by default
+r̂ of its own entry (s, a^1..a^i) (`entry_filter`), with ``kalman_index="state"`` r̂(s) as
+§4.2.2's C_t reads literally (`kalman`).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from numba import njit
+
+from learning.learners.base import Learner
+from learning.learners.joint import n_prefixes, prefix_code
+from learning.learners.entry_filter import EntryFilter
+from learning.learners.kalman import RewardFilter
+from learning.learners.selection import boltzmann_index, q_update
+
+__all__ = ["SQKF", "sqkf_select"]
+
+
+@njit(cache=True)
+def sqkf_select(table: np.ndarray, s: int, code: int, taken: int, position: int, n_actions: int, tau: float,
+                rng_state: np.ndarray) -> int:
+    """Eq 4.1 over the untaken actions, using Q_i(s, prefix, a)."""
+    k = n_actions - position
+    values = np.empty(k)
+    base = code * k
+    for r in range(k):
+        values[r] = table[s, base + r]
+    rank = boltzmann_index(values, tau, rng_state)
+    seen = -1
+    for a in range(n_actions):
+        if not (taken >> a) & 1:
+            seen += 1
+            if seen == rank:
+                return a
+    return -1
+
+
+class SQKF(Learner):
+    kind = "sqkf"
+    sequential = True
+
+    def reset_tables(self) -> None:
+        cfg = self.config
+        self.width = n_prefixes(self.position + 1, cfg.n_actions)
+        self.table = np.zeros((cfg.n_states, self.width), dtype=cfg.table_dtype)
+        self.tau = np.array([cfg.sqkf_tau0])
+        self.filter: EntryFilter | RewardFilter | None = None
+        if cfg.kalman and cfg.kalman_index == "entry":
+            self.filter = EntryFilter(cfg.n_states, self.width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
+                                      window=cfg.kalman_window, min_var=cfg.kalman_min_var,
+                                      change_var=cfg.kalman_change_var, cut=cfg.kalman_across_states == "cut")
+        elif cfg.kalman:
+            self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
+                                       window=cfg.kalman_window, min_var=cfg.kalman_min_var)
+
+    def start_round(self) -> None:
+        if self.config.sqkf_tau_per_round:
+            self.tau[0] = self.config.sqkf_tau0
+
+    def select(self, state: int, prefix: Sequence[int] = ()) -> int:
+        s = self.check_state(state)
+        if len(prefix) != self.position:
+            raise ValueError(f"action_list: robot at position {self.position} needs {self.position} earlier "
+                             f"actions, got {len(prefix)}")
+        code, taken = prefix_code(prefix, self.config.n_actions)
+        return sqkf_select(self.table, s, code, taken, self.position, self.config.n_actions,
+                           float(self.tau[0]), self.rng_state)
+
+    def filtered_reward(self, state: int, code: int, reward: float) -> float:
+        """The reward eq 4.2 uses for entry (state, code): filtered (§4.2.2), or the global one."""
+        if isinstance(self.filter, EntryFilter):
+            return self.filter.update(state, code, reward)
+        return self.filter.update(state, reward) if self.filter is not None else float(reward)
+
+    def learn(self, state: int, actions: Sequence[int], reward: float, next_state: int, terminal: bool) -> float:
+        s, s2 = self.check_state(state), self.check_state(next_state, "next_state")
+        code, _ = prefix_code(actions[: self.position + 1], self.config.n_actions)
+        used = self.filtered_reward(s, code, reward)
+        q_update(self.table, s, code, used, s2, self.config.learning_rate, self.config.discount, bool(terminal))
+        self.decay_tau()
+        return used
+
+    def decay_tau(self) -> None:
+        cfg = self.config
+        self.tau[0] = max(self.tau[0] * cfg.sqkf_tau_decay, cfg.sqkf_tau_min)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {"q": self.table, "tau": self.tau, "rng_state": self.rng_state}
+        if self.filter is not None:
+            out.update(self.filter.saved())
+        return out
+
+    def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        self.table = self._expect(arrays, "q", self.table.shape).astype(self.table.dtype).copy()
+        self.tau = self._expect(arrays, "tau", (1,)).astype(np.float64).copy()
+        self.rng_state = self._expect(arrays, "rng_state", (4,)).astype(np.uint64).copy()
+        if self.filter is not None:
+            self.filter.restore_saved(arrays)
+
+

@@ -1,0 +1,135 @@
+"""A team's learner state laid out for the compiled round loop, and back.
+
+Per-robot `Learner` objects are the unit the distributed agents run; the trainer packs
+their tables side by side so one compiled loop can drive all robots. Team-Q tables and
+state-indexed SQKF filters are identical across robots by construction (same shared
+seed / same state and global reward), so the team keeps one copy of each and hands every
+robot its own copy on export (`learners`); entry-indexed filters differ per robot and
+are kept per robot (``efs``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from learning.learners import Learner, LearnerConfig, make_learner, make_team
+from learning.learners import team_seeds
+from learning.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_from_arrays, ef_grown,
+                                               ef_needs_room, ef_to_arrays, new_entry_filter)
+from learning.learners.kalman import FilterArrays, RewardFilter, filter_to_arrays, grown, new_filter
+from learning.training.kernel import KIND_CODES, LP_FIELDS
+
+__all__ = ["TeamState"]
+
+
+class TeamState:
+    """Flat arrays for `run_round`, built from and exported to per-robot learners."""
+
+    def __init__(self, config: LearnerConfig, seed: int) -> None:
+        self.config = config
+        self.seed = seed
+        self.kind = KIND_CODES[config.kind]
+        self.entry = config.kind == "sqkf" and config.kalman and config.kalman_index == "entry"
+        self.lp = np.array([config.learning_rate, config.discount, config.tau, config.random_action_probability,
+                            config.c_r, config.p_threshold, config.sqkf_tau_decay, config.sqkf_tau_min,
+                            1.0 if config.kalman else 0.0, 1.0 if self.entry else 0.0,
+                            1.0 if config.arbitrate else 0.0], dtype=np.float64)
+        assert len(self.lp) == len(LP_FIELDS)
+        self.pack(self._fresh())
+
+    def _fresh(self) -> list[Learner]:
+        """Untrained learners; for team Q only robot 0's copy, the others being identical."""
+        if self.config.kind == "team":
+            return [make_learner(self.config, 0, team_seeds(self.config, self.seed)[0])]
+        return make_team(self.config, self.seed)
+
+    def pack(self, learners: list[Learner]) -> None:
+        """Take the state of ``learners`` (one per robot, in sequence order)."""
+        cfg = self.config
+        first = learners[0]
+        if cfg.kind == "team":
+            self.tables = first.table.copy()
+            self.offsets = np.array([0, self.tables.shape[1]], dtype=np.int64)
+            self.visits = first.visits.copy()
+            self.rngs = first.rng_state[None, :].copy()
+        else:
+            widths = [lr.table.shape[1] for lr in learners]
+            self.offsets = np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)
+            self.tables = np.ascontiguousarray(np.concatenate([lr.table for lr in learners], axis=1))
+            self.visits = np.zeros(1, dtype=np.int64)
+            self.rngs = np.stack([lr.rng_state for lr in learners]).copy()
+        self.taus = np.array([float(lr.tau[0]) if hasattr(lr, "tau") else 0.0 for lr in learners])
+        kf = getattr(first, "filter", None)
+        self.kf = _copy(kf.f) if isinstance(kf, RewardFilter) else new_filter(1, 1, 0.0, 0.1, 2, 1e-9)
+        if self.entry:
+            self.efs = tuple(_copy(lr.filter.f) for lr in learners if isinstance(lr.filter, EntryFilter))
+        else:  # the compiled loop takes a filter per robot either way; these are never used
+            self.efs = tuple(new_entry_filter(1, 1, 0.0, 0.1, 2, 1e-9, pool=1) for _ in range(cfg.n_robots))
+
+    def reset(self) -> None:
+        """Back to untrained robots (zero tables, fresh schedules), same seeds."""
+        self.pack(self._fresh())
+
+    def grow_filter(self) -> None:
+        """Room for the next step: the team's filter, or each robot's entry filter that needs it."""
+        if self.entry:
+            self.efs = tuple(ef_grown(f) if ef_needs_room(f) else f for f in self.efs)
+        else:
+            self.kf = grown(self.kf)
+
+    def learners(self) -> list[Learner]:
+        """Each robot's learner with its own copy of the state (what a robot process loads)."""
+        team = make_team(self.config, self.seed)
+        for i, lr in enumerate(team):
+            lr.load_arrays(self.robot_arrays(i))
+        return team
+
+    def robot_arrays(self, i: int) -> dict[str, np.ndarray]:
+        """Robot ``i``'s arrays in the layout its `Learner.load_arrays` expects."""
+        cfg = self.config
+        out: dict[str, np.ndarray] = {}
+        if cfg.kind == "team":  # identical for every robot: hand out the one copy, read-only
+            for name, arr in (("q", self.tables), ("visits", self.visits), ("rng_state", self.rngs[0])):
+                view = arr.view()
+                view.flags.writeable = False
+                out[name] = view
+            return out
+        out["q"] = self.tables[:, self.offsets[i]:self.offsets[i + 1]].copy()
+        out["rng_state"] = self.rngs[i].copy()
+        if cfg.kind == "sqkf":
+            out["tau"] = self.taus[i:i + 1].copy()
+            if self.entry:
+                out.update({f"kf_{k}": v for k, v in ef_to_arrays(self.efs[i]).items()})
+            elif cfg.kalman:
+                out.update({f"kf_{k}": v for k, v in filter_to_arrays(self.kf).items()})
+        return out
+
+    def snapshot(self) -> dict[str, object]:
+        return {"tables": self.tables.copy(), "visits": self.visits.copy(), "rngs": self.rngs.copy(),
+                "taus": self.taus.copy(), "kf": _copy(self.kf), "efs": tuple(_copy(f) for f in self.efs)}
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        snap = self.snapshot()
+        out = {"tables": snap["tables"], "visits": snap["visits"], "rngs": snap["rngs"], "taus": snap["taus"],
+               **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])}}
+        for i, f in enumerate(snap["efs"]):
+            out.update({f"ef{i}_{k}": v for k, v in ef_to_arrays(f).items()})
+        return out
+
+    def restore_checkpoint(self, data: dict[str, np.ndarray]) -> None:
+        efs = tuple(ef_from_arrays({k: data[f"ef{i}_{k}"] for k in EntryFilterArrays._fields}, like)
+                    for i, like in enumerate(self.efs))
+        self.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"], "taus": data["taus"],
+                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields)), "efs": efs})
+
+    def restore(self, snap: dict[str, object]) -> None:
+        self.tables[...] = snap["tables"]
+        self.visits = snap["visits"].copy()
+        self.rngs = snap["rngs"].copy()
+        self.taus = snap["taus"].copy()
+        self.kf = _copy(snap["kf"])
+        self.efs = tuple(_copy(f) for f in snap["efs"])
+
+
+def _copy(f: FilterArrays | EntryFilterArrays) -> FilterArrays | EntryFilterArrays:
+    return type(f)(*(a.copy() for a in f))

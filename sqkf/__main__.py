@@ -1,0 +1,7 @@
+"""``python -m sqkf``: the ``sqkf`` command."""
+
+import sys
+
+from sqkf.cli import main
+
+sys.exit(main())

@@ -1,0 +1,44 @@
+"""How a command names its link: where its Zenoh session goes (``--world``, ``--connect``,
+``--zenoh-config``) and how its RPCs behave on the way (``--rpc-timeout``, ``--rpc-retries``,
+``--faults``), and the `LinkOptions` they make."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the parsers are built before anything heavy loads: `--help` stays fast
+    from transport.faults import LinkOptions
+
+__all__ = ["zenoh_opts", "link_opts", "link_from_args", "connect_from_args"]
+
+
+def zenoh_opts(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("--world", default="default", help="namespace: experiments sharing a LAN use different ones")
+    sp.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
+    sp.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (see deploy/); --connect overrides its endpoints")
+
+
+def link_opts(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("--rpc-timeout", type=float, default=2.0, help="seconds an RPC waits for its reply")
+    sp.add_argument("--rpc-retries", type=int, default=2, help="times an RPC with no reply is sent again")
+    sp.add_argument("--faults", metavar="SPEC",
+                    help="inject faults into what this process sends, e.g. drop=0.05,delay=0.1,duplicate=0.01,"
+                         "reorder=0.01,delay_ms=20 (§1.2: the channel as a disturbance)")
+    sp.add_argument("--fault-seed", type=int, default=None, help="seed of the fault draws (default: --seed)")
+
+
+def link_from_args(args: argparse.Namespace, salt: int) -> "LinkOptions":
+    """The process's link options; each process draws its own faults (seed + salt)."""
+    from transport.faults import FaultSpec, LinkOptions
+
+    base = args.seed if args.fault_seed is None else args.fault_seed
+    return LinkOptions(rpc_timeout=args.rpc_timeout, rpc_retries=args.rpc_retries,
+                       faults=FaultSpec.parse(args.faults) if args.faults else None, fault_seed=base * 7919 + salt)
+
+
+def connect_from_args(args: argparse.Namespace) -> list[str]:
+    """``--connect``, else the local env's endpoint unless a Zenoh config file says where to go."""
+    from protocol.keys import DEFAULT_CONNECT
+
+    return args.connect or ([] if getattr(args, "zenoh_config", None) else [DEFAULT_CONNECT])

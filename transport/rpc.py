@@ -1,0 +1,183 @@
+"""Typed RPC over a `Transport`: a service object's methods become request handlers,
+a client calls them with per-call timeouts and bounded retries, and a remote failure
+arrives as a `RemoteError` carrying the server's message."""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Callable
+
+from protocol.codec import DecodeError, decode, encode
+from protocol.interfaces import Interface, Method
+from protocol.models import EMPTY, ErrorKind, ErrorReply, Message
+from transport.trace import Tracer
+from transport.base import Handle, Reply, Transport
+
+__all__ = ["ServiceError", "RemoteError", "Unreachable", "CallTimeout", "serve_interface", "serve_robot_scoped",
+           "Client"]
+
+log = logging.getLogger(__name__)
+
+
+class ServiceError(Exception):
+    """Raised by a service method for a request it refuses (unknown id, wrong phase, …).
+
+    The caller receives it as a `RemoteError` of the same ``kind``; nothing changed.
+    """
+
+    def __init__(self, kind: ErrorKind, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+class RemoteError(Exception):
+    """A call that failed at the far end or on the way."""
+
+    def __init__(self, kind: ErrorKind, message: str, method: str = "") -> None:
+        super().__init__(f"{method}: {kind}: {message}" if method else f"{kind}: {message}")
+        self.kind = kind
+        self.remote_message = message
+        self.method = method
+
+
+class Unreachable(RemoteError):
+    """Nobody answered (no such service, or it is gone)."""
+
+
+class CallTimeout(RemoteError):
+    """The request was delivered but its reply never came: the far end may have acted on it,
+    so only idempotent methods are retried after one."""
+
+
+def _error(kind: str, message: str, method: str) -> Reply:
+    return Reply(False, encode(ErrorReply(kind=kind, message=message, method=method)))
+
+
+def _handler(meth: Method, fn: Callable[[Message], Message], trace: Tracer | None) -> Callable[[bytes], Reply]:
+    request_type, reply_type = meth.request, meth.reply
+
+    def handle(payload: bytes) -> Reply:
+        t0 = time.perf_counter() if trace is not None else 0.0
+        try:
+            result = fn(decode(payload, request_type))
+            if not isinstance(result, reply_type):
+                raise TypeError(f"{meth.name} returned {type(result).__name__}, not {reply_type.__name__}")
+            reply = Reply(True, encode(result))
+        except DecodeError as exc:
+            log.warning("%s: refused a malformed request: %s", meth.name, exc)
+            reply = _error(ErrorKind.BAD_REQUEST, str(exc), meth.name)
+        except ServiceError as exc:  # the protocol's own refusals (wrong phase, not a member): routine
+            log.debug("%s: %s: %s", meth.name, exc.kind.value, exc)
+            reply = _error(exc.kind, str(exc), meth.name)
+        except Exception as exc:  # a service bug must not kill the server; the caller is told
+            log.error("%s failed", meth.name, exc_info=exc)
+            reply = _error(ErrorKind.INTERNAL, f"{type(exc).__name__}: {exc}", meth.name)
+        if trace is not None:
+            trace(meth.name, reply.ok, (time.perf_counter() - t0) * 1e6, time.time())
+        return reply
+
+    return handle
+
+
+def serve_interface(transport: Transport, interface: Interface, impl: object, key_of: Callable[[str], str],
+                    trace: Tracer | None = None) -> list[Handle]:
+    """Serve every method of ``interface`` from ``impl`` (methods named as in the table)."""
+    handles = []
+    for meth in interface.methods:
+        fn = getattr(impl, meth.name, None)
+        if fn is None:
+            raise TypeError(f"{type(impl).__name__} does not implement {interface.java}.{meth.java} ({meth.name})")
+        handles.append(transport.serve(key_of(meth.name), _handler(meth, fn, trace)))
+    return handles
+
+
+def serve_robot_scoped(transport: Transport, interface: Interface, impl: object,
+                       key_of: Callable[[str, int], str], robot_ids: range, trace: Tracer | None = None
+                       ) -> list[Handle]:
+    """Serve each robot-scoped method once more per robot, on that robot's key; a request
+    whose robot_id names another robot is refused there (bad_request) and changes nothing."""
+    handles = []
+    for meth in (m for m in interface.methods if m.robot_scoped):
+        fn = getattr(impl, meth.name)
+        for rid in robot_ids:
+            def checked(req: Message, fn: Callable[[Message], Message] = fn, rid: int = rid,
+                        name: str = meth.name) -> Message:
+                if getattr(req, "robot_id", None) != rid:
+                    raise ServiceError(ErrorKind.BAD_REQUEST,
+                                       f"{name}: robot_id {getattr(req, 'robot_id', None)} on robot "
+                                       f"{rid}'s key; a robot acts only for itself")
+                return fn(req)
+            handles.append(transport.serve(key_of(meth.name, rid), _handler(meth, checked, trace)))
+    return handles
+
+
+class Client:
+    """Calls one remote object. Requests that found nobody are retried (they were not
+    delivered); a timeout is retried only for idempotent methods."""
+
+    def __init__(self, transport: Transport, interface: Interface, key_of: Callable[[str], str], *,
+                 timeout: float = 2.0, retries: int = 2, backoff: float = 0.02) -> None:
+        if timeout <= 0:
+            raise ValueError(f"timeout: must be > 0 seconds, got {timeout}")
+        if retries < 0:
+            raise ValueError(f"retries: must be >= 0, got {retries}")
+        self.transport, self.interface, self.key_of = transport, interface, key_of
+        self.timeout, self.retries, self.backoff = timeout, retries, backoff
+        self._routes = {meth.name: (meth, key_of(meth.name)) for meth in interface.methods}
+        self.retried = 0  # attempts repeated after no reply (what a lossy link costs; the monitor shows it)
+        self.unreachable = 0  # calls that found no reply after every retry
+
+    def call(self, name: str, request: Message | None = None, *, timeout: float | None = None) -> Message:
+        route = self._routes.get(name)
+        if route is None:
+            raise KeyError(f"{self.interface.java} has no method {name!r}")
+        meth, key = route
+        request = EMPTY if request is None else request
+        if not isinstance(request, meth.request):
+            raise TypeError(f"{name} takes {meth.request.__name__}, not {type(request).__name__}")
+        payload = encode(request)
+        wait = self.timeout if timeout is None else timeout
+        reply: Reply | None = None
+        for attempt in range(self.retries + 1):
+            if attempt:
+                self.retried += 1
+            reply = self.transport.request(key, payload, wait)
+            if reply is None:
+                if attempt < self.retries:
+                    time.sleep(min(self.backoff * (2 ** attempt), 0.5))
+                continue
+            if reply.ok or not meth.idempotent or not (_is_timeout(reply) or _is_overloaded(reply)):
+                break
+            if attempt < self.retries and _is_overloaded(reply):  # nothing was done: try again after a pause
+                time.sleep(min(self.backoff * (2 ** attempt), 0.5))
+        if reply is None:
+            self.unreachable += 1
+            raise Unreachable(ErrorKind.UNREACHABLE, f"no reply on {key}", name)
+        if not reply.ok and _is_timeout(reply):
+            self.unreachable += 1
+            raise CallTimeout(ErrorKind.TIMEOUT, f"no reply on {key} within {wait:g} s", name)
+        if not reply.ok:
+            try:
+                err = decode(reply.payload, ErrorReply)
+            except DecodeError:
+                raise RemoteError(ErrorKind.TRANSPORT, reply.payload.decode(errors="replace"), name) from None
+            raise RemoteError(err.kind, err.message, err.method or name)
+        try:
+            return decode(reply.payload, meth.reply)
+        except DecodeError as exc:
+            raise RemoteError(ErrorKind.BAD_REPLY, str(exc), name) from None
+
+
+def _is_overloaded(reply: Reply) -> bool:
+    try:
+        return decode(reply.payload, ErrorReply).kind == ErrorKind.OVERLOADED
+    except DecodeError:
+        return False
+
+
+def _is_timeout(reply: Reply) -> bool:
+    try:
+        return decode(reply.payload, ErrorReply).kind == ErrorKind.TIMEOUT
+    except DecodeError:
+        return reply.payload.strip().lower() == b"timeout"

@@ -1,0 +1,248 @@
+"""The `Transport` over Eclipse Zenoh (zenoh-python 1.10; reference/zenoh.md).
+
+Requests are queryables replied on their own concrete key; events are published with
+``CongestionControl.BLOCK`` (the default DROP loses bursts); multicast scouting is
+always off. One `ZenohTransport` owns one session and closes it.
+
+Zenoh runs its I/O on several tokio runtimes (rx, tx, acceptor, net, app); every message
+then crosses threads several times. On a small machine with a process per robot those
+hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is already set we hand the
+rx, acceptor and net runtimes to the app runtime (zenoh-runtime's documented knob): a
+loopback get/queryable round trip fell from about 230 to 140 µs and SQKF steps/s rose by a
+third here (benchmarks/bench_rpc.py). The transmit runtime keeps its own threads: a receive
+task waits when a callback's queue is full, and with every runtime handed over that wait
+held the threads the replies needed, so a burst of 2,000 queries froze the session until
+Zenoh closed the link 5 s later (issue #18). (Keeping the receive runtime apart instead
+also ended the freeze, but then a subscriber declared after a publisher started missed
+every sample in about one run of six.) It takes effect at the process's first session.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import threading
+from typing import Callable, Sequence
+
+import zenoh
+
+from transport.admission import Admission
+from protocol.codec import ENCODING, MAX_PAYLOAD, encode
+from transport.limits import ZENOH_LIMITS
+from protocol.models import ErrorKind, ErrorReply
+from transport.base import Handle, Handler, Listener, PresenceSet, Reply, Transport
+
+__all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
+
+RUNTIME = "(rx: (handover: app), acc: (handover: app), net: (handover: app))"
+
+
+def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
+                lease_ms: int | None = None, admin: bool = False, config_file: str | None = None,
+                connect_timeout: float | None = None) -> zenoh.Config:
+    """A session config with scouting off, explicit endpoints only and our resource limits
+    (`transport.limits`).
+
+    With ``config_file`` (a Zenoh JSON5 file, e.g. from ``deploy/``) that file is the base
+    and only the endpoints given here are overridden.
+    """
+    if mode not in ("client", "peer", "router"):
+        raise ValueError(f"mode: {mode!r} is not one of client, peer, router")
+    os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)  # before the first session initialises the runtimes
+    if config_file is not None:
+        try:
+            cfg = zenoh.Config.from_file(config_file)
+        except Exception as exc:
+            raise ValueError(f"zenoh config {config_file}: {exc}") from None
+        if listen:
+            cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
+        if connect:
+            cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        if admin:
+            cfg.insert_json5("adminspace/enabled", "true")
+        if connect_timeout is not None:
+            cfg.insert_json5("connect/timeout_ms", str(int(connect_timeout * 1000)))
+        return cfg
+    cfg = zenoh.Config()
+    for path, value in ZENOH_LIMITS.items():
+        cfg.insert_json5(path, json.dumps(value))
+    cfg.insert_json5("mode", json.dumps(mode))
+    cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    if mode == "client":
+        cfg.insert_json5("connect/timeout_ms", str(int((connect_timeout or 10.0) * 1000)))
+    if lease_ms:
+        cfg.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+    if admin:
+        cfg.insert_json5("adminspace/enabled", "true")
+    return cfg
+
+
+@functools.lru_cache(maxsize=1024)
+def _refusal(key: str, reason: str) -> bytes:
+    """The encoded `overloaded` reply; a burst repeats the same few, so they are built once."""
+    return encode(ErrorReply(kind=ErrorKind.OVERLOADED, message=f"{key}: {reason}"))
+
+
+class _Undeclare:
+    def __init__(self, entity: object) -> None:
+        self._entity = entity
+
+    def close(self) -> None:
+        try:
+            self._entity.undeclare()  # type: ignore[attr-defined]
+        except Exception:  # already gone with its session
+            pass
+
+
+class LivelinessWatch(PresenceSet):
+    """The tokens alive under a key expression, from a Zenoh liveliness subscriber."""
+
+    def __init__(self, session: zenoh.Session, key_expr: str,
+                 on_change: Callable[[str, bool], None] | None = None) -> None:
+        super().__init__(on_change, self._undeclare)
+        self._sub = session.liveliness().declare_subscriber(key_expr, self._sample, history=True)
+
+    def _sample(self, sample: zenoh.Sample) -> None:
+        self.change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+    def _undeclare(self) -> None:
+        try:
+            self._sub.undeclare()
+        except Exception:
+            pass
+
+
+class ZenohTransport(Transport):
+    """``admission`` bounds what requests may wait and for how long (`transport.admission`);
+    one is made with its defaults unless given."""
+
+    def __init__(self, session: zenoh.Session, admission: Admission | None = None) -> None:
+        self.session = session
+        self.admission = admission or Admission()
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._lock = threading.Lock()
+        self._closed = False
+        self._entities: list[_Undeclare] = []  # dropping a token undeclares it: keep them until close
+        self._encoding = zenoh.Encoding(ENCODING)  # parsed once, not per message
+
+    def _keep(self, entity: object) -> "_Undeclare":
+        handle = _Undeclare(entity)
+        with self._lock:
+            self._entities.append(handle)
+        return handle
+
+    @classmethod
+    def open(cls, mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
+             lease_ms: int | None = None, admin: bool = False, config_file: str | None = None,
+             wait: float | None = None) -> "ZenohTransport":
+        """Open a session. A client waits up to ``wait`` s (10 by default) for its router, as a
+        ROS 2 node waits for its peers; if none answers, a `ConnectionError` says where it looked."""
+        config = make_config(mode, listen, connect, lease_ms, admin, config_file, connect_timeout=wait)
+        try:
+            return cls(zenoh.open(config))
+        except zenoh.ZError as exc:
+            where = (", ".join(connect) or (f"listening on {', '.join(listen)}" if listen else "")
+                     or (f"the endpoints of {config_file}" if config_file else "no endpoint"))
+            if "Timeout" in str(exc) or "Unable to connect" in str(exc):
+                raise ConnectionError(f"nothing answered at {where} within {wait or 10.0:g} s: is `sqkf env` (or "
+                                      "`sqkf router`) running there?") from None
+            raise ConnectionError(f"zenoh could not open a {mode} session ({where}): {str(exc).split(' at /')[0]}"
+                                  ) from None
+
+    def serve(self, key: str, handler: Handler) -> Handle:
+        """The callback only admits the query (`Admission`); the admission's worker runs
+        ``handler`` and replies, then finalises the query so its caller sees the end at once."""
+        encoding = self._encoding
+
+        def on_query(query: zenoh.Query) -> None:
+            body = query.payload
+            if body is not None and len(body) > MAX_PAYLOAD:  # refused before it is copied, let alone queued
+                with query:
+                    query.reply_err(encode(ErrorReply(kind=ErrorKind.BAD_REQUEST, message=(
+                        f"{key}: payload is {len(body)} bytes, over the {MAX_PAYLOAD} byte limit"))), encoding=encoding)
+                return
+            payload = body.to_bytes() if body is not None else b""
+
+            def serve() -> None:
+                with query:
+                    reply = handler(payload)
+                    if reply.ok:
+                        query.reply(key, reply.payload, encoding=encoding)
+                    else:
+                        query.reply_err(reply.payload, encoding=encoding)
+
+            def refuse(reason: str) -> None:
+                with query:
+                    query.reply_err(_refusal(key, reason), encoding=encoding)
+
+            self.admission.submit(key, len(payload), serve, refuse)
+
+        return self._keep(self.session.declare_queryable(key, on_query))
+
+    def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
+        replies = list(self.session.get(key, payload=payload, encoding=self._encoding, timeout=timeout))
+        if not replies:
+            return None
+        r = replies[0]
+        ok = r.ok
+        if ok is not None:
+            return Reply(True, ok.payload.to_bytes())
+        return Reply(False, r.err.payload.to_bytes())
+
+    def _publisher(self, key: str) -> zenoh.Publisher:
+        pub = self._publishers.get(key)
+        if pub is None:
+            with self._lock:
+                pub = self._publishers.get(key)
+                if pub is None:
+                    pub = self.session.declare_publisher(key, encoding=self._encoding,
+                                                         congestion_control=zenoh.CongestionControl.BLOCK)
+                    self._publishers[key] = pub
+        return pub
+
+    def publish(self, key: str, payload: bytes) -> None:
+        self._publisher(key).put(payload)
+
+    def wait_for_subscribers(self, key: str, timeout: float) -> bool:
+        """Block until some subscriber matches ``key`` or ``timeout`` s pass (a replay waits for its audience)."""
+        pub = self._publisher(key)
+        matched = threading.Event()
+        listener = pub.declare_matching_listener(lambda status: matched.set() if status.matching else None)
+        try:
+            return pub.matching_status.matching or matched.wait(timeout)
+        finally:
+            listener.undeclare()
+
+    def subscribe(self, key_expr: str, listener: Listener) -> Handle:
+        def on_sample(sample: zenoh.Sample) -> None:
+            if len(sample.payload) <= MAX_PAYLOAD:  # a larger one is not ours: dropped before it is copied
+                listener(str(sample.key_expr), sample.payload.to_bytes())
+
+        return self._keep(self.session.declare_subscriber(key_expr, on_sample))
+
+    def declare_token(self, key: str) -> Handle:
+        return self._keep(self.session.liveliness().declare_token(key))
+
+    def watch(self, key_expr: str, on_change: Callable[[str, bool], None] | None = None) -> LivelinessWatch:
+        return LivelinessWatch(self.session, key_expr, on_change)
+
+    def router_locators(self, zid: str | None = None) -> list[str]:
+        """Where a router-mode session listens, this one's by default (it needs ``admin=True``):
+        for ``listen …:0``, and to name another process to a user."""
+        for r in self.session.get(f"@/{zid or self.session.zid()}/router", timeout=2.0):
+            if r.ok is not None:
+                return list(json.loads(r.ok.payload.to_string()).get("locators", []))
+        return []
+
+    def token_holders(self, key: str, timeout: float = 1.0) -> list[str]:
+        """The Zenoh ids that answer for a live liveliness token on ``key`` (empty: nobody holds it)."""
+        return [str(r.replier_id) for r in self.session.liveliness().get(key, timeout=timeout) if r.ok is not None]
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.admission.close()
+            self.session.close()
