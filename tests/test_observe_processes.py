@@ -115,10 +115,12 @@ def test_a_malformed_message_on_the_bus_shows_as_an_error_row(tmp_path):
 def test_the_monitor_draws_in_a_real_terminal(recording_path):
     """`sqkf monitor` in a tmux pane (a real terminal): its screen appears and updates."""
     session = f"sqkf-monitor-test-{abs(hash(str(recording_path))) % 10**6}"
-    command = " ".join([sys.executable, "-m", "sqkf", "monitor", "--from", str(recording_path),
-                        "--world", WORLD, "--speed", "0.5", "--refresh", "4", ";", "sleep", "120"])
+    # the screen's size as a terminal announces it to programs (rich reads COLUMNS and LINES): a tmux
+    # server may start the pane at its default 80 × 24 and resize it only later, and at 80 × 24 the
+    # calls table has no room
+    command = " ".join(["env", "COLUMNS=150", "LINES=80", sys.executable, "-m", "sqkf", "monitor", "--from",
+                        str(recording_path), "--world", WORLD, "--speed", "0.5", "--refresh", "4", ";", "sleep", "120"])
     subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "150", "-y", "80", command], check=True)
-    # and keep it that size: a server's default size (80 × 24) leaves no room for the calls table
     subprocess.run(["tmux", "resize-window", "-t", session, "-x", "150", "-y", "80"], capture_output=True)
 
     def pane() -> str:
