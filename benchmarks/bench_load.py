@@ -46,7 +46,7 @@ def _probe(systems: list[LocalSystem], stop: threading.Event, out: list[float]) 
         for c in clients:
             t0 = time.perf_counter()
             try:
-                c.call("get_round_state")
+                c.get_round_state()
             except RemoteError:
                 continue
             out.append((time.perf_counter() - t0) * 1e6)

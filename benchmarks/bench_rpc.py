@@ -26,7 +26,7 @@ SERVER = r"""
 import sys, threading, signal
 from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
-from transport.rpc import serve_interface
+from transport.rpc import RobotClient, serve_interface
 from transport.zenoh_session import ZenohTransport
 from robot_agent.agent import RobotAgent, RobotServer
 from learning.learners import LearnerConfig, make_learner
@@ -50,10 +50,9 @@ def percentiles(samples: list[float]) -> tuple[float, float]:
 
 
 def rpc_figures(calls: int) -> None:
-    from protocol.interfaces import ROBOT_INTERFACE
     from protocol.keys import Keys
     from protocol.models import ActionList
-    from transport.rpc import Client
+    from transport.rpc import RobotClient
     from transport.zenoh_session import ZenohTransport
 
     with socket.socket() as sock:  # a free port; the server is spawned before any session exists here
@@ -65,7 +64,7 @@ def rpc_figures(calls: int) -> None:
         watch = hub.watch("bench/alive/**")
         assert watch.wait_for(lambda a: bool(a), 30), "server did not start"
         keys = Keys("bench")
-        client = Client(hub, ROBOT_INTERFACE, lambda m: keys.robot_rpc(1, m), timeout=2.0)
+        client = RobotClient(hub, lambda m: keys.robot_rpc(1, m), timeout=2.0)
         # requests are built before the timed call, as the raw payload is: the layer's cost is
         # encoding, dispatch, validation at both ends and decoding, not the caller's own message
         payload = b"x" * 64
@@ -74,8 +73,8 @@ def rpc_figures(calls: int) -> None:
             # raw: the reply's bytes in hand, as any caller needs them
             "raw zenoh get/queryable (64-byte payload)": lambda: [
                 r.ok.payload.to_bytes() for r in hub.session.get("bench/raw", payload=payload, timeout=2.0)],
-            "getPose (typed RPC)": lambda: client.call("get_pose"),
-            "receiveRobotActionList (typed RPC)": lambda: client.call("receive_robot_action_list", action_list),
+            "getPose (typed RPC)": lambda: client.get_pose(),
+            "receiveRobotActionList (typed RPC)": lambda: client.receive_robot_action_list(action_list),
         }
         for fn in cases.values():
             for _ in range(200):

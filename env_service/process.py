@@ -1,5 +1,5 @@
 """``sqkf env``: the env service as its own process. Its session is the rendezvous
-(router mode, listening); robots, vision and monitor connect to it (DESIGN.md §5)."""
+(router mode, listening); robots, vision and monitor connect to it (docs/architecture.md §5)."""
 
 from __future__ import annotations
 

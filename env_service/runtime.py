@@ -19,10 +19,10 @@ from env_service.reports import StepReports
 from env_service.service import EnvService, Notice, Publish, Wake
 from world.kinematic import World
 from protocol.codec import encode
-from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
+from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
 from protocol.models import Pose, RobotStatus, RoundEvent, StepEvent, TraceBatch
-from transport.rpc import Client, RemoteError, serve_interface, serve_robot_scoped
+from transport.rpc import RemoteError, RobotClient, serve_interface, serve_robot_scoped
 from transport.ticker import Ticker
 from transport.trace import TraceBuffer
 from transport.base import Transport
@@ -51,8 +51,8 @@ class EnvRuntime:
         self.loop = EnvLoop(on_error=_report)
         self.service = EnvService(world, seed, notify=self._notify, run_world=self.loop.post,
                                   call_world=self.loop.call)
-        self._robots = {i: Client(transport, ROBOT_INTERFACE, (lambda m, i=i: keys.robot_rpc(i, m)),
-                                  timeout=rpc_timeout, retries=1) for i in range(world.config.n_robots)}
+        self._robots = {i: RobotClient(transport, (lambda m, i=i: keys.robot_rpc(i, m)), timeout=rpc_timeout, retries=1)
+                        for i in range(world.config.n_robots)}
         self._traces = TraceBuffer(ENV, lambda b: self._notices.put(_Trace(b))) if trace else None
         tracer = self._traces.record if self._traces else None
         front = env_front(self.service)
@@ -100,7 +100,7 @@ class EnvRuntime:
 
     def _wake(self, robot_id: int) -> None:
         try:
-            self._robots[robot_id].call("awake_me")
+            self._robots[robot_id].awake_me()
         except RemoteError:
             pass  # a robot that misses a wake-up recovers by asking get_round_state
 

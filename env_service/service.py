@@ -4,7 +4,7 @@ envServerInterface) over a `World`.
 It keeps the robot registry, the readiness barrier and the global reward; when the last
 robot declares itself ready it applies the box response, clears readiness and publishes
 the step (and the round's end). That one publication is the step's ``awakeAllRobots``
-(DESIGN.md §5): every robot agent subscribes to the events. It never sees a Q-table.
+(docs/architecture.md §5): every robot agent subscribes to the events. It never sees a Q-table.
 Wake-ups and events go out through ``notify``, which the process wiring runs off the
 request thread so no request handler ever calls another service.
 

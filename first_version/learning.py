@@ -16,7 +16,7 @@ import numpy as np
 
 from first_version.ga import Individual
 
-__all__ = ["StrategyQ", "progress_reward", "Arbitrator"]
+__all__ = ["StrategyQ", "progress_reward", "EvolutionArbitrator", "LEARNED", "EVOLVED"]
 
 
 def progress_reward(d_before: float, d_after: float) -> float:
@@ -60,20 +60,23 @@ class StrategyQ:
         q[index] = (1 - self.eta) * q[index] + self.eta * (reward + self.gamma * float(self.values(next_state).max()))
 
 
+LEARNED, EVOLVED = "learning", "evolution"  # where a strategy came from (`StrategyCommand.source`)
+
+
 @dataclass
-class Arbitrator:
+class EvolutionArbitrator:
     """Fig 3.8: the learner's output with probability ``p_learning``, else the GA's."""
 
     p_learning: float = 0.7
     picks: defaultdict[str, int] = field(default_factory=lambda: defaultdict(int))
-    last: str = ""  # where the latest choice came from: "learning" or "evolution"
+    last: str = ""  # where the latest choice came from: LEARNED or EVOLVED
 
     def choose(self, learned: Individual, evolved: Individual, rng: np.random.Generator) -> Individual:
-        self.last = "learning" if rng.random() < self.p_learning else "evolution"
+        self.last = LEARNED if rng.random() < self.p_learning else EVOLVED
         self.picks[self.last] += 1
-        return learned if self.last == "learning" else evolved
+        return learned if self.last == LEARNED else evolved
 
     @property
     def share_learning(self) -> float:
         total = sum(self.picks.values())
-        return self.picks["learning"] / total if total else math.nan
+        return self.picks[LEARNED] / total if total else math.nan

@@ -20,7 +20,7 @@ from robot_model.behaviours.search import Wander
 from robot_model.control.kinematics import integrate
 from first_version.fitness import FitnessWeights, fitness, removable_in_path
 from first_version.ga import GeneticAlgorithm, Individual
-from first_version.learning import Arbitrator, StrategyQ, progress_reward
+from first_version.learning import EvolutionArbitrator, StrategyQ, progress_reward
 from first_version.strategy import SWEEP, Push, Strategy, net_wrench, state_code
 
 __all__ = ["FirstVersionWorld", "LearningEvolutionAgent", "run"]
@@ -103,7 +103,7 @@ class LearningEvolutionAgent:
         self.ga = GeneticAlgorithm(self.n_robots)
         catalogue: list[Individual] = [SWEEP] + [self.ga.random_strategy(self.rng) for _ in range(self.catalogue_size)]
         self.q = StrategyQ(catalogue)
-        self.arbitrator = Arbitrator()
+        self.arbitrator = EvolutionArbitrator()
 
     def state(self, world: FirstVersionWorld) -> tuple[int, int]:
         return state_code(world.box, world.goal, world.obstacles, self.radius)

@@ -1,5 +1,5 @@
 """Compiled plane geometry shared by the env (box response, reward) and the robots
-(perception): both must agree what "detected" and "box frame" mean (DESIGN.md §3).
+(perception): both must agree what "detected" and "box frame" mean (docs/architecture.md §3).
 
 Poses are (x, y, heading) with the heading in radians, counter-clockwise from +x.
 """

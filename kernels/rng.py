@@ -1,7 +1,7 @@
 """A small explicit-state PRNG (xoshiro256**) usable inside numba kernels.
 
 Team Q-learning needs every robot to draw the *same* exploration numbers from a shared
-seed, in one process or many (thesis §3.5.1; DESIGN.md §4), so the generator is part of
+seed, in one process or many (thesis §3.5.1; docs/architecture.md §4), so the generator is part of
 the contract between processes and lives here. Its state is a ``uint64[4]`` array owned
 by the caller: there is no global generator anywhere.
 """

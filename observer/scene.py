@@ -3,7 +3,7 @@ obstacles (removable ones lighter), the box, its trail this round and the robots
 3D panel of Foxglove or Lichtblick draws a recording or a live world with no plugin.
 
 A world unit is drawn as 1 cm (the thesis's 950 × 700 world is 9.5 m × 7 m), in frame
-``world``: x right, y up, as DESIGN §3 has it. Each update replaces the whole scene (one
+``world``: x right, y up, as docs/architecture.md §3 has it. Each update replaces the whole scene (one
 delete-all, then every entity), so a player that seeks anywhere shows a whole world. A
 world steps hundreds of times a second, so scenes come at most ``rate`` times a second of
 the traffic's own time (and at every round's end and every new layout), and the trail

@@ -1,4 +1,4 @@
-"""The push-action table (thesis Fig 3.16; DESIGN.md §3) and box-frame geometry.
+"""The push-action table (thesis Fig 3.16; docs/architecture.md §3) and box-frame geometry.
 
 Both ends of the wire must agree on what action ``k`` means, so the table is data in
 ``protocol``. Actions are numbered 0..5 in code; the thesis calls them a1..a6.

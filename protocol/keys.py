@@ -1,4 +1,4 @@
-"""The key-expression scheme (DESIGN.md §5), in one place.
+"""The key-expression scheme (docs/architecture.md §5), in one place.
 
 Everything lives under ``sqkf/<world>/`` so several experiments can share one LAN.
 """

@@ -1,5 +1,5 @@
 """Every request, reply and event that crosses a process boundary, as pydantic v2 models
-(thesis Appendix: objPose, point, obstacle, robotData; DESIGN.md §5).
+(thesis Appendix: objPose, point, obstacle, robotData; docs/architecture.md §5).
 
 Models are frozen and reject unknown fields, so a malformed message fails at the
 boundary with a message that names the field.
@@ -290,7 +290,7 @@ class WorldEvent(Message):
 
 
 class TraceBatch(Message):
-    """The RPCs one service served over a short interval (DESIGN §5 trace key): one entry per
+    """The RPCs one service served over a short interval (docs/architecture.md §5 trace key): one entry per
     call, in columns (``methods[calls[i]]`` took ``latency_us[i]`` and succeeded if ``ok[i]``,
     served at wall-clock ``at[i]``), published together so that tracing costs a call a few
     list appends rather than a publication, and a batch stays small."""
@@ -324,7 +324,7 @@ class VisionPose(Message):
 
 
 class VisionPoses(Message):
-    """Published by the vision agent for every frame it processed (DESIGN §5 vision/poses)."""
+    """Published by the vision agent for every frame it processed (docs/architecture.md §5 vision/poses)."""
 
     stamp: float = Field(description="wall-clock time of the frame, seconds since the epoch")
     frame: int = Field(ge=0)

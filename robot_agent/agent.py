@@ -1,5 +1,5 @@
 """A robot agent: the thesis's ``robot`` thread with its ``robotServer`` (Appendix,
-robotServerInterface), running the step protocol of DESIGN.md §5 against the env.
+robotServerInterface), running the step protocol of docs/architecture.md §5 against the env.
 
 The agent sleeps in `become_waiting(timeout)` until a peer hands it the action list
 (sequential SQKF) or the env's step event wakes it after a box response; the event also
@@ -19,19 +19,19 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Literal, get_args
 
 from protocol.codec import DecodeError, decode, encode, peek_schema
-from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
+from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotId, RobotState, RobotStatus,
                              RoundState, SetRobotAction, SetRobotStatus, StepEvent, StepReport)
-from transport.rpc import Client, RemoteError
+from transport.rpc import EnvClient, RemoteError, RobotClient
 from transport.base import Transport
 from robot_agent.bodies import Body, SimBody
 from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived, ListHandled,
                                StepArrived, Stopped, StopRequested, TeammateStatus, WakeUp)
 from learning.learners import Learner
 from robot_agent.membership import EnvLost, Membership
-from robot_agent.surroundings import Observation
-from learning.planning.arbitrator import Arbitrator
+from robot_agent.surroundings import Surroundings
+from learning.planning.arbitrator import PlanArbitrator
 from robot_agent.sequence import ActionSequence, StepPassed, fill_absent
 from robot_agent.team_order import TeamOrder
 
@@ -90,7 +90,7 @@ class RobotAgent:
 
     def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
                  force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0, rpc_retries: int = 2,
-                 arbitrator: "Arbitrator | None" = None, planner: "BoxPlanner | None" = None,
+                 arbitrator: "PlanArbitrator | None" = None, planner: "BoxPlanner | None" = None,
                  body: Body | None = None, step_messages: StepMessages = "publish") -> None:
         """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
         protocol only); ``planner``: given to the leader (robot 0), who plans for the team.
@@ -110,16 +110,15 @@ class RobotAgent:
         self.wait_timeout = wait_timeout
         self.pose = Pose(x=0.0, y=0.0)
         scoped = {m.name for m in ENV_INTERFACE.methods if m.robot_scoped}  # called on this robot's own key
-        self.env = Client(transport, ENV_INTERFACE,
-                          lambda m: keys.env_robot_rpc(m, robot_id) if m in scoped else keys.env_rpc(m),
-                          timeout=rpc_timeout, retries=rpc_retries)
-        self._peers = {j: Client(transport, ROBOT_INTERFACE, (lambda m, j=j: keys.robot_rpc(j, m)),
-                                 timeout=rpc_timeout, retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
+        self.env = EnvClient(transport, lambda m: keys.env_robot_rpc(m, robot_id) if m in scoped else keys.env_rpc(m),
+                             timeout=rpc_timeout, retries=rpc_retries)
+        self._peers = {j: RobotClient(transport, (lambda m, j=j: keys.robot_rpc(j, m)), timeout=rpc_timeout,
+                                      retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
         self._inbox = Inbox()
         self._stop = threading.Event()
         self.team = TeamOrder(robot_id, n_robots)  # the team of the current step, in sequence order
         self.stats = AgentStats()
-        self.seen = Observation(self.env)  # box, goal and obstacles as of the last step
+        self.seen = Surroundings(self.env)  # box, goal and obstacles as of the last step
         self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop)
         self.arbitrator, self.planner = arbitrator, planner
         self.last_action = -1
@@ -169,7 +168,7 @@ class RobotAgent:
         return self.sequence.planned_steps
 
     def state(self) -> RobotState:
-        """What this robot publishes for observers (DESIGN §5 ``robot/<id>/state``)."""
+        """What this robot publishes for observers (docs/architecture.md §5 ``robot/<id>/state``)."""
         clients = [self.env] + list(self._peers.values())
         return RobotState(robot_id=self.robot_id, alive=not self._stop.is_set(), sleeping=self.am_sleeping(),
                           pose=self.pose, last_action=self.last_action, force=self.force, round=self.round,
@@ -209,7 +208,7 @@ class RobotAgent:
             self.transport.publish(self.keys.action_list(to), encode(action_list))
             return
         try:
-            self._peers[to].call("receive_robot_action_list", action_list)
+            self._peers[to].receive_robot_action_list(action_list)
         except RemoteError:
             pass  # unreachable: its successor rebuilds the list from the env after a wait
 
@@ -221,9 +220,8 @@ class RobotAgent:
                                    encode(StepReport(robot_id=self.robot_id, action=action, round=round_index,
                                                      step=step)))
             return
-        self.env.call("set_robot_action", SetRobotAction(robot_id=self.robot_id, action=action,
-                                                         round=round_index, step=step))
-        self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=round_index, step=step))
+        self.env.set_robot_action(SetRobotAction(robot_id=self.robot_id, action=action, round=round_index, step=step))
+        self.env.set_robot_ready(RobotId(robot_id=self.robot_id, round=round_index, step=step))
 
     def register(self) -> int:
         """Join the team at the env, and read the detection radius the world is played with."""
@@ -232,7 +230,7 @@ class RobotAgent:
         return robot_id
 
     def _round_state(self) -> RoundState:
-        return self.env.call("get_round_state")
+        return self.env.get_round_state()
 
     # -- waiting ---------------------------------------------------------------------
     def _next_event(self) -> InboxEvent | None:
@@ -271,8 +269,8 @@ class RobotAgent:
             state = self._round_state()
             if state.step > step or state.done or state.round != round_index:
                 self.team.update(state.members)
-                box = self.env.call("get_box_pose").pose
-                return StepOutcome(state.last_actions, self.env.call("get_global_reward").value,
+                box = self.env.get_box_pose().pose
+                return StepOutcome(state.last_actions, self.env.get_global_reward().value,
                                    (box.x, box.y, box.theta), state.reached, state.done, state.world_version)
             if event is None and self.step_messages == "publish":  # the report may be lost: say it again
                 self._report(self.last_action, round_index, step, as_calls=True)
@@ -325,7 +323,7 @@ class RobotAgent:
                 part.start_round()
 
     def _play_step(self, s: int, step: int, round_index: int) -> tuple[int, StepOutcome]:
-        """Choose, push, report to the env, wait for the box response, learn: DESIGN §5."""
+        """Choose, push, report to the env, wait for the box response, learn: docs/architecture.md §5."""
         action, reported = self.sequence.choose(step, round_index, s)
         if not reported:
             self._took(action, round_index, step)
@@ -366,14 +364,14 @@ class RobotAgent:
             self.leave()
         elif ended:
             # learned from the last step (a retry of this after the next round began is ignored)
-            self.env.call("set_robot_ready", RobotId(robot_id=self.robot_id, round=start.round))
+            self.env.set_robot_ready(RobotId(robot_id=self.robot_id, round=start.round))
             self._await_round(start.round)
         self.stats.rounds += 1
 
     def leave(self) -> None:
         """Leave the team now (§2.8's robot status set to False): the next step forms without
         this robot instead of waiting for it, or for its liveliness token to go."""
-        self.env.call("set_robot_status", SetRobotStatus(robot_id=self.robot_id, status=False))
+        self.env.set_robot_status(SetRobotStatus(robot_id=self.robot_id, status=False))
 
     # -- the run and its recovery --------------------------------------------------------
     def _rejoin(self, env_timeout: float) -> None:

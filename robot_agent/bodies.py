@@ -1,4 +1,4 @@
-"""Robot bodies (DESIGN §6): what carries out a learner's push, chosen by name (`BODIES`).
+"""Robot bodies (docs/architecture.md §7): what carries out a learner's push, chosen by name (`BODIES`).
 The sim body leaves it to the env's world (the kinematic response, or the physics world's
 simulated robots); the Pioneer body drives a real robot (or the ARCOS emulator) there: the
 two-step strategy of §6.5 on odometry: to the pose behind contact point k with the Siegwart

@@ -1,6 +1,6 @@
 """What a robot tells observers, a few times a second: its `RobotState` on
 ``robot/<id>/state`` and the trace of the calls its server answered on
-``trace/robot/<id>`` (DESIGN §5)."""
+``trace/robot/<id>`` (docs/architecture.md §5)."""
 
 from __future__ import annotations
 

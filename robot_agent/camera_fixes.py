@@ -1,5 +1,5 @@
 """A hardware robot's own marker, as the vision agent sees it, fed to its body (issue #20):
-the overhead camera's estimates on ``vision/poses`` (DESIGN §5) correct the Pioneer's
+the overhead camera's estimates on ``vision/poses`` (docs/architecture.md §5) correct the Pioneer's
 odometry (`pioneer.fusion`). A body that cannot use them (the sim body) is
 not subscribed at all."""
 

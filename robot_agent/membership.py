@@ -10,7 +10,7 @@ import time
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
 from protocol.models import ErrorKind, RobotData
-from transport.rpc import Client, RemoteError, Unreachable
+from transport.rpc import EnvClient, RemoteError, Unreachable
 from transport.base import Presence
 from robot_agent.inbox import ENV_GONE, Inbox, Stopped
 
@@ -30,7 +30,7 @@ class TeamMismatch(ValueError):
 class Membership:
     """Registration and recovery; every wait is cut short by ``stop`` (`Stopped`)."""
 
-    def __init__(self, robot_id: int, n_robots: int, env: Client, keys: Keys, force: float, inbox: Inbox,
+    def __init__(self, robot_id: int, n_robots: int, env: EnvClient, keys: Keys, force: float, inbox: Inbox,
                  stop: threading.Event) -> None:
         self.robot_id, self.n_robots, self.env, self.keys, self.force = robot_id, n_robots, env, keys, force
         self._inbox, self._stop = inbox, stop
@@ -52,14 +52,14 @@ class Membership:
     def register(self) -> int:
         """``addRobot`` (idempotent: the env may still hold this robot's registration)."""
         self._check_stop()
-        reply = self.env.call("add_robot", RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
-                                                     force=self.force))
+        reply = self.env.add_robot(RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
+                                             force=self.force))
         return reply.robot_id
 
     def wait_for_team(self, timeout: float) -> None:
         """Block until every robot of the team has registered (so every peer is serving)."""
         deadline = time.monotonic() + timeout
-        while len(self.env.call("get_robot_url_list").urls) < self.n_robots:
+        while len(self.env.get_robot_url_list().urls) < self.n_robots:
             self._check_stop()
             if time.monotonic() > deadline:
                 raise TimeoutError(f"the team of {self.n_robots} did not assemble within {timeout:.0f} s")
@@ -86,7 +86,7 @@ class Membership:
         """The env's team must be the one this robot was started for: a robot outside it would
         find nobody serving its keys, one of a smaller team would wait for robots that never come.
         The team's size is the length of the round state's per-robot slots."""
-        team = len(self.env.call("get_round_state").chosen)
+        team = len(self.env.get_round_state().chosen)
         if team != self.n_robots or not 0 <= self.robot_id < team:
             raise TeamMismatch(f"the env of world {self.keys.world!r} runs a team of {team} (robots 0..{team - 1}); "
                                f"this robot was started as robot {self.robot_id} of {self.n_robots} "

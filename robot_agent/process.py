@@ -70,10 +70,10 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     learner = robot_learner(config, robot_id, seed, tables, overrides)
     arbitrator = planner = None
     if learner.config.arbitrate:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
-        from learning.planning.arbitrator import Arbitrator
+        from learning.planning.arbitrator import PlanArbitrator
         from learning.planning.box_planner import BoxPlanner
 
-        arbitrator = Arbitrator()
+        arbitrator = PlanArbitrator()
         planner = BoxPlanner(world_config or WorldConfig(n_robots=learner.config.n_robots)) if robot_id == 0 else None
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
         learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]

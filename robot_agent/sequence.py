@@ -11,8 +11,8 @@ from protocol.actions import N_ACTIONS
 from protocol.models import ABSENT, ActionList, RoundState
 from robot_agent.inbox import InboxEvent, ListHandled, StepArrived, TeammateStatus
 from learning.learners import Learner
-from robot_agent.surroundings import Observation
-from learning.planning.arbitrator import PLANNING, Arbitrator
+from robot_agent.surroundings import Surroundings
+from learning.planning.arbitrator import PLANNING, PlanArbitrator
 from robot_agent.team_order import TeamOrder
 
 if TYPE_CHECKING:
@@ -80,8 +80,8 @@ class ActionSequence:
 
     def __init__(self, robot_id: int, n_robots: int, learner: Learner, team: TeamOrder,
                  send_list: Callable[[int, ActionList], None], round_state: Callable[[], RoundState],
-                 next_event: Callable[[], InboxEvent | None], seen: Observation,
-                 arbitrator: Arbitrator | None = None, planner: "BoxPlanner | None" = None,
+                 next_event: Callable[[], InboxEvent | None], seen: Surroundings,
+                 arbitrator: PlanArbitrator | None = None, planner: "BoxPlanner | None" = None,
                  on_decided: Callable[[int, int, int], None] | None = None) -> None:
         """``on_decided(action, round, step)``: given, the list's fast path (`Express`) is on, and
         this is what the receiving thread does after choosing (carry the push out, report)."""

@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from transport.rpc import Client
+from transport.rpc import EnvClient
 from world.perception import state_of
 
-__all__ = ["Observation"]
+__all__ = ["Surroundings"]
 
 
-class Observation:
-    def __init__(self, env: Client) -> None:
+class Surroundings:
+    def __init__(self, env: EnvClient) -> None:
         self.env = env
         self.radius = 0.0  # the detection radius R of §3.5.2, read once at registration
         self.box: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -22,17 +22,17 @@ class Observation:
         self._version: int | None = None
 
     def read_radius(self) -> None:
-        self.radius = self.env.call("get_detection_radius").value
+        self.radius = self.env.get_detection_radius().value
 
     def state(self, world_version: int | None = None, box: tuple[float, float, float] | None = None) -> int:
         """The state code from the box pose (read from the env unless given), goal and obstacles."""
         if box is None:
-            p = self.env.call("get_box_pose").pose
+            p = self.env.get_box_pose().pose
             box = (p.x, p.y, p.theta)
         self.box = box
         if world_version is None or world_version != self._version:
-            goal = self.env.call("get_goal").point
-            obstacles = self.env.call("get_obstacle_group").obstacles
+            goal = self.env.get_goal().point
+            obstacles = self.env.get_obstacle_group().obstacles
             self.goal = (goal.x, goal.y)
             self.obstacles = np.array([[o.x, o.y, o.radius] for o in obstacles], dtype=np.float64).reshape(-1, 3)
             self._version = world_version

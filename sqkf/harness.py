@@ -19,9 +19,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any, Callable, Sequence
 
-from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
-from transport.rpc import Client
+from transport.rpc import EnvClient
 
 __all__ = ["LocalSystem"]
 
@@ -186,10 +185,10 @@ class LocalSystem:
         return any(p.poll() not in (None, 0) for p in [self.router_proc, self.env_proc, *self.robot_procs]
                    if p is not None)
 
-    def env_client(self, timeout: float = 2.0) -> Client:
+    def env_client(self, timeout: float = 2.0) -> EnvClient:
         if self.transport is None:
             raise RuntimeError("no session: LocalSystem(connect_session=True) gives typed clients")
-        return Client(self.transport, ENV_INTERFACE, self.keys.env_rpc, timeout=timeout)
+        return EnvClient(self.transport, self.keys.env_rpc, timeout=timeout)
 
     def wait_robots(self, timeout: float, progress: Callable[[], None] | None = None,
                     every: float = 0.5) -> list[int]:

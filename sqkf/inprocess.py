@@ -1,4 +1,4 @@
-"""Play rounds of the step protocol (DESIGN §5) with the env and every robot as agents
+"""Play rounds of the step protocol (docs/architecture.md §5) with the env and every robot as agents
 (threads) of this process over one transport, usually the in-process one: the harness of
 the tests that compare with the trainer and of the benchmark that measures our own work
 with no network."""

@@ -1,5 +1,5 @@
 """A real run of the step protocol (env, three SQKF robot agents with their broadcasts,
-DESIGN §5) over the in-process transport, recorded to MCAP: the material the observer
+docs/architecture.md §5) over the in-process transport, recorded to MCAP: the material the observer
 tests read."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The push-action table of Fig 3.16 (DESIGN §3) and its box-frame geometry."""
+"""The push-action table of Fig 3.16 (docs/architecture.md §3) and its box-frame geometry."""
 
 from __future__ import annotations
 

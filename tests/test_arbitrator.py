@@ -13,7 +13,7 @@ import pytest
 from world.config import WorldConfig
 from world.kernel import step_box
 from world.kinematic import World
-from learning.planning.arbitrator import LEARNING, PLANNING, Arbitrator
+from learning.planning.arbitrator import LEARNING, PLANNING, PlanArbitrator
 from learning.planning.box_planner import BoxPlanner, local_environment
 from learning.planning.navigation import LocalMinimumDetector
 
@@ -44,7 +44,7 @@ def reward_greedy(world: World) -> tuple[int, ...]:
     return best
 
 
-def run(world: World, arbitrator: Arbitrator | None, steps: int = 600) -> tuple[bool, int]:
+def run(world: World, arbitrator: PlanArbitrator | None, steps: int = 600) -> tuple[bool, int]:
     planner = BoxPlanner(CFG)
     for step in range(steps):
         if arbitrator is None:
@@ -71,7 +71,7 @@ def test_pushing_for_reward_alone_stalls_in_the_trap():
 def test_the_arbitrator_and_planner_escape_the_trap_and_hand_back_to_learning():
     """§2.5: a local minimum is detected, the leader's planner takes the team out, and the
     learners decide again once the box is nearer the goal than where it was trapped."""
-    arbitrator = Arbitrator()
+    arbitrator = PlanArbitrator()
     reached, steps = run(trap(), arbitrator)
     assert reached
     modes = [m for _, m in arbitrator.switches]
@@ -79,7 +79,7 @@ def test_the_arbitrator_and_planner_escape_the_trap_and_hand_back_to_learning():
 
 
 def test_arbitrator_switches_after_n_still_positions_and_back_after_escape():
-    arb = Arbitrator(detector=LocalMinimumDetector(n=3, eps=1.0), escape_margin=10.0)
+    arb = PlanArbitrator(detector=LocalMinimumDetector(n=3, eps=1.0), escape_margin=10.0)
     goal = (100.0, 0.0)
     assert [arb.observe((0.0, 0.0, 0.0), goal) for _ in range(4)] == [LEARNING, LEARNING, LEARNING, PLANNING]
     assert arb.observe((5.0, 0.0, 0.0), goal) == PLANNING  # 95 from the goal: not yet 10 better than 100
@@ -98,7 +98,7 @@ def test_planner_follows_the_descent_direction_and_refuses_a_closed_environment(
 
 
 def test_in_the_distributed_protocol_the_team_takes_the_leaders_plan_once_planning_holds_the_rights():
-    """§2.5 over the step protocol (DESIGN §5): once the arbitrators switch to planning, the
+    """§2.5 over the step protocol (docs/architecture.md §5): once the arbitrators switch to planning, the
     leader (robot 0) plans the joint push and hands it down the action list; every robot
     takes its place in the plan. Here the detector fires after 3 steps whatever happens."""
     from env_service.runtime import EnvRuntime
@@ -117,7 +117,7 @@ def test_in_the_distributed_protocol_the_team_takes_the_leaders_plan_once_planni
     env = EnvRuntime(transport, keys, World(cfg), seed=5)
     never_escape = dict(escape_margin=1e9, max_planning_steps=10**6)
     agents = [RobotAgent(i, lr, transport, keys, 3, wait_timeout=0.5,
-                         arbitrator=Arbitrator(detector=LocalMinimumDetector(n=3, eps=1e6), **never_escape),
+                         arbitrator=PlanArbitrator(detector=LocalMinimumDetector(n=3, eps=1e6), **never_escape),
                          planner=BoxPlanner(cfg) if i == 0 else None)
               for i, lr in enumerate(make_team(LearnerConfig(kind="sqkf"), seed=5))]
     play(transport, keys, env, agents, 1)
@@ -140,7 +140,7 @@ def test_only_the_sequential_protocol_takes_an_arbitrator():
 
     with pytest.raises(ValueError, match="sequential"):
         RobotAgent(0, make_learner(LearnerConfig(kind="team"), 0, 1), InProcessTransport(), Keys("x"), 3,
-                   arbitrator=Arbitrator())
+                   arbitrator=PlanArbitrator())
 
 
 def test_robot_processes_run_the_trap_with_arbitration_on(local_system, tmp_path):

@@ -1,4 +1,4 @@
-"""ARCOS framing, checksum, receiver and odometry (`../shared/reference/arcos.md` §1, §4, §6):
+"""ARCOS framing, checksum, receiver and odometry (docs/architecture.md §7 and its sources, §9):
 every worked example of §1e, byte for byte."""
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from protocol.codec import DecodeError, decode, decode_any, encode, schemas
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import ActionList, ErrorReply, RobotData, RoundState
-from transport.rpc import Client, serve_interface
+from transport.rpc import EnvClient, serve_interface
 from transport.inprocess import InProcessTransport
 
 KEYS = Keys("prop")
@@ -40,9 +40,9 @@ def _env() -> tuple[EnvService, InProcessTransport]:
     transport = InProcessTransport()
     service = EnvService(World(WorldConfig()), seed=1)
     serve_interface(transport, ENV_INTERFACE, env_front(service), KEYS.env_rpc)
-    client = Client(transport, ENV_INTERFACE, KEYS.env_rpc)
+    client = EnvClient(transport, KEYS.env_rpc)
     for i in range(3):
-        client.call("add_robot", RobotData(robot_id=i, url=f"r{i}"))
+        client.add_robot(RobotData(robot_id=i, url=f"r{i}"))
     return service, transport
 
 
@@ -86,7 +86,7 @@ def test_every_env_endpoint_answers_garbage_with_an_error_and_changes_nothing(me
         assert err.kind == "bad_request" and err.message and err.method == method
         assert snapshot(SERVICE) == before
     # the service is still there, and answers a good request
-    assert isinstance(Client(TRANSPORT, ENV_INTERFACE, KEYS.env_rpc).call("get_round_state"), RoundState)
+    assert isinstance(EnvClient(TRANSPORT, KEYS.env_rpc).get_round_state(), RoundState)
 
 
 @settings(max_examples=400, deadline=None)

@@ -88,7 +88,7 @@ class SetUpOnce(Countdown):
 
 
 def test_setup_runs_once_before_the_first_tick_and_never_again():
-    """py_trees' lifecycle split (DESIGN §8): hardware checks in ``setup``, once, before the first
+    """py_trees' lifecycle split (docs/architecture.md §9): hardware checks in ``setup``, once, before the first
     ``initialise``; re-activation initialises again but does not set up again."""
     b = SetUpOnce(1)
     assert b.events == []  # not in __init__

@@ -1,5 +1,5 @@
 """`sqkf run`, the README's main command (issue #3 item 5): the env and N robots as
-separate OS processes over Zenoh on loopback, K rounds of the step protocol (DESIGN §5),
+separate OS processes over Zenoh on loopback, K rounds of the step protocol (docs/architecture.md §5),
 and a per-round summary."""
 
 from __future__ import annotations

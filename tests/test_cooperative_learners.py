@@ -1,4 +1,4 @@
-"""The extra tabular learners (issue #10 item 2; reference/marl.md §3) on the repeated
+"""The extra tabular learners (issue #10 item 2; docs/architecture.md §4) on the repeated
 matrix games that separate them (Claus & Boutilier, AAAI 1998): the climbing game, whose
 optimum (a, a) = 11 sits next to the −30 penalties, and the penalty game with k = −100,
 whose two optima (a, a) and (c, c) = 10 are each one miscoordination away from k.

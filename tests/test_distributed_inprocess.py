@@ -1,4 +1,4 @@
-"""The step protocol of DESIGN.md §5 with the env and every robot as separate agents
+"""The step protocol of docs/architecture.md §5 with the env and every robot as separate agents
 (threads) over the in-process transport: same seed, same actions, box trajectory and
 rewards as the in-process trainer path (issue #3 item 7, in one process)."""
 
@@ -86,7 +86,7 @@ def test_distributed_rounds_equal_in_process_rounds(kind):
 
 
 def test_a_robot_that_misses_wakeups_recovers_them_from_the_round_state():
-    """DESIGN §5: a robot waits with a timeout, never forever, and recovers a lost wake-up
+    """docs/architecture.md §5: a robot waits with a timeout, never forever, and recovers a lost wake-up
     by asking the env where the round stands; it then learns exactly what it would have."""
     transport = LosesStepEvents(every=7)
     events, agents = run_distributed("sqkf", rounds=1, seed=23, transport=transport, wait_timeout=0.1)

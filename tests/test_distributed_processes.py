@@ -53,14 +53,14 @@ def test_bad_requests_from_another_process_are_refused_and_the_env_keeps_serving
     with LocalSystem(3, learner="sqkf", rounds=1, seed=2, max_steps=40) as system:
         env = system.env_client()
         with pytest.raises(RemoteError, match="unknown_robot"):
-            env.call("set_robot_ready", RobotId(robot_id=7))
+            env.set_robot_ready(RobotId(robot_id=7))
         action_9 = msgpack.packb({"schema": "SetRobotAction", "v": 1, "data": {"robot_id": 0, "action": 9}})
         reply = system.transport.request(system.keys.env_rpc("set_robot_action"), action_9, 2.0)
         assert reply is not None and not reply.ok
         assert "action" in decode(reply.payload, ErrorReply).message
         with pytest.raises(RemoteError, match="duplicate"):
-            env.call("add_robot", RobotData(robot_id=0, url="impostor"))
-        assert "impostor" not in env.call("get_robot_url_list").urls
+            env.add_robot(RobotData(robot_id=0, url="impostor"))
+        assert "impostor" not in env.get_robot_url_list().urls
         assert system.wait_robots(60) == [0, 0, 0]
         assert len(system.events("RoundEvent")) == 1
 
@@ -90,12 +90,12 @@ def test_env_marks_a_dead_robot_not_alive(local_system):
 
     with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000) as system:
         env = system.env_client()
-        assert wait_until(lambda: len(env.call("get_robot_status_list").statuses) == 3, 20)
+        assert wait_until(lambda: len(env.get_robot_status_list().statuses) == 3, 20)
         system.robot_procs[2].send_signal(signal.SIGKILL)
         system.robot_procs[2].wait(10)
 
         def robot2_down() -> bool:
-            return {s.robot_id: s.alive for s in env.call("get_robot_status_list").statuses}[2] is False
+            return {s.robot_id: s.alive for s in env.get_robot_status_list().statuses}[2] is False
         assert wait_until(robot2_down, 15)
 
 
@@ -138,12 +138,12 @@ def test_wrong_phase_and_wrong_schema_version_from_another_process_change_nothin
     an unsupported schema version: clear error replies, no state change, still serving."""
     with local_system(3, start_robots=False, seed=9) as system:
         env = system.env_client()
-        env.call("add_robot", RobotData(robot_id=0, url="sqkf/test/robot/0"))
+        env.add_robot(RobotData(robot_id=0, url="sqkf/test/robot/0"))
         with pytest.raises(RemoteError, match="without an action"):
-            env.call("set_robot_ready", RobotId(robot_id=0))
-        assert env.call("get_round_state").ready == ()
+            env.set_robot_ready(RobotId(robot_id=0))
+        assert env.get_round_state().ready == ()
         v9 = msgpack.packb({"schema": "RobotId", "v": 9, "data": {"robot_id": 0}})
         reply = system.transport.request(system.keys.env_rpc("set_robot_ready"), v9, 2.0)
         assert "version 9" in decode(reply.payload, ErrorReply).message
-        assert env.call("get_round_state").ready == ()
-        assert env.call("get_robot_url_list").urls == ("sqkf/test/robot/0",)
+        assert env.get_round_state().ready == ()
+        assert env.get_robot_url_list().urls == ("sqkf/test/robot/0",)

@@ -50,7 +50,7 @@ def test_push_direction_follows_the_box_heading():
 
 
 def test_move_into_an_obstacle_is_not_made():
-    """DESIGN §3: a move that would overlap an obstacle is not made; the box stays."""
+    """docs/architecture.md §3: a move that would overlap an obstacle is not made; the box stays."""
     w = world_with(obstacles=[(470.0, 300.0, 9.0)])  # box edge at x=460; 6 units of push would reach 466
     res = w.step([0, 2, 3])
     assert not res.moved
@@ -58,7 +58,7 @@ def test_move_into_an_obstacle_is_not_made():
 
 
 def test_move_out_of_the_world_is_not_made():
-    """DESIGN §3: the box stays inside the 950 × 700 world."""
+    """docs/architecture.md §3: the box stays inside the 950 × 700 world."""
     w = world_with(box=(61.0, 300.0, 0.0), n_robots=1)
     res = w.step([1])  # a2 pushes −x by 2 → left edge at −1
     assert not res.moved and w.pose[0] == pytest.approx(61.0)

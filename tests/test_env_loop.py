@@ -13,10 +13,9 @@ import pytest
 from world.config import WorldConfig
 from env_service.runtime import EnvRuntime
 from world.kinematic import StepResult, World
-from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import RobotData, RobotId, RoundPhase, SetRobotAction
-from transport.rpc import Client
+from transport.rpc import EnvClient
 from transport.zenoh_session import ZenohTransport
 from waiting import wait_until
 
@@ -51,7 +50,7 @@ def slow_env():
     caller = ZenohTransport.open("client", connect=[endpoint])
     keys, world = Keys("loop"), SlowWorld(CFG)
     runtime = EnvRuntime(env_bus, keys, world, seed=2, trace=False)
-    client = Client(caller, ENV_INTERFACE, keys.env_rpc, timeout=5.0)
+    client = EnvClient(caller, keys.env_rpc, timeout=5.0)
     try:
         yield runtime, world, client
     finally:
@@ -67,27 +66,27 @@ def test_reads_are_answered_while_a_slow_step_runs_and_only_the_loop_touches_the
     reply; afterwards the step is applied, and the World saw one thread only."""
     runtime, world, client = slow_env
     for i in range(CFG.n_robots):
-        client.call("add_robot", RobotData(robot_id=i, url=f"r{i}"))
+        client.add_robot(RobotData(robot_id=i, url=f"r{i}"))
     world.watching = True
     for i in range(CFG.n_robots):
-        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i, round=0, step=0))
+        client.set_robot_action(SetRobotAction(robot_id=i, action=i, round=0, step=0))
     for i in range(CFG.n_robots - 1):
-        client.call("set_robot_ready", RobotId(robot_id=i, round=0, step=0))
+        client.set_robot_ready(RobotId(robot_id=i, round=0, step=0))
     last_reply = threading.Event()
-    last = threading.Thread(target=lambda: (client.call("set_robot_ready", RobotId(robot_id=2, round=0, step=0)),
+    last = threading.Thread(target=lambda: (client.set_robot_ready(RobotId(robot_id=2, round=0, step=0)),
                                             last_reply.set()))
     last.start()
     assert world.stepping.wait(10), "the last readiness did not start the step"
 
     assert last_reply.wait(5), "the last robot's readiness was not answered ahead of the step"
-    state = client.call("get_round_state", timeout=1.0)
+    state = client.get_round_state(timeout=1.0)
     assert (state.step, state.phase, state.ready) == (0, RoundPhase.CHOOSING, (0, 1, 2))
-    assert client.call("all_robot_ready", timeout=1.0).value
-    assert len(client.call("get_obstacle_group", timeout=1.0).obstacles) > 0
-    client.call("get_box_pose", timeout=1.0)
+    assert client.all_robot_ready(timeout=1.0).value
+    assert len(client.get_obstacle_group(timeout=1.0).obstacles) > 0
+    client.get_box_pose(timeout=1.0)
     assert not world.release.is_set()
 
     world.release.set()
     last.join(10)
-    assert wait_until(lambda: client.call("get_round_state").step == 1, 10), "the step was never applied"
+    assert wait_until(lambda: client.get_round_state().step == 1, 10), "the step was never applied"
     assert world.threads == {runtime.loop.thread.ident}, "a thread other than the env's loop touched the World"

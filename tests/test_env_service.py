@@ -1,4 +1,4 @@
-"""The env service's envServerInterface semantics (thesis Appendix; DESIGN.md §5): robot
+"""The env service's envServerInterface semantics (thesis Appendix; docs/architecture.md §5): robot
 registry, readiness barrier, box response and global reward, wake-ups and events —
 served over the in-process transport, with bad requests refused and nothing changed."""
 
@@ -15,7 +15,7 @@ from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (Pose, RobotData, RobotId, RoundEvent, SetBoxPose, SetRobotAction, SetRobotStatus,
                              StepEvent)
-from transport.rpc import Client, RemoteError, serve_interface
+from transport.rpc import EnvClient, RemoteError, serve_interface
 from transport.inprocess import InProcessTransport
 
 CFG = WorldConfig(max_steps=4)
@@ -28,43 +28,43 @@ def env():
     transport = InProcessTransport()
     keys = Keys("t")
     serve_interface(transport, ENV_INTERFACE, env_front(service), keys.env_rpc)
-    client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
+    client = EnvClient(transport, keys.env_rpc, backoff=0.0)
     return service, client, notices
 
 
-def register_all(client: Client, n: int = 3) -> None:
+def register_all(client: EnvClient, n: int = 3) -> None:
     for i in range(n):
-        assert client.call("add_robot", RobotData(robot_id=i, url=f"sqkf/t/robot/{i}")).robot_id == i
+        assert client.add_robot(RobotData(robot_id=i, url=f"sqkf/t/robot/{i}")).robot_id == i
 
 
-def play_to_the_cap(client: Client) -> None:
+def play_to_the_cap(client: EnvClient) -> None:
     """Every robot pushes with its own action until the round's step cap."""
     for _ in range(CFG.max_steps):
         for i in range(3):
-            client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
-            client.call("set_robot_ready", RobotId(robot_id=i))
+            client.set_robot_action(SetRobotAction(robot_id=i, action=i))
+            client.set_robot_ready(RobotId(robot_id=i))
 
 
 def test_add_robot_returns_the_id_and_lists_the_robot(env):
     _, client, _ = env
     register_all(client)
-    assert client.call("get_robot_url_list").urls == ("sqkf/t/robot/0", "sqkf/t/robot/1", "sqkf/t/robot/2")
+    assert client.get_robot_url_list().urls == ("sqkf/t/robot/0", "sqkf/t/robot/1", "sqkf/t/robot/2")
 
 
 def test_the_same_registration_again_is_a_retry_and_changes_nothing(env):
     """addRobot (Appendix) over a lossy link: a repeat of a registration whose reply was lost
     is answered as the first was, so the call is safe to retry."""
     service, client, _ = env
-    client.call("add_robot", RobotData(robot_id=1, url="first"))
-    assert client.call("add_robot", RobotData(robot_id=1, url="first")).robot_id == 1
-    assert client.call("get_robot_url_list").urls == ("first",)
+    client.add_robot(RobotData(robot_id=1, url="first"))
+    assert client.add_robot(RobotData(robot_id=1, url="first")).robot_id == 1
+    assert client.get_robot_url_list().urls == ("first",)
 
 
 def test_duplicate_registration_is_refused_and_changes_nothing(env):
     service, client, _ = env
-    client.call("add_robot", RobotData(robot_id=1, url="first"))
+    client.add_robot(RobotData(robot_id=1, url="first"))
     with pytest.raises(RemoteError) as err:
-        client.call("add_robot", RobotData(robot_id=1, url="second"))
+        client.add_robot(RobotData(robot_id=1, url="second"))
     assert err.value.kind == "duplicate"
     assert service.robots[1].url == "first"
 
@@ -73,19 +73,19 @@ def test_unknown_robot_is_refused(env):
     _, client, _ = env
     register_all(client)
     with pytest.raises(RemoteError, match="unknown_robot"):
-        client.call("set_robot_status", SetRobotStatus(robot_id=7, status=False))
+        client.set_robot_status(SetRobotStatus(robot_id=7, status=False))
 
 
 def test_ready_without_an_action_is_the_wrong_phase(env):
     service, client, _ = env
     register_all(client)
     with pytest.raises(RemoteError, match="wrong_phase"):
-        client.call("set_robot_ready", RobotId(robot_id=0))
+        client.set_robot_ready(RobotId(robot_id=0))
     assert service.ready == set()
 
 
 def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
-    """§6.3 / DESIGN §5: the env steps when the last robot is ready, with the global reward
+    """§6.3 / docs/architecture.md §5: the env steps when the last robot is ready, with the global reward
     of eq 3.18 for the joint action, then clears readiness and publishes the step event that
     wakes every robot with the reward and new box pose."""
     service, client, notices = env
@@ -94,13 +94,13 @@ def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
     reference.reset(3)
     expected = reference.step([0, 2, 3])
     for i, a in enumerate((0, 2, 3)):
-        client.call("set_robot_action", SetRobotAction(robot_id=i, action=a))
-        assert not client.call("all_robot_ready").value
-        client.call("set_robot_ready", RobotId(robot_id=i))
-    assert client.call("get_global_reward").value == pytest.approx(expected.reward)
-    pose = client.call("get_box_pose").pose
+        client.set_robot_action(SetRobotAction(robot_id=i, action=a))
+        assert not client.all_robot_ready().value
+        client.set_robot_ready(RobotId(robot_id=i))
+    assert client.get_global_reward().value == pytest.approx(expected.reward)
+    pose = client.get_box_pose().pose
     np.testing.assert_allclose([pose.x, pose.y, pose.theta], reference.pose)
-    assert not client.call("all_robot_ready").value
+    assert not client.all_robot_ready().value
     events = [n.event for n in notices if isinstance(n, Publish)]
     assert isinstance(events[0], StepEvent) and events[0].actions == (0, 2, 3)
     assert events[0].reward == pytest.approx(expected.reward)
@@ -110,10 +110,10 @@ def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
 def test_action_cannot_change_once_ready(env):
     service, client, _ = env
     register_all(client)
-    client.call("set_robot_action", SetRobotAction(robot_id=0, action=1))
-    client.call("set_robot_ready", RobotId(robot_id=0))
+    client.set_robot_action(SetRobotAction(robot_id=0, action=1))
+    client.set_robot_ready(RobotId(robot_id=0))
     with pytest.raises(RemoteError, match="wrong_phase"):
-        client.call("set_robot_action", SetRobotAction(robot_id=0, action=4))
+        client.set_robot_action(SetRobotAction(robot_id=0, action=4))
     assert service.actions[0] == 1
 
 
@@ -124,7 +124,7 @@ def test_round_end_is_published(env):
     play_to_the_cap(client)
     rounds = [n.event for n in notices if isinstance(n, Publish) and isinstance(n.event, RoundEvent)]
     assert len(rounds) == 1 and rounds[0].steps == CFG.max_steps
-    assert client.call("get_round_state").done
+    assert client.get_round_state().done
 
 
 def test_next_round_starts_when_every_robot_has_acknowledged_the_end(env):
@@ -133,24 +133,24 @@ def test_next_round_starts_when_every_robot_has_acknowledged_the_end(env):
     service, client, notices = env
     register_all(client)
     play_to_the_cap(client)
-    goal_before = client.call("get_goal").point
+    goal_before = client.get_goal().point
     for i in range(2):
-        client.call("set_robot_ready", RobotId(robot_id=i))
-    assert client.call("get_round_state").done and client.call("get_goal").point == goal_before
-    client.call("set_robot_ready", RobotId(robot_id=2))
-    state = client.call("get_round_state")
+        client.set_robot_ready(RobotId(robot_id=i))
+    assert client.get_round_state().done and client.get_goal().point == goal_before
+    client.set_robot_ready(RobotId(robot_id=2))
+    state = client.get_round_state()
     assert not state.done and state.round == 1 and state.step == 0
-    assert client.call("get_goal").point != goal_before
+    assert client.get_goal().point != goal_before
     assert notices[-1] == Wake((0, 1, 2))
 
 
 def test_box_pose_overlapping_an_obstacle_is_refused_and_unchanged(env):
     service, client, _ = env
     ox, oy, _r = service.world.obstacles[0]
-    before = client.call("get_box_pose").pose
+    before = client.get_box_pose().pose
     with pytest.raises(RemoteError, match="overlaps"):
-        client.call("set_box_pose", SetBoxPose(pose=Pose(x=float(ox), y=float(oy), theta=0.0)))
-    assert client.call("get_box_pose").pose == before
+        client.set_box_pose(SetBoxPose(pose=Pose(x=float(ox), y=float(oy), theta=0.0)))
+    assert client.get_box_pose().pose == before
 
 
 def test_obstacle_group_lists_present_obstacles():
@@ -160,22 +160,22 @@ def test_obstacle_group_lists_present_obstacles():
     service = EnvService(World(cfg), seed=3)
     transport, keys = InProcessTransport(), Keys("t")
     serve_interface(transport, ENV_INTERFACE, env_front(service), keys.env_rpc)
-    client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
-    assert len(client.call("get_obstacle_group").obstacles) == cfg.n_obstacles
+    client = EnvClient(transport, keys.env_rpc, backoff=0.0)
+    assert len(client.get_obstacle_group().obstacles) == cfg.n_obstacles
     register_all(client)
     for i in range(3):
-        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
-        client.call("set_robot_ready", RobotId(robot_id=i))
+        client.set_robot_action(SetRobotAction(robot_id=i, action=i))
+        client.set_robot_ready(RobotId(robot_id=i))
     present = {(float(o[0]), float(o[1])) for o, on in zip(service.world.obstacles, service.world.active) if on}
     assert len(present) < cfg.n_obstacles  # some removable obstacle went
-    assert {(o.x, o.y) for o in client.call("get_obstacle_group").obstacles} == present
-    assert client.call("get_round_state").world_version == 1
+    assert {(o.x, o.y) for o in client.get_obstacle_group().obstacles} == present
+    assert client.get_round_state().world_version == 1
 
 
 def test_awake_robot_asks_the_wiring_to_wake_that_robot(env):
     _, client, notices = env
     register_all(client)
-    client.call("awake_robot", RobotId(robot_id=2))
+    client.awake_robot(RobotId(robot_id=2))
     assert notices[-1] == Wake((2,))
 
 
@@ -188,14 +188,14 @@ def test_a_robot_that_dies_with_the_rest_ready_lets_the_step_go_on_without_it(en
     service, client, notices = env
     register_all(client)
     for i in (0, 2):
-        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
-        client.call("set_robot_ready", RobotId(robot_id=i))
+        client.set_robot_action(SetRobotAction(robot_id=i, action=i))
+        client.set_robot_ready(RobotId(robot_id=i))
     assert _steps(notices) == []
     assert service.mark_presence(1, False)
     [event] = _steps(notices)
     assert event.actions == (0, -1, 2) and event.members == (0, 2)
     with pytest.raises(RemoteError, match="not_member"):
-        client.call("set_robot_action", SetRobotAction(robot_id=1, action=1))
+        client.set_robot_action(SetRobotAction(robot_id=1, action=1))
 
 
 def test_a_dead_robot_may_register_again_and_joins_at_the_next_step(env):
@@ -204,19 +204,19 @@ def test_a_dead_robot_may_register_again_and_joins_at_the_next_step(env):
     service, client, notices = env
     register_all(client)
     service.mark_presence(1, False)
-    client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/robot/1"))
+    client.add_robot(RobotData(robot_id=1, url="sqkf/t/robot/1"))
     with pytest.raises(RemoteError, match="duplicate"):
-        client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/impostor"))
-    assert client.call("add_robot", RobotData(robot_id=1, url="sqkf/t/robot/1")).robot_id == 1
-    assert client.call("get_round_state").members == (0, 2)
+        client.add_robot(RobotData(robot_id=1, url="sqkf/t/impostor"))
+    assert client.add_robot(RobotData(robot_id=1, url="sqkf/t/robot/1")).robot_id == 1
+    assert client.get_round_state().members == (0, 2)
     with pytest.raises(RemoteError, match="joins the team at the next step"):
-        client.call("set_robot_action", SetRobotAction(robot_id=1, action=1))
+        client.set_robot_action(SetRobotAction(robot_id=1, action=1))
     for i in (0, 2):
-        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i))
-        client.call("set_robot_ready", RobotId(robot_id=i))
+        client.set_robot_action(SetRobotAction(robot_id=i, action=i))
+        client.set_robot_ready(RobotId(robot_id=i))
     [event] = _steps(notices)
     assert event.members == (0, 1, 2)
-    assert client.call("get_round_state").members == (0, 1, 2)
+    assert client.get_round_state().members == (0, 1, 2)
 
 
 def test_a_retried_step_call_for_an_applied_step_changes_nothing(env):
@@ -225,11 +225,11 @@ def test_a_retried_step_call_for_an_applied_step_changes_nothing(env):
     service, client, notices = env
     register_all(client)
     for i in range(3):
-        client.call("set_robot_action", SetRobotAction(robot_id=i, action=i, step=0))
-        client.call("set_robot_ready", RobotId(robot_id=i, step=0))
-    client.call("set_robot_action", SetRobotAction(robot_id=2, action=2, step=0))
-    client.call("set_robot_ready", RobotId(robot_id=2, step=0))
-    state = client.call("get_round_state")
+        client.set_robot_action(SetRobotAction(robot_id=i, action=i, step=0))
+        client.set_robot_ready(RobotId(robot_id=i, step=0))
+    client.set_robot_action(SetRobotAction(robot_id=2, action=2, step=0))
+    client.set_robot_ready(RobotId(robot_id=2, step=0))
+    state = client.get_round_state()
     assert state.step == 1 and state.ready == () and state.chosen == (-1, -1, -1)
     assert len(_steps(notices)) == 1
 
@@ -238,8 +238,8 @@ def test_the_round_state_shows_the_actions_chosen_so_far(env):
     """What a robot rebuilds a lost action list from (each robot sets its action after handing the list on)."""
     _, client, _ = env
     register_all(client)
-    client.call("set_robot_action", SetRobotAction(robot_id=0, action=4))
-    assert client.call("get_round_state").chosen == (4, -1, -1)
+    client.set_robot_action(SetRobotAction(robot_id=0, action=4))
+    assert client.get_round_state().chosen == (4, -1, -1)
 
 
 def test_a_robot_scoped_call_on_another_robots_key_is_refused_and_changes_nothing():
@@ -252,16 +252,16 @@ def test_a_robot_scoped_call_on_another_robots_key_is_refused_and_changes_nothin
     transport, keys = InProcessTransport(), Keys("scoped")
     runtime = EnvRuntime(transport, keys, World(CFG), seed=1, trace=False)
     try:
-        client = Client(transport, ENV_INTERFACE, keys.env_rpc, backoff=0.0)
+        client = EnvClient(transport, keys.env_rpc, backoff=0.0)
         register_all(client)
         wrong = transport.request(keys.env_robot_rpc("set_robot_action", 1),
                                   encode(SetRobotAction(robot_id=2, action=3)), 1.0)
         assert wrong is not None and not wrong.ok
         assert decode(wrong.payload, ErrorReply).kind == "bad_request"
-        assert client.call("get_round_state").chosen == (-1, -1, -1)
+        assert client.get_round_state().chosen == (-1, -1, -1)
         right = transport.request(keys.env_robot_rpc("set_robot_action", 2),
                                   encode(SetRobotAction(robot_id=2, action=3)), 1.0)
         assert right is not None and right.ok
-        assert client.call("get_round_state").chosen == (-1, -1, 3)
+        assert client.get_round_state().chosen == (-1, -1, 3)
     finally:
         runtime.close()

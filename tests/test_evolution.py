@@ -11,7 +11,7 @@ import pytest
 
 from first_version.fitness import FitnessWeights, fitness, polygon_area, removable_in_path
 from first_version.ga import GeneticAlgorithm
-from first_version.learning import Arbitrator, StrategyQ, progress_reward
+from first_version.learning import EvolutionArbitrator, StrategyQ, progress_reward
 from first_version.strategy import SWEEP, Push, boundary_point, net_wrench, state_code
 
 HL, HW = 30.0, 20.0  # the §3.3.3 box: 60 × 40
@@ -91,7 +91,7 @@ def test_q_learning_update_follows_eq_3_7_with_progress_as_reward():
 
 def test_the_arbitrator_takes_the_learner_seven_times_in_ten():
     """Fig 3.8: P(RL) = 0.7, P(GA) = 0.3 (a 4σ band over 2000 seeded draws)."""
-    arb, rng = Arbitrator(), np.random.default_rng(5)
+    arb, rng = EvolutionArbitrator(), np.random.default_rng(5)
     for _ in range(2000):
         arb.choose("rl", "ga", rng)
     assert abs(arb.share_learning - 0.7) < 4 * math.sqrt(0.21 / 2000)

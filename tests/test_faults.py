@@ -9,7 +9,7 @@ import pytest
 from transport.faults import FaultSpec, FaultyTransport
 from protocol.interfaces import ENV_INTERFACE
 from protocol.models import Empty, ErrorKind
-from transport.rpc import CallTimeout, Client, ServiceError, Unreachable, serve_interface
+from transport.rpc import CallTimeout, EnvClient, ServiceError, Unreachable, serve_interface
 from transport.base import TIMED_OUT, Reply
 from transport.inprocess import InProcessTransport
 
@@ -82,12 +82,12 @@ def test_a_lost_reply_to_a_call_that_is_not_idempotent_is_a_timeout_and_is_not_r
     inner, env = InProcessTransport(), _Waker()
     serve_interface(inner, ENV_INTERFACE, env, lambda m: f"env/{m}")
     faulty = FaultyTransport(inner, FaultSpec(drop=0.5), seed=4)
-    client = Client(faulty, ENV_INTERFACE, lambda m: f"env/{m}", timeout=0.001, retries=3, backoff=0.0)
+    client = EnvClient(faulty, lambda m: f"env/{m}", timeout=0.001, retries=3, backoff=0.0)
     timeouts = 0
     for _ in range(60):
         before = env.woken
         try:
-            client.call("awake_all_robots")
+            client.awake_all_robots()
         except CallTimeout:
             timeouts += 1
             assert env.woken == before + 1  # it acted once and was not asked again
@@ -97,7 +97,7 @@ def test_a_lost_reply_to_a_call_that_is_not_idempotent_is_a_timeout_and_is_not_r
 
 
 def test_in_process_liveliness_reports_tokens_alive_now_and_every_change():
-    """§6.3 presence (liveliness tokens, DESIGN §5) on the in-process transport as on Zenoh: a
+    """§6.3 presence (liveliness tokens, docs/architecture.md §5) on the in-process transport as on Zenoh: a
     watch sees the tokens already declared, then each one that comes or goes."""
     transport = InProcessTransport()
     first = transport.declare_token("w/alive/robot/0")

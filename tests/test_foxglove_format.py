@@ -1,7 +1,7 @@
 """Recordings that Foxglove opens without plugins (issue #19): every message is JSON that
 validates against its own channel's JSON Schema, a topic carries one type, and the scene
 is Foxglove's own ``foxglove.SceneUpdate``; recordings of the earlier msgpack format
-still read. The material is a recorded run of the step protocol (DESIGN §5)."""
+still read. The material is a recorded run of the step protocol (docs/architecture.md §5)."""
 
 from __future__ import annotations
 

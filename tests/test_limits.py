@@ -1,6 +1,6 @@
 """The resource limits of every Zenoh session (issue #18, `transport.limits`): the sessions we
 open, the configs `sqkf security config` writes and the files in `deploy/` all carry them, so
-an oversized message is refused by Zenoh's receive side where it can be (DESIGN.md §5: the
+an oversized message is refused by Zenoh's receive side where it can be (docs/architecture.md §5: the
 env is the site's rendezvous, open to every client)."""
 
 from __future__ import annotations

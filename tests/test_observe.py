@@ -1,5 +1,5 @@
 """The traffic monitor, recorder, replay and renderer (issue #4), on a recording of a real
-run of the step protocol (DESIGN §5: env and robots as agents exchanging the protocol's
+run of the step protocol (docs/architecture.md §5: env and robots as agents exchanging the protocol's
 messages), made once per session over the in-process transport (tests/recorded.py)."""
 
 from __future__ import annotations

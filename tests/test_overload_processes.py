@@ -116,7 +116,7 @@ def test_a_second_env_for_a_live_world_exits_non_zero_naming_the_first(local_sys
 
 
 def test_an_env_for_another_world_on_the_same_network_starts(local_system):
-    """The refusal is per world: a second world's env beside the first serves (DESIGN §5's worlds)."""
+    """The refusal is per world: a second world's env beside the first serves (docs/architecture.md §5's worlds)."""
     with local_system(3, start_robots=False, connect_session=False) as system:
         proc = subprocess.Popen(_second_env(system.endpoint, system.keys.world + "b"), stdout=subprocess.PIPE,
                                 text=True)

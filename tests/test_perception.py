@@ -71,7 +71,7 @@ def test_thesis_state_64_is_one_obstacle_in_sector_one_goal_ahead():
 
 
 def test_obstacle_detected_when_its_disc_meets_the_detection_disc():
-    """§3.5.2 / DESIGN §3: detected iff centre distance < R + r (80 < 72 + 10, 90 > 82)."""
+    """§3.5.2 / docs/architecture.md §3: detected iff centre distance < R + r (80 < 72 + 10, 90 > 82)."""
     near = np.array([[480.0, 300.0, 10.0]])
     far = np.array([[490.0, 300.0, 10.0]])
     assert state_of(BOX, (600.0, 300.0), near, R) == 1 << 5

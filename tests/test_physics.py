@@ -1,4 +1,4 @@
-"""The pymunk physics world (DESIGN §6): a box with mass and ground friction, robots that
+"""The pymunk physics world (docs/architecture.md §7): a box with mass and ground friction, robots that
 drive to their contact points and push with constant force F for Δt (§6.5's two-step
 strategy), the transport FSA (Fig 2.10) walked by each robot."""
 

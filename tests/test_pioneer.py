@@ -183,7 +183,7 @@ def test_setv_caps_what_vel_asks_for(emulator):
 
 
 def test_a_body_backend_is_chosen_by_name_and_a_bad_choice_is_refused_naming_it():
-    """DESIGN §6: the body is sim or hardware, chosen by name; the sim body stands at the contact
+    """docs/architecture.md §7: the body is sim or hardware, chosen by name; the sim body stands at the contact
     point of its push facing along it (Fig 3.16), and a Pioneer without a port is refused."""
     import math
 

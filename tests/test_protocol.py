@@ -10,7 +10,7 @@ from protocol.codec import DecodeError, decode, encode, peek_schema
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import ActionList, BoolReply, Empty, ErrorKind, ErrorReply, Pose, PoseReply, RobotData, TraceBatch
-from transport.rpc import Client, RemoteError, ServiceError, Unreachable, serve_interface
+from transport.rpc import EnvClient, RemoteError, RobotClient, ServiceError, Unreachable, serve_interface
 from transport.trace import TraceBuffer
 from transport.base import key_matches
 from transport.inprocess import InProcessTransport
@@ -55,8 +55,7 @@ def robot_link():
         return [(b.methods[c], ok) for b in batches for c, ok in zip(b.calls, b.ok)]
 
     serve_interface(transport, ROBOT_INTERFACE, robot, lambda m: keys.robot_rpc(3, m), trace=buffer.record)
-    client = Client(transport, ROBOT_INTERFACE, lambda m: keys.robot_rpc(3, m), timeout=0.5, retries=1,
-                    backoff=0.0)
+    client = RobotClient(transport, lambda m: keys.robot_rpc(3, m), timeout=0.5, retries=1, backoff=0.0)
     return transport, keys, robot, client, traces
 
 
@@ -119,7 +118,7 @@ def test_key_matching_follows_zenoh_wildcards(expr, key, expected):
 def test_typed_call_returns_the_reply_model(robot_link):
     """robotServerInterface.getPose → PoseReply."""
     *_, client, traces = robot_link
-    reply = client.call("get_pose")
+    reply = client.get_pose()
     assert reply == PoseReply(pose=Pose(x=1.0, y=2.0, theta=0.5))
     assert traces()[-1] == ("get_pose", True)
 
@@ -127,14 +126,14 @@ def test_typed_call_returns_the_reply_model(robot_link):
 def test_action_list_passing_wakes_the_receiver(robot_link):
     """receiveRobotActionList(actionList, isInitialAction) hands the list over and awakens it."""
     _, _, robot, client, _ = robot_link
-    client.call("receive_robot_action_list", ActionList(actions=(0, 3), is_initial_action=False))
+    client.receive_robot_action_list(ActionList(actions=(0, 3), is_initial_action=False))
     assert robot.lists[-1].actions == (0, 3) and not robot.sleeping
 
 
 def test_refusal_arrives_as_remote_error_and_changes_nothing(robot_link):
     _, _, robot, client, traces = robot_link
     with pytest.raises(RemoteError) as err:
-        client.call("receive_robot_action_list", ActionList(actions=(0, 1, 2), is_initial_action=False))
+        client.receive_robot_action_list(ActionList(actions=(0, 1, 2), is_initial_action=False))
     assert err.value.kind == "wrong_phase" and "at most 2" in err.value.remote_message
     assert robot.lists == [] and robot.sleeping
     assert traces()[-1] == ("receive_robot_action_list", False)
@@ -146,7 +145,7 @@ def test_malformed_payload_gets_an_error_reply_and_the_service_keeps_serving(rob
     assert reply is not None and not reply.ok
     err = decode(reply.payload, ErrorReply)
     assert err.kind == "bad_request" and "msgpack" in err.message
-    assert client.call("is_sleeping") == BoolReply(value=True)
+    assert client.is_sleeping() == BoolReply(value=True)
 
 
 def test_wrong_request_schema_is_refused(robot_link):
@@ -156,9 +155,9 @@ def test_wrong_request_schema_is_refused(robot_link):
 
 
 def test_nobody_serving_raises_unreachable():
-    client = Client(InProcessTransport(), ENV_INTERFACE, Keys("t").env_rpc, timeout=0.1, retries=2, backoff=0.0)
+    client = EnvClient(InProcessTransport(), Keys("t").env_rpc, timeout=0.1, retries=2, backoff=0.0)
     with pytest.raises(Unreachable):
-        client.call("get_goal")
+        client.get_goal()
 
 
 def test_a_service_bug_is_reported_not_raised_in_the_server():
@@ -168,16 +167,16 @@ def test_a_service_bug_is_reported_not_raised_in_the_server():
 
     transport = InProcessTransport()
     serve_interface(transport, ROBOT_INTERFACE, Broken(), lambda m: f"r/{m}")
-    client = Client(transport, ROBOT_INTERFACE, lambda m: f"r/{m}", backoff=0.0)
+    client = RobotClient(transport, lambda m: f"r/{m}", backoff=0.0)
     with pytest.raises(RemoteError, match="internal: ZeroDivisionError: boom"):
-        client.call("get_pose")
-    assert client.call("is_sleeping").value is True
+        client.get_pose()
+    assert client.is_sleeping().value is True
 
 
 def test_wrong_request_type_fails_locally():
-    client = Client(InProcessTransport(), ROBOT_INTERFACE, lambda m: m)
+    client = RobotClient(InProcessTransport(), lambda m: m)
     with pytest.raises(TypeError, match="takes ActionList"):
-        client.call("receive_robot_action_list", Empty())
+        client.receive_robot_action_list(Empty())
 
 
 def test_serving_an_incomplete_implementation_names_the_missing_method():
@@ -210,7 +209,7 @@ def test_readme_interface_table_matches_the_interfaces():
 
 
 def test_a_failing_periodic_publication_is_logged_once_and_the_ticks_go_on(caplog):
-    """The periodic publications (DESIGN §5: robot state, traces, the world snapshot) survive a
+    """The periodic publications (docs/architecture.md §5: robot state, traces, the world snapshot) survive a
     failing one: it is reported once per run of failures, and the ticks go on."""
     import logging
 

@@ -24,6 +24,6 @@ def test_trained_sqkf_takes_fewer_steps_and_earns_more_than_untrained(variant, t
 def test_the_literal_reading_does_not_learn():
     """The named ablation `sqkf-state` (the filter indexed by world state, η = 0.8 of §3.4.4,
     τ restarted each round): trained rounds are no shorter than untrained ones — the reason
-    the default reading is another (README, "Where the thesis is ambiguous")."""
+    the default reading is another (docs/architecture.md §8)."""
     summary = run_protocol(WorldConfig(), learner_config("sqkf-state", 3), Protocol(30, 300, 30, seed=3))
     assert summary["trained"]["steps_mean"] >= 0.9 * summary["untrained"]["steps_mean"]

@@ -103,7 +103,7 @@ class LosesReports(InProcessTransport):
 
 
 def test_a_lost_report_is_said_again_as_calls_and_the_rounds_are_unchanged():
-    """DESIGN §5: a robot never waits forever. With no step event after its report, it sends
+    """docs/architecture.md §5: a robot never waits forever. With no step event after its report, it sends
     set_robot_action + set_robot_ready; the rounds equal the in-process trainer's."""
     transport = LosesReports(every=5)
     events, _ = run_distributed("sqkf", rounds=1, seed=29, transport=transport, wait_timeout=0.1)

@@ -43,15 +43,15 @@ def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman, world_cfg):
 def test_arbitrated_compiled_rounds_equal_step_by_step_rounds():
     """§2.5 in the trainer: the compiled loop asks for the leader's plan whenever the switch
     hands it the rights, and gives exactly the rounds of the step-by-step path with an
-    `Arbitrator` and `BoxPlanner` (planned steps included, the robots learning from them)."""
-    from learning.planning.arbitrator import Arbitrator
+    `PlanArbitrator` and `BoxPlanner` (planned steps included, the robots learning from them)."""
+    from learning.planning.arbitrator import PlanArbitrator
     from learning.planning.box_planner import BoxPlanner
 
     world_cfg = WorldConfig(max_steps=400)
     cfg = LearnerConfig(kind="sqkf", arbitrate=True)
     trainer = Trainer(world_cfg, cfg, seed=4)
     world = World(world_cfg, seed=4)
-    learners, arbitrator, planner = make_team(cfg, seed=4), Arbitrator(), BoxPlanner(world_cfg)
+    learners, arbitrator, planner = make_team(cfg, seed=4), PlanArbitrator(), BoxPlanner(world_cfg)
     planned = 0
     for _ in range(3):
         fast = trainer.run_round(record=True)

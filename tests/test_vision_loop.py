@@ -1,4 +1,4 @@
-"""The loop closed through vision (issue #6 item 5, DESIGN §6 observed mode): the env
+"""The loop closed through vision (issue #6 item 5, docs/architecture.md §7 observed mode): the env
 shows the synthetic camera its simulated truth, `sqkf vision` answers with pose
 estimates, and the env takes the box pose from them; a full round runs this way, with
 every process separate."""

@@ -1,4 +1,4 @@
-"""World lifecycle (DESIGN §3): seeded layouts, round ends, dynamic obstacles (§4.3),
+"""World lifecycle (docs/architecture.md §3): seeded layouts, round ends, dynamic obstacles (§4.3),
 the goal moved mid-round (Fig 3.11), and bad input that changes nothing."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def layout(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def test_same_seed_gives_the_same_layout():
-    """DESIGN §3: all randomness comes from the seed."""
+    """docs/architecture.md §3: all randomness comes from the seed."""
     a, b = layout(7), layout(7)
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
@@ -48,7 +48,7 @@ def test_each_round_draws_a_new_layout():
 
 
 def test_layouts_keep_obstacles_off_the_box_and_the_goal():
-    """DESIGN §3: obstacles never overlap the start box or the goal."""
+    """docs/architecture.md §3: obstacles never overlap the start box or the goal."""
     cfg = WorldConfig()
     for seed in range(100):
         box, goal, obstacles = layout(seed)
@@ -59,7 +59,7 @@ def test_layouts_keep_obstacles_off_the_box_and_the_goal():
 
 
 def test_round_ends_when_the_box_is_within_the_goal_tolerance():
-    """DESIGN §3: the round ends at the goal (box centre within the tolerance)."""
+    """docs/architecture.md §3: the round ends at the goal (box centre within the tolerance)."""
     w = World(WorldConfig(n_obstacles=0, goal_tolerance=20.0), seed=1)
     w.reset()
     w.pose[:] = (400.0, 300.0, 0.0)

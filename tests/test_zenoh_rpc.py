@@ -12,10 +12,9 @@ from pathlib import Path
 import pytest
 
 from protocol.codec import decode, encode
-from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import Keys
 from protocol.models import ActionList, BoolReply, ErrorReply, Pose
-from transport.rpc import Client, RemoteError, Unreachable
+from transport.rpc import RemoteError, RobotClient, Unreachable
 from transport.zenoh_session import ZenohTransport
 
 HERE = Path(__file__).parent
@@ -55,24 +54,24 @@ def robots(hub):
 
 
 def client_for(transport, keys, robot_id, **kw):
-    return Client(transport, ROBOT_INTERFACE, lambda m: keys.robot_rpc(robot_id, m), timeout=2.0, **kw)
+    return RobotClient(transport, lambda m: keys.robot_rpc(robot_id, m), timeout=2.0, **kw)
 
 
 def test_remote_methods_answer_across_processes(robots):
     """§6.3.1: getPose, awakeMe, isSleeping and receiveRobotActionList of another process."""
     transport, keys, *_ = robots
     r2 = client_for(transport, keys, 2)
-    assert r2.call("is_sleeping") == BoolReply(value=True)
-    r2.call("receive_robot_action_list", ActionList(actions=(4, 1), is_initial_action=False))
-    assert r2.call("is_sleeping") == BoolReply(value=False)
-    assert r2.call("get_pose").pose == Pose(x=2.0, y=2.0, theta=0.0)
-    assert client_for(transport, keys, 1).call("awake_me") == BoolReply(value=True)
+    assert r2.is_sleeping() == BoolReply(value=True)
+    r2.receive_robot_action_list(ActionList(actions=(4, 1), is_initial_action=False))
+    assert r2.is_sleeping() == BoolReply(value=False)
+    assert r2.get_pose().pose == Pose(x=2.0, y=2.0, theta=0.0)
+    assert client_for(transport, keys, 1).awake_me() == BoolReply(value=True)
 
 
 def test_refusal_from_another_process_carries_the_servers_message(robots):
     transport, keys, *_ = robots
     with pytest.raises(RemoteError) as err:
-        client_for(transport, keys, 1).call("receive_robot_action_list", ActionList(actions=(2,), is_initial_action=True))
+        client_for(transport, keys, 1).receive_robot_action_list(ActionList(actions=(2,), is_initial_action=True))
     assert err.value.kind == "wrong_phase" and "must be empty" in err.value.remote_message
 
 
@@ -83,7 +82,7 @@ def test_malformed_payload_from_another_process_gets_an_error_and_service_surviv
     assert decode(reply.payload, ErrorReply).kind == "bad_request"
     reply = transport.request(keys.robot_rpc(1, "is_sleeping"), encode(Pose(x=1, y=1)), 2.0)
     assert "'Pose' where 'Empty'" in decode(reply.payload, ErrorReply).message
-    assert client_for(transport, keys, 1).call("is_sleeping").value is True
+    assert client_for(transport, keys, 1).is_sleeping().value is True
 
 
 def test_killed_robot_disappears_from_liveliness_and_becomes_unreachable(robots):
@@ -93,8 +92,8 @@ def test_killed_robot_disappears_from_liveliness_and_becomes_unreachable(robots)
     procs[2].wait(10)
     assert watch.wait_for(lambda alive: keys.alive("robot", 2) not in alive, timeout=15)
     with pytest.raises(Unreachable):
-        client_for(transport, keys, 2, retries=1, backoff=0.01).call("get_pose")
-    assert client_for(transport, keys, 1).call("is_sleeping").value is True
+        client_for(transport, keys, 2, retries=1, backoff=0.01).get_pose()
+    assert client_for(transport, keys, 1).is_sleeping().value is True
 
 
 def test_liveliness_token_lives_as_long_as_the_transport(hub):

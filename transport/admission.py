@@ -3,7 +3,7 @@ request, whatever a client sends.
 
 A Zenoh callback must return quickly: each queryable has one callback thread fed by a
 256-slot queue, and once that queue is full Zenoh's receive side waits, so one flooded key
-stalls every other key of the session (reference/zenoh.md, pitfall 4). With replies
+stalls every other key of the session (docs/architecture.md §9). With replies
 blocked behind it, Zenoh closes the flooding client's link after 5 s and its requests end
 unanswered. So callbacks only *admit*: a request joins its key's lane, or is refused at
 once with the lane's depth. One worker serves the lanes in turn, a request from each lane

@@ -1,23 +1,26 @@
-"""Typed RPC over a `Transport`: a service object's methods become request handlers,
-a client calls them with per-call timeouts and bounded retries, and a remote failure
-arrives as a `RemoteError` carrying the server's message."""
+"""Typed RPC over a `Transport`: a service object's methods become request handlers; a
+client (`EnvClient`, `RobotClient`: an interface of `protocol.interfaces` bound to a
+transport) calls them as typed methods with per-call timeouts and bounded retries; a remote
+failure arrives as a `RemoteError` carrying the server's message."""
 
 from __future__ import annotations
 
 import logging
 import time
-from typing import Callable
+from typing import Any, Callable, TypeVar
 
 from protocol.codec import DecodeError, decode, encode
-from protocol.interfaces import Interface, Method
+from protocol.interfaces import EnvServerInterface, Interface, Method, RobotServerInterface
 from protocol.models import EMPTY, ErrorKind, ErrorReply, Message
 from transport.trace import Tracer
 from transport.base import Handle, Reply, Transport
 
 __all__ = ["ServiceError", "RemoteError", "Unreachable", "CallTimeout", "serve_interface", "serve_robot_scoped",
-           "Client"]
+           "Client", "EnvClient", "RobotClient"]
 
 log = logging.getLogger(__name__)
+
+Rep = TypeVar("Rep", bound=Message)
 
 
 class ServiceError(Exception):
@@ -54,7 +57,8 @@ def _error(kind: str, message: str, method: str) -> Reply:
     return Reply(False, encode(ErrorReply(kind=kind, message=message, method=method)))
 
 
-def _handler(meth: Method, fn: Callable[[Message], Message], trace: Tracer | None) -> Callable[[bytes], Reply]:
+def _handler(meth: Method[Any, Any], fn: Callable[[Message], Message], trace: Tracer | None
+             ) -> Callable[[bytes], Reply]:
     request_type, reply_type = meth.request, meth.reply
 
     def handle(payload: bytes) -> Reply:
@@ -80,7 +84,7 @@ def _handler(meth: Method, fn: Callable[[Message], Message], trace: Tracer | Non
     return handle
 
 
-def serve_interface(transport: Transport, interface: Interface, impl: object, key_of: Callable[[str], str],
+def serve_interface(transport: Transport, interface: type[Interface], impl: object, key_of: Callable[[str], str],
                     trace: Tracer | None = None) -> list[Handle]:
     """Serve every method of ``interface`` from ``impl`` (methods named as in the table)."""
     handles = []
@@ -92,7 +96,7 @@ def serve_interface(transport: Transport, interface: Interface, impl: object, ke
     return handles
 
 
-def serve_robot_scoped(transport: Transport, interface: Interface, impl: object,
+def serve_robot_scoped(transport: Transport, interface: type[Interface], impl: object,
                        key_of: Callable[[str, int], str], robot_ids: range, trace: Tracer | None = None
                        ) -> list[Handle]:
     """Serve each robot-scoped method once more per robot, on that robot's key; a request
@@ -114,9 +118,10 @@ def serve_robot_scoped(transport: Transport, interface: Interface, impl: object,
 
 class Client:
     """Calls one remote object. Requests that found nobody are retried (they were not
-    delivered); a timeout is retried only for idempotent methods."""
+    delivered); a timeout is retried only for idempotent methods. `EnvClient` and
+    `RobotClient` give its calls as typed methods; `call` goes by a method's name (tools)."""
 
-    def __init__(self, transport: Transport, interface: Interface, key_of: Callable[[str], str], *,
+    def __init__(self, transport: Transport, interface: type[Interface], key_of: Callable[[str], str], *,
                  timeout: float = 2.0, retries: int = 2, backoff: float = 0.02) -> None:
         if timeout <= 0:
             raise ValueError(f"timeout: must be > 0 seconds, got {timeout}")
@@ -124,15 +129,17 @@ class Client:
             raise ValueError(f"retries: must be >= 0, got {retries}")
         self.transport, self.interface, self.key_of = transport, interface, key_of
         self.timeout, self.retries, self.backoff = timeout, retries, backoff
-        self._routes = {meth.name: (meth, key_of(meth.name)) for meth in interface.methods}
+        self._keys = {meth.name: key_of(meth.name) for meth in interface.methods}
         self.retried = 0  # attempts repeated after no reply (what a lossy link costs; the monitor shows it)
         self.unreachable = 0  # calls that found no reply after every retry
 
     def call(self, name: str, request: Message | None = None, *, timeout: float | None = None) -> Message:
-        route = self._routes.get(name)
-        if route is None:
-            raise KeyError(f"{self.interface.java} has no method {name!r}")
-        meth, key = route
+        """The method named ``name`` (`KeyError` if the interface has none)."""
+        return self.invoke(self.interface.method(name), request, timeout)
+
+    def invoke(self, meth: Method[Any, Rep], request: Message | None, timeout: float | None) -> Rep:
+        """One call of ``meth``: its reply, or a `RemoteError` saying what went wrong and where."""
+        name, key = meth.name, self._keys[meth.name]
         request = EMPTY if request is None else request
         if not isinstance(request, meth.request):
             raise TypeError(f"{name} takes {meth.request.__name__}, not {type(request).__name__}")
@@ -167,6 +174,20 @@ class Client:
             return decode(reply.payload, meth.reply)
         except DecodeError as exc:
             raise RemoteError(ErrorKind.BAD_REPLY, str(exc), name) from None
+
+
+class EnvClient(EnvServerInterface, Client):
+    """envServerInterface's client: ``env.get_box_pose().pose``, ``env.set_robot_ready(RobotId(…))``."""
+
+    def __init__(self, transport: Transport, key_of: Callable[[str], str], **options: Any) -> None:
+        Client.__init__(self, transport, EnvServerInterface, key_of, **options)
+
+
+class RobotClient(RobotServerInterface, Client):
+    """robotServerInterface's client: ``peer.receive_robot_action_list(ActionList(…))``, ``robot.awake_me()``."""
+
+    def __init__(self, transport: Transport, key_of: Callable[[str], str], **options: Any) -> None:
+        Client.__init__(self, transport, RobotServerInterface, key_of, **options)
 
 
 def _is_overloaded(reply: Reply) -> bool:

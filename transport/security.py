@@ -1,7 +1,7 @@
 """Zenoh configs for a LAN deployment with mutual TLS and access control (issue #9 item 5).
 
 The env's session is the router every robot, vision agent and monitor connects to
-(DESIGN §5), so its access-control rules are the whole policy. Subjects are matched by
+(docs/architecture.md §5), so its access-control rules are the whole policy. Subjects are matched by
 the common name of their client certificate (`deploy/tls/make-certs.sh`): ``robot-<id>``,
 ``vision``, and observer names such as ``monitor``. What each may do:
 

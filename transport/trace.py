@@ -1,4 +1,4 @@
-"""RPC tracing (DESIGN §5, ``sqkf/<world>/trace/<service>``): one entry per call served,
+"""RPC tracing (docs/architecture.md §5, ``sqkf/<world>/trace/<service>``): one entry per call served,
 gathered by a `TraceBuffer` and published as a `TraceBatch` a few times a second, so a
 call pays a tuple append, not a publication."""
 

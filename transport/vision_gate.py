@@ -1,4 +1,4 @@
-"""Observed mode (DESIGN §6): the env takes the box pose from the vision agent instead of
+"""Observed mode (docs/architecture.md §7): the env takes the box pose from the vision agent instead of
 its own state. After each box response it shows the synthetic camera the simulated truth
 (``sim/truth``) and waits for the vision agent's estimate of that very step; the estimate
 becomes the box pose the robots see and the next step starts from. No estimate in time:

@@ -1,4 +1,4 @@
-"""The `Transport` over Eclipse Zenoh (zenoh-python 1.10; reference/zenoh.md).
+"""The `Transport` over Eclipse Zenoh (zenoh-python 1.10; docs/architecture.md §9).
 
 Requests are queryables replied on their own concrete key; events are published with
 ``CongestionControl.BLOCK`` (the default DROP loses bursts); multicast scouting is

@@ -1,17 +1,23 @@
-"""Choose the world backend a configuration asks for (DESIGN §6): the kinematic world of
-§3.4.3.3 (the default, for training) or the pymunk physics world."""
+"""Make the world a configuration names (docs/architecture.md §7). The backends are
+``"module:Class"`` strings (`world.config.WORLD_BACKENDS`), as Gymnasium's registry names its
+environments, imported only when a world is made: a process that runs the kinematic world never
+loads pymunk."""
 
 from __future__ import annotations
 
-from world.config import WorldConfig
-from world.kinematic import World
+import importlib
+from typing import TYPE_CHECKING
+
+from world.config import WORLD_BACKENDS, WorldConfig
+
+if TYPE_CHECKING:
+    from world.kinematic import World
 
 __all__ = ["make_world"]
 
 
 def make_world(config: WorldConfig, seed: int | None = None) -> World:
-    if config.backend == "physics":
-        from world.physics import PhysicsWorld
-
-        return PhysicsWorld(config, seed)
-    return World(config, seed)
+    """The world ``config.backend`` names, seeded with ``seed``."""
+    module, _, name = WORLD_BACKENDS[config.backend].partition(":")
+    world_class: type[World] = getattr(importlib.import_module(module), name)
+    return world_class(config, seed)

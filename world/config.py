@@ -1,4 +1,4 @@
-"""World configuration (DESIGN.md §3), validated at construction so a bad value fails
+"""World configuration (docs/architecture.md §3), validated at construction so a bad value fails
 at once with the field's name rather than deep inside a run."""
 
 from __future__ import annotations
@@ -7,7 +7,13 @@ from typing import Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["WorldConfig", "PhysicsParams", "FixedLayout"]
+__all__ = ["WorldConfig", "PhysicsParams", "FixedLayout", "WORLD_BACKENDS"]
+
+# the world backends by name, made by `world.backends.make_world`; a new backend is its module and a line here
+WORLD_BACKENDS: dict[str, str] = {
+    "kinematic": "world.kinematic:World",  # eq 3.12-3.14: the default, and what the trainer runs
+    "physics": "world.physics:PhysicsWorld",  # pymunk: a massive box, friction, robots that drive and push
+}
 
 
 class PhysicsParams(BaseModel):
@@ -18,7 +24,7 @@ class PhysicsParams(BaseModel):
     dt: float = Field(1 / 60, gt=0, le=0.1, description="simulation step")
     control_dt: float = Field(0.1, gt=0, le=1.0, description=(
         "period of the robots' drive controllers (going to a site, touching, holding still): the "
-        "Pioneer's 100 ms server-information cycle (reference/arcos.md); the physics steps at dt in "
+        "Pioneer's 100 ms server-information cycle (docs/architecture.md §7); the physics steps at dt in "
         "between, and the force servo of the push runs at dt"))
     box_mass: float = Field(10.0, gt=0)
     ground_friction: float = Field(1.5, ge=0, description="μ·g: friction force per unit mass (one robot's "
@@ -84,13 +90,15 @@ class WorldConfig(BaseModel):
     c_d: float = Field(0.5, ge=0, description="eq 3.15 distance coefficient")
     weights: tuple[float, float, float] = Field((0.7, 0.05, 0.25), description="w1..w3 of eq 3.18")
     random_heading: bool = Field(False, description="draw the start heading of the box uniformly")
-    backend: str = Field("kinematic", pattern="^(kinematic|physics)$",
-                         description="kinematic: eq 3.12-3.14 (training); physics: the pymunk world")
+    backend: str = Field("kinematic", description="a world backend of `WORLD_BACKENDS`: kinematic "
+                                                  "(eq 3.12-3.14, training) or physics (the pymunk world)")
     physics: PhysicsParams = PhysicsParams()
     fixed_layout: FixedLayout | None = Field(None, description="start every round from this layout")
 
     @model_validator(mode="after")
     def _check(self) -> Self:
+        if self.backend not in WORLD_BACKENDS:
+            raise ValueError(f"backend: {self.backend!r} is not one of {', '.join(WORLD_BACKENDS)}")
         if self.forces is not None:
             if len(self.forces) != self.n_robots:
                 raise ValueError(f"forces: {len(self.forces)} values given for n_robots={self.n_robots}")

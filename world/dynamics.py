@@ -2,7 +2,7 @@
 
 The box translates by c_f·|ΣF| along the net-force direction and turns by c_t·Γ
 *degrees*, Γ = Σ r_i × F_i in the box frame. A move that would overlap an obstacle or
-leave the world is not made (DESIGN.md §3).
+leave the world is not made (docs/architecture.md §3).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The box-pushing world as one Gymnasium environment over the team's joint action, for
-single-agent tooling and Gymnasium's ``check_env`` (reference/marl.md §2c recommends a thin
-joint wrapper beside the PettingZoo API). Action: one of 6ⁿ joint pushes (robot 0 the
+single-agent tooling and Gymnasium's ``check_env``: a thin joint wrapper beside the PettingZoo
+API. Action: one of 6ⁿ joint pushes (robot 0 the
 least significant digit), or a MultiDiscrete of n pushes; observation and reward as in
 `world.marl_env`; seeding only through ``reset(seed=…)``.
 

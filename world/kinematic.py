@@ -1,4 +1,4 @@
-"""The box-pushing world (DESIGN.md §3): rounds, steps, dynamic obstacles, a movable goal.
+"""The box-pushing world (docs/architecture.md §3): rounds, steps, dynamic obstacles, a movable goal.
 
 `reset(seed)` / `step(actions)` are shaped so a PettingZoo ParallelEnv wrapper is thin;
 all randomness flows from the seed given to `reset` (or to the constructor).
@@ -18,12 +18,12 @@ from world.scenario import Layout, generate_layout
 from kernels import rng as prng
 from protocol.actions import CONTACTS, DIRECTIONS, N_ACTIONS
 
-__all__ = ["World", "StepResult", "Observation"]
+__all__ = ["World", "StepResult", "WorldSnapshot"]
 
 
 @dataclass(frozen=True)
-class Observation:
-    """What the env tells the robots: box pose, goal and the obstacles present now."""
+class WorldSnapshot:
+    """The world at one moment: box pose, goal and the obstacles present, with the step and round."""
 
     box: np.ndarray
     goal: np.ndarray
@@ -36,7 +36,7 @@ class Observation:
 class StepResult:
     """One step's outcome, with the three reward terms of eq 3.15-3.17 kept apart."""
 
-    observation: Observation
+    snapshot: WorldSnapshot
     reward: float
     r_distance: float
     r_rotation: float
@@ -72,7 +72,7 @@ class World:
         self.layout: Layout | None = None
 
     # -- lifecycle -------------------------------------------------------------------
-    def reset(self, seed: int | None = None) -> Observation:
+    def reset(self, seed: int | None = None) -> WorldSnapshot:
         """Start a new round with a new layout; ``seed`` restarts the round sequence."""
         if seed is not None:
             self.seed_rounds(seed)
@@ -91,15 +91,15 @@ class World:
         fixed = self.config.fixed_layout
         if fixed is not None:  # the seeded draws above still happen, so round seeds stay aligned
             World.set_layout(self, fixed.box, fixed.goal, fixed.obstacles)
-        return self.observation()
+        return self.snapshot()
 
     def seed_rounds(self, seed: int | None, first_round: int = 0) -> None:
         """Restart the layout sequence: the next `reset()` draws round ``first_round`` of ``seed``."""
         self._seq = np.random.SeedSequence(seed)
         self._round = first_round - 1
 
-    def observation(self) -> Observation:
-        return Observation(self.pose.copy(), self.goal.copy(), self.obstacles[self.active].copy(),
+    def snapshot(self) -> WorldSnapshot:
+        return WorldSnapshot(self.pose.copy(), self.goal.copy(), self.obstacles[self.active].copy(),
                            self.steps, self._round)
 
     @property
@@ -144,7 +144,7 @@ class World:
                                    self.params, self.rng_state)
         reached = bool(out[S_REACHED])
         return StepResult(
-            observation=self.observation(), reward=float(out[S_REWARD]), r_distance=float(out[S_R_DISTANCE]),
+            snapshot=self.snapshot(), reward=float(out[S_REWARD]), r_distance=float(out[S_R_DISTANCE]),
             r_rotation=float(out[S_R_ROTATION]), r_obstacle=float(out[S_R_OBSTACLE]), moved=bool(out[S_MOVED]),
             reached=reached, truncated=(not reached) and self.steps >= self.config.max_steps,
             distance=float(out[S_DISTANCE]),

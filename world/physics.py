@@ -11,7 +11,7 @@ strategy of §6.5, move to the pose, then a constant force F along the push norm
 ``push_time`` seconds, the heading held.
 
 A learner's action k therefore means what it means on the physical robots: go to
-contact point k, push along its normal with force F for Δt (DESIGN §6). The reward is
+contact point k, push along its normal with force F for Δt (docs/architecture.md §7). The reward is
 the same eq 3.15–3.18 as in the kinematic world, from the box poses before and after.
 Each robot's group behaviour is tracked by the transport FSA (Fig 2.10).
 """
@@ -437,7 +437,7 @@ class PhysicsWorld(World):
             run.feed("collision" if trace.collided else "goal_reached" if reached else "push_done")
         self.last_trace = trace
         return StepResult(
-            observation=self.observation(), reward=reward, r_distance=r_d, r_rotation=r_r,
+            snapshot=self.snapshot(), reward=reward, r_distance=r_d, r_rotation=r_r,
             r_obstacle=r_o, moved=math.hypot(x1 - x0, y1 - y0) > 1e-6 or abs(a1 - a0) > 1e-6, reached=reached,
             truncated=(not reached) and self.steps >= cfg.max_steps, distance=d_new, obstacles_changed=changed)
 

@@ -12,7 +12,7 @@ from kernels.geometry import obstacle_detected
 __all__ = ["distance_term", "rotation_term", "obstacle_term", "closest_detected_obstacle", "step_reward"]
 
 # When the pushes cancel there is no net-force direction; the obstacle term then takes
-# the angle of a push perpendicular to the obstacle (a documented choice, DESIGN gap).
+# the angle of a push perpendicular to the obstacle (a documented choice: docs/architecture.md §8).
 NO_FORCE_PSI = math.pi / 2.0
 
 

@@ -1,7 +1,7 @@
 """Seeded round layouts: box, goal and obstacles drawn from a caller's Generator.
 
 Obstacles never overlap the start box or each other, and keep the goal clear by the
-box's half-diagonal so that every goal can be reached (DESIGN.md §3).
+box's half-diagonal so that every goal can be reached (docs/architecture.md §3).
 """
 
 from __future__ import annotations

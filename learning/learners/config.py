@@ -15,7 +15,7 @@ LearnerKind = Literal["independent", "team", "sqkf", "hysteretic", "lenient", "d
 LEARNER_KINDS: tuple[str, ...] = get_args(LearnerKind)  # the one list of kinds
 
 # Chapter 4 gives SQKF no learning rate or discount: these are the values chosen by
-# experiment (README, "Where the thesis is ambiguous"); the other learners keep §3.4.4's.
+# experiment (docs/architecture.md §8); the other learners keep §3.4.4's.
 KIND_DEFAULTS: dict[str, dict[str, Any]] = {"sqkf": {"learning_rate": 0.1, "discount": 0.9}}
 
 

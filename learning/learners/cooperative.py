@@ -1,4 +1,4 @@
-"""Independent learners with coordination fixes, beyond the thesis (reference/marl.md §3).
+"""Independent learners with coordination fixes, beyond the thesis (docs/architecture.md §4).
 
 Each keeps one table Q_i(s, a_i) and selects like independent Q (eq 3.6 with random
 actions, §3.4.3.5); only the update differs, with δ = r + γ·max Q_i(s′,·) − Q_i(s, a_i):

@@ -2,7 +2,7 @@
 
 Thesis §4.2.2 filters x = (r(1..N), b) with g_t = r(i_t) + b_t, A = I, noise on b only
 (mean μ, variance σ²), Σ2 = 0, x0 = 0, P0 = I. With i_t the *world state*, every action in
-a state gets the same r̂ and the filter cannot credit an action (README, "which index").
+a state gets the same r̂ and the filter cannot credit an action (docs/architecture.md §8, "which index").
 Here i_t is the entry robot i updates in eq 4.2: e_t = (s_t, a¹..aⁱ), one of
 N = |S|·m!/(m−i)! entries. One change to the model keeps it tractable:
 

@@ -1,5 +1,5 @@
-"""Tabular value decomposition (VDN; Sunehag et al., AAMAS 2018, in tabular form per
-reference/marl.md §3): Q_tot(s, a) = Σ_i Q_i(s, a_i), trained on one shared error
+"""Tabular value decomposition (VDN; Sunehag et al., AAMAS 2018, in tabular form):
+Q_tot(s, a) = Σ_i Q_i(s, a_i), trained on one shared error
 δ = r + γ·Σ_i max Q_i(s′,·) − Σ_i Q_i(s, a_i), each Q_i += (α/n)·δ.
 
 Training is centralised: δ needs every robot's table, so the team's learners share a

@@ -1,5 +1,5 @@
 """The arbitrator's state machine (thesis §2.5) as compiled functions over one float64
-vector, so the robot agent (`arbitrator.Arbitrator`) and the fast trainer's round loop
+vector, so the robot agent (`arbitrator.PlanArbitrator`) and the fast trainer's round loop
 switch between learning and planning by the same arithmetic.
 
 The local-minimum detector keeps the last n + 1 box positions: when the last n all lie

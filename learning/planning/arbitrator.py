@@ -14,13 +14,13 @@ from learning.planning.arbitration import (A_MODE, A_STEP, PLAN, arbitration_obs
                                               new_arbitration)
 from learning.planning.navigation import LocalMinimumDetector
 
-__all__ = ["Arbitrator", "LEARNING", "PLANNING"]
+__all__ = ["PlanArbitrator", "LEARNING", "PLANNING"]
 
 LEARNING, PLANNING = "learning", "planning"
 
 
 @dataclass
-class Arbitrator:
+class PlanArbitrator:
     detector: LocalMinimumDetector = field(default_factory=lambda: LocalMinimumDetector(n=3, eps=2.0))
     escape_margin: float = 20.0
     max_planning_steps: int = 400

@@ -4,7 +4,7 @@ It composes the env's step kernel (`world.kernel`) with the learners' selection,
 update and filter kernels, calling exactly the functions the per-robot `Learner`
 classes and the env service call one step at a time; only the loop is compiled. This
 module imports env_service in-process on purpose: the trainer is the one place where
-world and learners meet (DESIGN.md §2).
+world and learners meet (docs/architecture.md §2).
 """
 
 from __future__ import annotations

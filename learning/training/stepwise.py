@@ -11,7 +11,7 @@ import numpy as np
 from world.kinematic import World
 from learning.learners import Learner
 from world.perception import state_code
-from learning.planning.arbitrator import Arbitrator
+from learning.planning.arbitrator import PLANNING, PlanArbitrator
 from learning.planning.box_planner import BoxPlanner
 
 __all__ = ["run_round_stepwise", "play_round", "RoundPlay"]
@@ -27,7 +27,7 @@ class RoundPlay:
 
 
 def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None,
-               arbitrator: Arbitrator | None = None, planner: BoxPlanner | None = None) -> RoundPlay:
+               arbitrator: PlanArbitrator | None = None, planner: BoxPlanner | None = None) -> RoundPlay:
     """Play one round; ``goal_moves`` rows (step, x, y) move the goal before that step (Fig 3.11).
     With an ``arbitrator`` and the leader's ``planner`` (§2.5), trapped steps take the plan."""
     moves = {int(m[0]): (float(m[1]), float(m[2])) for m in (goal_moves if goal_moves is not None else ())}
@@ -46,7 +46,7 @@ def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | N
         if world.steps in moves:
             world.move_goal(*moves[world.steps])
         plan = None
-        if arbitrator is not None and planner is not None and arbitrator.mode == "planning":
+        if arbitrator is not None and planner is not None and arbitrator.mode == PLANNING:
             plan = planner.suggest(world.pose, world.goal, world.obstacles[world.active])
         chosen: list[int] = list(plan) if plan is not None else []
         for lr in learners if plan is None else ():
@@ -69,7 +69,7 @@ def play_round(world: World, learners: list[Learner], goal_moves: np.ndarray | N
 
 
 def run_round_stepwise(world: World, learners: list[Learner], goal_moves: np.ndarray | None = None,
-                       arbitrator: Arbitrator | None = None, planner: BoxPlanner | None = None
+                       arbitrator: PlanArbitrator | None = None, planner: BoxPlanner | None = None
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Play one round; returns (actions per step, rewards, poses before each step + final)."""
     play = play_round(world, learners, goal_moves, arbitrator, planner)

@@ -14,8 +14,8 @@ from learning.learners.config import LEARNER_KINDS, checked_config
 
 __all__ = ["VARIANTS", "learner_config", "read_learner_config", "given_fields", "STUDIES", "Study", "study_cases"]
 
-# name → LearnerConfig overrides. "sqkf" is the reading that reproduces Chapter 4 (README,
-# "Where the thesis is ambiguous"); "sqkf-state" is §4.2.2 read literally, with Chapter 3's
+# name → LearnerConfig overrides. "sqkf" is the reading that reproduces Chapter 4 (docs/
+# architecture.md §8); "sqkf-state" is §4.2.2 read literally, with Chapter 3's
 # η and §4.2.1's τ schedule (the reading that learns to stall); "sequential" drops the filter;
 # "sqkf+planner" puts §2.5's arbitrator and the leader's planner above the learners.
 VARIANTS: dict[str, dict[str, Any]] = {
