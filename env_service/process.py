@@ -3,16 +3,16 @@
 
 from __future__ import annotations
 
-import signal
-import threading
 from pathlib import Path
 
-from world.config import WorldConfig
 from env_service.runtime import EnvRuntime
-from world.backends import make_world
-from transport.faults import FaultyTransport, LinkOptions
 from protocol.keys import ENV, Keys
+from transport.executor import Executor
+from transport.faults import FaultyTransport, LinkOptions
+from transport.signals import stop_on_signals
 from transport.zenoh_session import ZenohTransport
+from world.backends import make_world
+from world.config import WorldConfig
 
 __all__ = ["run_env"]
 
@@ -21,20 +21,19 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
             mode: str = "router", trace: bool = True, event_log: Path | None = None,
             zenoh_config: str | None = None, observed: bool = False, link: LinkOptions = LinkOptions()) -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    executor = Executor("env")
+    stop = stop_on_signals(executor.stop)
     bus = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
     transport = link.wrap(bus)
     try:
         _refuse_a_second_env(bus, keys)
         runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log,
-                             observed=observed, rpc_timeout=link.rpc_timeout)
+                             observed=observed, rpc_timeout=link.rpc_timeout, executor=executor)
         locators = bus.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
-        stop.wait()
-        if runtime.vision is not None:
-            print(f"observed mode: {runtime.vision.received} estimates, {runtime.vision.misses} steps without one",
+        runtime.spin(stop)  # this thread is the env's one flow of control until a signal
+        if runtime.camera is not None:
+            print(f"observed mode: {runtime.camera.received} estimates, {runtime.camera.misses} steps without one",
                   flush=True)
         runtime.close()
         if isinstance(transport, FaultyTransport):

@@ -1,122 +1,105 @@
-"""The env service wired to a transport: its interface served, its World stepped by its own
-world thread (`EnvLoop`), its notices (wake-ups, events) carried out by one worker thread so
-request handlers never block on other services, and its presence announced."""
+"""The env service wired to a transport, on one executor (docs/architecture.md §6): its
+interface served from one queryable, the robots' step reports and presence, the periodic
+traces and world snapshots, and what the service asks for after a change (events published,
+robots woken) all run on the env's executor, one at a time. A world whose step takes long
+(the pymunk world) steps on a thread of its own and hands each result back."""
 
 from __future__ import annotations
 
 import json
 import logging
-import queue
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, TypeVar
 
-from env_service.loop import EnvLoop, env_front
-from transport.vision_gate import VisionGate
+from env_service.observed import CameraSteps
 from env_service.reports import StepReports
-from env_service.service import EnvService, Notice, Publish, Wake
-from world.kinematic import World
+from env_service.service import EnvService, Notice, Publish, StepWorld, Wake, step_here
 from protocol.codec import encode
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
-from protocol.models import Pose, RobotStatus, RoundEvent, StepEvent, TraceBatch
-from transport.rpc import RemoteError, RobotClient, serve_interface, serve_robot_scoped
-from transport.ticker import Ticker
-from transport.trace import TraceBuffer
+from protocol.models import EMPTY, RobotStatus, RoundEvent, StepEvent
 from transport.base import Transport
+from transport.executor import Executor
+from transport.rpc import serve_interface
+from transport.trace import TraceBuffer
+from world.kinematic import World
 
 __all__ = ["EnvRuntime"]
 
 log = logging.getLogger(__name__)
 
+T = TypeVar("T")
+_AWAKE = encode(EMPTY)
 
-@dataclass(frozen=True)
-class _Trace:
-    batch: TraceBatch
+
+class _WorldThread:
+    """Steps a slow world on a thread of its own; each result goes back to the owner's executor."""
+
+    def __init__(self, executor: Executor) -> None:
+        self._executor = executor
+        self._work = Executor("env-world")
+        self.thread = self._work.spin_in_thread()
+
+    def __call__(self, work: Callable[[], T], then: Callable[[T], None]) -> None:
+        self._work.post(lambda: self._executor.post(then, work()))
+
+    def close(self) -> None:
+        self._work.close()
 
 
 class EnvRuntime:
-    """``trace`` publishes a `TraceBatch` of the calls served every ``tick`` seconds; the
-    world snapshot (`WorldEvent`) goes out at every change and every ``world_every`` s."""
+    """``trace`` publishes a `TraceBatch` of the calls served every ``tick`` seconds; the world
+    snapshot (`WorldEvent`) goes out at every change and every ``world_every`` s. Given no
+    ``executor``, the runtime spins one on a thread of its own (a harness in one process)."""
 
     def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = True,
                  rpc_timeout: float = 2.0, event_log: Path | None = None, tick: float = 0.25,
-                 world_every: float = 2.0, observed: bool = False, vision_timeout: float = 2.0) -> None:
+                 world_every: float = 2.0, observed: bool = False, vision_timeout: float = 2.0,
+                 executor: Executor | None = None) -> None:
         self.transport, self.keys = transport, keys
+        self.executor = executor or Executor("env")
         self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
-        self._log_lock = threading.Lock()  # the world thread and the notices worker both publish
-        self._notices: queue.SimpleQueue[Notice | _Trace | None] = queue.SimpleQueue()
-        self.loop = EnvLoop(on_error=_report)
-        self.service = EnvService(world, seed, notify=self._notify, run_world=self.loop.post,
-                                  call_world=self.loop.call)
-        self._robots = {i: RobotClient(transport, (lambda m, i=i: keys.robot_rpc(i, m)), timeout=rpc_timeout, retries=1)
-                        for i in range(world.config.n_robots)}
-        self._traces = TraceBuffer(ENV, lambda b: self._notices.put(_Trace(b))) if trace else None
+        step_world: StepWorld = step_here if world.step_is_quick else _WorldThread(self.executor)
+        self.world_thread = step_world if isinstance(step_world, _WorldThread) else None
+        self.service = EnvService(world, seed, notify=self._notify, step_world=step_world)
+        self._robot_keys = [keys.robot_rpc(i, "awake_me") for i in range(world.config.n_robots)]
+        self._traces = TraceBuffer(ENV, lambda b: transport.publish(keys.trace(ENV), encode(b))) if trace else None
         tracer = self._traces.record if self._traces else None
-        front = env_front(self.service)
-        self._handles = serve_interface(transport, ENV_INTERFACE, front, keys.env_rpc, trace=tracer)
-        self._handles += serve_robot_scoped(transport, ENV_INTERFACE, front, keys.env_robot_rpc,
-                                            range(world.config.n_robots), trace=tracer)
-        # wake-ups go out in parallel: one round trip for the team, not one per robot
-        self._wakers = ThreadPoolExecutor(max_workers=min(8, world.config.n_robots), thread_name_prefix="env-wake")
-        self.vision = VisionGate(transport, keys) if observed else None
-        self.vision_timeout = vision_timeout
-        self._worker = threading.Thread(target=self._work, name="env-notices", daemon=True)
-        self._worker.start()
-        self._notices.put(Publish(self.service.world_event()))
-        self._world_every, self._last_world = world_every, time.monotonic()
-        self._ticker = Ticker(tick, self._tick, name="env-ticks")
-        self._reports = StepReports(transport, keys, self.service, tracer)
-        self._presence = transport.watch(keys.alive("robot", None) + "/*", self._on_presence)
-        self._token = transport.declare_token(keys.alive(ENV))  # last: after the queryables (zenoh#588)
+        ex = self.executor
+        self._handles = [serve_interface(transport, ENV_INTERFACE, self.service, keys.env_rpc, trace=tracer,
+                                         robots=range(world.config.n_robots), executor=ex)]
+        self.camera = CameraSteps(transport, keys, self.service, self._publish, vision_timeout, ex) if observed else None
+        self._reports = StepReports(transport, keys, self.service, tracer, ex)
+        self._presence = transport.watch(keys.alive("robot", None) + "/*", self._on_presence, ex)
+        self._timers = [ex.every(world_every, lambda: self._publish(self.service.world_event()))]
+        if self._traces is not None:
+            self._timers.append(ex.every(tick, self._traces.flush))
+        self._publish(self.service.world_event())
+        self._token = transport.declare_token(keys.alive(ENV))  # last: after the queryable (zenoh#588)
+        self._spinner = None if executor is not None else ex.spin_in_thread()
 
     def _on_presence(self, key: str, alive: bool) -> None:
-        """A robot's liveliness token came or went (runs on a Zenoh thread): its status follows."""
+        """A robot's liveliness token came or went: its status follows."""
         try:
             robot_id = int(key.rsplit("/", 1)[1])
         except ValueError:
             return
         if self.service.mark_presence(robot_id, alive):
-            self._notices.put(Publish(RobotStatus(robot_id=robot_id, alive=alive)))
-
-    def _tick(self) -> None:
-        if self._traces is not None:
-            self._traces.flush()
-        if time.monotonic() - self._last_world >= self._world_every:
-            self._last_world = time.monotonic()
-            self._notices.put(Publish(self.service.world_event()))  # for observers that joined late
-
-    def _through_the_camera(self, event: StepEvent) -> StepEvent:
-        """Observed mode: show the camera the simulated truth of this step, take its box pose."""
-        assert self.vision is not None
-        truth = self.service.world_event().model_copy(update={"round": event.round, "step": event.step})
-        self.transport.publish(self.keys.sim_truth, encode(truth))
-        seen = self.vision.wait(event.round, event.step, self.vision_timeout)
-        if seen is None or not self.service.observe_box(seen.x, seen.y, seen.theta):
-            return event
-        return event.model_copy(update={"box": Pose(x=seen.x, y=seen.y, theta=seen.theta)})
-
-    def _wake(self, robot_id: int) -> None:
-        try:
-            self._robots[robot_id].awake_me()
-        except RemoteError:
-            pass  # a robot that misses a wake-up recovers by asking get_round_state
+            self._publish(RobotStatus(robot_id=robot_id, alive=alive))
 
     def _notify(self, notice: Notice) -> None:
-        """The world thread publishes its own events (the step's wake-up goes out with one
-        thread hand-off fewer); wake-up calls and everything from other threads go to the worker."""
-        if isinstance(notice, Publish) and threading.current_thread() is self.loop.thread:
-            self._publish(notice)
+        if isinstance(notice, Wake):
+            for robot_id in notice.robots:  # a robot that misses a wake-up asks get_round_state later
+                self.transport.request_nowait(self._robot_keys[robot_id], _AWAKE)
+        elif isinstance(notice.event, StepEvent) and self.camera is not None:
+            self.camera.through_the_camera(notice.event)  # it publishes the event once the camera saw the step
         else:
-            self._notices.put(notice)
+            self._publish(notice.event)
 
-    def _publish(self, notice: Publish) -> None:
-        data = notice.event
-        if isinstance(data, StepEvent) and self.vision is not None:
-            data = self._through_the_camera(data)
-        self.transport.publish(self.keys.env_events, encode(data))
+    def _publish(self, data: Publish | object) -> None:
+        self.transport.publish(self.keys.env_events, encode(data))  # type: ignore[arg-type]
         if isinstance(data, RoundEvent):
             log.info("round %d ended: %s after %d steps, reward sum %.2f", data.round,
                      "goal reached" if data.reached else "step cap", data.steps, data.reward_sum)
@@ -124,39 +107,30 @@ class EnvRuntime:
             log.info("robot %d %s", data.robot_id, "is up" if data.alive else "left the team")
         if self._log is not None:
             line = json.dumps({"t": time.time(), "schema": type(data).__name__, "data": data.model_dump(mode="json")})
-            with self._log_lock:
-                self._log.write(line + "\n")
-                self._log.flush()
+            self._log.write(line + "\n")
+            self._log.flush()
 
-    def _work(self) -> None:
-        while True:
-            notice = self._notices.get()
-            if notice is None:
-                return
-            if isinstance(notice, Wake):
-                list(self._wakers.map(self._wake, notice.robots))
-            elif isinstance(notice, Publish):
-                self._publish(notice)
-            else:
-                self.transport.publish(self.keys.trace(ENV), encode(notice.batch))
+    def spin(self, stop: threading.Event) -> None:
+        """Serve on this thread until ``stop`` is set or the executor stopped (the env process's main thread)."""
+        self.executor.spin_until(stop.is_set)
 
     def close(self) -> None:
-        self._ticker.close()
+        def last() -> None:
+            for timer in self._timers:
+                timer.cancel()
+            if self._traces is not None:
+                self._traces.flush()
+
+        self.executor.call(last)
         self._presence.close()
         self._reports.close()
-        for h in self._handles:  # no new requests; the world thread ends after the work it has
+        for h in self._handles:  # no new requests
             h.close()
-        self.loop.close()
-        if self.vision is not None:
-            self.vision.close()
-        self._notices.put(None)
-        self._worker.join(timeout=5)
-        self._wakers.shutdown(wait=True)
+        if self.camera is not None:
+            self.camera.close()
+        if self.world_thread is not None:
+            self.world_thread.close()
+        self.executor.close()
         self._token.close()
         if self._log is not None:
             self._log.close()
-
-
-def _report(exc: BaseException) -> None:
-    """A failure on the world thread that no caller waits for (a step after its reply)."""
-    log.error("the world thread's work failed", exc_info=exc)

@@ -4,34 +4,33 @@ envServerInterface) over a `World`.
 It keeps the robot registry, the readiness barrier and the global reward; when the last
 robot declares itself ready it applies the box response, clears readiness and publishes
 the step (and the round's end). That one publication is the step's ``awakeAllRobots``
-(docs/architecture.md §5): every robot agent subscribes to the events. It never sees a Q-table.
-Wake-ups and events go out through ``notify``, which the process wiring runs off the
-request thread so no request handler ever calls another service.
+(docs/architecture.md §5): every robot agent subscribes to the events. It never sees a
+Q-table. Wake-ups and events go out through ``notify``.
 
-It keeps two kinds of state. The barrier's bookkeeping (registry, actions, readiness, team)
-changes on the request threads under a short lock. The World is touched only by the world
-thread (``run_world`` / ``call_world``: an `EnvLoop` in a process, inline for a service that
-one thread drives): the box response, a new round's layout, a camera's box pose. A request
-never waits for a box response; the reads answer from the scene the world thread left.
+One flow of control owns it (docs/architecture.md §6): the env's executor runs every call,
+report and presence change one at a time, so nothing here takes a lock. The box response runs
+where the last readiness lands; a world whose step takes long (the pymunk world) is stepped
+elsewhere by ``step_world``, which hands the result back to the owner, and meanwhile the reads
+answer from the scene the last step left. While it steps, the world is that thread's alone:
+the step and the scene after it are taken there.
 """
 
 from __future__ import annotations
 
-import functools
 import logging
-import threading
 from dataclasses import dataclass
 from typing import Callable, TypeVar
 
-from world.dynamics import pose_is_free
-from env_service.view import EnvView
-from world.kinematic import StepResult, World
-from protocol.models import (ABSENT, EMPTY, Empty, ErrorKind, Message, Obstacle, Point, Pose, RobotData, RobotId,
-                             RobotIdReply, RobotStatus, RoundEvent, SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus,
-                             StepEvent, StepReport, WorldEvent)
+from protocol.models import (ABSENT, EMPTY, BoolReply, BoxDimension, Empty, ErrorKind, FloatReply, Message, Obstacle,
+                             ObstacleList, Point, PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList,
+                             RobotId, RobotIdReply, RobotStatus, RobotStatusList, RoundEvent, RoundPhase, RoundState,
+                             SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus, StepEvent, StepReport,
+                             UrlList, WorldEvent)
 from transport.rpc import ServiceError
+from world.dynamics import pose_is_free
+from world.kinematic import StepResult, World
 
-__all__ = ["EnvService", "Notice", "Publish", "Wake"]
+__all__ = ["EnvService", "Notice", "Publish", "Wake", "StepWorld", "step_here"]
 
 log = logging.getLogger(__name__)
 
@@ -54,19 +53,18 @@ class Publish:
 
 Notice = Wake | Publish  # what the service asks its wiring to do after a change
 
+# run ``work`` (a world step, a new layout), then give its result to ``then`` on the service's owner
+StepWorld = Callable[[Callable[[], T], Callable[[T], None]], None]
 
-def _locked(method: Callable[..., T]) -> Callable[..., T]:
-    """The bookkeeping changes under the service's lock (held briefly: never across a step)."""
-    @functools.wraps(method)
-    def run(self: "EnvService", *args: object) -> T:
-        with self._lock:
-            return method(self, *args)
-    return run
+
+def step_here(work: Callable[[], T], then: Callable[[T], None]) -> None:
+    """Step the world where the call lands (the kinematic world's step takes microseconds)."""
+    then(work())
 
 
 @dataclass(frozen=True)
 class _Scene:
-    """What the reads need of the World, copied by the world thread after each change."""
+    """What the reads need of the World, taken after each change."""
 
     round_index: int
     steps: int
@@ -77,17 +75,14 @@ class _Scene:
 
 class EnvService:
     def __init__(self, world: World, seed: int, notify: Callable[[Notice], None] | None = None, *,
-                 run_world: Callable[[Callable[[], None]], None] | None = None,
-                 call_world: Callable[[Callable[[], T]], T] | None = None) -> None:
+                 step_world: StepWorld = step_here) -> None:
         self.world = world
         self.config = world.config
         self.n_robots = world.config.n_robots
         self.notify = notify or (lambda _n: None)
-        self._run_world = run_world or (lambda work: work())  # hand work to the world thread, don't wait
-        self._call_world = call_world or (lambda work: work())  # … and wait for its result
-        self._lock = threading.RLock()
+        self._step_world = step_world
         self._layout: tuple[bytes, Point, tuple[Obstacle, ...]] | None = None  # the scene's goal and obstacles
-        self.stepping = False  # a box response (or the next round's layout) is under way on the world thread
+        self.stepping = False  # a box response (or the next round's layout) is under way
         self.robots: dict[int, RobotData] = {}
         self.status: dict[int, bool] = {}
         self.poses: dict[int, Pose] = {}
@@ -115,7 +110,6 @@ class EnvService:
             raise ServiceError(ErrorKind.UNKNOWN_ROBOT,
                                f"robot {robot_id} is not registered (known: {sorted(self.robots)})")
 
-    @_locked
     def add_robot(self, req: RobotData) -> RobotIdReply:
         """Register a robot; a robot that died or left may register again (it rejoins at the next step).
         The same registration again is a retry and changes nothing, so the call is idempotent."""
@@ -145,13 +139,11 @@ class EnvService:
     def _team(self) -> set[int]:
         return {i for i in self.robots if self.status[i] and i not in self.departed}
 
-    @_locked
     def set_robot_pose(self, req: SetRobotPose) -> Empty:
         self._known(req.robot_id)
         self.poses[req.robot_id] = req.pose
         return EMPTY
 
-    @_locked
     def mark_presence(self, robot_id: int, alive: bool) -> bool:
         """Liveliness says robot ``robot_id`` came or went; True if a registered robot's status changed.
 
@@ -173,11 +165,16 @@ class EnvService:
         self._maybe_advance()
 
     def _maybe_advance(self) -> None:
-        """Once every member is ready, hand the step (or the next round) to the world thread."""
+        """Once every member is ready, apply the step (or start the next round)."""
         if self.stepping or not self.members or not self.members <= self.ready:
             return
         self.stepping = True
-        self._run_world(self._next_round if self.round_done else self._apply_step)
+        if self.round_done:
+            self._step_world(lambda: (self.world.reset(), self._take_scene())[1], self._round_started)
+        else:
+            joint = [self.actions[i] if i in self.members else ABSENT for i in range(self.n_robots)]
+            self._step_world(lambda: (self.world.step(joint), self._take_scene()),
+                             lambda done: self._stepped(joint, *done))
 
     def _member(self, robot_id: int) -> None:
         if robot_id in self.departed:
@@ -187,7 +184,6 @@ class EnvService:
             raise ServiceError(ErrorKind.WRONG_PHASE, f"robot {robot_id} joins the team at the next step, not step "
                                f"{self.step_index}")
 
-    @_locked
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
         """A robot's status (§2.8's robot status list). A robot that sets its own to False is
         leaving: it leaves the team at once, as if its liveliness token had gone, so nobody
@@ -200,9 +196,8 @@ class EnvService:
             self.notify(Publish(RobotStatus(robot_id=req.robot_id, alive=False)))
         return EMPTY
 
-    # -- world ---------------------------------------------------------------------
+    # -- the reads: answered from the scene the last change left ---------------------
     def _take_scene(self) -> _Scene:
-        """On the world thread: what the reads need of the World now."""
         w = self.world
         key = b"".join(bytes(memoryview(v)) for v in (w.goal, w.obstacles, w.active, w.removable))
         if self._layout is None or self._layout[0] != key:  # models rebuilt only when the layout changed
@@ -210,30 +205,83 @@ class EnvService:
                 Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
                 for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
         x, y, a = w.pose
-        return _Scene(round_index=w.round_index, steps=w.steps, box=Pose(x=float(x), y=float(y), theta=float(a)),
+        return _Scene(round_index=w.round_index, steps=w.steps,
+                      box=Pose.model_construct(x=float(x), y=float(y), theta=float(a)),
                       goal=self._layout[1], obstacles=self._layout[2])
 
-    @_locked
-    def view(self) -> EnvView:
-        """A frozen copy of everything the read-only methods answer (`EnvView`)."""
-        scene, last = self._scene, self.last_step
-        return EnvView(config=self.config, robots=dict(self.robots), status=dict(self.status), poses=dict(self.poses),
-                       ready=frozenset(self.ready), actions=dict(self.actions), members=frozenset(self.members),
-                       round_index=self.round_index, step_index=self.step_index, round_done=self.round_done,
-                       reached=last is not None and last.reached, last_actions=self.last_actions,
-                       world_version=self.world_version, global_reward=self.global_reward, box=scene.box,
-                       goal=scene.goal, obstacles=scene.obstacles)
+    def get_goal(self, req: Empty) -> PointReply:
+        return PointReply(point=self._scene.goal)
+
+    def get_obstacle_group(self, req: Empty) -> ObstacleList:
+        return ObstacleList(obstacles=self._scene.obstacles)
+
+    def get_box_pose(self, req: Empty) -> PoseReply:
+        return PoseReply(pose=self._scene.box)
+
+    def get_box_dimension(self, req: Empty) -> BoxDimension:
+        return BoxDimension(length=self.config.box_length, width=self.config.box_width)
+
+    def get_detection_radius(self, req: Empty) -> FloatReply:
+        return FloatReply(value=self.config.detection_radius)
+
+    def get_global_reward(self, req: Empty) -> FloatReply:
+        return FloatReply(value=self.global_reward)
+
+    def get_robot_url_list(self, req: Empty) -> UrlList:
+        return UrlList(urls=tuple(self.robots[i].url for i in sorted(self.robots)))
+
+    def get_robot_status_list(self, req: Empty) -> RobotStatusList:
+        return RobotStatusList(statuses=tuple(RobotStatus(robot_id=i, alive=self.status[i]) for i in sorted(self.robots)))
+
+    def get_robot_pose_list(self, req: Empty) -> PoseList:
+        return PoseList(poses=tuple(self.poses[i] for i in sorted(self.robots)))
+
+    def get_robot_data_list(self, req: Empty) -> RobotDataList:
+        return RobotDataList(robots=tuple(self.robots[i].model_copy(update={"pose": self.poses[i],
+                                                                          "status": self.status[i]})
+                                          for i in sorted(self.robots)))
+
+    def all_robot_ready(self, req: Empty) -> BoolReply:
+        return BoolReply(value=bool(self.members) and self.members <= self.ready)
+
+    def get_round_state(self, req: Empty) -> RoundState:
+        last = self.last_step
+        return RoundState(round=self.round_index, step=self.step_index,
+                          phase=RoundPhase.ROUND_OVER if self.round_done else RoundPhase.CHOOSING,
+                          ready=tuple(sorted(self.ready)), done=self.round_done,
+                          reached=bool(self.round_done and last is not None and last.reached),
+                          last_actions=self.last_actions, world_version=self.world_version,
+                          members=tuple(sorted(self.members)),
+                          chosen=tuple(self.actions.get(i, ABSENT) for i in range(self.n_robots)))
 
     def world_event(self) -> WorldEvent:
-        return self.view().world_event()
+        """The world as an observer joining now needs it (goal, obstacles, sizes, box)."""
+        cfg, scene = self.config, self._scene
+        return WorldEvent(round=self.round_index, step=self.step_index, world_version=self.world_version,
+                          width=cfg.width, height=cfg.height, box_length=cfg.box_length, box_width=cfg.box_width,
+                          detection_radius=cfg.detection_radius, box=scene.box, goal=scene.goal,
+                          goal_tolerance=cfg.goal_tolerance, obstacles=scene.obstacles)
 
     def set_box_pose(self, req: SetBoxPose) -> Empty:
         """Place the box (observed mode, tests); refused where it would overlap or leave the world."""
         p = req.pose
+        if self.stepping:
+            raise ServiceError(ErrorKind.WRONG_PHASE, "a box response is under way; place the box after it")
         if not self.observe_box(p.x, p.y, p.theta):
             raise ServiceError(ErrorKind.BAD_REQUEST, f"box pose ({p.x:.1f}, {p.y:.1f}, {p.theta:.3f}) overlaps an "
                                "obstacle or leaves the world")
         return EMPTY
+
+    def observe_box(self, x: float, y: float, theta: float) -> bool:
+        """Place the box (observed mode: the camera's pose replaces the env's own), if it is a
+        possible pose; False, and nothing changed, if it overlaps an obstacle or leaves the world."""
+        cfg, w = self.config, self.world
+        if not pose_is_free(x, y, theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
+                            w.obstacles, w.active):
+            return False
+        w.pose[:] = (x, y, theta)
+        self._scene = self._take_scene()
+        return True
 
     # -- barrier -------------------------------------------------------------------
     def _stale(self, round_index: int, step: int) -> bool:
@@ -249,140 +297,115 @@ class EnvService:
                                f"step {step} has not begun (the env is at step {self.step_index})")
         return 0 <= step < self.step_index
 
-    @_locked
     def set_robot_action(self, req: SetRobotAction) -> Empty:
-        self._known(req.robot_id)
-        if self._stale(req.round, req.step):
-            return EMPTY
-        if not self.assembled:
-            raise ServiceError(ErrorKind.WRONG_PHASE, f"only {len(self.robots)} of {self.n_robots} robots registered")
-        self._member(req.robot_id)
-        if req.robot_id in self.ready:
-            if self.actions.get(req.robot_id) == req.action:
-                return EMPTY  # the same call again (a retry)
-            raise ServiceError(ErrorKind.WRONG_PHASE,
-                               f"robot {req.robot_id} is already ready for step {self.step_index}; "
-                               "its action cannot change")
-        self.actions[req.robot_id] = req.action
+        self._set_action(req.robot_id, req.action, req.round, req.step)
         return EMPTY
 
-    @_locked
+    def _set_action(self, robot_id: int, action: int, round_index: int, step: int) -> None:
+        self._known(robot_id)
+        if self._stale(round_index, step):
+            return
+        if not self.assembled:
+            raise ServiceError(ErrorKind.WRONG_PHASE, f"only {len(self.robots)} of {self.n_robots} robots registered")
+        self._member(robot_id)
+        if robot_id in self.ready:
+            if self.actions.get(robot_id) == action:
+                return  # the same call again (a retry)
+            raise ServiceError(ErrorKind.WRONG_PHASE,
+                               f"robot {robot_id} is already ready for step {self.step_index}; its action cannot "
+                               "change")
+        self.actions[robot_id] = action
+
     def set_robot_ready(self, req: RobotId) -> Empty:
         """Ready with an action: part of the step barrier. Ready while the round is over:
         the robot has learned from the last step; when all have, the next round starts."""
-        self._known(req.robot_id)
-        if self._stale(req.round, req.step):
-            return EMPTY
-        if not self.round_done and req.robot_id not in self.actions:
+        self._set_ready(req.robot_id, req.round, req.step)
+        return EMPTY
+
+    def _set_ready(self, robot_id: int, round_index: int, step: int) -> None:
+        self._known(robot_id)
+        if self._stale(round_index, step):
+            return
+        if not self.round_done and robot_id not in self.actions:
             raise ServiceError(ErrorKind.WRONG_PHASE,
-                               f"robot {req.robot_id} is ready without an action (set_robot_action "
-                               "first)")
+                               f"robot {robot_id} is ready without an action (set_robot_action first)")
         if not self.assembled:
             raise ServiceError(ErrorKind.WRONG_PHASE, f"only {len(self.robots)} of {self.n_robots} robots registered")
         if self.round_done:
-            if req.step >= 0:
-                return EMPTY  # a retried step call; the round-end readiness states no step
-            if req.robot_id in self.members:
-                self.ready.add(req.robot_id)
+            if step >= 0:
+                return  # a retried step call; the round-end readiness states no step
+            if robot_id in self.members:
+                self.ready.add(robot_id)
                 self._maybe_advance()
-            return EMPTY  # a robot that joined during the round's end starts with the next round
-        self._member(req.robot_id)
-        self.ready.add(req.robot_id)
-        self._maybe_advance()  # the step runs on the world thread: a slow one delays no caller
-        return EMPTY
+            return  # a robot that joined during the round's end starts with the next round
+        self._member(robot_id)
+        self.ready.add(robot_id)
+        self._maybe_advance()
 
-    @_locked
     def report_step(self, req: StepReport) -> None:
-        """``set_robot_action`` then ``set_robot_ready``, atomically: a refused report changes
-        nothing (both checks pass before either records)."""
-        self.set_robot_action(req)
-        self.set_robot_ready(RobotId(robot_id=req.robot_id, round=req.round, step=req.step))
+        """``set_robot_action`` then ``set_robot_ready`` from one message (a refusal of the
+        first leaves nothing recorded)."""
+        self._set_action(req.robot_id, req.action, req.round, req.step)
+        self._set_ready(req.robot_id, req.round, req.step)
 
-    @_locked
     def clear_all_robot_ready(self, req: Empty) -> Empty:
         self.ready.clear()
         self.actions.clear()
         return EMPTY
 
-    @_locked
     def awake_robot(self, req: RobotId) -> Empty:
         self._known(req.robot_id)
         self.notify(Wake((req.robot_id,)))
         return EMPTY
 
-    @_locked
     def awake_all_robots(self, req: Empty) -> Empty:
         self.notify(Wake(tuple(sorted(self.robots))))
         return EMPTY
 
-    def observe_box(self, x: float, y: float, theta: float) -> bool:
-        """Place the box (observed mode: the camera's pose replaces the env's own), if it is a
-        possible pose; False, and nothing changed, if it overlaps an obstacle or leaves the world."""
-        return self._call_world(lambda: self._place_box(x, y, theta))
-
-    # -- on the world thread -------------------------------------------------------
-    def _place_box(self, x: float, y: float, theta: float) -> bool:
-        cfg, w = self.config, self.world
-        if not pose_is_free(x, y, theta, cfg.box_length / 2, cfg.box_width / 2, cfg.width, cfg.height,
-                            w.obstacles, w.active):
-            return False
-        w.pose[:] = (x, y, theta)
-        scene = self._take_scene()
-        with self._lock:
-            self._scene = scene
-        return True
-
-    def _apply_step(self) -> None:
-        """All robots ready: box response (eq 3.12-3.14), global reward (eq 3.18), next step.
-        The World steps outside the lock; the bookkeeping takes the result under it, and the
-        events go out after it (publishing may wait, e.g. for the camera in observed mode)."""
-        with self._lock:
-            joint = [self.actions[i] if i in self.members else ABSENT for i in range(self.n_robots)]
-        result = self.world.step(joint)
-        scene = self._take_scene()
+    # -- after the world has stepped -------------------------------------------------
+    def _stepped(self, joint: list[int], result: StepResult, scene: _Scene) -> None:
+        """All robots were ready: the box response (eq 3.12-3.14) and the global reward (eq 3.18)
+        are in ``result``, the world after it in ``scene``; the bookkeeping moves to the next step
+        and the events go out."""
+        self.stepping = False
+        self._scene = scene
+        self.last_step = result
+        self.last_actions = actions = tuple(joint)
         notices: list[Notice] = []
-        with self._lock:
-            self.stepping = False
-            self._scene = scene
-            self.last_step = result
-            self.last_actions = tuple(joint)
-            if result.obstacles_changed:
-                self.world_version += 1
-                notices.append(Publish(self.world_event()))
-            self.global_reward = result.reward
-            self.round_reward += result.reward
-            self.members = self._team()  # robots that re-registered during this step join for the next
-            event = StepEvent(round=scene.round_index, step=self.step_index, actions=tuple(joint),
-                              reward=result.reward, r_distance=result.r_distance, r_rotation=result.r_rotation,
-                              r_obstacle=result.r_obstacle, box=scene.box, goal=scene.goal, moved=result.moved,
-                              reached=result.reached, done=result.done, world_version=self.world_version,
-                              members=tuple(sorted(self.members)))
-            notices.append(Publish(event))  # this step's awakeAllRobots: one message reaches the team
-            self.step_index += 1
-            if result.done:
-                self.round_done = True
-                notices.append(Publish(RoundEvent(round=scene.round_index, steps=scene.steps,
-                                                  reached=result.reached, reward_sum=self.round_reward)))
-            self.ready.clear()
-            self.actions.clear()
+        if result.obstacles_changed:
+            self.world_version += 1
+            notices.append(Publish(self.world_event()))
+        self.global_reward = result.reward
+        self.round_reward += result.reward
+        self.members = self._team()  # robots that re-registered during this step join for the next
+        # built from our own world's numbers: validated by every receiver, not again here
+        event = StepEvent.model_construct(
+            round=scene.round_index, step=self.step_index, actions=actions, reward=result.reward,
+            r_distance=result.r_distance, r_rotation=result.r_rotation, r_obstacle=result.r_obstacle, box=scene.box,
+            goal=scene.goal, moved=result.moved, reached=result.reached, done=result.done,
+            world_version=self.world_version, members=tuple(sorted(self.members)))
+        notices.append(Publish(event))  # this step's awakeAllRobots: one message reaches the team
+        self.step_index += 1
+        if result.done:
+            self.round_done = True
+            notices.append(Publish(RoundEvent(round=scene.round_index, steps=scene.steps, reached=result.reached,
+                                              reward_sum=self.round_reward)))
+        self.ready.clear()
+        self.actions.clear()
         for notice in notices:
             self.notify(notice)
 
-    def _next_round(self) -> None:
+    def _round_started(self, scene: _Scene) -> None:
         """A new layout (§3.4.4), once every robot has learned from the last step; then the team is woken."""
-        self.world.reset()
-        scene = self._take_scene()
-        with self._lock:
-            self.stepping = False
-            self._scene, self.round_index = scene, scene.round_index
-            self.world_version += 1
-            self.round_reward = 0.0
-            self.step_index = 0
-            self.round_done = False
-            if self.assembled:
-                self.members = self._team()  # robots that rejoined during the round's end take part
-            self.ready.clear()
-            self.actions.clear()
-            notices: list[Notice] = [Publish(self.world_event()), Wake(tuple(sorted(self.members)))]
-        for notice in notices:
-            self.notify(notice)
+        self.stepping = False
+        self._scene, self.round_index = scene, scene.round_index
+        self.world_version += 1
+        self.round_reward = 0.0
+        self.step_index = 0
+        self.round_done = False
+        if self.assembled:
+            self.members = self._team()  # robots that rejoined during the round's end take part
+        self.ready.clear()
+        self.actions.clear()
+        self.notify(Publish(self.world_event()))
+        self.notify(Wake(tuple(sorted(self.members))))

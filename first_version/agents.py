@@ -21,7 +21,7 @@ import numpy as np
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
 from world.dynamics import pose_is_free
-from transport.vision_gate import VisionGate
+from first_version.vision_gate import VisionGate
 from protocol.models import (Message, Obstacle, Point, Pose, PushCommand, RobotState, StrategyCommand, TransportState,
                              WorldEvent)
 from transport.base import Transport

@@ -9,14 +9,14 @@ per-thread msgpack packer; a field-less model (``Empty``) has one encoding, kept
 from __future__ import annotations
 
 import threading
-from typing import Any, NamedTuple, TypeVar
+from typing import Any, Collection, NamedTuple, TypeVar
 
 import msgpack
 from pydantic import ValidationError
 
 from protocol.models import Message
 
-__all__ = ["encode", "decode", "decode_any", "DecodeError", "ENCODING", "peek_schema", "schemas"]
+__all__ = ["encode", "decode", "decode_either", "decode_any", "DecodeError", "ENCODING", "peek_schema", "schemas"]
 
 ENCODING = "application/msgpack"
 M = TypeVar("M", bound=Message)
@@ -101,6 +101,24 @@ def decode(payload: bytes, expected: type[M]) -> M:
     env = _envelope(payload)
     if env["schema"] != spec.name:
         raise DecodeError(f"schema {env['schema']!r} where {spec.name!r} was expected")
+    return _validated(env, spec)  # type: ignore[return-value]
+
+
+def decode_either(payload: bytes, *expected: type[Message], ignore: Collection[str] = ()) -> Message | None:
+    """Validate ``payload`` as whichever of ``expected`` its envelope names, unpacking it once
+    (a key that carries several kinds of message, as the env's events do); None, unvalidated,
+    for a schema named in ``ignore``."""
+    env = _envelope(payload)
+    name = env["schema"]
+    for cls in expected:
+        if cls.__name__ == name:
+            return _validated(env, _spec(cls))
+    if name in ignore:
+        return None
+    raise DecodeError(f"schema {name!r} where one of {', '.join(c.__name__ for c in expected)} was expected")
+
+
+def _validated(env: dict, spec: _Spec) -> Message:
     if env["v"] != spec.version:
         raise DecodeError(f"{spec.name} version {env['v']} is not the supported version {spec.version}")
     try:
@@ -127,9 +145,9 @@ def schemas() -> dict[str, type[Message]]:
 
 
 def decode_any(payload: bytes) -> Message:
-    """Decode a payload of any known schema; `DecodeError` names what is wrong."""
-    name, _ = peek_schema(payload)
-    cls = schemas().get(name)
+    """Decode a payload of any known schema, unpacking it once; `DecodeError` names what is wrong."""
+    env = _envelope(payload)
+    cls = schemas().get(env["schema"]) if isinstance(env["schema"], str) else None
     if cls is None:
-        raise DecodeError(f"unknown schema {name!r}")
-    return decode(payload, cls)
+        raise DecodeError(f"unknown schema {env['schema']!r}")
+    return _validated(env, _spec(cls))

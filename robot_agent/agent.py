@@ -7,6 +7,10 @@ carries what it learns from. It never waits forever: on a timeout it asks the en
 the round stands (`get_round_state`) and reads the reward and box pose itself, so a lost
 wake-up costs one timeout, not the run.
 
+The robot thread is the robot's one flow of control (docs/architecture.md §6): its messages,
+calls and timers are handled on its executor, which it spins while it sleeps, so its learner,
+pose and counters are touched by that thread alone.
+
 Its concerns live beside it: the inbox (`robot_agent.inbox`), the action list's passage
 (`robot_agent.sequence`), registration and recovery (`robot_agent.membership`) and the
 observation cache (`robot_agent.surroundings`).
@@ -14,19 +18,22 @@ observation cache (`robot_agent.surroundings`).
 
 from __future__ import annotations
 
+import logging
 import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Literal, get_args
 
-from protocol.codec import DecodeError, decode, encode, peek_schema
+from protocol.codec import DecodeError, decode, decode_either, encode
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotId, RobotState, RobotStatus,
-                             RoundState, SetRobotAction, SetRobotStatus, StepEvent, StepReport)
-from transport.rpc import EnvClient, RemoteError, RobotClient
+                             RoundEvent, RoundState, SetRobotAction, SetRobotStatus, StepEvent, StepReport, WorldEvent)
 from transport.base import Transport
+from transport.executor import Executor
+from transport.rpc import EnvClient, RemoteError, RobotClient
+from transport.wire_faults import WireFaults
 from robot_agent.bodies import Body, SimBody
-from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived, ListHandled,
+from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived,
                                StepArrived, Stopped, StopRequested, TeammateStatus, WakeUp)
 from learning.learners import Learner
 from robot_agent.membership import EnvLost, Membership
@@ -41,8 +48,11 @@ if TYPE_CHECKING:
 __all__ = ["RobotAgent", "RobotServer", "AgentStats", "EnvLost", "Stopped", "fill_absent", "StepMessages",
            "STEP_MESSAGES"]
 
+log = logging.getLogger(__name__)
+
 StepMessages = Literal["publish", "rpc"]
 STEP_MESSAGES: tuple[str, ...] = get_args(StepMessages)
+_NOT_FOR_ROBOTS = (RoundEvent.__name__, WorldEvent.__name__)  # the env's events a robot does not act on
 
 
 @dataclass(frozen=True)
@@ -91,12 +101,15 @@ class RobotAgent:
     def __init__(self, robot_id: int, learner: Learner, transport: Transport, keys: Keys, n_robots: int, *,
                  force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0, rpc_retries: int = 2,
                  arbitrator: "PlanArbitrator | None" = None, planner: "BoxPlanner | None" = None,
-                 body: Body | None = None, step_messages: StepMessages = "publish") -> None:
+                 body: Body | None = None, step_messages: StepMessages = "publish",
+                 executor: Executor | None = None) -> None:
         """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
         protocol only); ``planner``: given to the leader (robot 0), who plans for the team.
         ``step_messages``: how the step-critical messages go (the action list to the next
         robot, this robot's action and readiness to the env): ``publish``, one-way, with the
-        step event as the acknowledgement; or ``rpc``, as calls that wait for their replies."""
+        step event as the acknowledgement; or ``rpc``, as calls that wait for their replies.
+        ``executor``: where the robot's handlers run; the robot thread spins it (one of its own
+        unless given)."""
         if arbitrator is not None and not learner.sequential:
             raise ValueError("arbitrator: the learning/planning switch runs on the sequential (SQKF) protocol")
         if step_messages not in STEP_MESSAGES:
@@ -114,24 +127,24 @@ class RobotAgent:
                              timeout=rpc_timeout, retries=rpc_retries)
         self._peers = {j: RobotClient(transport, (lambda m, j=j: keys.robot_rpc(j, m)), timeout=rpc_timeout,
                                       retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
-        self._inbox = Inbox()
+        self.executor = executor or Executor(f"robot-{robot_id}")
+        self._inbox = Inbox(self.executor)
         self._stop = threading.Event()
+        self.undecodable = WireFaults(log)
         self.team = TeamOrder(robot_id, n_robots)  # the team of the current step, in sequence order
+        self._report_key = keys.step_report(robot_id)
         self.stats = AgentStats()
         self.seen = Surroundings(self.env)  # box, goal and obstacles as of the last step
-        self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop)
+        self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop, self.executor)
         self.arbitrator, self.planner = arbitrator, planner
         self.last_action = -1
         self.round = -1
         self.step = -1
         self.body: Body = body if body is not None else SimBody()  # what carries out the pushes
-        # the list's fast path needs a push that takes no time and a report that waits for nothing
-        fast = isinstance(self.body, SimBody) and step_messages == "publish"
         self.sequence = ActionSequence(robot_id, n_robots, learner, self.team, self._send_list, self._round_state,
-                                       self._next_event, self.seen, arbitrator, planner,
-                                       on_decided=self._decided if fast else None)
-        self._events = transport.subscribe(keys.env_events, self._on_event)
-        self._lists = transport.subscribe(keys.action_list(robot_id), self._on_list)
+                                       self._next_event, self.seen, arbitrator, planner)
+        self._events = transport.subscribe(keys.env_events, self._on_event, self.executor)
+        self._lists = transport.subscribe(keys.action_list(robot_id), self._on_list, self.executor)
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
     def become_waiting(self, timeout: float) -> InboxEvent | None:
@@ -154,8 +167,9 @@ class RobotAgent:
         return self._stop.is_set()
 
     def stop(self) -> None:
+        """From any thread (a signal, a lost serial link): the robot thread ends its run."""
         self._stop.set()
-        self._inbox.put(STOP_REQUESTED)
+        self.executor.post(self._inbox.put, STOP_REQUESTED)
 
     def close(self) -> None:
         self.stop()
@@ -178,30 +192,26 @@ class RobotAgent:
 
     def _on_event(self, key: str, payload: bytes) -> None:
         """A step event wakes this robot (the env's awakeAllRobots after a box response); a
-        teammate's status change wakes it too, so a waiting robot re-forms the sequence."""
+        teammate's status change wakes it too, so a waiting robot re-forms the sequence. The
+        env's other events (the world, a round's end) it needs not."""
         try:
-            name = peek_schema(payload)[0]
-            if name == StepEvent.__name__:
-                self._inbox.put(StepArrived(decode(payload, StepEvent)))
-            elif name == RobotStatus.__name__:
-                self._inbox.put(TeammateStatus(decode(payload, RobotStatus)))
-        except DecodeError:
-            pass  # someone else's traffic; a lost wake-up is recovered by get_round_state
+            event = decode_either(payload, StepEvent, RobotStatus, ignore=_NOT_FOR_ROBOTS)
+        except DecodeError as exc:  # a lost wake-up is recovered by get_round_state, but it is said
+            self.undecodable(key, exc)
+            return
+        if isinstance(event, StepEvent):
+            self._inbox.put(StepArrived(event))
+        elif event is not None:
+            self._inbox.put(TeammateStatus(event))  # type: ignore[arg-type]
 
     def _on_list(self, key: str, payload: bytes) -> None:
         """The action list as a publication: what ``receive_robot_action_list`` does, one-way."""
         try:
             action_list = decode(payload, ActionList)
-        except DecodeError:
-            return  # not a list: the sequence recovers the step's list from the env after a wait
-        if not self.sequence.offer(action_list):
-            self.modi_robot_action_list(action_list)
-
-    def _decided(self, action: int, round_index: int, step: int) -> None:
-        """The fast path chose ``action`` on the receiving thread: carry it out, report, tell the robot thread."""
-        self._took(action, round_index, step)
-        self._report(action, round_index, step)
-        self._inbox.put(ListHandled(step, action))
+        except DecodeError as exc:  # the sequence recovers the step's list from the env after a wait
+            self.undecodable(key, exc)
+            return
+        self.modi_robot_action_list(action_list)
 
     def _send_list(self, to: int, action_list: ActionList) -> None:
         if self.step_messages == "publish":
@@ -216,9 +226,8 @@ class RobotAgent:
         """This robot's action and readiness for ``step``, to the env: one publication, or the
         two calls (in ``rpc`` mode, and to recover a report that got no step event)."""
         if self.step_messages == "publish" and not as_calls:
-            self.transport.publish(self.keys.step_report(self.robot_id),
-                                   encode(StepReport(robot_id=self.robot_id, action=action, round=round_index,
-                                                     step=step)))
+            self.transport.publish(self._report_key, encode(StepReport.model_construct(
+                robot_id=self.robot_id, action=action, round=round_index, step=step)))  # our own numbers: the env validates
             return
         self.env.set_robot_action(SetRobotAction(robot_id=self.robot_id, action=action, round=round_index, step=step))
         self.env.set_robot_ready(RobotId(robot_id=self.robot_id, round=round_index, step=step))
@@ -264,7 +273,7 @@ class RobotAgent:
                     return StepOutcome(ev.actions, ev.reward, (ev.box.x, ev.box.y, ev.box.theta), ev.reached,
                                        ev.done, ev.world_version)
                 continue  # a stale event of an earlier step
-            if isinstance(event, (ListArrived, ListHandled, TeammateStatus)):
+            if isinstance(event, (ListArrived, TeammateStatus)):
                 continue
             state = self._round_state()
             if state.step > step or state.done or state.round != round_index:
@@ -313,7 +322,7 @@ class RobotAgent:
     def _took(self, action: int, round_index: int, step: int) -> None:
         """Carry the push out (a real body drives there and pushes) and stand where the body says."""
         where = self.body.carry_out(action, self.seen.box)
-        self.pose = Pose(x=where[0], y=where[1], theta=where[2])
+        self.pose = Pose.model_construct(x=where[0], y=where[1], theta=where[2])
         self.last_action, self.round, self.step = action, round_index, step
 
     def _start_round(self) -> None:
@@ -324,10 +333,9 @@ class RobotAgent:
 
     def _play_step(self, s: int, step: int, round_index: int) -> tuple[int, StepOutcome]:
         """Choose, push, report to the env, wait for the box response, learn: docs/architecture.md §5."""
-        action, reported = self.sequence.choose(step, round_index, s)
-        if not reported:
-            self._took(action, round_index, step)
-            self._report(action, round_index, step)
+        action = self.sequence.choose(step, round_index, s)
+        self._took(action, round_index, step)
+        self._report(action, round_index, step)
         outcome = self._await_outcome(step, round_index)
         s2 = self.seen.state(outcome.world_version, outcome.box)
         if self.arbitrator is not None:

@@ -3,13 +3,13 @@ or a ``receiveRobotActionList``), as typed events, and the exception that ends i
 
 from __future__ import annotations
 
-import queue
-import threading
+from collections import deque
 from dataclasses import dataclass
 
 from protocol.models import ActionList, RobotStatus, StepEvent
+from transport.executor import Executor
 
-__all__ = ["WakeUp", "ListArrived", "ListHandled", "StepArrived", "TeammateStatus", "EnvGone", "StopRequested", "InboxEvent",
+__all__ = ["WakeUp", "ListArrived", "StepArrived", "TeammateStatus", "EnvGone", "StopRequested", "InboxEvent",
            "WAKE_UP", "ENV_GONE", "STOP_REQUESTED", "Stopped", "Inbox"]
 
 
@@ -23,15 +23,6 @@ class ListArrived:
     """``receiveRobotActionList``: the actions of the robots before this one (sequential SQKF)."""
 
     actions: ActionList
-
-
-@dataclass(frozen=True)
-class ListHandled:
-    """The action list came while this robot waited for it, and the receiving thread already
-    chose, handed the list on and reported (`robot_agent.sequence.Express`)."""
-
-    step: int
-    action: int
 
 
 @dataclass(frozen=True)
@@ -58,7 +49,7 @@ class StopRequested:
     """SIGTERM, a lost serial link or ``close``: end the run."""
 
 
-InboxEvent = WakeUp | ListArrived | ListHandled | StepArrived | TeammateStatus | EnvGone | StopRequested
+InboxEvent = WakeUp | ListArrived | StepArrived | TeammateStatus | EnvGone | StopRequested
 WAKE_UP, ENV_GONE, STOP_REQUESTED = WakeUp(), EnvGone(), StopRequested()
 
 
@@ -68,38 +59,36 @@ class Stopped(Exception):
 
 
 class Inbox:
-    """The robot thread's inbox and its sleeping flag (``becomeWaiting`` / ``amSleeping``):
-    RPC handlers and subscriptions put, only the robot thread takes."""
+    """The robot thread's inbox and its sleeping flag (``becomeWaiting`` / ``amSleeping``). The
+    robot's handlers put into it and the robot thread takes from it; both run on the robot's
+    executor, which the robot thread spins while it waits, so nothing here needs a lock."""
 
-    def __init__(self) -> None:
-        self._queue: queue.SimpleQueue[InboxEvent] = queue.SimpleQueue()  # lock-light: on the RPC path
-        self._sleeping = threading.Event()
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+        self._events: deque[InboxEvent] = deque()
+        self.sleeping = False
 
     def put(self, event: InboxEvent) -> None:
-        self._queue.put(event)
+        self._events.append(event)
 
     def wait(self, timeout: float) -> InboxEvent | None:
-        """Sleep until an event comes or ``timeout`` seconds pass (None)."""
-        self._sleeping.set()
-        try:
-            return self._queue.get(timeout=timeout)
-        except queue.Empty:
-            return None
-        finally:
-            self._sleeping.clear()
-
-    @property
-    def sleeping(self) -> bool:
-        return self._sleeping.is_set()
+        """Sleep until an event comes or ``timeout`` seconds pass (None), answering calls meanwhile."""
+        events = self._events
+        if not events:
+            self.sleeping = True
+            try:
+                self.executor.spin_until(lambda: bool(events), timeout)
+            finally:
+                self.sleeping = False
+            if not events:
+                return STOP_REQUESTED if self.executor.stopped else None
+        return events.popleft()
 
     def empty(self) -> bool:
-        return self._queue.empty()
+        return not self._events
 
     def drain(self) -> None:
         """Drop what is queued (it belongs to an old env or an old team); a stop among it raises `Stopped`."""
-        while True:
-            try:
-                if isinstance(self._queue.get_nowait(), StopRequested):
-                    raise Stopped
-            except queue.Empty:
-                return
+        events, self._events = self._events, deque()
+        if any(isinstance(e, StopRequested) for e in events):
+            raise Stopped

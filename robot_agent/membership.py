@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import Callable
 
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
@@ -13,6 +14,7 @@ from protocol.models import ErrorKind, RobotData
 from transport.rpc import EnvClient, RemoteError, Unreachable
 from transport.base import Presence
 from robot_agent.inbox import ENV_GONE, Inbox, Stopped
+from transport.executor import Executor
 
 __all__ = ["Membership", "EnvLost", "TeamMismatch"]
 
@@ -28,22 +30,23 @@ class TeamMismatch(ValueError):
 
 
 class Membership:
-    """Registration and recovery; every wait is cut short by ``stop`` (`Stopped`)."""
+    """Registration and recovery; every wait spins the robot's executor (so the robot keeps
+    answering, and learns when the env comes back) and is cut short by ``stop`` (`Stopped`)."""
 
     def __init__(self, robot_id: int, n_robots: int, env: EnvClient, keys: Keys, force: float, inbox: Inbox,
-                 stop: threading.Event) -> None:
+                 stop: threading.Event, executor: Executor) -> None:
         self.robot_id, self.n_robots, self.env, self.keys, self.force = robot_id, n_robots, env, keys, force
-        self._inbox, self._stop = inbox, stop
-        self._env_up = threading.Event()
-        self._env_up.set()
+        self._inbox, self._stop, self._executor = inbox, stop, executor
+        self.env_up = True
 
     def env_presence(self, alive: bool) -> None:
-        """The env's liveliness token came or went (called from the process's watch)."""
-        if alive:
-            self._env_up.set()
-        else:
-            self._env_up.clear()
+        """The env's liveliness token came or went (the process's watch, on the robot's executor)."""
+        self.env_up = alive
+        if not alive:
             self._inbox.put(ENV_GONE)
+
+    def _spin(self, until: Callable[[], bool], timeout: float) -> bool:
+        return self._executor.spin_until(lambda: until() or self._stop.is_set(), timeout) and until()
 
     def _check_stop(self) -> None:
         if self._stop.is_set():
@@ -63,12 +66,12 @@ class Membership:
             self._check_stop()
             if time.monotonic() > deadline:
                 raise TimeoutError(f"the team of {self.n_robots} did not assemble within {timeout:.0f} s")
-            time.sleep(0.05)
+            self._spin(lambda: False, 0.05)
 
     def await_env(self, timeout: float) -> None:
         """Until the env's token is back (in slices: a stop must not wait for the env)."""
         deadline = time.monotonic() + timeout
-        while not self._env_up.wait(0.1):
+        while not self._spin(lambda: self.env_up, 0.1):
             self._check_stop()
             if time.monotonic() > deadline:
                 raise TimeoutError(f"the env did not come back within {timeout:.0f} s")
@@ -101,8 +104,5 @@ class Membership:
 
     def _env_down_soon(self, grace: float = 2.0) -> bool:
         """An env call found nobody: is the env really gone? (Its token's deletion may lag the call.)"""
-        for _ in range(int(grace / 0.05)):
-            if not self._env_up.is_set():
-                return True
-            time.sleep(0.05)
-        return not self._env_up.is_set()
+        self._spin(lambda: not self.env_up, grace)
+        return not self.env_up

@@ -102,11 +102,11 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         agent.membership.env_presence(alive)
 
     try:
-        watch = transport.watch(keys.alive(ENV), on_env)
+        watch = transport.watch(keys.alive(ENV), on_env, agent.executor)
         broadcast = RobotBroadcast(transport, keys, agent, tick=tick, trace=trace)
-        fixes = follow_camera(transport, keys, robot_id, robot_body) if camera_fix else None
+        fixes = follow_camera(transport, keys, robot_id, robot_body) if camera_fix else None  # the body's own thread
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(robot_id, m),
-                        trace=broadcast.tracer)
+                        trace=broadcast.tracer, executor=agent.executor)
         transport.declare_token(keys.alive("robot", robot_id))
         agent.membership.await_first_env(watch, team_timeout)
         agent.membership.check_team()

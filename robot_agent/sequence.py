@@ -4,12 +4,11 @@ list is rebuilt from the env when its sender died or it was lost (§2.8)."""
 
 from __future__ import annotations
 
-import threading
 from typing import TYPE_CHECKING, Callable
 
 from protocol.actions import N_ACTIONS
 from protocol.models import ABSENT, ActionList, RoundState
-from robot_agent.inbox import InboxEvent, ListHandled, StepArrived, TeammateStatus
+from robot_agent.inbox import InboxEvent, StepArrived, TeammateStatus
 from learning.learners import Learner
 from robot_agent.surroundings import Surroundings
 from learning.planning.arbitrator import PLANNING, PlanArbitrator
@@ -18,7 +17,7 @@ from robot_agent.team_order import TeamOrder
 if TYPE_CHECKING:
     from learning.planning.box_planner import BoxPlanner
 
-__all__ = ["ActionSequence", "Express", "StepPassed", "fill_absent"]
+__all__ = ["ActionSequence", "StepPassed", "fill_absent"]
 
 
 class StepPassed(Exception):
@@ -41,39 +40,6 @@ def fill_absent(actions: tuple[int, ...]) -> tuple[int, ...]:
     return tuple(out)
 
 
-class Express:
-    """The list's fast path (issue #17): while the robot thread sleeps waiting for this step's
-    list, the thread that receives it chooses, hands it on and reports at once, sparing the
-    step one thread hand-off per robot; the robot thread then only learns what was done. Armed
-    by the robot thread for one wait at a time; whichever thread takes the arming acts."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._armed: tuple[int, int, int] | None = None  # (step, round, state code)
-        self.taken: int | None = None  # the step whose list the receiving thread handled
-        self.acted = 0  # lists acted on this way
-
-    def arm(self, step: int, round_index: int, s: int) -> None:
-        with self._lock:
-            self._armed, self.taken = (step, round_index, s), None
-
-    def disarm(self) -> None:
-        with self._lock:  # waits for a receiving thread that is acting
-            self._armed = None
-
-    def take(self, action_list: ActionList, act: Callable[[ActionList, int, int, int], None]) -> bool:
-        """Act on ``action_list`` if the robot thread waits for exactly its step; False: not now."""
-        with self._lock:
-            armed = self._armed
-            if armed is None or action_list.step != armed[0]:
-                return False
-            self._armed = None
-            act(action_list, *armed)
-            self.taken = armed[0]
-            self.acted += 1
-            return True
-
-
 class ActionSequence:
     """The action list's passage through one robot: ``choose`` this step's action, and
     afterwards ``joint_for_learning`` the joint action as this robot chose against it."""
@@ -81,10 +47,7 @@ class ActionSequence:
     def __init__(self, robot_id: int, n_robots: int, learner: Learner, team: TeamOrder,
                  send_list: Callable[[int, ActionList], None], round_state: Callable[[], RoundState],
                  next_event: Callable[[], InboxEvent | None], seen: Surroundings,
-                 arbitrator: PlanArbitrator | None = None, planner: "BoxPlanner | None" = None,
-                 on_decided: Callable[[int, int, int], None] | None = None) -> None:
-        """``on_decided(action, round, step)``: given, the list's fast path (`Express`) is on, and
-        this is what the receiving thread does after choosing (carry the push out, report)."""
+                 arbitrator: PlanArbitrator | None = None, planner: "BoxPlanner | None" = None) -> None:
         self.robot_id, self.n_robots, self.learner, self.team = robot_id, n_robots, learner, team
         self._send_list, self._round_state, self._next_event, self._seen = send_list, round_state, next_event, seen
         self.arbitrator, self.planner = arbitrator, planner
@@ -92,16 +55,6 @@ class ActionSequence:
         self._used: tuple[int, ...] = ()  # the prefix this robot chose against, plus its own action
         self.recovered_lists = 0  # lists rebuilt from the env's record (the sender died or the list was lost)
         self.planned_steps = 0
-        self.express = Express() if on_decided is not None else None
-        self._on_decided = on_decided
-
-    def offer(self, action_list: ActionList) -> bool:
-        """A list as it arrives: True if the fast path acted on it (the robot thread waited for it)."""
-        return self.express is not None and self.express.take(action_list, self._act)
-
-    def _act(self, received: ActionList, step: int, round_index: int, s: int) -> None:
-        assert self._on_decided is not None
-        self._on_decided(self._decide(received, step, s), round_index, step)
 
     def keep(self, action_list: ActionList) -> None:
         """A list that came while this robot waited for something else (the next step's list may
@@ -128,11 +81,10 @@ class ActionSequence:
         prefix = tuple(state.chosen[j] if j in state.members else ABSENT for j in range(self.robot_id))
         return ActionList(actions=prefix, is_initial_action=not before, step=step)
 
-    def _await_list(self, step: int, round_index: int, s: int) -> ActionList | ListHandled:
-        """The action list of the members before this robot for ``step`` (or, with the fast
-        path, word that it came and was acted on). A lost list, or a sender that died holding
-        it, costs one wait: then the list is rebuilt from the env (each robot sets its action at
-        the env after handing the list on)."""
+    def _await_list(self, step: int, round_index: int) -> ActionList:
+        """The action list of the members before this robot for ``step``. A lost list, or a
+        sender that died holding it, costs one wait: then the list is rebuilt from the env (each
+        robot sets its action at the env after handing the list on)."""
         while True:
             self._early = [e for e in self._early if e.step < 0 or e.step >= step]  # duplicates of old lists
             for i, early in enumerate(self._early):
@@ -140,26 +92,11 @@ class ActionSequence:
                     return self._early.pop(i)
             if self.team.predecessor() is None:  # the leader left: this robot now starts the sequence
                 return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step)
-            event = self._wait_armed(step, round_index, s)
-            if self.express is not None and self.express.taken == step:  # chosen and reported already
-                self.express.taken = None
-                while not isinstance(event, ListHandled):
-                    event = self._next_event()
-                return event
+            event = self._next_event()
             if event is None or isinstance(event, (TeammateStatus, StepArrived)):
                 rebuilt = self._list_from_env(step, round_index)
                 if rebuilt is not None:
                     return rebuilt
-
-    def _wait_armed(self, step: int, round_index: int, s: int) -> InboxEvent | None:
-        """One wait for an event, with the fast path armed for this step's list while it lasts."""
-        if self.express is None:
-            return self._next_event()
-        self.express.arm(step, round_index, s)
-        try:
-            return self._next_event()
-        finally:
-            self.express.disarm()
 
     def _hand_on(self, handed: ActionList) -> None:
         """Give the list to the next member. If it never arrives (the list was lost, or the next
@@ -181,18 +118,15 @@ class ActionSequence:
         # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
         return self.planner.suggest(self._seen.box, self._seen.goal, self._seen.obstacles)
 
-    def choose(self, step: int, round_index: int, s: int) -> tuple[int, bool]:
+    def choose(self, step: int, round_index: int, s: int) -> int:
         """This robot's action for ``step``: its place in the leader's plan, or its learner's
-        choice given the actions before it (sequential), or on its own (independent, team); and
-        whether the fast path already carried it out and reported it."""
+        choice given the actions before it (sequential), or on its own (independent, team)."""
         lr = self.learner
         if not lr.sequential:
             self._used = ()
-            return lr.select(s, ()), False
-        received = self._await_list(step, round_index, s) if self.team.predecessor() is not None else None
-        if isinstance(received, ListHandled):
-            return received.action, True
-        return self._decide(received, step, s), False
+            return lr.select(s, ())
+        received = self._await_list(step, round_index) if self.team.predecessor() is not None else None
+        return self._decide(received, step, s)
 
     def _decide(self, received: ActionList | None, step: int, s: int) -> int:
         """Choose against ``received`` (None: this robot starts the sequence) and hand the list on."""
@@ -209,8 +143,9 @@ class ActionSequence:
             prefix = prefix + (ABSENT,) * (self.robot_id - len(prefix))  # members before me that left
             seen_as = fill_absent(prefix)
             action = lr.select(s, seen_as)
-            handed = ActionList(actions=(*prefix, action), is_initial_action=self.team.predecessor() is None,
-                                step=step)
+            # built from what this robot received (validated then) and chose: its successor validates it
+            handed = ActionList.model_construct(actions=(*prefix, action),
+                                                is_initial_action=self.team.predecessor() is None, step=step)
             self._used = (*seen_as, action)
         self._hand_on(handed)
         return action

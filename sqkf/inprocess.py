@@ -1,7 +1,7 @@
 """Play rounds of the step protocol (docs/architecture.md §5) with the env and every robot as agents
-(threads) of this process over one transport, usually the in-process one: the harness of
-the tests that compare with the trainer and of the benchmark that measures our own work
-with no network."""
+of this process over one transport, usually the in-process one, each on its own thread and
+executor: the harness of the tests that compare with the trainer and of the benchmark that
+measures our own work with no network."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def play(transport: Transport, keys: Keys, env: EnvRuntime, agents: Sequence[Rob
     tracers = tracers or [None] * len(agents)
     for agent, tracer in zip(agents, tracers):
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent),
-                        lambda m, i=agent.robot_id: keys.robot_rpc(i, m), trace=tracer)
+                        lambda m, i=agent.robot_id: keys.robot_rpc(i, m), trace=tracer, executor=agent.executor)
         agent.register()
     threads = [threading.Thread(target=a.run, args=(rounds,)) for a in agents]
     for t in threads:

@@ -6,8 +6,20 @@ from __future__ import annotations
 
 import threading
 
+import pytest
+
 from transport.admission import Admission
+from transport.executor import Executor
 from waiting import wait_until
+
+
+@pytest.fixture
+def executor():
+    """The server's executor, spinning on a thread as a service's does."""
+    ex = Executor("test-admission")
+    ex.spin_in_thread()
+    yield ex
+    ex.close()
 
 
 class Gate:
@@ -22,9 +34,9 @@ class Gate:
         self.release.wait(10)
 
 
-def test_a_full_lane_refuses_at_once_naming_how_many_wait():
+def test_a_full_lane_refuses_at_once_naming_how_many_wait(executor):
     """A request beyond the lane's depth is refused on the caller's thread with the depth, never queued."""
-    adm = Admission(lane_depth=2)
+    adm = Admission(executor, lane_depth=2)
     gate, refusals, served = Gate(), [], []
     adm.submit("k", 0, gate, refusals.append)
     assert gate.entered.wait(5)  # the worker holds the first; two more may wait
@@ -37,9 +49,9 @@ def test_a_full_lane_refuses_at_once_naming_how_many_wait():
     adm.close()
 
 
-def test_lanes_are_served_in_turn_so_a_flooded_key_delays_another_by_one_request():
+def test_lanes_are_served_in_turn_so_a_flooded_key_delays_another_by_one_request(executor):
     """With 5 requests waiting on one key, a request on another key is served second, not sixth."""
-    adm = Admission(lane_depth=16)
+    adm = Admission(executor, lane_depth=16)
     gate, order = Gate(), []
     adm.submit("flood", 0, gate, lambda r: None)
     assert gate.entered.wait(5)
@@ -52,10 +64,10 @@ def test_lanes_are_served_in_turn_so_a_flooded_key_delays_another_by_one_request
     adm.close()
 
 
-def test_a_request_that_waited_past_max_wait_is_refused_not_served_late():
+def test_a_request_that_waited_past_max_wait_is_refused_not_served_late(executor):
     """Served late is worse than refused: the caller has likely given up; it is told instead."""
     now = [0.0]
-    adm = Admission(lane_depth=4, max_wait=0.05, clock=lambda: now[0])
+    adm = Admission(executor, lane_depth=4, max_wait=0.05, clock=lambda: now[0])
     gate, served, refusals = Gate(), [], []
     adm.submit("k", 0, gate, refusals.append)
     assert gate.entered.wait(5)
@@ -68,9 +80,9 @@ def test_a_request_that_waited_past_max_wait_is_refused_not_served_late():
     adm.close()
 
 
-def test_the_byte_budget_refuses_large_requests_once_it_is_spent():
+def test_the_byte_budget_refuses_large_requests_once_it_is_spent(executor):
     """Memory held by waiting requests is bounded by max_bytes, whatever the lanes' depths."""
-    adm = Admission(lane_depth=64, max_bytes=1000)
+    adm = Admission(executor, lane_depth=64, max_bytes=1000)
     gate, refusals = Gate(), []
     adm.submit("k", 0, gate, refusals.append)
     assert gate.entered.wait(5)
@@ -81,9 +93,9 @@ def test_the_byte_budget_refuses_large_requests_once_it_is_spent():
     adm.close()
 
 
-def test_closing_refuses_what_still_waits():
+def test_closing_refuses_what_still_waits(executor):
     """A stopping server answers its waiting callers (refused) instead of leaving them to time out."""
-    adm = Admission(lane_depth=8)
+    adm = Admission(executor, lane_depth=8)
     gate, refusals = Gate(), []
     adm.submit("k", 0, gate, refusals.append)
     assert gate.entered.wait(5)

@@ -23,7 +23,7 @@ CONFIG = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlin
 # contract id → (file of the copy, the import added at its end): one violation of that contract alone
 PLANTED = {
     "layers": ("world/config.py", "import learning.learners.config"),
-    "services": ("observer/traffic.py", "import env_service.view"),
+    "services": ("observer/traffic.py", "import env_service.service"),
     "contract": ("protocol/keys.py", "import numba"),
     "robot-model": ("robot_model/control/kinematics.py", "import scipy"),
     "offline": ("world/reward.py", "import zenoh"),

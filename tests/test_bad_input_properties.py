@@ -11,7 +11,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from world.config import WorldConfig
-from env_service.loop import env_front
 from env_service.service import EnvService
 from world.kinematic import World
 from protocol.codec import DecodeError, decode, decode_any, encode, schemas
@@ -39,7 +38,7 @@ payloads = st.one_of(st.binary(max_size=300), envelopes.map(lambda e: msgpack.pa
 def _env() -> tuple[EnvService, InProcessTransport]:
     transport = InProcessTransport()
     service = EnvService(World(WorldConfig()), seed=1)
-    serve_interface(transport, ENV_INTERFACE, env_front(service), KEYS.env_rpc)
+    serve_interface(transport, ENV_INTERFACE, service, KEYS.env_rpc)
     client = EnvClient(transport, KEYS.env_rpc)
     for i in range(3):
         client.add_robot(RobotData(robot_id=i, url=f"r{i}"))

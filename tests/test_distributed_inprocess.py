@@ -4,6 +4,8 @@ rewards as the in-process trainer path (issue #3 item 7, in one process)."""
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 import pytest
 
@@ -33,7 +35,7 @@ class LosesStepEvents(InProcessTransport):
         self.dropped = 0
         self._victim: object = None
 
-    def subscribe(self, key_expr, listener):
+    def subscribe(self, key_expr, listener, executor=None):
         if self._victim is None and key_expr.endswith("/env/events"):
             self._victim = listener
 
@@ -43,17 +45,18 @@ class LosesStepEvents(InProcessTransport):
                     return
                 listener(key, payload)
 
-            return super().subscribe(key_expr, lossy)
-        return super().subscribe(key_expr, listener)
+            return super().subscribe(key_expr, lossy, executor)
+        return super().subscribe(key_expr, listener, executor)
 
 
 def run_distributed(kind: str, rounds: int, seed: int, transport: InProcessTransport | None = None,
-                    wait_timeout: float = 0.5, step_messages: str = "publish"
+                    wait_timeout: float = 0.5, step_messages: str = "publish",
+                    wrap_learners: Callable[[list], list] = lambda team: team
                     ) -> tuple[list[StepEvent], list[RobotAgent]]:
     transport = transport or InProcessTransport()
     keys = Keys("inproc")
     env = EnvRuntime(transport, keys, World(CFG), seed=seed)
-    learners = make_team(LearnerConfig(kind=kind), seed=seed)
+    learners = wrap_learners(make_team(LearnerConfig(kind=kind), seed=seed))
     agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=wait_timeout,
                          step_messages=step_messages) for i, lr in enumerate(learners)]
     events: list[StepEvent] = []

@@ -1,7 +1,7 @@
-"""One thread owns the env's World (issue #16 item 2): while a slow box response runs, the
-env still answers, over real Zenoh sessions, every read-only call from its latest view, and
-no other thread touches the World (thesis §6.3: the env server's synchronisation thread
-applies the step once every robot is ready)."""
+"""A slow world steps on a thread of its own (issue #16 item 2, docs/architecture.md §6): while its
+box response runs, the env still answers, over real Zenoh sessions, every read-only call from
+the scene before it, and no other thread touches the World (thesis §6.3: the env server's
+synchronisation thread applies the step once every robot is ready)."""
 
 from __future__ import annotations
 
@@ -25,6 +25,8 @@ CFG = WorldConfig(max_steps=50)
 class SlowWorld(World):
     """A World whose box response waits until the test lets it finish, and which notes every
     thread that touches it once watching starts."""
+
+    step_is_quick = False  # as the pymunk world: stepped on the env's world thread
 
     def __init__(self, config: WorldConfig) -> None:
         self.watching = False
@@ -89,4 +91,4 @@ def test_reads_are_answered_while_a_slow_step_runs_and_only_the_loop_touches_the
     world.release.set()
     last.join(10)
     assert wait_until(lambda: client.get_round_state().step == 1, 10), "the step was never applied"
-    assert world.threads == {runtime.loop.thread.ident}, "a thread other than the env's loop touched the World"
+    assert world.threads == {runtime.world_thread.thread.ident}, "a thread other than the world thread touched it"

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from world.config import WorldConfig
-from env_service.loop import env_front
 from env_service.service import EnvService, Publish, Wake
 from world.kinematic import World
 from protocol.interfaces import ENV_INTERFACE
@@ -27,7 +26,7 @@ def env():
     service = EnvService(World(CFG), seed=3, notify=notices.append)
     transport = InProcessTransport()
     keys = Keys("t")
-    serve_interface(transport, ENV_INTERFACE, env_front(service), keys.env_rpc)
+    serve_interface(transport, ENV_INTERFACE, service, keys.env_rpc)
     client = EnvClient(transport, keys.env_rpc, backoff=0.0)
     return service, client, notices
 
@@ -159,7 +158,7 @@ def test_obstacle_group_lists_present_obstacles():
     cfg = CFG.model_copy(update={"dynamic_rate": 1.0})
     service = EnvService(World(cfg), seed=3)
     transport, keys = InProcessTransport(), Keys("t")
-    serve_interface(transport, ENV_INTERFACE, env_front(service), keys.env_rpc)
+    serve_interface(transport, ENV_INTERFACE, service, keys.env_rpc)
     client = EnvClient(transport, keys.env_rpc, backoff=0.0)
     assert len(client.get_obstacle_group().obstacles) == cfg.n_obstacles
     register_all(client)

@@ -46,7 +46,7 @@ def test_duplicates_and_reordering_keep_every_message_that_was_not_lost():
 def test_a_lost_reply_means_the_far_end_acted_and_the_caller_heard_nothing():
     inner = InProcessTransport()
     calls: list[bytes] = []
-    inner.serve("rpc", lambda p: (calls.append(p), Reply(True, p))[1])
+    inner.serve("rpc", lambda _key, p: (calls.append(p), Reply(True, p))[1])
     faulty = FaultyTransport(inner, FaultSpec(drop=1.0), seed=0)
     assert faulty.request("rpc", b"x", timeout=0.01) is None
     assert calls == []  # at drop=1 the request itself is lost first

@@ -9,7 +9,6 @@ import typing
 import pytest
 
 from env_service.service import EnvService
-from env_service.view import EnvView
 from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE, Interface, Method
 from protocol.keys import Keys
 from protocol.models import PoseReply, RobotData, RobotIdReply
@@ -17,8 +16,6 @@ from robot_agent.agent import RobotServer
 from transport.inprocess import InProcessTransport
 from transport.rpc import EnvClient, RobotClient, serve_interface
 
-# where each env method is implemented: the read-only ones answer from the view, the rest change the service
-ENV_IMPLEMENTATIONS = {m.name: EnvView if m.read_only else EnvService for m in ENV_INTERFACE.methods}
 
 
 def _signature(cls: type, meth: Method) -> tuple[object, object]:
@@ -29,7 +26,7 @@ def _signature(cls: type, meth: Method) -> tuple[object, object]:
 @pytest.mark.parametrize("meth", ENV_INTERFACE.methods, ids=lambda m: m.java)
 def test_the_env_implements_each_method_with_its_models(meth: Method) -> None:
     """Appendix, envServerInterface: every method is served with the request and reply it declares."""
-    assert _signature(ENV_IMPLEMENTATIONS[meth.name], meth) == (meth.request, meth.reply)
+    assert _signature(EnvService, meth) == (meth.request, meth.reply)
 
 
 @pytest.mark.parametrize("meth", ROBOT_INTERFACE.methods, ids=lambda m: m.java)

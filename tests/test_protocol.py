@@ -213,7 +213,7 @@ def test_a_failing_periodic_publication_is_logged_once_and_the_ticks_go_on(caplo
     failing one: it is reported once per run of failures, and the ticks go on."""
     import logging
 
-    from transport.ticker import Ticker
+    from transport.executor import Executor
     from waiting import wait_until
 
     calls: list[int] = []
@@ -223,9 +223,11 @@ def test_a_failing_periodic_publication_is_logged_once_and_the_ticks_go_on(caplo
         if len(calls) <= 3:
             raise OSError("link down")
 
-    with caplog.at_level(logging.ERROR, logger="transport.ticker"):
-        ticker = Ticker(0.005, flaky, name="test-ticks")
+    with caplog.at_level(logging.ERROR, logger="transport.executor"):
+        executor = Executor("test-ticks")
+        executor.every(0.005, flaky)
+        executor.spin_in_thread()
         assert wait_until(lambda: len(calls) >= 6, 5), "the ticks stopped after a failure"
-        ticker.close()
+        executor.close()
     failures = [r for r in caplog.records if "periodic publication failed" in r.getMessage()]
     assert len(failures) == 1 and "link down" in failures[0].exc_text

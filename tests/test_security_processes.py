@@ -76,7 +76,7 @@ def test_a_tls_only_env_admits_certified_robots_and_refuses_everyone_else(local_
         try:
             for rid in (1, 2):
                 answer = Reply(True, encode(PoseReply(pose=Pose(x=float(rid), y=0.0))))
-                impostor.serve(keys.robot_rpc(rid, "get_pose"), lambda _p, a=answer: a)
+                impostor.serve(keys.robot_rpc(rid, "get_pose"), lambda _key, _p, a=answer: a)
             seen = {1: threading.Event(), 2: threading.Event()}
             own_states = [0]
 

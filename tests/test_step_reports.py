@@ -5,6 +5,8 @@ report was lost says it again as the two calls, learning exactly what it would h
 
 from __future__ import annotations
 
+import threading
+
 import pytest
 
 from world.config import WorldConfig
@@ -119,10 +121,33 @@ def test_the_rpc_step_messages_play_the_same_rounds(kind):
     assert_same_as_in_process(events, kind, rounds=1, seed=31)
 
 
-def test_a_list_that_comes_while_its_robot_waits_is_acted_on_at_once_and_the_rounds_are_unchanged():
-    """§4.2.1's hand-on without a thread hand-off: the thread that receives the list for the step
-    its robot waits on chooses, hands on and reports; the rounds equal the in-process trainer's."""
-    events, agents = run_distributed("sqkf", rounds=2, seed=37)
-    acted = [a.sequence.express.acted for a in agents]
-    assert acted[0] == 0 and all(n > 0 for n in acted[1:])  # robot 0 starts the sequence: nobody hands it a list
+class Witnessed:
+    """A learner that notes the threads it is called on."""
+
+    def __init__(self, learner) -> None:  # type: ignore[no-untyped-def]
+        self.inner, self.threads = learner, set()
+
+    def __getattr__(self, name: str):  # type: ignore[no-untyped-def]
+        value = getattr(self.inner, name)
+        if name in ("select", "learn", "start_round"):
+            def called(*args, **kwargs):  # type: ignore[no-untyped-def]
+                self.threads.add(threading.get_ident())
+                return value(*args, **kwargs)
+            return called
+        return value
+
+
+def test_each_robot_chooses_and_learns_on_its_own_thread_alone():
+    """docs/architecture.md §6: one flow of control owns a robot. Its list, step events and calls are
+    handled on its executor, which only the robot thread spins, so its learner is never entered
+    from another thread; and the rounds are the in-process trainer's."""
+    witnessed: list[Witnessed] = []
+
+    def wrap(learners):  # type: ignore[no-untyped-def]
+        witnessed.extend(Witnessed(lr) for lr in learners)
+        return witnessed
+
+    events, agents = run_distributed("sqkf", rounds=2, seed=37, wrap_learners=wrap)
+    assert [len(w.threads) for w in witnessed] == [1, 1, 1]
+    assert len(set.union(*(w.threads for w in witnessed))) == 3  # a thread per robot
     assert_same_as_in_process(events, "sqkf", rounds=2, seed=37)

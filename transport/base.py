@@ -6,9 +6,12 @@ from __future__ import annotations
 
 import threading
 from abc import ABC, abstractmethod
-from typing import Callable, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Callable, NamedTuple, Protocol
 
-__all__ = ["Reply", "TIMED_OUT", "Handle", "Presence", "PresenceSet", "Transport", "Closer", "key_matches"]
+if TYPE_CHECKING:
+    from transport.executor import Executor
+
+__all__ = ["Reply", "TIMED_OUT", "Handle", "Presence", "PresenceSet", "Transport", "Closer", "key_matches", "on"]
 
 
 class Reply(NamedTuple):
@@ -37,33 +40,43 @@ class Presence(Protocol):
     def close(self) -> None: ...
 
 
-Handler = Callable[[bytes], Reply]
+Handler = Callable[[str, bytes], Reply]  # (the request's concrete key, its payload) → the reply
 Listener = Callable[[str, bytes], None]
 PresenceListener = Callable[[str, bool], None]
 
 
 class Transport(ABC):
+    """Where the callbacks run: given an ``executor`` (`transport.executor.Executor`), a handler,
+    listener or watch runs there, one at a time with the executor's other work; without one, on a
+    thread of the transport's own (the in-process transport: the sender's)."""
+
     @abstractmethod
-    def serve(self, key: str, handler: Handler) -> Handle:
-        """Answer requests on the concrete ``key``."""
+    def serve(self, key_expr: str, handler: Handler, executor: Executor | None = None) -> Handle:
+        """Answer requests on every key ``key_expr`` matches (``…/rpc/**``: one server for an
+        interface); the handler is given each request's own key."""
 
     @abstractmethod
     def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
         """One request; None when nobody serves ``key`` (the request was not delivered),
         `TIMED_OUT` when it was but no reply came within ``timeout``."""
 
+    def request_nowait(self, key: str, payload: bytes) -> None:
+        """A request whose reply nobody waits for (a wake-up): it goes out, its reply is dropped."""
+        self.request(key, payload, 2.0)
+
     @abstractmethod
     def publish(self, key: str, payload: bytes) -> None: ...
 
     @abstractmethod
-    def subscribe(self, key_expr: str, listener: Listener) -> Handle: ...
+    def subscribe(self, key_expr: str, listener: Listener, executor: Executor | None = None) -> Handle: ...
 
     @abstractmethod
     def declare_token(self, key: str) -> Handle:
         """Announce this process under ``key`` until the handle (or the transport) closes."""
 
     @abstractmethod
-    def watch(self, key_expr: str, on_change: PresenceListener | None = None) -> Presence:
+    def watch(self, key_expr: str, on_change: PresenceListener | None = None,
+              executor: Executor | None = None) -> Presence:
         """Follow the tokens under ``key_expr``; ``on_change(key, alive)`` for those alive now
         and for every change after."""
 
@@ -73,6 +86,14 @@ class Transport(ABC):
 
     def close(self) -> None:
         """Release the transport; further use is an error."""
+
+
+def on(executor: Executor | None, fn: Callable[..., None]) -> Callable[..., None]:
+    """``fn`` as a transport callback: posted to ``executor``, or called where it lands without one."""
+    if executor is None:
+        return fn
+    post = executor.post
+    return lambda *args: post(fn, *args)
 
 
 def key_matches(expr: str, key: str) -> bool:

@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from transport.base import TIMED_OUT, Handle, Handler, Listener, Presence, PresenceListener, Reply, Transport
+from transport.executor import Executor
 
 __all__ = ["FaultSpec", "FaultCounts", "FaultyTransport", "LinkOptions"]
 
@@ -94,17 +95,18 @@ class FaultyTransport(Transport):
             self._count("delayed", "delay")
             time.sleep(scale * self.spec.delay_ms / 1000.0)
 
-    def serve(self, key: str, handler: Handler) -> Handle:
-        return self.inner.serve(key, handler)
+    def serve(self, key_expr: str, handler: Handler, executor: Executor | None = None) -> Handle:
+        return self.inner.serve(key_expr, handler, executor)
 
-    def subscribe(self, key_expr: str, listener: Listener) -> Handle:
-        return self.inner.subscribe(key_expr, listener)
+    def subscribe(self, key_expr: str, listener: Listener, executor: Executor | None = None) -> Handle:
+        return self.inner.subscribe(key_expr, listener, executor)
 
     def declare_token(self, key: str) -> Handle:
         return self.inner.declare_token(key)
 
-    def watch(self, key_expr: str, on_change: PresenceListener | None = None) -> Presence:
-        return self.inner.watch(key_expr, on_change)
+    def watch(self, key_expr: str, on_change: PresenceListener | None = None,
+              executor: Executor | None = None) -> Presence:
+        return self.inner.watch(key_expr, on_change, executor)
 
     def wait_for_subscribers(self, key: str, timeout: float) -> bool:
         return self.inner.wait_for_subscribers(key, timeout)
@@ -126,6 +128,17 @@ class FaultyTransport(Transport):
             time.sleep(max(0.0, timeout - (time.monotonic() - t0)))
             return TIMED_OUT  # delivered, and maybe acted on: the caller must not take it for undelivered
         return reply
+
+    def request_nowait(self, key: str, payload: bytes) -> None:
+        lose, _, dup, late, scale = self._draw()
+        self._maybe_delay(late, scale)
+        if lose < self.spec.drop:
+            self._count("dropped", "request")
+            return
+        self.inner.request_nowait(key, payload)
+        if dup < self.spec.duplicate:
+            self._count("duplicated", "request")
+            self.inner.request_nowait(key, payload)
 
     def publish(self, key: str, payload: bytes) -> None:
         lose, dup, late, hold, scale = self._draw()

@@ -14,9 +14,10 @@ from protocol.interfaces import EnvServerInterface, Interface, Method, RobotServ
 from protocol.models import EMPTY, ErrorKind, ErrorReply, Message
 from transport.trace import Tracer
 from transport.base import Handle, Reply, Transport
+from transport.executor import Executor
 
-__all__ = ["ServiceError", "RemoteError", "Unreachable", "CallTimeout", "serve_interface", "serve_robot_scoped",
-           "Client", "EnvClient", "RobotClient"]
+__all__ = ["ServiceError", "RemoteError", "Unreachable", "CallTimeout", "serve_interface", "Client", "EnvClient",
+           "RobotClient"]
 
 log = logging.getLogger(__name__)
 
@@ -57,63 +58,63 @@ def _error(kind: str, message: str, method: str) -> Reply:
     return Reply(False, encode(ErrorReply(kind=kind, message=message, method=method)))
 
 
-def _handler(meth: Method[Any, Any], fn: Callable[[Message], Message], trace: Tracer | None
-             ) -> Callable[[bytes], Reply]:
-    request_type, reply_type = meth.request, meth.reply
-
-    def handle(payload: bytes) -> Reply:
-        t0 = time.perf_counter() if trace is not None else 0.0
-        try:
-            result = fn(decode(payload, request_type))
-            if not isinstance(result, reply_type):
-                raise TypeError(f"{meth.name} returned {type(result).__name__}, not {reply_type.__name__}")
-            reply = Reply(True, encode(result))
-        except DecodeError as exc:
-            log.warning("%s: refused a malformed request: %s", meth.name, exc)
-            reply = _error(ErrorKind.BAD_REQUEST, str(exc), meth.name)
-        except ServiceError as exc:  # the protocol's own refusals (wrong phase, not a member): routine
-            log.debug("%s: %s: %s", meth.name, exc.kind.value, exc)
-            reply = _error(exc.kind, str(exc), meth.name)
-        except Exception as exc:  # a service bug must not kill the server; the caller is told
-            log.error("%s failed", meth.name, exc_info=exc)
-            reply = _error(ErrorKind.INTERNAL, f"{type(exc).__name__}: {exc}", meth.name)
-        if trace is not None:
-            trace(meth.name, reply.ok, (time.perf_counter() - t0) * 1e6, time.time())
-        return reply
-
-    return handle
+def _dispatch(meth: Method[Any, Any], fn: Callable[[Message], Message], payload: bytes,
+              trace: Tracer | None) -> Reply:
+    """Decode the request, run the method, encode its reply; every failure becomes an error reply."""
+    t0 = time.perf_counter() if trace is not None else 0.0
+    try:
+        result = fn(decode(payload, meth.request))
+        if not isinstance(result, meth.reply):
+            raise TypeError(f"{meth.name} returned {type(result).__name__}, not {meth.reply.__name__}")
+        reply = Reply(True, encode(result))
+    except DecodeError as exc:
+        log.warning("%s: refused a malformed request: %s", meth.name, exc)
+        reply = _error(ErrorKind.BAD_REQUEST, str(exc), meth.name)
+    except ServiceError as exc:  # the protocol's own refusals (wrong phase, not a member): routine
+        log.debug("%s: %s: %s", meth.name, exc.kind.value, exc)
+        reply = _error(exc.kind, str(exc), meth.name)
+    except Exception as exc:  # a service bug must not kill the server; the caller is told
+        log.error("%s failed", meth.name, exc_info=exc)
+        reply = _error(ErrorKind.INTERNAL, f"{type(exc).__name__}: {exc}", meth.name)
+    if trace is not None:
+        trace(meth.name, reply.ok, (time.perf_counter() - t0) * 1e6, time.time())
+    return reply
 
 
-def serve_interface(transport: Transport, interface: type[Interface], impl: object, key_of: Callable[[str], str],
-                    trace: Tracer | None = None) -> list[Handle]:
-    """Serve every method of ``interface`` from ``impl`` (methods named as in the table)."""
-    handles = []
+def _scoped(fn: Callable[[Message], Message], rid: int, name: str) -> Callable[[Message], Message]:
+    """``fn`` on robot ``rid``'s own key: a request naming another robot is refused there."""
+    def checked(req: Message) -> Message:
+        if getattr(req, "robot_id", None) != rid:
+            raise ServiceError(ErrorKind.BAD_REQUEST, f"{name}: robot_id {getattr(req, 'robot_id', None)} on robot "
+                                                      f"{rid}'s key; a robot acts only for itself")
+        return fn(req)
+    return checked
+
+
+def serve_interface(transport: Transport, interface: type[Interface], impl: object, key_of: Callable[[str], str], *,
+                    trace: Tracer | None = None, robots: range = range(0), executor: Executor | None = None
+                    ) -> Handle:
+    """Serve every method of ``interface`` from ``impl`` (methods named as in the interface) with
+    one wildcard queryable, ``key_of("**")``. The robot-scoped methods are also served for each
+    robot of ``robots`` on its own key, ``key_of(method)/robot/<id>``. A request on a key of no
+    method gets a bad_request reply naming it."""
+    routes: dict[str, tuple[Method[Any, Any], Callable[[Message], Message]]] = {}
     for meth in interface.methods:
         fn = getattr(impl, meth.name, None)
         if fn is None:
             raise TypeError(f"{type(impl).__name__} does not implement {interface.java}.{meth.java} ({meth.name})")
-        handles.append(transport.serve(key_of(meth.name), _handler(meth, fn, trace)))
-    return handles
+        routes[key_of(meth.name)] = (meth, fn)
+        if meth.robot_scoped:
+            for rid in robots:
+                routes[f"{key_of(meth.name)}/robot/{rid}"] = (meth, _scoped(fn, rid, meth.name))
 
+    def handle(key: str, payload: bytes) -> Reply:
+        route = routes.get(key)
+        if route is None:
+            return _error(ErrorKind.BAD_REQUEST, f"{key}: no method of {interface.java} is served on this key", "")
+        return _dispatch(route[0], route[1], payload, trace)
 
-def serve_robot_scoped(transport: Transport, interface: type[Interface], impl: object,
-                       key_of: Callable[[str, int], str], robot_ids: range, trace: Tracer | None = None
-                       ) -> list[Handle]:
-    """Serve each robot-scoped method once more per robot, on that robot's key; a request
-    whose robot_id names another robot is refused there (bad_request) and changes nothing."""
-    handles = []
-    for meth in (m for m in interface.methods if m.robot_scoped):
-        fn = getattr(impl, meth.name)
-        for rid in robot_ids:
-            def checked(req: Message, fn: Callable[[Message], Message] = fn, rid: int = rid,
-                        name: str = meth.name) -> Message:
-                if getattr(req, "robot_id", None) != rid:
-                    raise ServiceError(ErrorKind.BAD_REQUEST,
-                                       f"{name}: robot_id {getattr(req, 'robot_id', None)} on robot "
-                                       f"{rid}'s key; a robot acts only for itself")
-                return fn(req)
-            handles.append(transport.serve(key_of(meth.name, rid), _handler(meth, checked, trace)))
-    return handles
+    return transport.serve(key_of("**"), handle, executor)
 
 
 class Client:

@@ -55,7 +55,7 @@ def _robot_rules(root: str, robot_id: int) -> list[dict[str, Any]]:
     published = [f"{own}/state", f"{root}/trace/robot/{robot_id}", f"{root}/env/report/{robot_id}",
                  f"{root}/robot/*/actions"]
     return [
-        _rule(f"{p}-serve", "ingress", ["declare_queryable", "reply"], [f"{own}/rpc/*"]),
+        _rule(f"{p}-serve", "ingress", ["declare_queryable", "reply"], [f"{own}/rpc/**"]),
         _rule(f"{p}-publish", "ingress", ["put"], published),
         # a publisher sends only while it knows of a matching subscriber, and a subscriber declares its
         # own key expression (the env's env/report/*, a monitor's sqkf/<world>/**): a robot sees every

@@ -15,6 +15,11 @@ held the threads the replies needed, so a burst of 2,000 queries froze the sessi
 Zenoh closed the link 5 s later (issue #18). (Keeping the receive runtime apart instead
 also ended the freeze, but then a subscriber declared after a publisher started missed
 every sample in about one run of six.) It takes effect at the process's first session.
+
+Every callback of a service's entities runs on Zenoh's own thread (``indirect=False``) and only
+hands its message to the service's executor (`transport.executor`): zenoh-python would otherwise
+give each entity a Python thread of its own, and each message one thread hand-off more. An
+entity declared without an executor keeps zenoh-python's own callback thread.
 """
 
 from __future__ import annotations
@@ -27,11 +32,12 @@ from typing import Callable, Sequence
 
 import zenoh
 
-from transport.admission import Admission
 from protocol.codec import ENCODING, MAX_PAYLOAD, encode
-from transport.limits import ZENOH_LIMITS
 from protocol.models import ErrorKind, ErrorReply
-from transport.base import Handle, Handler, Listener, PresenceSet, Reply, Transport
+from transport.admission import Admission
+from transport.base import Handle, Handler, Listener, PresenceListener, PresenceSet, Reply, Transport, on
+from transport.executor import Executor
+from transport.limits import ZENOH_LIMITS
 
 __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 
@@ -100,10 +106,10 @@ class _Undeclare:
 class LivelinessWatch(PresenceSet):
     """The tokens alive under a key expression, from a Zenoh liveliness subscriber."""
 
-    def __init__(self, session: zenoh.Session, key_expr: str,
-                 on_change: Callable[[str, bool], None] | None = None) -> None:
-        super().__init__(on_change, self._undeclare)
-        self._sub = session.liveliness().declare_subscriber(key_expr, self._sample, history=True)
+    def __init__(self, session: zenoh.Session, key_expr: str, on_change: PresenceListener | None = None,
+                 executor: Executor | None = None) -> None:
+        super().__init__(None if on_change is None else on(executor, on_change), self._undeclare)
+        self._sub = session.liveliness().declare_subscriber(key_expr, _callback(self._sample, executor), history=True)
 
     def _sample(self, sample: zenoh.Sample) -> None:
         self.change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
@@ -115,18 +121,29 @@ class LivelinessWatch(PresenceSet):
             pass
 
 
-class ZenohTransport(Transport):
-    """``admission`` bounds what requests may wait and for how long (`transport.admission`);
-    one is made with its defaults unless given."""
+def _callback(fn: Callable[[object], None], executor: Executor | None) -> zenoh.handlers.Callback:
+    """``fn`` on Zenoh's own thread when it only hands work to an executor; else on a thread of its own."""
+    return zenoh.handlers.Callback(fn, indirect=executor is None)
 
-    def __init__(self, session: zenoh.Session, admission: Admission | None = None) -> None:
+
+def _drop_reply(_reply: zenoh.Reply) -> None:
+    """What a request nobody waits for does with its reply."""
+
+
+class ZenohTransport(Transport):
+    """``admission`` (keyword options of `Admission`) bounds what requests may wait and for how long."""
+
+    def __init__(self, session: zenoh.Session, admission: dict[str, float] | None = None) -> None:
         self.session = session
-        self.admission = admission or Admission()
+        self._admission_options = admission or {}
+        self._admissions: dict[int, Admission] = {}  # one per executor that serves
+        self._serving: Executor | None = None  # serves what is declared without an executor (a thread of its own)
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._lock = threading.Lock()
         self._closed = False
         self._entities: list[_Undeclare] = []  # dropping a token undeclares it: keep them until close
         self._encoding = zenoh.Encoding(ENCODING)  # parsed once, not per message
+        self._drop_reply = zenoh.handlers.Callback(_drop_reply, indirect=False)
 
     def _keep(self, entity: object) -> "_Undeclare":
         handle = _Undeclare(entity)
@@ -152,12 +169,29 @@ class ZenohTransport(Transport):
             raise ConnectionError(f"zenoh could not open a {mode} session ({where}): {str(exc).split(' at /')[0]}"
                                   ) from None
 
-    def serve(self, key: str, handler: Handler) -> Handle:
-        """The callback only admits the query (`Admission`); the admission's worker runs
-        ``handler`` and replies, then finalises the query so its caller sees the end at once."""
-        encoding = self._encoding
+    def admission(self, executor: Executor | None = None) -> Admission:
+        """The admission of requests served on ``executor`` (the transport's own without one)."""
+        executor = executor or self._own_executor()
+        with self._lock:
+            adm = self._admissions.get(id(executor))
+            if adm is None:
+                adm = self._admissions[id(executor)] = Admission(executor, **self._admission_options)  # type: ignore[arg-type]
+        return adm
+
+    def _own_executor(self) -> Executor:
+        with self._lock:
+            if self._serving is None:
+                self._serving = Executor("zenoh-serve")
+                self._serving.spin_in_thread()
+            return self._serving
+
+    def serve(self, key_expr: str, handler: Handler, executor: Executor | None = None) -> Handle:
+        """The callback only admits the query (`Admission`); the executor runs ``handler`` and
+        replies, then finalises the query so its caller sees the end at once."""
+        encoding, admission = self._encoding, self.admission(executor)
 
         def on_query(query: zenoh.Query) -> None:
+            key = str(query.key_expr)
             body = query.payload
             if body is not None and len(body) > MAX_PAYLOAD:  # refused before it is copied, let alone queued
                 with query:
@@ -168,7 +202,7 @@ class ZenohTransport(Transport):
 
             def serve() -> None:
                 with query:
-                    reply = handler(payload)
+                    reply = handler(key, payload)
                     if reply.ok:
                         query.reply(key, reply.payload, encoding=encoding)
                     else:
@@ -178,9 +212,9 @@ class ZenohTransport(Transport):
                 with query:
                     query.reply_err(_refusal(key, reason), encoding=encoding)
 
-            self.admission.submit(key, len(payload), serve, refuse)
+            admission.submit(key, len(payload), serve, refuse)
 
-        return self._keep(self.session.declare_queryable(key, on_query))
+        return self._keep(self.session.declare_queryable(key_expr, _callback(on_query, admission.executor)))
 
     def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
         replies = list(self.session.get(key, payload=payload, encoding=self._encoding, timeout=timeout))
@@ -191,6 +225,9 @@ class ZenohTransport(Transport):
         if ok is not None:
             return Reply(True, ok.payload.to_bytes())
         return Reply(False, r.err.payload.to_bytes())
+
+    def request_nowait(self, key: str, payload: bytes) -> None:
+        self.session.get(key, self._drop_reply, payload=payload, encoding=self._encoding, timeout=2.0)
 
     def _publisher(self, key: str) -> zenoh.Publisher:
         pub = self._publishers.get(key)
@@ -216,18 +253,21 @@ class ZenohTransport(Transport):
         finally:
             listener.undeclare()
 
-    def subscribe(self, key_expr: str, listener: Listener) -> Handle:
+    def subscribe(self, key_expr: str, listener: Listener, executor: Executor | None = None) -> Handle:
+        deliver = on(executor, listener)
+
         def on_sample(sample: zenoh.Sample) -> None:
             if len(sample.payload) <= MAX_PAYLOAD:  # a larger one is not ours: dropped before it is copied
-                listener(str(sample.key_expr), sample.payload.to_bytes())
+                deliver(str(sample.key_expr), sample.payload.to_bytes())
 
-        return self._keep(self.session.declare_subscriber(key_expr, on_sample))
+        return self._keep(self.session.declare_subscriber(key_expr, _callback(on_sample, executor)))
 
     def declare_token(self, key: str) -> Handle:
         return self._keep(self.session.liveliness().declare_token(key))
 
-    def watch(self, key_expr: str, on_change: Callable[[str, bool], None] | None = None) -> LivelinessWatch:
-        return LivelinessWatch(self.session, key_expr, on_change)
+    def watch(self, key_expr: str, on_change: PresenceListener | None = None,
+              executor: Executor | None = None) -> LivelinessWatch:
+        return LivelinessWatch(self.session, key_expr, on_change, executor)
 
     def router_locators(self, zid: str | None = None) -> list[str]:
         """Where a router-mode session listens, this one's by default (it needs ``admin=True``):
@@ -244,5 +284,8 @@ class ZenohTransport(Transport):
     def close(self) -> None:
         if not self._closed:
             self._closed = True
-            self.admission.close()
+            for adm in list(self._admissions.values()):
+                adm.close()
             self.session.close()
+            if self._serving is not None:
+                self._serving.close()

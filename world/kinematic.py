@@ -60,6 +60,8 @@ def scaled_contacts(cfg: WorldConfig) -> np.ndarray:
 class World:
     """A round-based kinematic world; Q-tables live with the robots, never here."""
 
+    step_is_quick = True  # a step takes microseconds: the env steps it where the last readiness lands
+
     def __init__(self, config: WorldConfig | None = None, seed: int | None = None) -> None:
         self.config = config or WorldConfig()
         self.params = pack_params(self.config)

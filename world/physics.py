@@ -63,6 +63,8 @@ class PhysicsWorld(World):
     The simulated robots run the robot model (`robot_model`: behaviours and
     control) here, inside the env's world."""
 
+    step_is_quick = False  # robots drive and push for simulated seconds: the env steps it on a thread of its own
+
     def __init__(self, config: WorldConfig | None = None, seed: int | None = None) -> None:
         super().__init__(config, seed)
         p = self.config.physics

@@ -1,8 +1,6 @@
-"""Observed mode (docs/architecture.md §7): the env takes the box pose from the vision agent instead of
-its own state. After each box response it shows the synthetic camera the simulated truth
-(``sim/truth``) and waits for the vision agent's estimate of that very step; the estimate
-becomes the box pose the robots see and the next step starts from. No estimate in time:
-the env keeps its own pose and counts a miss."""
+"""The first version's observed mode (§3.3, docs/architecture.md §7): its world agent waits for
+the vision agent's estimate of the step the camera was shown (``sim/truth``), on its own thread;
+no estimate in time is a miss."""
 
 from __future__ import annotations
 
