@@ -27,8 +27,10 @@ from machine import machine, peak_rss_mb  # noqa: E402
 
 from world.config import WorldConfig  # noqa: E402
 from learning.learners import LearnerConfig  # noqa: E402
-from learning.learners.entry_filter import EntryFilter, ef_grown, ef_nbytes, ef_needs_room, ef_step  # noqa: E402
-from learning.learners.joint import extend_code, n_prefixes  # noqa: E402
+from learning.compiled.entry_filter import ef_needs_room, ef_step  # noqa: E402
+from learning.learners.entry_filter import EntryFilter, ef_grown, ef_nbytes  # noqa: E402
+from learning.compiled.joint import extend_code  # noqa: E402
+from learning.learners.joint import n_prefixes  # noqa: E402
 from learning.training.experiment import run_training  # noqa: E402
 from learning.training.trainer import Trainer  # noqa: E402
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 from typing import Callable
 
 from env_service.service import EnvService
-from protocol.codec import DecodeError, decode, encode
+from protocol.codec import DecodeError, Packed, decode, encode
 from protocol.keys import Keys
-from protocol.models import Message, Pose, StepEvent, VisionPoses
+from protocol.models import Message, VisionPose, VisionPoses
 from transport.base import Transport
 from transport.executor import Executor, Timer
 
@@ -21,18 +21,20 @@ __all__ = ["CameraSteps"]
 class CameraSteps:
     """Runs on the env's executor: the estimate arrives as one more message, the timeout as a timer."""
 
-    def __init__(self, transport: Transport, keys: Keys, service: EnvService, publish: Callable[[Message], None],
-                 timeout: float, executor: Executor, name: str = "box") -> None:
+    def __init__(self, transport: Transport, keys: Keys, service: EnvService,
+                 publish: Callable[[Message | Packed], None], timeout: float, executor: Executor,
+                 name: str = "box") -> None:
         self.transport, self.keys, self.service, self.publish = transport, keys, service, publish
         self.timeout, self.executor, self.name = timeout, executor, name
         self.received = 0
         self.misses = 0
-        self._held: tuple[StepEvent, Timer] | None = None  # the step event waiting for its estimate
+        self._held: tuple[Packed, Timer] | None = None  # the step event waiting for its estimate
         self._sub = transport.subscribe(keys.vision_poses, self._on_poses, executor)
 
-    def through_the_camera(self, event: StepEvent) -> None:
-        """Show the camera this step's simulated truth and hold ``event`` until it answers."""
-        truth = self.service.world_event().model_copy(update={"round": event.round, "step": event.step})
+    def through_the_camera(self, event: Packed) -> None:
+        """Show the camera this step's simulated truth and hold the step ``event`` until it answers."""
+        truth = self.service.world_event().model_copy(update={"round": event.data["round"],
+                                                              "step": event.data["step"]})
         self._held = (event, self.executor.after(self.timeout, lambda: self._release(event, None)))
         self.transport.publish(self.keys.sim_truth, encode(truth))
 
@@ -43,19 +45,18 @@ class CameraSteps:
             return  # the monitor reports undecodable traffic; observed mode needs good estimates only
         self.received += 1
         held = self._held
-        if held is not None and (msg.round, msg.step) == (held[0].round, held[0].step):
+        if held is not None and (msg.round, msg.step) == (held[0].data["round"], held[0].data["step"]):
             held[1].cancel()
             self._release(held[0], next((p for p in msg.poses if p.name == self.name), None))
 
-    def _release(self, event: StepEvent, seen: object) -> None:
+    def _release(self, event: Packed, seen: VisionPose | None) -> None:
         if self._held is None or self._held[0] is not event:
             return
         self._held = None
-        x, y, theta = (getattr(seen, "x", 0.0), getattr(seen, "y", 0.0), getattr(seen, "theta", 0.0))
-        if seen is None or not self.service.observe_box(x, y, theta):
+        if seen is None or not self.service.observe_box(seen.x, seen.y, seen.theta):
             self.misses += 1
         else:
-            event = event.model_copy(update={"box": Pose(x=x, y=y, theta=theta)})
+            event = Packed(event.cls, {**event.data, "box": {"x": seen.x, "y": seen.y, "theta": seen.theta}})
         self.publish(event)
 
     def close(self) -> None:

@@ -15,11 +15,11 @@ from typing import Callable, TypeVar
 
 from env_service.observed import CameraSteps
 from env_service.reports import StepReports
-from env_service.service import EnvService, Notice, Publish, StepWorld, Wake, step_here
-from protocol.codec import encode
+from env_service.service import EnvService, Notice, StepWorld, Wake, step_here
+from protocol.codec import Packed, encode, pack
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
-from protocol.models import EMPTY, RobotStatus, RoundEvent, StepEvent
+from protocol.models import EMPTY, Message, RobotStatus, RoundEvent
 from transport.base import Transport
 from transport.executor import Executor
 from transport.rpc import serve_interface
@@ -93,20 +93,26 @@ class EnvRuntime:
         if isinstance(notice, Wake):
             for robot_id in notice.robots:  # a robot that misses a wake-up asks get_round_state later
                 self.transport.request_nowait(self._robot_keys[robot_id], _AWAKE)
-        elif isinstance(notice.event, StepEvent) and self.camera is not None:
+        elif isinstance(notice.event, Packed) and self.camera is not None:
             self.camera.through_the_camera(notice.event)  # it publishes the event once the camera saw the step
         else:
             self._publish(notice.event)
 
-    def _publish(self, data: Publish | object) -> None:
-        self.transport.publish(self.keys.env_events, encode(data))  # type: ignore[arg-type]
-        if isinstance(data, RoundEvent):
-            log.info("round %d ended: %s after %d steps, reward sum %.2f", data.round,
-                     "goal reached" if data.reached else "step cap", data.steps, data.reward_sum)
-        elif isinstance(data, RobotStatus):
-            log.info("robot %d %s", data.robot_id, "is up" if data.alive else "left the team")
+    def _publish(self, data: Message | Packed) -> None:
+        if isinstance(data, Packed):
+            self.transport.publish(self.keys.env_events, pack(data.cls, data.data))
+            schema, fields = data.cls.__name__, data.data
+        else:
+            self.transport.publish(self.keys.env_events, encode(data))
+            schema, fields = type(data).__name__, None
+            if isinstance(data, RoundEvent):
+                log.info("round %d ended: %s after %d steps, reward sum %.2f", data.round,
+                         "goal reached" if data.reached else "step cap", data.steps, data.reward_sum)
+            elif isinstance(data, RobotStatus):
+                log.info("robot %d %s", data.robot_id, "is up" if data.alive else "left the team")
         if self._log is not None:
-            line = json.dumps({"t": time.time(), "schema": type(data).__name__, "data": data.model_dump(mode="json")})
+            line = json.dumps({"t": time.time(), "schema": schema,
+                               "data": fields if fields is not None else data.model_dump(mode="json")})
             self._log.write(line + "\n")
             self._log.flush()
 

@@ -21,6 +21,7 @@ import logging
 from dataclasses import dataclass
 from typing import Callable, TypeVar
 
+from protocol.codec import Packed
 from protocol.models import (ABSENT, EMPTY, BoolReply, BoxDimension, Empty, ErrorKind, FloatReply, Message, Obstacle,
                              ObstacleList, Point, PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList,
                              RobotId, RobotIdReply, RobotStatus, RobotStatusList, RoundEvent, RoundPhase, RoundState,
@@ -48,7 +49,7 @@ class Wake:
 class Publish:
     """Publish this event on the env's events key."""
 
-    event: Message
+    event: Message | Packed
 
 
 Notice = Wake | Publish  # what the service asks its wiring to do after a change
@@ -206,7 +207,7 @@ class EnvService:
                 for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
         x, y, a = w.pose
         return _Scene(round_index=w.round_index, steps=w.steps,
-                      box=Pose.model_construct(x=float(x), y=float(y), theta=float(a)),
+                      box=Pose(x=float(x), y=float(y), theta=float(a)),
                       goal=self._layout[1], obstacles=self._layout[2])
 
     def get_goal(self, req: Empty) -> PointReply:
@@ -378,12 +379,14 @@ class EnvService:
         self.global_reward = result.reward
         self.round_reward += result.reward
         self.members = self._team()  # robots that re-registered during this step join for the next
-        # built from our own world's numbers: validated by every receiver, not again here
-        event = StepEvent.model_construct(
-            round=scene.round_index, step=self.step_index, actions=actions, reward=result.reward,
-            r_distance=result.r_distance, r_rotation=result.r_rotation, r_obstacle=result.r_obstacle, box=scene.box,
-            goal=scene.goal, moved=result.moved, reached=result.reached, done=result.done,
-            world_version=self.world_version, members=tuple(sorted(self.members)))
+        box, goal = scene.box, scene.goal
+        # our own world's numbers, as plain data: every receiver validates them, this process does not
+        event = Packed(StepEvent, {
+            "round": scene.round_index, "step": self.step_index, "actions": actions, "reward": result.reward,
+            "r_distance": result.r_distance, "r_rotation": result.r_rotation, "r_obstacle": result.r_obstacle,
+            "box": {"x": box.x, "y": box.y, "theta": box.theta}, "goal": {"x": goal.x, "y": goal.y},
+            "moved": result.moved, "reached": result.reached, "done": result.done,
+            "world_version": self.world_version, "members": tuple(sorted(self.members))})
         notices.append(Publish(event))  # this step's awakeAllRobots: one message reaches the team
         self.step_index += 1
         if result.done:

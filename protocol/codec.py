@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from protocol.models import Message
 
-__all__ = ["encode", "decode", "decode_either", "decode_any", "DecodeError", "ENCODING", "peek_schema", "schemas"]
+__all__ = ["encode", "pack", "Packed", "decode", "decode_either", "decode_any", "DecodeError", "ENCODING", "peek_schema", "schemas"]
 
 ENCODING = "application/msgpack"
 M = TypeVar("M", bound=Message)
@@ -65,6 +65,25 @@ def encode(message: Message) -> bytes:
     """``{"schema": name, "v": version, "data": fields}`` as msgpack."""
     spec = _spec(type(message))
     return spec.constant[0] if spec.constant is not None else _pack(spec, message)
+
+
+class Packed(NamedTuple):
+    """A message as its fields in plain data (`pack`), for a process to publish and log as it is."""
+
+    cls: type[Message]
+    data: dict[str, Any]
+
+    def message(self) -> Message:
+        """The message a receiver decodes from it, validated."""
+        return decode(pack(self.cls, self.data), self.cls)
+
+
+def pack(cls: type[Message], data: dict[str, Any]) -> bytes:
+    """The envelope of a ``cls`` message from its fields as plain data (nested models as dicts),
+    with no model built and nothing validated: for what a process makes of its own numbers on
+    its hot path. Every receiver validates it as it validates any message."""
+    spec = _spec(cls)
+    return _packer().pack({"schema": spec.name, "v": spec.version, "data": data})
 
 
 MAX_PAYLOAD = 1 << 20  # 1 MiB: far above any message of ours (a TraceBatch of a busy 0.25 s is ~30 KiB)

@@ -8,10 +8,9 @@ boundary with a message that names the field.
 from __future__ import annotations
 
 import enum
-import math
 from typing import Annotated, ClassVar
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from protocol.actions import N_ACTIONS
 
@@ -38,13 +37,7 @@ class Empty(Message):
 EMPTY = Empty()  # frozen: one shared instance for the many calls that reply with nothing
 
 
-def _finite(v: float) -> float:
-    if not math.isfinite(v):
-        raise ValueError("must be a finite number")
-    return v
-
-
-Finite = Annotated[float, AfterValidator(_finite)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]  # checked in pydantic-core: no Python call per field
 
 
 class Point(Message):

@@ -23,7 +23,7 @@ import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Literal, get_args
 
-from protocol.codec import DecodeError, decode, decode_either, encode
+from protocol.codec import DecodeError, decode, decode_either, pack
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
 from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotId, RobotState, RobotStatus,
@@ -39,7 +39,7 @@ from learning.learners import Learner
 from robot_agent.membership import EnvLost, Membership
 from robot_agent.surroundings import Surroundings
 from learning.planning.arbitrator import PlanArbitrator
-from robot_agent.sequence import ActionSequence, StepPassed, fill_absent
+from robot_agent.sequence import ActionSequence, ListFields, StepPassed, fill_absent
 from robot_agent.team_order import TeamOrder
 
 if TYPE_CHECKING:
@@ -133,6 +133,7 @@ class RobotAgent:
         self.undecodable = WireFaults(log)
         self.team = TeamOrder(robot_id, n_robots)  # the team of the current step, in sequence order
         self._report_key = keys.step_report(robot_id)
+        self._list_keys = {j: keys.action_list(j) for j in range(robot_id + 1, n_robots)}
         self.stats = AgentStats()
         self.seen = Surroundings(self.env)  # box, goal and obstacles as of the last step
         self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop, self.executor)
@@ -213,12 +214,12 @@ class RobotAgent:
             return
         self.modi_robot_action_list(action_list)
 
-    def _send_list(self, to: int, action_list: ActionList) -> None:
+    def _send_list(self, to: int, handed: ListFields) -> None:
         if self.step_messages == "publish":
-            self.transport.publish(self.keys.action_list(to), encode(action_list))
+            self.transport.publish(self._list_keys[to], pack(ActionList, handed._asdict()))
             return
         try:
-            self._peers[to].receive_robot_action_list(action_list)
+            self._peers[to].receive_robot_action_list(ActionList(**handed._asdict()))
         except RemoteError:
             pass  # unreachable: its successor rebuilds the list from the env after a wait
 
@@ -226,8 +227,8 @@ class RobotAgent:
         """This robot's action and readiness for ``step``, to the env: one publication, or the
         two calls (in ``rpc`` mode, and to recover a report that got no step event)."""
         if self.step_messages == "publish" and not as_calls:
-            self.transport.publish(self._report_key, encode(StepReport.model_construct(
-                robot_id=self.robot_id, action=action, round=round_index, step=step)))  # our own numbers: the env validates
+            self.transport.publish(self._report_key, pack(StepReport, {  # our own numbers: the env validates them
+                "robot_id": self.robot_id, "action": action, "round": round_index, "step": step}))
             return
         self.env.set_robot_action(SetRobotAction(robot_id=self.robot_id, action=action, round=round_index, step=step))
         self.env.set_robot_ready(RobotId(robot_id=self.robot_id, round=round_index, step=step))
@@ -322,7 +323,7 @@ class RobotAgent:
     def _took(self, action: int, round_index: int, step: int) -> None:
         """Carry the push out (a real body drives there and pushes) and stand where the body says."""
         where = self.body.carry_out(action, self.seen.box)
-        self.pose = Pose.model_construct(x=where[0], y=where[1], theta=where[2])
+        self.pose = Pose(x=where[0], y=where[1], theta=where[2])
         self.last_action, self.round, self.step = action, round_index, step
 
     def _start_round(self) -> None:

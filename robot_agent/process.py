@@ -34,7 +34,8 @@ __all__ = ["run_robot", "robot_learner"]
 def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path | None,
                   overrides: dict[str, Any] | None = None):
     """This robot's learner: seeded as in the trainer, or loaded from `sqkf train` tables (§6.4),
-    whose parameters ``overrides`` (what the command line set explicitly) then change."""
+    whose parameters ``overrides`` (what the command line set explicitly) then change. It runs
+    the plain arithmetic: a robot process loads no compiler (docs/architecture.md §6)."""
     if tables is not None:
         meta = read_metadata(tables)
         config = checked_config(None, str(meta.get("variant", meta["config"].get("kind"))),
@@ -42,7 +43,7 @@ def robot_learner(config: LearnerConfig, robot_id: int, seed: int, tables: Path 
     if config.kind == "vdn":
         raise ValueError("learner: VDN trains centrally (its error needs every robot's table); train it with "
                          "`sqkf train --learner vdn` and run its tables here with --learner independent --tables")
-    learner = make_learner(config, robot_id, team_seeds(config, seed)[robot_id])
+    learner = make_learner(config, robot_id, team_seeds(config, seed)[robot_id], kernels="plain")
     if tables is not None:
         learner.load_arrays(load_robot_arrays(tables, config, robot_id))
     return learner

@@ -4,7 +4,7 @@ list is rebuilt from the env when its sender died or it was lost (§2.8)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from protocol.actions import N_ACTIONS
 from protocol.models import ABSENT, ActionList, RoundState
@@ -18,6 +18,16 @@ if TYPE_CHECKING:
     from learning.planning.box_planner import BoxPlanner
 
 __all__ = ["ActionSequence", "StepPassed", "fill_absent"]
+
+
+class ListFields(NamedTuple):
+    """The action list this robot hands on (`ActionList`'s fields): what it received and chose,
+    sent as it is; the next robot validates it."""
+
+    actions: tuple[int, ...]
+    is_initial_action: bool
+    step: int
+    planned: bool
 
 
 class StepPassed(Exception):
@@ -45,7 +55,7 @@ class ActionSequence:
     afterwards ``joint_for_learning`` the joint action as this robot chose against it."""
 
     def __init__(self, robot_id: int, n_robots: int, learner: Learner, team: TeamOrder,
-                 send_list: Callable[[int, ActionList], None], round_state: Callable[[], RoundState],
+                 send_list: Callable[[int, ListFields], None], round_state: Callable[[], RoundState],
                  next_event: Callable[[], InboxEvent | None], seen: Surroundings,
                  arbitrator: PlanArbitrator | None = None, planner: "BoxPlanner | None" = None) -> None:
         self.robot_id, self.n_robots, self.learner, self.team = robot_id, n_robots, learner, team
@@ -98,16 +108,16 @@ class ActionSequence:
                 if rebuilt is not None:
                     return rebuilt
 
-    def _hand_on(self, handed: ActionList) -> None:
+    def _hand_on(self, actions: tuple[int, ...], step: int, planned: bool) -> None:
         """Give the list to the next member. If it never arrives (the list was lost, or the next
         died and its successor waits), the waiting robot rebuilds it from the env's record after
         a wait, so a dead teammate never blocks the sequence."""
         nxt = self.team.successor()
         if nxt is None:
             return
-        if not handed.planned:  # members between this robot and the next left: their slots are absent
-            handed = handed.model_copy(update={"actions": handed.actions + (ABSENT,) * (nxt - len(handed.actions))})
-        self._send_list(nxt, handed)
+        if not planned:  # members between this robot and the next left: their slots are absent
+            actions = actions + (ABSENT,) * (nxt - len(actions))
+        self._send_list(nxt, ListFields(actions, self.team.predecessor() is None, step, planned))
 
     def _plan(self, received: ActionList | None) -> tuple[int, ...] | None:
         """The team's planned joint action this step, if planning holds the decision rights."""
@@ -135,19 +145,15 @@ class ActionSequence:
         if plan is not None:  # the leader decides for the team (§2.5): take my place in its plan
             action = plan[self.robot_id]
             self.planned_steps += 1
-            handed = ActionList(actions=plan, is_initial_action=self.team.predecessor() is None, step=step,
-                                planned=True)
             self._used = fill_absent(tuple(plan[: self.robot_id + 1]))
+            self._hand_on(tuple(plan), step, planned=True)
         else:
             prefix = tuple(received.actions[: self.robot_id]) if received is not None else ()
             prefix = prefix + (ABSENT,) * (self.robot_id - len(prefix))  # members before me that left
             seen_as = fill_absent(prefix)
             action = lr.select(s, seen_as)
-            # built from what this robot received (validated then) and chose: its successor validates it
-            handed = ActionList.model_construct(actions=(*prefix, action),
-                                                is_initial_action=self.team.predecessor() is None, step=step)
             self._used = (*seen_as, action)
-        self._hand_on(handed)
+            self._hand_on((*prefix, action), step, planned=False)
         return action
 
     def joint_for_learning(self, actions: tuple[int, ...], own: int) -> tuple[int, ...]:

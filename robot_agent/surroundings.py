@@ -4,10 +4,8 @@ env's ``world_version`` says they changed. From them comes the 13-bit state code
 
 from __future__ import annotations
 
-import numpy as np
-
+from robot_model.perception import state_of
 from transport.rpc import EnvClient
-from world.perception import state_of
 
 __all__ = ["Surroundings"]
 
@@ -18,7 +16,7 @@ class Surroundings:
         self.radius = 0.0  # the detection radius R of §3.5.2, read once at registration
         self.box: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.goal: tuple[float, float] = (0.0, 0.0)
-        self.obstacles = np.zeros((0, 3))
+        self.obstacles: tuple[tuple[float, float, float], ...] = ()
         self._version: int | None = None
 
     def read_radius(self) -> None:
@@ -34,6 +32,6 @@ class Surroundings:
             goal = self.env.get_goal().point
             obstacles = self.env.get_obstacle_group().obstacles
             self.goal = (goal.x, goal.y)
-            self.obstacles = np.array([[o.x, o.y, o.radius] for o in obstacles], dtype=np.float64).reshape(-1, 3)
+            self.obstacles = tuple((o.x, o.y, o.radius) for o in obstacles)
             self._version = world_version
         return state_of(box, self.goal, self.obstacles, self.radius)

@@ -28,6 +28,7 @@ PLANTED = {
     "robot-model": ("robot_model/control/kinematics.py", "import scipy"),
     "offline": ("world/reward.py", "import zenoh"),
     "acyclic": ("transport/trace.py", "import transport.rpc"),
+    "no-compiler-in-robots": ("robot_agent/inbox.py", "import learning.compiled.ops"),
 }
 
 
@@ -40,7 +41,8 @@ def _lint(root: Path, contract: str | None = None) -> subprocess.CompletedProces
 
 def test_every_import_contract_is_kept() -> None:
     """§6.3 / docs/architecture.md §2: the layers hold, the services are peers, the contract and the
-    robot model load no compiler or network, and no package's modules import each other in a loop."""
+    robot model load no compiler or network, a robot loads no compiler, and no package's modules
+    import each other in a loop."""
     done = _lint(ROOT)
     assert done.returncode == 0, done.stdout + done.stderr
     assert f"{len(CONFIG['contracts'])} kept, 0 broken" in done.stdout

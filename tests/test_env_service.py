@@ -11,6 +11,7 @@ from world.config import WorldConfig
 from env_service.service import EnvService, Publish, Wake
 from world.kinematic import World
 from protocol.interfaces import ENV_INTERFACE
+from protocol.codec import Packed
 from protocol.keys import Keys
 from protocol.models import (Pose, RobotData, RobotId, RoundEvent, SetBoxPose, SetRobotAction, SetRobotStatus,
                              StepEvent)
@@ -100,7 +101,8 @@ def test_barrier_applies_the_box_response_only_when_all_are_ready(env):
     pose = client.get_box_pose().pose
     np.testing.assert_allclose([pose.x, pose.y, pose.theta], reference.pose)
     assert not client.all_robot_ready().value
-    events = [n.event for n in notices if isinstance(n, Publish)]
+    events = [n.event.message() if isinstance(n.event, Packed) else n.event for n in notices
+              if isinstance(n, Publish)]
     assert isinstance(events[0], StepEvent) and events[0].actions == (0, 2, 3)
     assert events[0].reward == pytest.approx(expected.reward)
     np.testing.assert_allclose([events[0].box.x, events[0].box.y, events[0].box.theta], reference.pose)
@@ -179,7 +181,7 @@ def test_awake_robot_asks_the_wiring_to_wake_that_robot(env):
 
 
 def _steps(notices: list) -> list[StepEvent]:
-    return [n.event for n in notices if isinstance(n, Publish) and isinstance(n.event, StepEvent)]
+    return [n.event.message() for n in notices if isinstance(n, Publish) and isinstance(n.event, Packed)]
 
 
 def test_a_robot_that_dies_with_the_rest_ready_lets_the_step_go_on_without_it(env):

@@ -12,7 +12,7 @@ import pytest
 from kernels import rng as prng
 from learning.learners import LEARNER_KINDS, LearnerConfig, make_team
 from learning.learners.joint import n_prefixes, prefix_code
-from learning.learners.selection import boltzmann_index, glie_probability, q_update
+from learning.compiled.selection import boltzmann_index, glie_probability, q_update
 
 
 def test_q_update_follows_eq_3_7():

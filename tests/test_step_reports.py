@@ -13,7 +13,7 @@ from world.config import WorldConfig
 from env_service.reports import StepReports
 from env_service.service import EnvService, Publish
 from world.kinematic import World
-from protocol.codec import encode
+from protocol.codec import Packed, encode
 from protocol.keys import Keys
 from protocol.models import RobotData, SetRobotAction, StepEvent, StepReport
 from transport.inprocess import InProcessTransport
@@ -40,7 +40,7 @@ def report(transport: InProcessTransport, robot_id: int, action: int, *, on: int
 
 
 def steps(notices: list) -> list[StepEvent]:
-    return [n.event for n in notices if isinstance(n, Publish) and isinstance(n.event, StepEvent)]
+    return [n.event.message() for n in notices if isinstance(n, Publish) and isinstance(n.event, Packed)]
 
 
 def test_the_last_report_applies_the_step_with_every_robots_action(env):

@@ -18,7 +18,7 @@ from world.reward import step_reward
 from kernels import rng as prng
 
 __all__ = [
-    "pack_params", "step_box", "toggle_obstacles", "drift_reward", "STEP_FIELDS", "STEP_SIZE", "step_out",
+    "pack_params", "step_box", "toggle_obstacles", "drift_reward", "world_step", "STEP_FIELDS", "STEP_SIZE", "step_out",
     "S_REWARD", "S_R_DISTANCE", "S_R_ROTATION", "S_R_OBSTACLE", "S_MOVED", "S_REACHED", "S_DISTANCE",
     "P_WIDTH", "P_HEIGHT", "P_HL", "P_HW", "P_CF", "P_CT", "P_CD", "P_W1", "P_W2", "P_W3",
     "P_RADIUS", "P_TOL", "P_RATE", "P_BIAS",
@@ -115,3 +115,16 @@ def toggle_obstacles(
             else:
                 changed += 1
     return changed
+
+
+@njit(cache=True)
+def world_step(
+    pose: np.ndarray, obstacles: np.ndarray, active: np.ndarray, removable: np.ndarray, goal: np.ndarray,
+    actions: np.ndarray, forces: np.ndarray, contacts: np.ndarray, directions: np.ndarray, params: np.ndarray,
+    bias: np.ndarray, rng_state: np.ndarray, out: np.ndarray,
+) -> int:
+    """A whole step of the world in one call: `step_box`, `drift_reward`, `toggle_obstacles`, in
+    the trainer's order; returns how many obstacles changed."""
+    step_box(pose, obstacles, active, goal, actions, forces, contacts, directions, params, out)
+    drift_reward(out, bias, params, rng_state)
+    return toggle_obstacles(pose, obstacles, active, removable, goal, params, rng_state)

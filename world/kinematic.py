@@ -13,9 +13,9 @@ import numpy as np
 
 from world.config import WorldConfig
 from world.kernel import (S_DISTANCE, S_MOVED, S_R_DISTANCE, S_R_OBSTACLE, S_R_ROTATION, S_REACHED, S_REWARD,
-                                drift_reward, pack_params, step_box, step_out, toggle_obstacles)
+                          pack_params, step_out, world_step)
 from world.scenario import Layout, generate_layout
-from kernels import rng as prng
+from kernels.rng_state import new_state
 from protocol.actions import CONTACTS, DIRECTIONS, N_ACTIONS
 
 __all__ = ["World", "StepResult", "WorldSnapshot"]
@@ -36,7 +36,6 @@ class WorldSnapshot:
 class StepResult:
     """One step's outcome, with the three reward terms of eq 3.15-3.17 kept apart."""
 
-    snapshot: WorldSnapshot
     reward: float
     r_distance: float
     r_rotation: float
@@ -87,7 +86,7 @@ class World:
         self.obstacles = self.layout.obstacles.copy()
         self.removable = self.layout.removable.copy()
         self.active = np.ones(len(self.obstacles), dtype=np.bool_)
-        self.rng_state = prng.new_state(dyn_seq)
+        self.rng_state = new_state(dyn_seq)
         self.bias = np.zeros(1)  # the drifting reward offset (WorldConfig.reward_bias), from 0 each round
         self.steps = 0
         fixed = self.config.fixed_layout
@@ -138,15 +137,12 @@ class World:
 
     def _step(self, arr: np.ndarray, forces: np.ndarray) -> StepResult:
         out = self._out
-        step_box(self.pose, self.obstacles, self.active, self.goal, arr, forces, self.contacts,
-                 self.directions, self.params, out)
-        drift_reward(out, self.bias, self.params, self.rng_state)
+        changed = world_step(self.pose, self.obstacles, self.active, self.removable, self.goal, arr, forces,
+                             self.contacts, self.directions, self.params, self.bias, self.rng_state, out)
         self.steps += 1
-        changed = toggle_obstacles(self.pose, self.obstacles, self.active, self.removable, self.goal,
-                                   self.params, self.rng_state)
         reached = bool(out[S_REACHED])
         return StepResult(
-            snapshot=self.snapshot(), reward=float(out[S_REWARD]), r_distance=float(out[S_R_DISTANCE]),
+            reward=float(out[S_REWARD]), r_distance=float(out[S_R_DISTANCE]),
             r_rotation=float(out[S_R_ROTATION]), r_obstacle=float(out[S_R_OBSTACLE]), moved=bool(out[S_MOVED]),
             reached=reached, truncated=(not reached) and self.steps >= self.config.max_steps,
             distance=float(out[S_DISTANCE]),

@@ -439,7 +439,7 @@ class PhysicsWorld(World):
             run.feed("collision" if trace.collided else "goal_reached" if reached else "push_done")
         self.last_trace = trace
         return StepResult(
-            snapshot=self.snapshot(), reward=reward, r_distance=r_d, r_rotation=r_r,
+            reward=reward, r_distance=r_d, r_rotation=r_r,
             r_obstacle=r_o, moved=math.hypot(x1 - x0, y1 - y0) > 1e-6 or abs(a1 - a0) > 1e-6, reached=reached,
             truncated=(not reached) and self.steps >= cfg.max_steps, distance=d_new, obstacles_changed=changed)
 

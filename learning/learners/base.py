@@ -7,8 +7,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from kernels import rng as prng
+from kernels.rng_state import new_state
 from learning.learners.config import LearnerConfig
+from learning.learners.kernels import load_kernels
 
 __all__ = ["Learner"]
 
@@ -23,13 +24,18 @@ class Learner(ABC):
     kind: str
     sequential: bool = False
 
-    def __init__(self, config: LearnerConfig, position: int, seed: int | np.random.SeedSequence) -> None:
+    def __init__(self, config: LearnerConfig, position: int, seed: int | np.random.SeedSequence,
+                 kernels: str = "compiled") -> None:
+        """``kernels``: the arithmetic it runs (`learning.learners.kernels`): compiled, or the
+        ``plain`` one a robot process runs with no compiler loaded; both give the same numbers."""
         if not 0 <= position < config.n_robots:
             raise ValueError(f"position: {position} outside 0..{config.n_robots - 1}")
+        self.ops = load_kernels(kernels)
+        self.kernels = kernels
         self.config = config
         self.position = position
         self.seed = seed
-        self.rng_state = prng.new_state(seed)
+        self.rng_state = new_state(seed)
         self.reset_tables()
 
     @abstractmethod

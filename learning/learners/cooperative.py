@@ -22,10 +22,8 @@ from typing import Sequence
 
 import numpy as np
 
-from kernels import rng as prng
-from learning.learners.independent import IndependentQ, iql_select
+from learning.learners.independent import IndependentQ
 from learning.learners.kalman import RewardFilter
-from learning.learners.selection import q_update
 
 __all__ = ["HystereticQ", "LenientQ", "DistributedQ", "IndependentKalmanQ", "td_error"]
 
@@ -61,7 +59,7 @@ class LenientQ(IndependentQ):
         cfg = self.config
         delta = td_error(self.table, s, a, float(reward), s2, cfg.discount, bool(terminal))
         leniency = 1.0 - math.exp(-cfg.lenient_k * float(self.temperature[s, a]))
-        if delta >= 0 or prng.uniform(self.rng_state) > leniency:
+        if delta >= 0 or self.ops.uniform(self.rng_state) > leniency:
             self.table[s, a] += cfg.learning_rate * delta
         self.temperature[s, a] *= cfg.lenient_decay
         return float(reward)
@@ -86,11 +84,11 @@ class DistributedQ(IndependentQ):
 
     def select(self, state: int, prefix: Sequence[int] = ()) -> int:
         s = self.check_state(state)
-        if prng.uniform(self.rng_state) < self.config.random_action_probability:
-            return prng.randint(self.rng_state, self.config.n_actions)  # every joint action gets tried
+        if self.ops.uniform(self.rng_state) < self.config.random_action_probability:
+            return self.ops.randint(self.rng_state, self.config.n_actions)  # every joint action gets tried
         if self.policy[s] >= 0:
             return int(self.policy[s])
-        return iql_select(self.table, s, self.config.tau, 0.0, self.rng_state)
+        return self.ops.iql_select(self.table, s, self.config.tau, 0.0, self.rng_state)
 
     def greedy(self, state: int) -> int:
         s = self.check_state(state)
@@ -123,13 +121,14 @@ class IndependentKalmanQ(IndependentQ):
     def reset_tables(self) -> None:
         super().reset_tables()
         cfg = self.config
-        self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0, window=cfg.kalman_window)
+        self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0, window=cfg.kalman_window,
+                                   kernels=self.kernels)
 
     def learn(self, state: int, actions: Sequence[int], reward: float, next_state: int, terminal: bool) -> float:
         s, s2 = self.check_state(state), self.check_state(next_state, "next_state")
         used = self.filter.update(s, float(reward))
-        q_update(self.table, s, int(actions[self.position]), used, s2, self.config.learning_rate,
-                 self.config.discount, bool(terminal))
+        self.ops.q_update(self.table, s, int(actions[self.position]), used, s2, self.config.learning_rate,
+                          self.config.discount, bool(terminal))
         return used
 
     def arrays(self) -> dict[str, np.ndarray]:

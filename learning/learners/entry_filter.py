@@ -33,57 +33,15 @@ tests check every value against a dense filterpy filter of this same model.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from learning.learners.noise import NoiseEstimate, check_noise_settings, noise_parameters
+from learning.learners.entry_filter_arrays import _MU, _T, _USED, _VAR, EntryFilterArrays, new_entry_filter
+from learning.learners.kernels import load_kernels
+from learning.learners.noise import NoiseEstimate, check_noise_settings
 
-__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_step", "ef_needs_room", "ef_grown",
-           "ef_to_arrays", "ef_from_arrays", "ef_nbytes", "ES_FIELDS"]
-
-ES_FIELDS = ("t", "mu0", "var0", "min_var", "change_var", "mu", "var", "used",
-             "prev_g", "prev_state", "prev_slot", "prev_var", "cut")
-(_T, _MU0, _VAR0, _MINVAR, _CHANGE, _MU, _VAR, _USED, _PREVG, _PREVS, _PREVK, _PREVV, _CUT) = range(len(ES_FIELDS))
-FIRST_CAP = 8
-
-
-class EntryFilterArrays(NamedTuple):
-    """One robot's filter. Block of state s: ``block_cap[s]``² doubles of ``pool`` from
-    ``block_at[s]`` (−1: never visited), its first ``block_len[s]`` slots in use."""
-
-    slot_of: np.ndarray    # int32[|S|, width]: entry → slot in its state's block, −1 if never seen
-    slot_code: np.ndarray  # int32[|S|, width]: slot → entry code
-    r_hat: np.ndarray      # float64[|S|, width]: r̂ per entry (prior mean 0)
-    block_at: np.ndarray   # int64[|S|]
-    block_cap: np.ndarray  # int32[|S|]
-    block_len: np.ndarray  # int32[|S|]
-    pool: np.ndarray       # float64[pool size]: the covariance blocks, row-major
-    history: np.ndarray    # float64[window]: ring of the latest b̂
-    counted: np.ndarray    # float64[window]: 1 where the increment into that b̂ is a sample of z
-    sc: np.ndarray         # float64 scalars, see ES_FIELDS
-
-
-def new_entry_filter(n_states: int, width: int, mu0: float, var0: float, window: int, min_var: float,
-                     change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False) -> EntryFilterArrays:
-    """A fresh filter over ``n_states`` × ``width`` entries."""
-    sc = np.zeros(len(ES_FIELDS))
-    sc[_MU0], sc[_VAR0], sc[_MINVAR], sc[_CHANGE] = mu0, var0, min_var, change_var
-    sc[_CUT] = 1.0 if cut else 0.0
-    sc[_MU], sc[_VAR] = mu0, max(var0, min_var)
-    sc[_PREVS] = sc[_PREVK] = -1
-    return EntryFilterArrays(np.full((n_states, width), -1, dtype=np.int32), np.zeros((n_states, width), np.int32),
-                             np.zeros((n_states, width)), np.full(n_states, -1, dtype=np.int64),
-                             np.zeros(n_states, np.int32), np.zeros(n_states, np.int32),
-                             np.zeros(max(pool, width * width)), np.zeros(window), np.ones(window), sc)
-
-
-@njit(cache=True)
-def ef_needs_room(f: EntryFilterArrays) -> bool:
-    """Could the next step need more pool than is left? (The caller then calls `ef_grown`.)"""
-    width = f.slot_of.shape[1]
-    return int(f.sc[_USED]) + width * width > f.pool.shape[0]
+__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_to_arrays", "ef_from_arrays",
+           "ef_nbytes"]
 
 
 def ef_grown(f: EntryFilterArrays) -> EntryFilterArrays:
@@ -93,115 +51,22 @@ def ef_grown(f: EntryFilterArrays) -> EntryFilterArrays:
     return f._replace(pool=pool)
 
 
-@njit(cache=True)
-def _slot(f: EntryFilterArrays, s: int, code: int) -> int:
-    """The entry's slot in state s's block, made (prior mean 0, variance 1) if new."""
-    k = f.slot_of[s, code]
-    if k >= 0:
-        return k
-    width = f.slot_of.shape[1]
-    cap = f.block_cap[s]
-    n = f.block_len[s]
-    if f.block_at[s] < 0 or n == cap:  # a first block, or one twice the size; the old one is left behind
-        new_cap = min(width, FIRST_CAP) if cap == 0 else min(width, 2 * cap)
-        at = int(f.sc[_USED])
-        f.pool[at: at + new_cap * new_cap] = 0.0
-        old = f.block_at[s]
-        for a in range(n):
-            for b in range(a + 1):
-                f.pool[at + a * new_cap + b] = f.pool[old + a * cap + b]
-        f.block_at[s] = at
-        f.block_cap[s] = new_cap
-        f.sc[_USED] = at + new_cap * new_cap
-        cap = new_cap
-    at = f.block_at[s]
-    f.pool[at + n * cap + n] = 1.0
-    f.slot_of[s, code] = n
-    f.slot_code[s, n] = code
-    f.r_hat[s, code] = 0.0
-    f.block_len[s] = n + 1
-    return n
-
-
-@njit(cache=True)
-def _block(f: EntryFilterArrays, s: int) -> np.ndarray:
-    """State s's covariance block as a cap × cap view; only its lower triangle is kept."""
-    at, cap = f.block_at[s], f.block_cap[s]
-    return f.pool[at: at + cap * cap].reshape((cap, cap))
-
-
-@njit(cache=True)
-def _cov(blk: np.ndarray, a: int, b: int) -> float:
-    return blk[a, b] if a >= b else blk[b, a]
-
-
-@njit(cache=True)
-def _measure(f: EntryFilterArrays, s: int, i: int, j: int, y: float, noise: float) -> None:
-    """Scalar update of state s's block for y = r(i) − r(j) + v (j < 0: y = r(i) + v), Var v = noise."""
-    blk = _block(f, s)
-    n = f.block_len[s]
-    u = np.empty(n)
-    for m in range(n):
-        u[m] = _cov(blk, m, i) - (_cov(blk, m, j) if j >= 0 else 0.0)
-    if j >= 0:
-        var = u[i] - u[j] + noise
-        innov = y - (f.r_hat[s, f.slot_code[s, i]] - f.r_hat[s, f.slot_code[s, j]])
-    else:
-        var = u[i] + noise
-        innov = y - f.r_hat[s, f.slot_code[s, i]]
-    gain = innov / var
-    inv = 1.0 / var
-    for a in range(n):
-        f.r_hat[s, f.slot_code[s, a]] += u[a] * gain
-        ua = u[a] * inv
-        row = blk[a]
-        for b in range(a + 1):  # the row view lets the loop vectorise; the upper triangle is never read
-            row[b] -= ua * u[b]
-
-
-@njit(cache=True)
-def ef_step(f: EntryFilterArrays, s: int, code: int, g: float) -> float:
-    """Feed the global reward ``g`` of the step taken in entry (s, code); returns r̂(s, code).
-    The caller has made room (`ef_needs_room`)."""
-    sc = f.sc
-    t = int(sc[_T])
-    mu, var = noise_parameters(f.history, t, sc[_MU0], sc[_VAR0], sc[_MINVAR], f.counted)
-    sc[_MU], sc[_VAR] = mu, var
-    k = _slot(f, s, code)
-    prev_s, prev_k = int(sc[_PREVS]), int(sc[_PREVK])
-    # with the link cut, b's jump at a change of state is no sample of z: §4.2.2.3 leaves it out
-    f.counted[t % f.history.shape[0]] = 0.0 if sc[_CUT] > 0 and prev_s != s else 1.0
-    if t == 0:  # b ~ N(0, 1) a priori (P0 = I), then the prediction adds μ and σ²
-        _measure(f, s, k, -1, g - mu, 1.0 + var)
-    elif prev_s != s:  # b forgets the old block; its mean and variance carry over unless cut
-        if sc[_CUT] == 0.0:
-            _measure(f, s, k, -1, g - sc[_PREVG] + f.r_hat[prev_s, f.slot_code[prev_s, prev_k]] - mu,
-                     sc[_PREVV] + var + sc[_CHANGE])
-    elif prev_k != k:
-        _measure(f, s, k, prev_k, g - sc[_PREVG] - mu, var)
-    r = f.r_hat[s, code]
-    f.history[t % f.history.shape[0]] = g - r
-    sc[_PREVV] = _block(f, s)[k, k]  # Var(b) = Var(r(e_t)) once b is pinned
-    sc[_T] = t + 1
-    sc[_PREVG] = g
-    sc[_PREVS] = s
-    sc[_PREVK] = k
-    return r
-
-
 class EntryFilter(NoiseEstimate):
     """One robot's entry-indexed reward filter with the thesis's defaults (σ² = 0.1, μ = 0, n = 201)."""
 
     T, MU, VAR = _T, _MU, _VAR
 
     def __init__(self, n_states: int, width: int, *, mu0: float = 0.0, var0: float = 0.1, window: int = 201,
-                 min_var: float = 1e-9, change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False) -> None:
+                 min_var: float = 1e-9, change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False,
+                 kernels: str = "compiled") -> None:
+        """``kernels``: the compiled arithmetic, or the ``plain`` one a robot process runs."""
         if n_states <= 0 or width <= 0:
             raise ValueError(f"n_states, width: must be > 0, got {n_states}, {width}")
         check_noise_settings(window, var0, min_var)
         if change_var < 0:
             raise ValueError(f"change_var: must be >= 0, got {change_var}")
         self.f = new_entry_filter(n_states, width, mu0, var0, window, min_var, change_var, pool, cut)
+        self.ops = load_kernels(kernels)
 
     @property
     def n_states(self) -> int:
@@ -227,9 +92,10 @@ class EntryFilter(NoiseEstimate):
             raise ValueError(f"code: {code} outside 0..{self.width - 1}")
         if not math.isfinite(g):
             raise ValueError(f"g: the global reward must be finite, got {g}")
-        while ef_needs_room(self.f):
+        ops = self.ops
+        while ops.ef_needs_room(self.f):
             self.f = ef_grown(self.f)
-        return float(ef_step(self.f, int(state), int(code), float(g)))
+        return float(ops.ef_step(self.f, int(state), int(code), float(g)))
 
     def estimate(self, state: int, code: int) -> float:
         return float(self.f.r_hat[state, code])

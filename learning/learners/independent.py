@@ -6,21 +6,10 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-from numba import njit
 
-from kernels import rng as prng
 from learning.learners.base import Learner
-from learning.learners.selection import boltzmann_index, q_update
 
-__all__ = ["IndependentQ", "iql_select"]
-
-
-@njit(cache=True)
-def iql_select(table: np.ndarray, s: int, tau: float, p_random: float, rng_state: np.ndarray) -> int:
-    """With probability p_random a uniform action, otherwise a draw from eq 3.6."""
-    if prng.uniform(rng_state) < p_random:
-        return prng.randint(rng_state, table.shape[1])
-    return boltzmann_index(table[s], tau, rng_state)
+__all__ = ["IndependentQ"]
 
 
 class IndependentQ(Learner):
@@ -31,12 +20,13 @@ class IndependentQ(Learner):
 
     def select(self, state: int, prefix: Sequence[int] = ()) -> int:
         s = self.check_state(state)
-        return iql_select(self.table, s, self.config.tau, self.config.random_action_probability, self.rng_state)
+        return self.ops.iql_select(self.table, s, self.config.tau, self.config.random_action_probability,
+                                   self.rng_state)
 
     def learn(self, state: int, actions: Sequence[int], reward: float, next_state: int, terminal: bool) -> float:
         s, s2 = self.check_state(state), self.check_state(next_state, "next_state")
-        q_update(self.table, s, int(actions[self.position]), float(reward), s2,
-                 self.config.learning_rate, self.config.discount, bool(terminal))
+        self.ops.q_update(self.table, s, int(actions[self.position]), float(reward), s2,
+                          self.config.learning_rate, self.config.discount, bool(terminal))
         return float(reward)
 
     def arrays(self) -> dict[str, np.ndarray]:

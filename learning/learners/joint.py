@@ -1,16 +1,14 @@
-"""Index arithmetic for joint actions (team Q, §3.5.1) and for the sequential
-action prefixes of SQKF (§4.2.1), where robot i sees only distinct actions."""
+"""Index arithmetic for joint actions (team Q, §3.5.1) and for the sequential action prefixes
+of SQKF (§4.2.1), where robot i sees only distinct actions: integer arithmetic, the same in
+plain Python as compiled (`learning.compiled.joint` for the trainer's round loop)."""
 
 from __future__ import annotations
 
 from typing import Sequence
 
-import numpy as np
-from numba import njit
-
 from protocol.actions import N_ACTIONS
 
-__all__ = ["joint_index", "joint_actions", "n_prefixes", "prefix_code", "extend_code"]
+__all__ = ["joint_index", "n_prefixes", "prefix_code", "extend_code", "untaken_action"]
 
 
 def joint_index(actions: Sequence[int], n_actions: int = N_ACTIONS) -> int:
@@ -19,14 +17,6 @@ def joint_index(actions: Sequence[int], n_actions: int = N_ACTIONS) -> int:
     for a in actions:
         j = j * n_actions + int(a)
     return j
-
-
-@njit(cache=True)
-def joint_actions(j: int, n_robots: int, n_actions: int, out: np.ndarray) -> None:
-    """Inverse of `joint_index`, written into ``out``."""
-    for i in range(n_robots - 1, -1, -1):
-        out[i] = j % n_actions
-        j //= n_actions
 
 
 def n_prefixes(length: int, n_actions: int = N_ACTIONS) -> int:
@@ -39,7 +29,6 @@ def n_prefixes(length: int, n_actions: int = N_ACTIONS) -> int:
     return count
 
 
-@njit(cache=True)
 def extend_code(code: int, taken_mask: int, action: int, n_actions: int, position: int) -> int:
     """Code of (prefix, action) from the prefix's code: code·(m − position) + rank(action).
 
@@ -53,8 +42,30 @@ def extend_code(code: int, taken_mask: int, action: int, n_actions: int, positio
     return code * (n_actions - position) + rank
 
 
+def untaken_action(taken_mask: int, rank: int, n_actions: int) -> int:
+    """The ``rank``-th action (0-based) among those not in ``taken_mask``; −1 if there is none."""
+    seen = -1
+    for a in range(n_actions):
+        if not (taken_mask >> a) & 1:
+            seen += 1
+            if seen == rank:
+                return a
+    return -1
+
+
 def prefix_code(actions: Sequence[int], n_actions: int = N_ACTIONS) -> tuple[int, int]:
     """(code, taken-mask) of a tuple of distinct actions; raises on repeats."""
+    key = (tuple(actions), n_actions)
+    got = _CODES.get(key)
+    if got is None:
+        got = _CODES[key] = _prefix_code(key[0], n_actions)
+    return got
+
+
+_CODES: dict[tuple[tuple[int, ...], int], tuple[int, int]] = {}  # at most Σ m!/(m−i)! prefixes: 1957 for m = 6
+
+
+def _prefix_code(actions: tuple[int, ...], n_actions: int) -> tuple[int, int]:
     code = 0
     mask = 0
     for pos, a in enumerate(actions):

@@ -13,34 +13,13 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-from numba import njit
 
 from learning.learners.base import Learner
-from learning.learners.joint import n_prefixes, prefix_code
 from learning.learners.entry_filter import EntryFilter
+from learning.learners.joint import n_prefixes, prefix_code
 from learning.learners.kalman import RewardFilter
-from learning.learners.selection import boltzmann_index, q_update
 
-__all__ = ["SQKF", "sqkf_select"]
-
-
-@njit(cache=True)
-def sqkf_select(table: np.ndarray, s: int, code: int, taken: int, position: int, n_actions: int, tau: float,
-                rng_state: np.ndarray) -> int:
-    """Eq 4.1 over the untaken actions, using Q_i(s, prefix, a)."""
-    k = n_actions - position
-    values = np.empty(k)
-    base = code * k
-    for r in range(k):
-        values[r] = table[s, base + r]
-    rank = boltzmann_index(values, tau, rng_state)
-    seen = -1
-    for a in range(n_actions):
-        if not (taken >> a) & 1:
-            seen += 1
-            if seen == rank:
-                return a
-    return -1
+__all__ = ["SQKF"]
 
 
 class SQKF(Learner):
@@ -56,10 +35,11 @@ class SQKF(Learner):
         if cfg.kalman and cfg.kalman_index == "entry":
             self.filter = EntryFilter(cfg.n_states, self.width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
                                       window=cfg.kalman_window, min_var=cfg.kalman_min_var,
-                                      change_var=cfg.kalman_change_var, cut=cfg.kalman_across_states == "cut")
+                                      change_var=cfg.kalman_change_var, cut=cfg.kalman_across_states == "cut",
+                                      kernels=self.kernels)
         elif cfg.kalman:
             self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
-                                       window=cfg.kalman_window, min_var=cfg.kalman_min_var)
+                                       window=cfg.kalman_window, min_var=cfg.kalman_min_var, kernels=self.kernels)
 
     def start_round(self) -> None:
         if self.config.sqkf_tau_per_round:
@@ -71,8 +51,8 @@ class SQKF(Learner):
             raise ValueError(f"action_list: robot at position {self.position} needs {self.position} earlier "
                              f"actions, got {len(prefix)}")
         code, taken = prefix_code(prefix, self.config.n_actions)
-        return sqkf_select(self.table, s, code, taken, self.position, self.config.n_actions,
-                           float(self.tau[0]), self.rng_state)
+        return self.ops.sqkf_select(self.table, s, code, taken, self.position, self.config.n_actions,
+                                    float(self.tau[0]), self.rng_state)
 
     def filtered_reward(self, state: int, code: int, reward: float) -> float:
         """The reward eq 4.2 uses for entry (state, code): filtered (§4.2.2), or the global one."""
@@ -84,7 +64,8 @@ class SQKF(Learner):
         s, s2 = self.check_state(state), self.check_state(next_state, "next_state")
         code, _ = prefix_code(actions[: self.position + 1], self.config.n_actions)
         used = self.filtered_reward(s, code, reward)
-        q_update(self.table, s, code, used, s2, self.config.learning_rate, self.config.discount, bool(terminal))
+        self.ops.q_update(self.table, s, code, used, s2, self.config.learning_rate, self.config.discount,
+                          bool(terminal))
         self.decay_tau()
         return used
 

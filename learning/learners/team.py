@@ -11,27 +11,13 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-from numba import njit
 
-from kernels import rng as prng
 from learning.learners.base import Learner
 from learning.learners.joint import joint_index
-from learning.learners.selection import glie_probability, greedy_index, q_update
 
-__all__ = ["TeamQ", "teamq_select", "own_action"]
-
-
-@njit(cache=True)
-def teamq_select(table: np.ndarray, visits: np.ndarray, s: int, c_r: float, p_threshold: float,
-                 rng_state: np.ndarray) -> int:
-    """Count the visit to s, then a random joint action with P_random (eq 3.19), else greedy."""
-    visits[s] += 1
-    if prng.uniform(rng_state) < glie_probability(visits[s], c_r, p_threshold):
-        return prng.randint(rng_state, table.shape[1])
-    return greedy_index(table[s], rng_state)
+__all__ = ["TeamQ", "own_action"]
 
 
-@njit(cache=True)
 def own_action(joint: int, position: int, n_robots: int, n_actions: int) -> int:
     """Robot ``position``'s digit of a joint-action index (robot 0 most significant)."""
     for _ in range(n_robots - 1 - position):
@@ -52,8 +38,8 @@ class TeamQ(Learner):
     def select_joint(self, state: int) -> int:
         """The joint action every robot of the team arrives at in ``state``."""
         s = self.check_state(state)
-        self.last_joint = teamq_select(self.table, self.visits, s, self.config.c_r, self.config.p_threshold,
-                                       self.rng_state)
+        self.last_joint = self.ops.teamq_select(self.table, self.visits, s, self.config.c_r, self.config.p_threshold,
+                                                self.rng_state)
         return self.last_joint
 
     def select(self, state: int, prefix: Sequence[int] = ()) -> int:
@@ -64,8 +50,8 @@ class TeamQ(Learner):
         s, s2 = self.check_state(state), self.check_state(next_state, "next_state")
         if len(actions) != self.config.n_robots:
             raise ValueError(f"actions: team Q learns from all {self.config.n_robots} actions, got {len(actions)}")
-        q_update(self.table, s, joint_index(actions, self.config.n_actions), float(reward), s2,
-                 self.config.learning_rate, self.config.discount, bool(terminal))
+        self.ops.q_update(self.table, s, joint_index(actions, self.config.n_actions), float(reward), s2,
+                          self.config.learning_rate, self.config.discount, bool(terminal))
         return float(reward)
 
     def arrays(self) -> dict[str, np.ndarray]:

@@ -1,5 +1,6 @@
-"""The arbitrator's state machine (thesis §2.5) as compiled functions over one float64
-vector, so the robot agent (`arbitrator.PlanArbitrator`) and the fast trainer's round loop
+"""The arbitrator's state machine (thesis §2.5) as functions over one float64 vector, in plain
+Python: the robot agent (`arbitrator.PlanArbitrator`) runs them as they are, and the fast
+trainer's round loop runs the same source compiled (`learning.compiled.arbitration`), so both
 switch between learning and planning by the same arithmetic.
 
 The local-minimum detector keeps the last n + 1 box positions: when the last n all lie
@@ -13,7 +14,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 __all__ = ["new_arbitration", "detector_observe", "detector_reset", "arbitration_observe", "arbitration_reset",
            "LEARN", "PLAN", "A_MODE", "A_STEP"]
@@ -38,7 +38,6 @@ def new_arbitration(n: int = 3, eps: float = 2.0, margin: float = 20.0, max_plan
     return st
 
 
-@njit(cache=True)
 def detector_observe(st: np.ndarray, x: float, y: float) -> bool:
     """Add a position; True when the last n moves all stayed within ε_m of where they began."""
     size = int(st[A_N]) + 1
@@ -53,22 +52,21 @@ def detector_observe(st: np.ndarray, x: float, y: float) -> bool:
     x0, y0 = st[_RING + 2 * oldest], st[_RING + 2 * oldest + 1]
     for k in range(1, size):
         j = (oldest + k) % size
-        if math.hypot(st[_RING + 2 * j] - x0, st[_RING + 2 * j + 1] - y0) >= st[A_EPS]:
+        dx, dy = st[_RING + 2 * j] - x0, st[_RING + 2 * j + 1] - y0
+        if math.sqrt(dx * dx + dy * dy) >= st[A_EPS]:
             return False
     return True
 
 
-@njit(cache=True)
 def detector_reset(st: np.ndarray) -> None:
     st[A_COUNT] = 0
     st[A_HEAD] = 0
 
 
-@njit(cache=True)
 def arbitration_observe(st: np.ndarray, x: float, y: float, gx: float, gy: float) -> int:
     """Take the box's new position; returns who decides the next step (LEARN or PLAN)."""
     st[A_STEP] += 1
-    distance = math.hypot(gx - x, gy - y)
+    distance = math.sqrt((gx - x) * (gx - x) + (gy - y) * (gy - y))
     if st[A_MODE] == LEARN:
         if detector_observe(st, x, y):
             st[A_MODE] = PLAN
@@ -82,7 +80,6 @@ def arbitration_observe(st: np.ndarray, x: float, y: float, gx: float, gy: float
     return int(st[A_MODE])
 
 
-@njit(cache=True)
 def arbitration_reset(st: np.ndarray) -> None:
     """A new round: the learners decide, and the detector has seen nothing of this box."""
     st[A_MODE] = LEARN

@@ -200,10 +200,11 @@ class BoxPlanner:
             raise ValueError("every joint push is blocked: the box cannot move")
         return tuple(int(k) for k in best)
 
-    def suggest(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> tuple[int, ...] | None:
+    def suggest(self, box: Sequence[float], goal: Sequence[float],
+                obstacles: np.ndarray | Sequence[tuple[float, float, float]]) -> tuple[int, ...] | None:
         """`plan`, or None where the planner has nothing to offer (a closed local environment,
-        every push blocked): the learners then decide that step."""
+        every push blocked): the learners then decide that step. ``obstacles``: (x, y, r) rows."""
         try:
-            return self.plan(box, goal, obstacles)
+            return self.plan(box, goal, np.asarray(obstacles, dtype=np.float64).reshape(-1, 3))
         except ValueError:
             return None

@@ -14,15 +14,13 @@ from numba import njit
 
 from world.kernel import (P_RADIUS, S_MOVED, S_R_DISTANCE, S_R_OBSTACLE, S_R_ROTATION, S_REACHED, S_REWARD,
                                 STEP_SIZE, drift_reward, step_box, toggle_obstacles)
-from learning.learners.independent import iql_select
-from learning.learners.entry_filter import ef_needs_room, ef_step
-from learning.learners.joint import extend_code
-from learning.learners.kalman import FilterArrays, kf_needs_room, kf_step
-from learning.learners.selection import q_update
-from learning.learners.sqkf import sqkf_select
-from learning.learners.team import own_action, teamq_select
+from learning.compiled.entry_filter import ef_needs_room, ef_step
+from learning.compiled.joint import extend_code
+from learning.compiled.kalman import kf_needs_room, kf_step
+from learning.compiled.selection import iql_select, own_action, q_update, sqkf_select, teamq_select
+from learning.learners.filter_arrays import FilterArrays
 from world.perception import state_code
-from learning.planning.arbitration import A_MODE, PLAN, arbitration_observe
+from learning.compiled.arbitration import A_MODE, PLAN, arbitration_observe
 
 __all__ = ["run_round", "KIND_CODES", "LP_FIELDS", "RS_FIELDS", "DONE", "NEED_FILTER_ROOM", "NEED_PLAN"]
 

@@ -14,8 +14,9 @@ import numpy as np
 
 from learning.learners import Learner, LearnerConfig, make_learner, make_team
 from learning.learners import team_seeds
-from learning.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_from_arrays, ef_grown,
-                                               ef_needs_room, ef_to_arrays, new_entry_filter)
+from learning.compiled.entry_filter import ef_needs_room
+from learning.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_from_arrays, ef_grown, ef_to_arrays,
+                                            new_entry_filter)
 from learning.learners.kalman import FilterArrays, RewardFilter, filter_to_arrays, grown, new_filter
 from learning.training.kernel import KIND_CODES, LP_FIELDS
 

@@ -1,5 +1,5 @@
-"""Action-selection and table-update kernels shared by every learner (thesis eq 3.6,
-3.7, 3.19, 4.1, 4.2). Compiled, pure, and driven by an explicit PRNG state."""
+"""Action selection and table updates (thesis eq 3.6, 3.7, 3.19, 4.1, 4.2), compiled, pure, and
+driven by an explicit PRNG state; and each learner's selection rule built on them."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ import numpy as np
 from numba import njit
 
 from kernels import rng as prng
+from learning.compiled.joint import untaken_action
 
-__all__ = ["boltzmann_index", "greedy_index", "q_update", "glie_probability"]
+__all__ = ["boltzmann_index", "greedy_index", "q_update", "glie_probability", "iql_select", "sqkf_select",
+           "teamq_select", "own_action"]
 
 
 @njit(cache=True)
@@ -79,3 +81,41 @@ def glie_probability(visits: int, c_r: float, p_threshold: float) -> float:
     """Eq 3.19: P_random = c_r / n(s) while that exceeds P_threshold, else P_threshold."""
     p = c_r / visits if visits > 0 else 1.0
     return p if p > p_threshold else p_threshold
+
+
+@njit(cache=True)
+def iql_select(table: np.ndarray, s: int, tau: float, p_random: float, rng_state: np.ndarray) -> int:
+    """With probability p_random a uniform action, otherwise a draw from eq 3.6."""
+    if prng.uniform(rng_state) < p_random:
+        return prng.randint(rng_state, table.shape[1])
+    return boltzmann_index(table[s], tau, rng_state)
+
+
+@njit(cache=True)
+def sqkf_select(table: np.ndarray, s: int, code: int, taken: int, position: int, n_actions: int, tau: float,
+                rng_state: np.ndarray) -> int:
+    """Eq 4.1 over the untaken actions, using Q_i(s, prefix, a)."""
+    k = n_actions - position
+    values = np.empty(k)
+    base = code * k
+    for r in range(k):
+        values[r] = table[s, base + r]
+    return untaken_action(taken, boltzmann_index(values, tau, rng_state), n_actions)
+
+
+@njit(cache=True)
+def teamq_select(table: np.ndarray, visits: np.ndarray, s: int, c_r: float, p_threshold: float,
+                 rng_state: np.ndarray) -> int:
+    """Count the visit to s, then a random joint action with P_random (eq 3.19), else greedy."""
+    visits[s] += 1
+    if prng.uniform(rng_state) < glie_probability(visits[s], c_r, p_threshold):
+        return prng.randint(rng_state, table.shape[1])
+    return greedy_index(table[s], rng_state)
+
+
+@njit(cache=True)
+def own_action(joint: int, position: int, n_robots: int, n_actions: int) -> int:
+    """Robot ``position``'s digit of a joint-action index (robot 0 most significant)."""
+    for _ in range(n_robots - 1 - position):
+        joint //= n_actions
+    return joint % n_actions

@@ -1,0 +1,340 @@
+"""The learners' arithmetic in plain Python and numpy: what a robot process runs, with no
+compiler loaded (docs/architecture.md §6). It is the arithmetic of `learning.compiled` in the
+same order on the same numbers, so the same seed gives the same draws, tables and filters on
+either side; tests hold the two equal, function by function and round by round. The filters'
+steps have one source, this one, which `learning.compiled` compiles as it stands; only their
+rank-1 updates, the noise estimate and the draws are written twice, vectorised here and as
+loops there.
+
+Scalars are worked on as Python floats with `math` (the C library's exp, the compiled side's
+too), sums are taken left to right (`numpy.cumsum`, never a pairwise or compensated sum), and
+the arrays' layouts are the compiled side's (`EntryFilterArrays`, `FilterArrays`, the
+xoshiro256** state), so a learner's arrays move between the two unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from learning.learners.joint import untaken_action
+from learning.learners.entry_filter_arrays import (_CHANGE, _CUT, _MINVAR, _MU, _MU0, _PREVG, _PREVK, _PREVS, _PREVV,
+                                                   _T, _USED, _VAR, _VAR0, FIRST_CAP, EntryFilterArrays)
+from learning.learners.filter_arrays import (_KP, _MINVAR as _KMINVAR, _MU as _KMU, _MU0 as _KMU0, _NN, _PREVG as _KPREVG,
+                                             _PREVN, _T as _KT, _VAR as _KVAR, _VAR0 as _KVAR0, _WIN, MAX_PENDING,
+                                             FilterArrays)
+
+__all__ = ["uniform", "randint", "boltzmann_index", "greedy_index", "q_update", "glie_probability", "iql_select",
+           "sqkf_select", "teamq_select", "noise_parameters", "ef_needs_room", "ef_step",
+           "kf_needs_room", "kf_step", "kf_flush", "kf_run"]
+
+_M64 = (1 << 64) - 1
+_LIMITS: dict[int, int] = {}
+
+
+def _next(st: np.ndarray) -> int:
+    """xoshiro256** (`kernels.rng.next_u64`) on the same uint64[4] state, in Python integers."""
+    s0, s1, s2, s3 = int(st[0]), int(st[1]), int(st[2]), int(st[3])
+    x = (s1 * 5) & _M64
+    result = ((((x << 7) | (x >> 57)) & _M64) * 9) & _M64
+    t = (s1 << 17) & _M64
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = ((s3 << 45) | (s3 >> 19)) & _M64
+    st[0], st[1], st[2], st[3] = s0, s1, s2, s3
+    return result
+
+
+def uniform(st: np.ndarray) -> float:
+    """A double in [0, 1) with 53 random bits."""
+    return float(_next(st) >> 11) * (1.0 / 9007199254740992.0)
+
+
+def randint(st: np.ndarray, n: int) -> int:
+    """An integer in [0, n), by rejection so that every value is equally likely."""
+    limit = _LIMITS.get(n)
+    if limit is None:
+        limit = _LIMITS[n] = _M64 - (_M64 % n)
+    while True:
+        x = _next(st)
+        if x < limit:
+            return x % n
+
+
+def boltzmann_index(values: np.ndarray, tau: float, st: np.ndarray) -> int:
+    """Draw i with P(i) ∝ exp(values[i] / τ) (eq 3.6 / eq 4.1), overflow-safe. The differences
+    from the maximum are taken in the row's own precision, as the compiled kernel takes them."""
+    weights = [math.exp(d / tau) for d in (values - values.max()).tolist()]
+    total = 0.0
+    for w in weights:
+        total += w
+    u = uniform(st) * total
+    acc = 0.0
+    for i, w in enumerate(weights):
+        acc += w
+        if u < acc:
+            return i
+    return len(weights) - 1
+
+
+def greedy_index(values: list[float], st: np.ndarray) -> int:
+    """argmax with ties broken uniformly at random (reservoir sampling, one draw per tie)."""
+    best, vmax, ties = 0, values[0], 1
+    for i in range(1, len(values)):
+        v = values[i]
+        if v > vmax:
+            vmax, best, ties = v, i, 1
+        elif v == vmax:
+            ties += 1
+            if randint(st, ties) == 0:
+                best = i
+    return best
+
+
+def q_update(table: np.ndarray, s: int, a: int, reward: float, s_next: int, eta: float, beta: float,
+             terminal: bool) -> None:
+    """Eq 3.7 / eq 4.2: Q ← (1 − η)Q + η(r + β·max Q(s′, ·)); no bootstrap past the goal."""
+    target = reward
+    if not terminal:
+        target += beta * float(table[s_next].max())
+    table[s, a] = (1.0 - eta) * float(table[s, a]) + eta * target
+
+
+def glie_probability(visits: int, c_r: float, p_threshold: float) -> float:
+    """Eq 3.19: P_random = c_r / n(s) while that exceeds P_threshold, else P_threshold."""
+    p = c_r / visits if visits > 0 else 1.0
+    return p if p > p_threshold else p_threshold
+
+
+def iql_select(table: np.ndarray, s: int, tau: float, p_random: float, st: np.ndarray) -> int:
+    """With probability p_random a uniform action, otherwise a draw from eq 3.6."""
+    if uniform(st) < p_random:
+        return randint(st, table.shape[1])
+    return boltzmann_index(table[s], tau, st)
+
+
+def sqkf_select(table: np.ndarray, s: int, code: int, taken: int, position: int, n_actions: int, tau: float,
+                st: np.ndarray) -> int:
+    """Eq 4.1 over the untaken actions, using Q_i(s, prefix, a)."""
+    k = n_actions - position
+    return untaken_action(taken, boltzmann_index(table[s, code * k: code * k + k].astype(np.float64), tau, st),
+                          n_actions)
+
+
+def teamq_select(table: np.ndarray, visits: np.ndarray, s: int, c_r: float, p_threshold: float,
+                 st: np.ndarray) -> int:
+    """Count the visit to s, then a random joint action with P_random (eq 3.19), else greedy."""
+    visits[s] += 1
+    if uniform(st) < glie_probability(int(visits[s]), c_r, p_threshold):
+        return randint(st, table.shape[1])
+    return greedy_index(table[s].tolist(), st)
+
+
+# -- the noise process of §4.2.2.3 ------------------------------------------------------
+def noise_parameters(history: np.ndarray, t: int, mu0: float, var0: float, min_var: float,
+                     counted: np.ndarray) -> tuple[float, float]:
+    """μ and σ² for step ``t`` from the ring of the last n values of b̂ (as the compiled
+    `noise_parameters`: the increments in age order, those ``counted`` marks if it is a ring)."""
+    n = history.shape[0]
+    if t < n:
+        return mu0, max(var0, min_var)
+    start = t % n
+    ordered = np.concatenate((history[start:], history[:start])) if start else history
+    inc = ordered[1:] - ordered[:-1]
+    if counted.shape[0] == n:
+        keep = np.concatenate((counted[start + 1:], counted[:start])) if start else counted[1:]
+        inc = inc[keep > 0]
+    count = inc.shape[0]
+    if count < 2:
+        return mu0, max(var0, min_var)
+    mu = float(np.cumsum(inc)[-1]) / count
+    dev = inc - mu
+    return mu, max(float(np.cumsum(dev * dev)[-1]) / count, min_var)
+
+
+# -- the entry-indexed filter (`learning.learners.entry_filter`) -------------------------
+def ef_needs_room(f: EntryFilterArrays) -> bool:
+    """Could the next step need more pool than is left? (The caller then grows it.)"""
+    width = f.slot_of.shape[1]
+    return int(f.sc[_USED]) + width * width > f.pool.shape[0]
+
+
+def _ef_slot(f: EntryFilterArrays, s: int, code: int) -> int:
+    """The entry's slot in state s's block, made (prior mean 0, variance 1) if new."""
+    k = int(f.slot_of[s, code])
+    if k >= 0:
+        return k
+    width = f.slot_of.shape[1]
+    cap, n = int(f.block_cap[s]), int(f.block_len[s])
+    if f.block_at[s] < 0 or n == cap:  # a first block, or one twice the size; the old one is left behind
+        new_cap = min(width, FIRST_CAP) if cap == 0 else min(width, 2 * cap)
+        at, old = int(f.sc[_USED]), int(f.block_at[s])
+        f.pool[at: at + new_cap * new_cap] = 0.0
+        for a in range(n):  # the lower triangle, row by row
+            f.pool[at + a * new_cap: at + a * new_cap + a + 1] = f.pool[old + a * cap: old + a * cap + a + 1]
+        f.block_at[s] = at
+        f.block_cap[s] = new_cap
+        f.sc[_USED] = at + new_cap * new_cap
+        cap = new_cap
+    at = int(f.block_at[s])
+    f.pool[at + n * cap + n] = 1.0
+    f.slot_of[s, code] = n
+    f.slot_code[s, n] = code
+    f.r_hat[s, code] = 0.0
+    f.block_len[s] = n + 1
+    return n
+
+
+def _ef_measure(f: EntryFilterArrays, s: int, i: int, j: int, y: float, noise: float) -> None:
+    """Scalar update of state s's block for y = r(i) − r(j) + v (j < 0: y = r(i) + v), Var v = noise."""
+    at, cap, n = int(f.block_at[s]), int(f.block_cap[s]), int(f.block_len[s])
+    low = f.pool[at: at + cap * cap].reshape(cap, cap)[:n, :n]
+    codes = f.slot_code[s, :n]
+    r_hat = f.r_hat[s]
+    u = np.concatenate((low[i, :i], low[i:, i]))  # Σ[m, i] for every m, from the lower triangle
+    if j >= 0:
+        u -= np.concatenate((low[j, :j], low[j:, j]))
+        ui, uj = u[i], u[j]
+        var = float(ui) - float(uj) + noise
+        innov = y - (float(r_hat[codes[i]]) - float(r_hat[codes[j]]))
+    else:
+        var = float(u[i]) + noise
+        innov = y - float(r_hat[codes[i]])
+    gain, inv = innov / var, 1.0 / var
+    r_hat[codes] += u * gain
+    rows, cols = _tril(n)
+    low[rows, cols] -= (u * inv)[rows] * u[cols]
+
+
+_TRIL: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _tril(n: int) -> tuple[np.ndarray, np.ndarray]:
+    got = _TRIL.get(n)
+    if got is None:
+        got = _TRIL[n] = np.tril_indices(n)
+    return got
+
+
+def ef_step(f: EntryFilterArrays, s: int, code: int, g: float) -> float:
+    """Feed the global reward ``g`` of the step taken in entry (s, code); returns r̂(s, code).
+    The caller has made room (`ef_needs_room`)."""
+    sc = f.sc
+    t = int(sc[_T])
+    mu, var = noise_parameters(f.history, t, float(sc[_MU0]), float(sc[_VAR0]), float(sc[_MINVAR]), f.counted)
+    sc[_MU], sc[_VAR] = mu, var
+    k = _ef_slot(f, s, code)
+    prev_s, prev_k = int(sc[_PREVS]), int(sc[_PREVK])
+    window = f.history.shape[0]
+    cut = float(sc[_CUT]) > 0
+    f.counted[t % window] = 0.0 if cut and prev_s != s else 1.0
+    if t == 0:
+        _ef_measure(f, s, k, -1, g - mu, 1.0 + var)
+    elif prev_s != s:
+        if not cut:
+            _ef_measure(f, s, k, -1, g - float(sc[_PREVG]) + float(f.r_hat[prev_s, f.slot_code[prev_s, prev_k]]) - mu,
+                        float(sc[_PREVV]) + var + float(sc[_CHANGE]))
+    elif prev_k != k:
+        _ef_measure(f, s, k, prev_k, g - float(sc[_PREVG]) - mu, var)
+    r = float(f.r_hat[s, code])
+    f.history[t % window] = g - r
+    at, cap = int(f.block_at[s]), int(f.block_cap[s])
+    sc[_PREVV] = f.pool[at + k * cap + k]  # Var(b) = Var(r(e_t)) once b is pinned
+    sc[_T] = t + 1
+    sc[_PREVG] = g
+    sc[_PREVS] = s
+    sc[_PREVK] = k
+    return r
+
+
+# -- the state-indexed filter (`learning.learners.kalman`) --------------------------------
+def kf_needs_room(f: FilterArrays, state: int) -> bool:
+    return f.node_of[state] < 0 and int(f.sc[_NN]) >= f.sigma.shape[0]
+
+
+def kf_flush(f: FilterArrays) -> None:
+    """Fold the pending downdates into Σ0: Σ0 −= Σ_l w_l w_lᵀ, the terms added in order."""
+    kp = int(f.sc[_KP])
+    if kp == 0:
+        return
+    nn = int(f.sc[_NN])
+    w = f.pending[:kp, :nn]
+    prod = np.zeros((nn, nn))
+    for row in w:
+        prod += row[:, None] * row[None, :]
+    f.sigma[:nn, :nn] -= prod
+    f.sc[_KP] = 0
+
+
+def _kf_measure(f: FilterArrays, nn: int, i: int, j: int, y: float, noise: float) -> None:
+    """Scalar update for y = r(i) − r(j) + v (j < 0: y = r(i) + v), Var v = noise."""
+    sigma, pending, r_hat = f.sigma, f.pending, f.r_hat
+    kp = int(f.sc[_KP])
+    u = sigma[i, :nn] - sigma[j, :nn] if j >= 0 else sigma[i, :nn].copy()
+    for l in range(kp):
+        wl = pending[l]
+        c = float(wl[i]) - float(wl[j]) if j >= 0 else float(wl[i])
+        if c != 0.0:
+            u -= c * wl[:nn]
+    if j >= 0:
+        s = float(u[i]) - float(u[j]) + noise
+        innov = y - (float(r_hat[i]) - float(r_hat[j]))
+    else:
+        s = float(u[i]) + noise
+        innov = y - float(r_hat[i])
+    gain, scale = innov / s, 1.0 / math.sqrt(s)
+    r_hat[:nn] += u * gain
+    pending[kp, :nn] = u * scale
+    kp += 1
+    f.sc[_KP] = kp
+    if kp >= min(MAX_PENDING, max(8, int(math.sqrt(6.0 * nn)))):
+        kf_flush(f)
+
+
+def kf_step(f: FilterArrays, state: int, g: float) -> float:
+    """Feed one global reward ``g`` observed in ``state``; the filtered r̂(state), or NaN (and
+    nothing changed) when a new state needs room the caller must first make."""
+    sc = f.sc
+    k = int(f.node_of[state])
+    nn = int(sc[_NN])
+    if k < 0:
+        if nn >= f.sigma.shape[0]:
+            return math.nan
+        k = nn
+        f.node_of[state] = k
+        f.sigma[k, :nn] = 0.0
+        f.sigma[:nn, k] = 0.0
+        f.sigma[k, k] = 1.0
+        f.pending[:, k] = 0.0
+        f.r_hat[k] = 0.0
+        nn += 1
+        sc[_NN] = nn
+    t = int(sc[_KT])
+    mu, var = noise_parameters(f.history, t, float(sc[_KMU0]), float(sc[_KVAR0]), float(sc[_KMINVAR]), f.history[:0])
+    sc[_KMU], sc[_KVAR] = mu, var
+    if t == 0:
+        _kf_measure(f, nn, k, -1, g - mu, 1.0 + var)
+    else:
+        prev = int(sc[_PREVN])
+        if prev != k:
+            _kf_measure(f, nn, k, prev, g - float(sc[_KPREVG]) - mu, var)
+    f.history[t % int(sc[_WIN])] = g - float(f.r_hat[k])
+    sc[_KT] = t + 1
+    sc[_KPREVG] = g
+    sc[_PREVN] = k
+    return float(f.r_hat[k])
+
+
+def kf_run(f: FilterArrays, states: np.ndarray, rewards: np.ndarray, start: int, out: np.ndarray) -> int:
+    """Filter a recorded stream from index ``start``; where it stopped (len = done, less = the
+    filter needs room first)."""
+    for t in range(start, states.shape[0]):
+        r = kf_step(f, int(states[t]), float(rewards[t]))
+        if math.isnan(r):
+            return t
+        out[t] = r
+    return states.shape[0]
