@@ -129,16 +129,27 @@ class EnvService:
                  len(self.robots), self.n_robots)
         self.status[req.robot_id] = req.status
         self.poses[req.robot_id] = req.pose
-        if not self.assembled and len(self.robots) == self.n_robots:
+        if not self.assembled and len(self._team()) == self.n_robots:
             self.assembled = True
             self.members = self._team()
-            log.info("the team of %d is assembled: round %d starts", self.n_robots, self.round_index)
-        elif self.assembled and not self.members:  # the whole team had gone: start again with this one
-            self.members = self._team()
+            log.info("the team of %d is assembled: round %d %s", self.n_robots, self.round_index,
+                     "goes on" if self.step_index else "starts")
         return RobotIdReply(robot_id=req.robot_id)
 
     def _team(self) -> set[int]:
         return {i for i in self.robots if self.status[i] and i not in self.departed}
+
+    def _re_form(self) -> None:
+        """The team of the next step: the robots alive and registered. A change is logged: the
+        team goes on without a robot that died or left, and takes back one that registered again."""
+        team = self._team()
+        if team != self.members:
+            self._log_team(team)
+        self.members = team
+
+    def _log_team(self, team: set[int]) -> None:
+        log.info("round %d, step %d: the team is now robots %s of %d", self.round_index, self.step_index,
+                 sorted(team), self.n_robots)
 
     def set_robot_pose(self, req: SetRobotPose) -> Empty:
         self._known(req.robot_id)
@@ -160,9 +171,14 @@ class EnvService:
 
     def _depart(self, robot_id: int) -> None:
         self.departed.add(robot_id)
-        self.members.discard(robot_id)
+        if robot_id in self.members:
+            self.members.discard(robot_id)
+            self._log_team(self.members)
         self.ready.discard(robot_id)
         self.actions.pop(robot_id, None)
+        if self.assembled and not self._team():  # the whole team has gone: a new one assembles in full
+            self.assembled = False
+            log.info("every robot has left: the next team of %d starts when all of it has registered", self.n_robots)
         self._maybe_advance()
 
     def _maybe_advance(self) -> None:
@@ -378,7 +394,7 @@ class EnvService:
             notices.append(Publish(self.world_event()))
         self.global_reward = result.reward
         self.round_reward += result.reward
-        self.members = self._team()  # robots that re-registered during this step join for the next
+        self._re_form()  # robots that re-registered during this step join for the next
         box, goal = scene.box, scene.goal
         # our own world's numbers, as plain data: every receiver validates them, this process does not
         event = Packed(StepEvent, {
@@ -407,7 +423,7 @@ class EnvService:
         self.step_index = 0
         self.round_done = False
         if self.assembled:
-            self.members = self._team()  # robots that rejoined during the round's end take part
+            self._re_form()  # robots that rejoined during the round's end take part
         self.ready.clear()
         self.actions.clear()
         self.notify(Publish(self.world_event()))

@@ -95,7 +95,8 @@ def _envelope(payload: bytes) -> dict:
     try:
         env = msgpack.unpackb(payload, raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types
-        raise DecodeError(f"payload is not msgpack ({type(exc).__name__}: {exc})") from None
+        why = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        raise DecodeError(f"payload is not msgpack ({why})") from None
     if not isinstance(env, dict) or not {"schema", "v", "data"} <= env.keys():
         raise DecodeError("payload is not a message envelope {schema, v, data}")
     return env

@@ -346,9 +346,11 @@ class RobotAgent:
         self.stats.steps += 1
         return s2, outcome
 
-    def play_round(self, last: bool = False) -> None:
+    def play_round(self, last: bool = False) -> bool:
         """One round of the step protocol; returns after the next round has started, or, for
-        this robot's ``last`` round, once it has left the team (nobody then waits for it)."""
+        this robot's ``last`` round, once it has left the team (nobody then waits for it).
+        True if this robot played in it: a round that ended before it took a step (it joined
+        at the round's end, or was never let in) is no round of its own, and is not counted."""
         self._start_round()
         start = self._round_state()
         self.team.update(start.members)
@@ -356,6 +358,7 @@ class RobotAgent:
             (self.seen.state(start.world_version), start.step) if self.robot_id in self.team
             else self._catch_up(start.round))
         ended = start.done  # the round ended here (not moved on without this robot)
+        played = False
         while at is not None:
             s, step = at
             try:
@@ -363,19 +366,22 @@ class RobotAgent:
             except StepPassed:
                 at = self._catch_up(start.round)
                 continue
+            played = True
             if outcome.done:
                 ended = True
                 break
             at = (s2, step + 1) if self.robot_id in self.team else self._catch_up(start.round)
         else:
             ended = ended or self._round_state().round == start.round
-        if last:
+        if last and played:
             self.leave()
         elif ended:
             # learned from the last step (a retry of this after the next round began is ignored)
             self.env.set_robot_ready(RobotId(robot_id=self.robot_id, round=start.round))
             self._await_round(start.round)
-        self.stats.rounds += 1
+        if played:
+            self.stats.rounds += 1
+        return played
 
     def leave(self) -> None:
         """Leave the team now (§2.8's robot status set to False): the next step forms without
@@ -402,8 +408,7 @@ class RobotAgent:
         try:
             while self.stats.rounds < rounds and not self._stop.is_set():
                 try:
-                    self.play_round(last=self.stats.rounds + 1 >= rounds)
-                    if after_round is not None:
+                    if self.play_round(last=self.stats.rounds + 1 >= rounds) and after_round is not None:
                         after_round(self.stats)
                 except EnvLost:
                     self._rejoin(env_timeout)

@@ -53,16 +53,20 @@ class Membership:
             raise Stopped
 
     def register(self) -> int:
-        """``addRobot`` (idempotent: the env may still hold this robot's registration)."""
+        """``addRobot`` (idempotent: the env may still hold this robot's registration), after the
+        team-size check: at every join, a first one or a rejoin (the env may be another by now)."""
         self._check_stop()
+        self.check_team()
         reply = self.env.add_robot(RobotData(robot_id=self.robot_id, url=self.keys.robot_prefix(self.robot_id),
                                              force=self.force))
         return reply.robot_id
 
     def wait_for_team(self, timeout: float) -> None:
-        """Block until every robot of the team has registered (so every peer is serving)."""
+        """Block until this robot is a member of the team: the whole team has registered (so
+        every peer is serving), or, joining a team that plays, from its next step on. A team
+        that has all gone is not joined one robot at a time: the env waits for all of the next."""
         deadline = time.monotonic() + timeout
-        while len(self.env.get_robot_url_list().urls) < self.n_robots:
+        while self.robot_id not in self.env.get_round_state().members:
             self._check_stop()
             if time.monotonic() > deadline:
                 raise TimeoutError(f"the team of {self.n_robots} did not assemble within {timeout:.0f} s")

@@ -110,8 +110,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
                         trace=broadcast.tracer, executor=agent.executor)
         transport.declare_token(keys.alive("robot", robot_id))
         agent.membership.await_first_env(watch, team_timeout)
-        agent.membership.check_team()
-        agent.register()
+        agent.register()  # after the team-size check (TeamMismatch)
         agent.membership.wait_for_team(team_timeout)
 
         def save_tables(done: AgentStats) -> None:  # atomic: temp file, fsync, rename

@@ -34,7 +34,8 @@ class LocalSystem:
                  robot_args: Sequence[str] = (), standalone_router: bool = False, start_robots: bool = True,
                  observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
                  robot_extra: dict[int, Sequence[str]] | None = None, listen: str = "tcp/127.0.0.1:0",
-                 session_config: Path | None = None, quiet: bool = False, log_level: str = "WARNING") -> None:
+                 session_config: Path | None = None, quiet: bool = False, log_level: str = "WARNING",
+                 logs: bool = False) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -53,6 +54,8 @@ class LocalSystem:
         self.session_config = session_config  # the harness's own Zenoh config (e.g. a monitor's certificate)
         self.quiet = quiet  # robots' summaries to /dev/null (benchmarks with many robots)
         self.log_level = log_level  # the env's and robots' --log-level (a harness shows only faults)
+        self.logs = logs  # each process's log to a file of its own (robot_output, env_output)
+        self._starts: dict[int, int] = {}  # how many processes each robot id has had
         self._tail = 0  # how far `new_events` has read the event log
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
         self.event_log = Path(self._dir.name) / "events.jsonl"
@@ -122,10 +125,13 @@ class LocalSystem:
             raise
         return self
 
-    def _start_env(self, env_net: list[str]) -> None:
-        self.env_proc = subprocess.Popen(self._cli("env", *env_net, "--events", str(self.event_log),
-                                                   *self._world_args(), *self.env_args),
-                                         stdout=subprocess.PIPE, text=True)
+    def _start_env(self, env_net: list[str], extra: Sequence[str] = ()) -> None:
+        args = self._cli("env", *env_net, "--events", str(self.event_log), *self._world_args(), *self.env_args, *extra)
+        if self.logs:
+            with open(self.env_output(), "a") as err:
+                self.env_proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=err, text=True)
+        else:
+            self.env_proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)
         if self.standalone_router:
             self._ready_endpoint(self.env_proc, "env", need_locator=False)
         else:
@@ -136,13 +142,31 @@ class LocalSystem:
                 "--connect", self.endpoint, *self._world_args(env=False), *self.robot_args, *self.robot_extra.get(i, [])]
         if self.tables:
             args += ["--tables", str(self.tables)]
-        return subprocess.Popen(self._cli(*args), text=True, stdout=subprocess.DEVNULL if self.quiet else None)
+        self._starts[i] = self._starts.get(i, 0) + 1
+        if not self.logs:
+            return subprocess.Popen(self._cli(*args), text=True, stdout=subprocess.DEVNULL if self.quiet else None)
+        with open(self.robot_output(i), "w") as out:
+            return subprocess.Popen(self._cli(*args), text=True, stdout=out, stderr=subprocess.STDOUT)
+
+    def robot_output(self, i: int, start: int | None = None) -> Path:
+        """What robot ``i``'s process printed (``logs=True``): its latest process, or its
+        ``start``-th (1 for the first)."""
+        return Path(self._dir.name) / f"robot-{i}.{start or self._starts.get(i, 1)}.out"
 
     def start_robot_processes(self) -> None:
         """Start every robot (done on entry unless ``start_robots=False``: e.g. to start several worlds together)."""
         if self.robot_procs:
             raise RuntimeError("the robots are already started")
         self.robot_procs = [self._start_robot(i, self.rounds) for i in range(self.n_robots)]
+
+    def start_next_team(self, rounds: int | None = None) -> None:
+        """Start a new team of processes with the same ids, once the last team's have all ended:
+        a long-running env serves team after team."""
+        running = [p.pid for p in self.robot_procs if p.poll() is None]
+        if running:
+            raise RuntimeError(f"the last team is still running (pids {running})")
+        self.robot_procs = [self._start_robot(i, self.rounds if rounds is None else rounds)
+                            for i in range(self.n_robots)]
 
     def restart_robot(self, i: int, rounds: int | None = None) -> subprocess.Popen[str]:
         """Start robot ``i`` again (after it died): it registers again and rejoins the team."""
@@ -152,8 +176,9 @@ class LocalSystem:
         self.robot_procs[i] = self._start_robot(i, self.rounds if rounds is None else rounds)
         return self.robot_procs[i]
 
-    def restart_env(self) -> None:
-        """Start the env again on the same endpoint (after it died); the robots find it and register again."""
+    def restart_env(self, extra: Sequence[str] = ()) -> None:
+        """Start the env again on the same endpoint (after it died), with ``extra`` arguments
+        (e.g. another ``--robots``); the robots find it and register again."""
         if self.standalone_router:
             raise RuntimeError("restart_env: the router set-up keeps its endpoint on the router; restart the env "
                                "there by hand")
@@ -161,7 +186,11 @@ class LocalSystem:
             raise RuntimeError(f"the env is still running (pid {self.env_proc.pid})")
         if self.env_proc is not None and self.env_proc.stdout:
             self.env_proc.stdout.close()
-        self._start_env(["--listen", self.endpoint])
+        self._start_env(["--listen", self.endpoint], extra)
+
+    def env_output(self) -> Path:
+        """What the env's processes logged (``logs=True``; its stdout carries only READY)."""
+        return Path(self._dir.name) / "env.log"
 
     def observer_output(self, i: int) -> Path:
         """What observer ``i`` printed (its stdout and stderr)."""

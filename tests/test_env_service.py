@@ -220,6 +220,35 @@ def test_a_dead_robot_may_register_again_and_joins_at_the_next_step(env):
     assert client.get_round_state().members == (0, 1, 2)
 
 
+def test_a_team_re_formed_without_a_member_is_logged(env, caplog):
+    """§2.8: the team goes on without a robot that died, on purpose and in the log: the next
+    step's team is named when it changes."""
+    service, client, _ = env
+    register_all(client)
+    with caplog.at_level("INFO", logger="env_service.service"):
+        service.mark_presence(1, False)
+        for i in (0, 2):
+            client.set_robot_action(SetRobotAction(robot_id=i, action=i))
+            client.set_robot_ready(RobotId(robot_id=i))
+    assert any("the team is now robots [0, 2] of 3" in r.getMessage() for r in caplog.records)
+
+
+def test_after_the_whole_team_left_one_robot_alone_starts_no_round(env):
+    """A long-running env serves team after team (§2.8's membership): once every robot has gone,
+    a robot registering alone is not a team; the next round starts when all n have registered."""
+    service, client, _ = env
+    register_all(client)
+    for i in range(3):
+        service.mark_presence(i, False)
+    client.add_robot(RobotData(robot_id=2, url="sqkf/t/robot/2"))
+    assert client.get_round_state().members == ()
+    with pytest.raises(RemoteError):
+        client.set_robot_action(SetRobotAction(robot_id=2, action=0))
+    for i in (0, 1):
+        client.add_robot(RobotData(robot_id=i, url=f"sqkf/t/robot/{i}"))
+    assert client.get_round_state().members == (0, 1, 2)
+
+
 def test_a_retried_step_call_for_an_applied_step_changes_nothing(env):
     """A lossy link retries a call whose reply was lost: stating its step, the retry of an
     applied step is ignored rather than counted for the next step."""

@@ -81,10 +81,12 @@ def test_rounds_end_over_a_lossy_link_and_the_monitor_shows_the_retries(local_sy
 
     recording = tmp_path / "lossy.mcap"
     with local_system(3, learner="sqkf", rounds=2, seed=11, max_steps=steps, robot_args=_lossy(loss),
-                      env_args=_lossy(loss)[:6], observers=[["record", str(recording)]]) as system:
-        assert system.wait_robots(300) == [0, 0, 0]
+                      env_args=_lossy(loss)[:6], observers=[["record", str(recording)]], logs=True) as system:
+        codes = system.wait_robots(300)
+        said = "\n".join(system.robot_output(i).read_text()[-1500:] for i in range(3))
+        assert codes == [0, 0, 0], said
         rounds = system.events("RoundEvent")
-        assert [r["steps"] for r in rounds] == [steps, steps]
+        assert [r["steps"] for r in rounds] == [steps, steps], said
         assert system.stop_observers() == [0]
         world = system.keys.world
     view = view_of_recording(recording, world)

@@ -25,6 +25,6 @@ class WireFaults:
         if now - last < self.every:
             self._quiet[key] = (last, since + 1)
             return
-        more = f" (and {since} more on this key in the last {self.every:g} s)" if since else ""
+        more = f" (and {since} more on this key since the last line)" if since else ""
         self.log.warning("a message on %s did not decode: %s%s", key, reason, more)
         self._quiet[key] = (now, 0)
