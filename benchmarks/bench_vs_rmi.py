@@ -1,13 +1,15 @@
-"""Distributed steps/s beside the thesis's own system in Java RMI (issue #17), measured
-alternately on this machine in one run: the RMI anchor (`../shared/anchors/rmi-step/run.sh`,
-one JVM per process), then ours (one Python process per robot and the env), for each team
-size, ``--pairs`` times; then medians and ratios. Ours runs SQKF's sequential protocol up to six
-robots and independent Q beyond, as the anchor does; with the robots linked through the env
-only (``client``), linked directly as well (``peer``), and on the thesis's calls (``rpc``).
-The floor beside it: the one-way hops of a step's critical path times their measured latency,
-and a bare zenoh-python ring sending exactly a step's messages with no application code.
+"""Distributed steps/s beside the thesis's own system in Java RMI (issues #17, #28), measured
+alternately on this machine in one run: the RMI anchor (its ``run.sh``, one JVM per process,
+given by ``--rmi`` or ``SQKF_RMI_ANCHOR``), then ours (one Python process per robot and the env),
+for each team size, ``--pairs`` times; then medians and ratios. Ours runs SQKF's sequential
+protocol up to six robots and independent Q beyond, as the anchor does; with the robots linked
+through the env only (``client``), linked directly as well (``peer``), and on the thesis's calls
+(``rpc``). Beside each: the CPU per step of every process and their threads, from /proc (the
+anchor samples its JVMs' CPU the same way), and the floor: the one-way hops of a step's critical
+path times their measured latency, a bare zenoh-python ring sending exactly a step's messages
+with no application code, and our agents as threads of one process with no transport.
 
-    python benchmarks/bench_vs_rmi.py [--robots 3,6,10,20] [--pairs 2] [--rmi PATH]
+    python benchmarks/bench_vs_rmi.py --rmi PATH [--robots 3,6,10,20] [--pairs 2]
 """
 
 from __future__ import annotations
@@ -23,19 +25,23 @@ import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from distributed import steps_per_second  # noqa: E402
+from distributed import Run, run_distributed  # noqa: E402
 from floor import agents_without_transport, one_way_latencies, ring_steps_per_second, step_floor_us  # noqa: E402
 from machine import machine  # noqa: E402
-from rmi_anchor import RMI, rmi_run  # noqa: E402
+from rmi_anchor import anchor_folder, rmi_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 OURS = {"client": [], "peer": ["--mode", "peer", "--listen", "tcp/127.0.0.1:0"], "rpc": ["--step-messages", "rpc"]}
 
 
-def ours(n: int, variant: str, rounds: int, steps: int) -> float:
+def ours(n: int, variant: str, rounds: int, steps: int) -> Run:
     learner = "sqkf" if n <= 6 else "independent"
-    rate, _ = steps_per_second(n, learner, rounds, steps, warmup=50, robot_args=OURS[variant])
-    return rate
+    return run_distributed(n, learner, rounds, steps, warmup=50, robot_args=OURS[variant])
+
+
+def _median_run(runs: list[Run]) -> Run:
+    """The run of median rate (its CPU and threads belong to it)."""
+    return sorted(runs, key=lambda r: r.rate)[(len(runs) - 1) // 2]
 
 
 def main() -> None:
@@ -44,9 +50,10 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=2, help="alternations of RMI and ours per team size")
     ap.add_argument("--meas", type=int, default=10, help="the anchor's timed window, s")
     ap.add_argument("--rounds", type=int, default=3, help="our rounds per run (500 steps each)")
-    ap.add_argument("--rmi", default=str(RMI), help="the anchor's folder")
+    ap.add_argument("--rmi", default=None, help="the anchor's folder (its run.sh); default $SQKF_RMI_ANCHOR")
     ap.add_argument("--variants", default="client,peer,rpc")
     args = ap.parse_args()
+    anchor = anchor_folder(args.rmi)
     sizes = [int(x) for x in args.robots.split(",")]
     variants = args.variants.split(",")
     print(f"machine: {machine()}")
@@ -56,28 +63,39 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory(prefix="rmi-step-") as work:
         for n in sizes:
-            rmi: list[float] = []
-            mine: dict[str, list[float]] = {v: [] for v in variants}
+            rmi: list[dict[str, float]] = []
+            mine: dict[str, list[Run]] = {v: [] for v in variants}
             for pair in range(args.pairs):
-                rmi.append(rmi_run(Path(args.rmi), n, Path(work), pair + 1, args.meas)["steps_per_s"])
+                rmi.append(rmi_run(anchor, n, Path(work), pair + 1, args.meas))
                 for v in variants:
                     mine[v].append(ours(n, v, args.rounds, 500))
-                print(f"  {n} robots, pair {pair + 1}: RMI {rmi[-1]:.0f}; "
-                      + ", ".join(f"{v} {mine[v][-1]:.0f}" for v in variants), flush=True)
+                print(f"  {n} robots, pair {pair + 1}: RMI {rmi[-1]['steps_per_s']:.0f} "
+                      f"({rmi[-1]['cpu_us_per_step']:.0f} µs CPU); "
+                      + "; ".join(f"{v} {mine[v][-1].rate:.0f} ({mine[v][-1].columns})" for v in variants),
+                      flush=True)
             ring = {m: ring_steps_per_second(n, m, str(ROOT)) for m in ("client", "peer")}
             ring["hand-off"] = ring_steps_per_second(n, "client", str(ROOT), hand_off=True)
-            alone = agents_without_transport(n)
-            rows.append((n, statistics.median(rmi), {v: statistics.median(x) for v, x in mine.items()}, ring,
-                         step_floor_us(n, hops), alone))
+            alone = {k: agents_without_transport(n, kernels=k) for k in ("compiled", "plain")}
+            rows.append((n, statistics.median(r["steps_per_s"] for r in rmi),
+                         statistics.median(r["cpu_us_per_step"] for r in rmi),
+                         {v: _median_run(x) for v, x in mine.items()}, ring, step_floor_us(n, hops), alone))
     print()
     head = " | ".join(f"ours {v} | ÷ RMI" for v in variants)
     print(f"| robots | Java RMI steps/s | {head} | bare ring client / peer / client with hand-off | "
-          "floor µs (steps/s) | our agents, no transport: steps/s, CPU µs/step |")
+          "floor µs (steps/s) | our agents, no transport, compiled / plain: steps/s |")
     print("|---:|---:|" + "---:|---:|" * len(variants) + "---:|---:|---:|")
-    for n, r, m, ring, floor, alone in rows:
-        cells = " | ".join(f"{m[v]:,.0f} | {m[v] / r:.2f}" for v in variants)
+    for n, r, _, m, ring, floor, alone in rows:
+        cells = " | ".join(f"{m[v].rate:,.0f} | {m[v].rate / r:.2f}" for v in variants)
         print(f"| {n} | {r:,.0f} | {cells} | {ring['client']:,.0f} / {ring['peer']:,.0f} / {ring['hand-off']:,.0f} | "
-              f"{floor:.0f} ({1e6 / floor:,.0f}) | {alone[0]:,.0f}, {alone[1]:,.0f} |")
+              f"{floor:.0f} ({1e6 / floor:,.0f}) | {alone['compiled'][0]:,.0f} / {alone['plain'][0]:,.0f} |")
+    print("\nCPU per team step, µs, from /proc over the same window as the rate (ours: the default wire, client)")
+    print("| robots | Java RMI, all JVMs | ours: env | a robot (median) | all processes | "
+          "threads: env / most in a robot | no transport, compiled / plain |")
+    print("|---:|---:|---:|---:|---:|---:|---:|")
+    for n, _, rcpu, m, _, _, alone in rows:
+        c = m[variants[0]]
+        print(f"| {n} | {rcpu:,.0f} | {c.env_cpu_us:,.0f} | {c.robot_cpu_us:,.0f} | {c.total_cpu_us:,.0f} | "
+              f"{c.env_threads} / {c.robot_threads} | {alone['compiled'][1]:,.0f} / {alone['plain'][1]:,.0f} |")
     print(f"(medians of {args.pairs} alternations; RMI window {args.meas} s after its warm-up; ours "
           f"{args.rounds} × 500 steps after 50)")
 

@@ -144,9 +144,11 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
     return (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
 
 
-def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500) -> tuple[float, float]:
+def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500,
+                             kernels: str = "compiled") -> tuple[float, float]:
     """Our own work per step with no network at all: the env and ``n`` SQKF robots as threads of
-    this process over the in-process transport. (steps/s, CPU µs per step) after 50 steps."""
+    this process over the in-process transport, learning on ``kernels`` (a robot process's are
+    ``plain``). (steps/s, CPU µs per step) after 50 steps."""
     from world.config import WorldConfig
     from env_service.runtime import EnvRuntime
     from world.kinematic import World
@@ -159,7 +161,8 @@ def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500) -> t
     cfg = WorldConfig(max_steps=max_steps, n_robots=n)
     transport, keys = InProcessTransport(), Keys("alone")
     env = EnvRuntime(transport, keys, World(cfg), seed=1, trace=False)
-    team = make_team(LearnerConfig(kind="sqkf" if n <= 6 else "independent", n_robots=n), seed=1)
+    team = make_team(LearnerConfig(kind="sqkf" if n <= 6 else "independent", n_robots=n), seed=1,
+                     kernels=kernels)
     agents = [RobotAgent(i, lr, transport, keys, n) for i, lr in enumerate(team)]
     stamps: list[tuple[float, float]] = []
     transport.subscribe(keys.env_events, lambda _k, p: stamps.append((time.perf_counter(), time.process_time()))

@@ -1,5 +1,6 @@
-"""One run of the thesis's Java RMI step protocol (`../shared/anchors/rmi-step/run.sh`), for the
-benchmarks that measure us beside it: its result line's fields as numbers."""
+"""One run of the thesis's Java RMI step protocol (the anchor: a folder with its ``run.sh``, named
+by ``--rmi`` or ``SQKF_RMI_ANCHOR``), for the benchmarks that measure us beside it: its result
+line's fields as numbers."""
 
 from __future__ import annotations
 
@@ -8,9 +9,17 @@ import re
 import subprocess
 from pathlib import Path
 
-__all__ = ["RMI", "rmi_run"]
+__all__ = ["anchor_folder", "rmi_run"]
 
-RMI = Path(__file__).resolve().parent.parent.parent / "shared" / "anchors" / "rmi-step"
+
+def anchor_folder(given: str | None) -> Path:
+    """The anchor's folder: ``given``, else $SQKF_RMI_ANCHOR; it must hold ``run.sh``."""
+    folder = given or os.environ.get("SQKF_RMI_ANCHOR")
+    if not folder:
+        raise SystemExit("the RMI anchor: pass --rmi PATH (its folder, with run.sh) or set SQKF_RMI_ANCHOR")
+    if not (Path(folder) / "run.sh").is_file():
+        raise SystemExit(f"the RMI anchor: {folder} has no run.sh")
+    return Path(folder)
 
 
 def rmi_run(anchor: Path, n: int, work: Path, run: int, meas: int, warm: int | None = None) -> dict[str, float]:

@@ -18,8 +18,6 @@ import logging
 import sys
 from typing import Any, Sequence
 
-from rich.console import Console
-
 __all__ = ["main", "build_parser"]
 
 
@@ -99,6 +97,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except (ValueError, OSError) as exc:
+        from rich.console import Console
+
         Console(width=120).print(f"[red]error:[/] {exc}")
         return 2
 

@@ -5,21 +5,29 @@ as its own process, on layouts the training never saw."""
 from __future__ import annotations
 
 import argparse
+import functools
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.live import Live
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from learning.options import LEARNERS, learner_from_args, learner_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_run_command"]
 
-console = Console(width=120)
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
+
+
+@functools.cache
+def console() -> "Console":
+    """The command's console, made when first printed to (rich stays out of other commands' start-up)."""
+    from rich.console import Console
+
+    return Console(width=120)
 
 
 def _train_first(args: argparse.Namespace, world: Any, tables: Path) -> None:
@@ -29,16 +37,18 @@ def _train_first(args: argparse.Namespace, world: Any, tables: Path) -> None:
 
     t0 = time.monotonic()
     with Progress(TextColumn("training {task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=console) as bar:
+                  TimeElapsedColumn(), console=console()) as bar:
         task = bar.add_task(f"{args.learner} in-process", total=args.train)
         summary = train_tables(world, learner_from_args(args, world.n_robots), args.seed, args.train, tables,
                                args.learner, lambda _p, n: bar.advance(task, n))
-    console.print(f"trained {args.train} rounds in {time.monotonic() - t0:.1f} s: the last "
+    console().print(f"trained {args.train} rounds in {time.monotonic() - t0:.1f} s: the last "
                   f"{args.train} rounds took {summary['steps_mean']:.0f} steps on average, "
                   f"{summary['success_rate']:.0%} reached the goal")
 
 
 def _summary(args: argparse.Namespace, seed: int, rounds: list[dict[str, Any]]) -> Table:
+    from rich.table import Table
+
     trained = f"tables from {args.tables}" if args.tables else (f"trained {args.train} rounds" if args.train else
                                                                "untrained")
     table = Table(title=f"sqkf run: {args.robots} robots ({args.learner}, {trained}), layouts of seed {seed}, "
@@ -77,6 +87,8 @@ class LiveLine:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from rich.live import Live
+
     from sqkf.harness import LocalSystem
     from learning.training.experiment import Protocol
 
@@ -99,23 +111,23 @@ def cmd_run(args: argparse.Namespace) -> int:
                          world_config=Path(args.world_config) if args.world_config else None,
                          connect_session=False) as system:
             line = LiveLine(args.rounds)
-            with Live(line.text(), console=console, auto_refresh=False) as live:
+            with Live(line.text(), console=console(), auto_refresh=False) as live:
                 def progress() -> None:
                     line.add(system.new_events())
                     live.update(line.text(), refresh=True)
 
                 codes = system.wait_robots(args.timeout, progress)
                 progress()  # the line as the run ended
-            if not console.is_terminal:
-                console.print()  # a terminal's Live ends its line itself
+            if not console().is_terminal:
+                console().print()  # a terminal's Live ends its line itself
             rounds = system.events("RoundEvent")
             steps = len(system.events("StepEvent"))
     elapsed = time.monotonic() - t1
-    console.print(_summary(args, seed, rounds))
+    console().print(_summary(args, seed, rounds))
     reached = sum(1 for r in rounds if r["reached"])
-    console.print(f"{reached} of {len(rounds)} rounds reached the goal; {steps} steps in {elapsed:.1f} s including "
+    console().print(f"{reached} of {len(rounds)} rounds reached the goal; {steps} steps in {elapsed:.1f} s including "
                   f"start-up ({steps / max(elapsed, 1e-9):.0f} steps/s); {time.monotonic() - t0:.1f} s in all")
-    console.print(f"robot exit codes {codes}")
+    console().print(f"robot exit codes {codes}")
     return 0 if all(c == 0 for c in codes) and len(rounds) == args.rounds else 1
 
 

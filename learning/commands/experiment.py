@@ -4,17 +4,27 @@ values, with tables of mean ± spread across seeds and the thesis's figures."""
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
-from rich.console import Console
 
 from world.options import world_from_args, world_opts
 
 __all__ = ["cmd_experiment", "add_experiment_command", "parse_sweep", "parse_seeds"]
 
-console = Console(width=140)
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+
+@functools.cache
+def console() -> "Console":
+    """The command's console, made when first printed to (rich stays out of other commands' start-up)."""
+    from rich.console import Console
+
+    return Console(width=140)
 
 THESIS = {
     "independent": "5000→1000; 1200 (3.32, 4.11)",
@@ -120,12 +130,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     shown = {label: merged[label] for label in labels}
     thesis = THESIS if args.which == "thesis" else None
     if not write_figures(out, list(merged), args.which, shown):
-        console.print("[yellow]matplotlib not installed (extra 'plots'): skipping figures[/]")
+        console().print("[yellow]matplotlib not installed (extra 'plots'): skipping figures[/]")
     atomic_write_bytes(out / "results.md", results_markdown(shown, thesis, protocol, seeds).encode())
-    console.print(results_table(f"sqkf experiment {args.which} (seeds {','.join(map(str, seeds))})", shown, thesis))
+    console().print(results_table(f"sqkf experiment {args.which} (seeds {','.join(map(str, seeds))})", shown, thesis))
     if args.which == "compare":
         atomic_write_bytes(out / "comparison.md", comparison_markdown(merged, protocol).encode())  # with earlier runs
-    console.print(f"results in {out}")
+    console().print(f"results in {out}")
     return 0
 
 

@@ -4,18 +4,28 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
-from rich.console import Console
 
 from learning.options import LEARNERS, learner_from_args, learner_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_training_commands", "train_tables"]
 
-console = Console(width=120)
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+
+@functools.cache
+def console() -> "Console":
+    """The command's console, made when first printed to (rich stays out of other commands' start-up)."""
+    from rich.console import Console
+
+    return Console(width=120)
 
 
 def train_tables(world: Any, lc: Any, seed: int, rounds: int, out: Path, variant: str,
@@ -37,8 +47,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     world = world_from_args(args)
     summary = train_tables(world, learner_from_args(args, world.n_robots), args.seed, args.rounds, Path(args.out),
                            args.learner)
-    console.print_json(json.dumps(summary))
-    console.print(f"tables written to {args.out}")
+    console().print_json(json.dumps(summary))
+    console().print(f"tables written to {args.out}")
     return 0
 
 
@@ -65,7 +75,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         learner.load_arrays(arrays)
     trainer.team.pack(team)
     results = run_trained(trainer, args.rounds, args.seed)
-    console.print(results_table(f"evaluate {args.tables}", {meta.get("variant", lc.kind): {
+    console().print(results_table(f"evaluate {args.tables}", {meta.get("variant", lc.kind): {
         "untrained": {}, "trained": phase_summary(results)}}))
     return 0
 

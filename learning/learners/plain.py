@@ -206,17 +206,18 @@ def _ef_measure(f: EntryFilterArrays, s: int, i: int, j: int, y: float, noise: f
         innov = y - float(r_hat[codes[i]])
     gain, inv = innov / var, 1.0 / var
     r_hat[codes] += u * gain
-    rows, cols = _tril(n)
-    low[rows, cols] -= (u * inv)[rows] * u[cols]
+    # the rank-1 downdate of the lower triangle, each element as the compiled loop computes it
+    np.subtract(low, np.multiply.outer(u * inv, u), out=low, where=_lower(n))
 
 
-_TRIL: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+_LOWER: dict[int, np.ndarray] = {}
 
 
-def _tril(n: int) -> tuple[np.ndarray, np.ndarray]:
-    got = _TRIL.get(n)
+def _lower(n: int) -> np.ndarray:
+    """The n × n lower-triangle mask (diagonal included)."""
+    got = _LOWER.get(n)
     if got is None:
-        got = _TRIL[n] = np.tril_indices(n)
+        got = _LOWER[n] = np.tri(n, dtype=bool)
     return got
 
 
