@@ -153,11 +153,16 @@ class LocalSystem:
         ``start``-th (1 for the first)."""
         return Path(self._dir.name) / f"robot-{i}.{start or self._starts.get(i, 1)}.out"
 
-    def start_robot_processes(self) -> None:
-        """Start every robot (done on entry unless ``start_robots=False``: e.g. to start several worlds together)."""
-        if self.robot_procs:
+    def start_robot_processes(self, count: int | None = None) -> None:
+        """Start the next ``count`` robots by id, every one left by default (done on entry unless
+        ``start_robots=False``: e.g. to start several worlds together, or to hold a team unassembled)."""
+        left = self.n_robots - len(self.robot_procs)
+        if left == 0:
             raise RuntimeError("the robots are already started")
-        self.robot_procs = [self._start_robot(i, self.rounds) for i in range(self.n_robots)]
+        if count is not None and not 0 < count <= left:
+            raise ValueError(f"start_robot_processes: count must be 1..{left} (robots not yet started), got {count}")
+        first = len(self.robot_procs)
+        self.robot_procs += [self._start_robot(i, self.rounds) for i in range(first, first + (count or left))]
 
     def start_next_team(self, rounds: int | None = None) -> None:
         """Start a new team of processes with the same ids, once the last team's have all ended:

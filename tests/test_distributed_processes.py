@@ -49,9 +49,12 @@ def test_separate_processes_reproduce_the_in_process_rounds(kind, robot_args):
 
 def test_bad_requests_from_another_process_are_refused_and_the_env_keeps_serving():
     """Unknown robot id, an action outside the table, a duplicate registration: error replies
-    that say what was wrong, no state change, and the env still answers."""
-    with LocalSystem(3, learner="sqkf", rounds=1, seed=2, max_steps=40) as system:
+    that say what was wrong, no state change, and the env still answers. The team is held
+    unassembled (robot 2 starts last) so that robot 0 is surely registered at the duplicate."""
+    with LocalSystem(3, learner="sqkf", rounds=1, seed=2, max_steps=40, start_robots=False) as system:
+        system.start_robot_processes(2)
         env = system.env_client()
+        assert wait_until(lambda: len(env.get_robot_url_list().urls) == 2, 60)
         with pytest.raises(RemoteError, match="unknown_robot"):
             env.set_robot_ready(RobotId(robot_id=7))
         action_9 = msgpack.packb({"schema": "SetRobotAction", "v": 1, "data": {"robot_id": 0, "action": 9}})
@@ -61,6 +64,7 @@ def test_bad_requests_from_another_process_are_refused_and_the_env_keeps_serving
         with pytest.raises(RemoteError, match="duplicate"):
             env.add_robot(RobotData(robot_id=0, url="impostor"))
         assert "impostor" not in env.get_robot_url_list().urls
+        system.start_robot_processes()
         assert system.wait_robots(60) == [0, 0, 0]
         assert len(system.events("RoundEvent")) == 1
 
