@@ -37,9 +37,12 @@ class Run:
 
 
 def cpu_seconds(pid: int) -> float:
-    """User + system CPU of a live process, from /proc/<pid>/stat."""
+    """User + system CPU of a live process, from /proc/<pid>/stat; ProcessLookupError once it has
+    ended (a process that exited and was not yet waited for is a zombie, its /proc still there)."""
     with open(f"/proc/{pid}/stat") as fh:
         fields = fh.read().rpartition(")")[2].split()
+    if fields[0] in ("Z", "X"):
+        raise ProcessLookupError(pid)
     return (int(fields[11]) + int(fields[12])) / TICK  # utime, stime (fields 14, 15)
 
 
@@ -68,7 +71,7 @@ def _sample(count: _StepCount, pids: list[int]) -> tuple[int, list[float]] | Non
     """(steps so far, each process's CPU s), or None once any of them has ended."""
     try:
         return count(), [cpu_seconds(p) for p in pids]
-    except FileNotFoundError:  # a robot finished its rounds and left
+    except (FileNotFoundError, ProcessLookupError):  # a robot finished its rounds and left
         return None
 
 
@@ -87,7 +90,7 @@ def _window(count: _StepCount, pids: list[int], start: int, end: int,
         if first is None and now[0] >= start:
             try:
                 threads = [threads_of(p) for p in pids]
-            except FileNotFoundError:
+            except (FileNotFoundError, ProcessLookupError):
                 break
             first = now
         last = now
