@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from transport.options import link_from_args, link_opts, zenoh_opts
+from transport.options import endpoint, link_from_args, link_opts, zenoh_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_env_command"]
@@ -27,7 +27,7 @@ def _cmd_env(args: argparse.Namespace) -> int:
 def add_env_command(sub: argparse._SubParsersAction) -> None:
     en = sub.add_parser("env", help="the env / synchronisation service (Zenoh router: the rendezvous)")
     zenoh_opts(en)
-    en.add_argument("--listen", action="append", default=[],
+    en.add_argument("--listen", action="append", default=[], type=endpoint, metavar="ENDPOINT",
                     help="endpoint to listen on (default tcp/127.0.0.1:7447; tcp/0.0.0.0:7447 for a LAN)")
     en.add_argument("--mode", default="router", choices=["router", "peer", "client"],
                     help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")

@@ -5,9 +5,7 @@ team, plays its rounds and (optionally) saves its tables."""
 from __future__ import annotations
 
 import gc
-import signal
 import sys
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -16,12 +14,14 @@ from protocol.interfaces import ROBOT_INTERFACE
 from protocol.keys import ENV, Keys
 from transport.rpc import RemoteError, serve_interface
 from transport.faults import FaultyTransport, LinkOptions
+from transport.signals import received, stop_on_signals
 from transport.zenoh_session import ZenohTransport
 from robot_agent.agent import AgentStats, RobotAgent, RobotServer, StepMessages
 from robot_agent.bodies import BodyError, make_body
 from robot_agent.broadcast import RobotBroadcast
 from robot_agent.camera_fixes import follow_camera
 from robot_agent.inbox import Stopped
+from robot_agent.progress import RobotProgress
 from learning.learners import LearnerConfig, make_learner, team_seeds
 from learning.learners.config import checked_config
 from learning.learners.keep_policy import KeepUnlessPoorReward
@@ -66,8 +66,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     this robot's marker, when a camera runs (`robot_agent.camera_fixes`)."""
     if checkpoint_every < 0:
         raise ValueError(f"checkpoint_every: must be >= 0 rounds, got {checkpoint_every}")
-    asked_to_stop = threading.Event()  # a SIGTERM at any moment ends the robot cleanly, exit code 0
-    signal.signal(signal.SIGTERM, lambda *_: asked_to_stop.set())
+    asked_to_stop = stop_on_signals()  # SIGINT or SIGTERM at any moment ends the robot cleanly (130 / 143)
     learner = robot_learner(config, robot_id, seed, tables, overrides)
     arbitrator = planner = None
     if learner.config.arbitrate:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
@@ -92,7 +91,7 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
                        rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
                        planner=planner, body=robot_body, step_messages=step_messages)
     robot_body.on_lost(agent.stop)  # e.g. a lost serial link stops the robot's part in the round
-    signal.signal(signal.SIGTERM, lambda *_: agent.stop())
+    stop_on_signals(agent.stop)
     if asked_to_stop.is_set():  # it came while the learner loaded or the session opened
         agent.stop()
     broadcast: RobotBroadcast | None = None
@@ -118,12 +117,18 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
                 save_team(save, learner.config, {robot_id: learner.arrays()},
                           {"seed": seed, "robot": robot_id, "rounds_trained": done.rounds})
 
-        def checkpoint(done: AgentStats) -> None:
+        progress = RobotProgress(agent, rounds)
+
+        def after_round(done: AgentStats) -> None:
+            progress.round_done(done)
             if checkpoint_every > 0 and done.rounds % checkpoint_every == 0:
                 save_tables(done)
 
-        gc.freeze()  # the start-up objects (numba, pydantic, zenoh) leave the collector: no 30 ms full passes mid-step
-        stats = agent.run(rounds, env_timeout=team_timeout, after_round=checkpoint)
+        gc.freeze()  # the start-up objects (pydantic, zenoh) leave the collector: no 30 ms full passes mid-step
+        try:
+            stats = agent.run(rounds, env_timeout=team_timeout, after_round=after_round)
+        finally:
+            progress.close()
         agent.stop()
         broadcast.close()
         watch.close()
@@ -142,14 +147,16 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               f"{rejoined}{planned}", flush=True)
         return 0
     except Stopped:
-        print(f"robot {robot_id}: stopped before the team played", flush=True)
+        if received() is None:  # else the command says which signal stopped it
+            print(f"robot {robot_id}: stopped before the team played", flush=True)
         return 0
     except TeamMismatch as exc:
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
         return 2
     except (RemoteError, TimeoutError) as exc:
         if agent.stopping:  # a call or wait that the stop cut short
-            print(f"robot {robot_id}: stopped", flush=True)
+            if received() is None:
+                print(f"robot {robot_id}: stopped", flush=True)
             return 0
         print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
         return 1

@@ -1,7 +1,5 @@
 """``python -m sqkf``: the ``sqkf`` command."""
 
-import sys
+from sqkf.launch import launch
 
-from sqkf.cli import main
-
-sys.exit(main())
+launch()

@@ -16,7 +16,7 @@ single_thread_blas()  # before numpy loads
 import argparse
 import logging
 import sys
-from typing import Any, Sequence
+from typing import Any, NoReturn, Sequence
 
 __all__ = ["main", "build_parser"]
 
@@ -26,12 +26,17 @@ DESCRIPTION = ("Robots that learn to push a box to a goal together (Sequential Q
                "vision agent and observers. `sqkf run` runs the main job on this machine.")
 
 
-class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Adds the default unless the help already says what it is."""
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Says "required" of a required option, and adds a default that is one (not an empty list, a
+    flag's False or a None that means "not given") unless the help already says it."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
-        return text if "(default" in text else super()._get_help_string(action)
+        if action.required and action.option_strings:
+            return f"{text} (required)" if "required" not in text else text
+        if "default" in text or action.default in (None, [], False, argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
 
 
 class Parser(argparse.ArgumentParser):
@@ -40,6 +45,10 @@ class Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", _DefaultsFormatter)
         super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> NoReturn:
+        """One line that names the command and the argument, not the whole usage."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 LOG_FORMAT = "%(asctime)s.%(msecs)03d %(levelname)s %(name)s: %(message)s"  # one format for every process
@@ -92,15 +101,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(level=args.log_level, format=LOG_FORMAT, datefmt="%Y-%m-%dT%H:%M:%S")
-    try:
-        return int(args.func(args))
-    except (ValueError, OSError) as exc:
-        from rich.console import Console
+    from transport.signals import Interrupted, exit_code, received, stopped_line
 
-        Console(width=120).print(f"[red]error:[/] {exc}")
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=args.log_level, format=LOG_FORMAT, datefmt="%H:%M:%S")  # a journal adds the date
+    name = f"sqkf {args.command}"
+    try:
+        code = int(args.func(args))
+    except Interrupted as stop:  # a command that does not wait for a stop was cut where it stood
+        print(stopped_line(name, stop.signum), file=sys.stderr, flush=True)
+        return exit_code(stop.signum)
+    except (ValueError, OSError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
         return 2
+    if (signum := received()) is not None:  # a service or observer that took the signal and finished
+        print(stopped_line(name, signum), file=sys.stderr, flush=True)
+        return exit_code(signum)
+    return code
 
 
 if __name__ == "__main__":

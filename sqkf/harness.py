@@ -35,7 +35,7 @@ class LocalSystem:
                  observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
                  robot_extra: dict[int, Sequence[str]] | None = None, listen: str = "tcp/127.0.0.1:0",
                  session_config: Path | None = None, quiet: bool = False, log_level: str = "WARNING",
-                 logs: bool = False) -> None:
+                 logs: bool = False, own_session: bool = False) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -55,6 +55,9 @@ class LocalSystem:
         self.quiet = quiet  # robots' summaries to /dev/null (benchmarks with many robots)
         self.log_level = log_level  # the env's and robots' --log-level (a harness shows only faults)
         self.logs = logs  # each process's log to a file of its own (robot_output, env_output)
+        # the processes in a session of their own: a terminal's Ctrl-C reaches only the caller, which
+        # then stops them (`sqkf run`: one line, not one per process)
+        self.own_session = own_session
         self._starts: dict[int, int] = {}  # how many processes each robot id has had
         self._tail = 0  # how far `new_events` has read the event log
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
@@ -63,6 +66,9 @@ class LocalSystem:
         self.robot_procs: list[subprocess.Popen[str]] = []
         self.endpoint = ""
         self.transport: Any = None
+
+    def _popen(self, args: list[str], **kwargs: Any) -> subprocess.Popen[str]:
+        return subprocess.Popen(args, start_new_session=self.own_session, **kwargs)
 
     def _cli(self, *args: str) -> list[str]:
         return [sys.executable, "-m", "sqkf", *args]
@@ -91,7 +97,7 @@ class LocalSystem:
     def __enter__(self) -> "LocalSystem":
         try:
             if self.standalone_router:  # the router set-up: a hub, the env as one of its clients
-                self.router_proc = subprocess.Popen(self._cli("router", "--listen", "tcp/127.0.0.1:0"),
+                self.router_proc = self._popen(self._cli("router", "--listen", "tcp/127.0.0.1:0"),
                                                     stdout=subprocess.PIPE, text=True)
                 self.endpoint = self._ready_endpoint(self.router_proc, "router")
                 env_net = ["--mode", "client", "--connect", self.endpoint]
@@ -101,7 +107,7 @@ class LocalSystem:
             for i, args in enumerate(self.observers):
                 out = self.observer_output(i)
                 with open(out, "w") as f:
-                    self.observer_procs.append(subprocess.Popen(
+                    self.observer_procs.append(self._popen(
                         self._cli(*args, "--world", self.keys.world, "--connect", self.endpoint),
                         stdout=f, stderr=subprocess.STDOUT, text=True))
                 self._await_line(self.observer_procs[-1], out, ("RECORDING", "MONITORING", "VISION", "BRIDGING"))
@@ -129,9 +135,9 @@ class LocalSystem:
         args = self._cli("env", *env_net, "--events", str(self.event_log), *self._world_args(), *self.env_args, *extra)
         if self.logs:
             with open(self.env_output(), "a") as err:
-                self.env_proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=err, text=True)
+                self.env_proc = self._popen(args, stdout=subprocess.PIPE, stderr=err, text=True)
         else:
-            self.env_proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)
+            self.env_proc = self._popen(args, stdout=subprocess.PIPE, text=True)
         if self.standalone_router:
             self._ready_endpoint(self.env_proc, "env", need_locator=False)
         else:
@@ -144,9 +150,9 @@ class LocalSystem:
             args += ["--tables", str(self.tables)]
         self._starts[i] = self._starts.get(i, 0) + 1
         if not self.logs:
-            return subprocess.Popen(self._cli(*args), text=True, stdout=subprocess.DEVNULL if self.quiet else None)
+            return self._popen(self._cli(*args), text=True, stdout=subprocess.DEVNULL if self.quiet else None)
         with open(self.robot_output(i), "w") as out:
-            return subprocess.Popen(self._cli(*args), text=True, stdout=out, stderr=subprocess.STDOUT)
+            return self._popen(self._cli(*args), text=True, stdout=out, stderr=subprocess.STDOUT)
 
     def robot_output(self, i: int, start: int | None = None) -> Path:
         """What robot ``i``'s process printed (``logs=True``): its latest process, or its

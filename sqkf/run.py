@@ -11,10 +11,12 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from learning.options import LEARNERS, learner_from_args, learner_opts
+from learning.options import DEFAULT_LEARNER, LEARNERS, learner_from_args, learner_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_run_command"]
+
+TRAIN_ROUNDS = 1000  # what `sqkf run` trains first unless told otherwise
 
 
 if TYPE_CHECKING:
@@ -51,7 +53,7 @@ def _summary(args: argparse.Namespace, seed: int, rounds: list[dict[str, Any]]) 
 
     trained = f"tables from {args.tables}" if args.tables else (f"trained {args.train} rounds" if args.train else
                                                                "untrained")
-    table = Table(title=f"sqkf run: {args.robots} robots ({args.learner}, {trained}), layouts of seed {seed}, "
+    table = Table(title=f"sqkf run: {args.n_robots} robots ({args.learner}, {trained}), layouts of seed {seed}, "
                         "each robot its own process")
     for col in ("round", "steps", "reached", "reward sum", "avg reward"):
         table.add_column(col, justify="right")
@@ -86,6 +88,33 @@ class LiveLine:
                 f"{rate:.0f} steps/s, reward so far {self.reward:+.2f} ({self.done} rounds done)")
 
 
+def _check_inputs(args: argparse.Namespace, n_robots: int) -> None:
+    """Every file the run will use, read as its processes will read it, before any starts."""
+    from robot_agent.process import robot_learner
+
+    config = learner_from_args(args, n_robots)  # a learner that cannot play this team is refused here
+    if args.tables and args.train is not None:
+        raise ValueError("--tables and --train: play loaded tables, or train first, not both")
+    if args.save and (args.tables or args.train == 0):
+        raise ValueError("--save keeps the tables trained first; with --tables or --train 0 nothing is trained")
+    if args.tables:
+        for robot in range(n_robots):
+            robot_learner(config, robot, args.seed, Path(args.tables))
+    for option, path in (("--save", args.save), ("--record", args.record)):
+        if path and not Path(path).resolve().parent.is_dir():
+            raise ValueError(f"{option} {path}: no folder {Path(path).resolve().parent} to write it in")
+
+
+def _failures(system: Any, codes: list[int]) -> list[str]:
+    """What each robot that failed said last (its log), one line each, a line said by all only once."""
+    said: dict[str, list[int]] = {}
+    for robot, code in enumerate(codes):
+        if code != 0:
+            lines = [ln for ln in system.robot_output(robot).read_text().splitlines() if ln.strip()]
+            said.setdefault(lines[-1] if lines else f"exit code {code}, nothing said", []).append(robot)
+    return [f"robot{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}: {line}" for line, ids in said.items()]
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from rich.live import Live
 
@@ -93,23 +122,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     from learning.training.experiment import Protocol
 
     world = world_from_args(args)
-    learner_from_args(args, world.n_robots)  # a learner that cannot play this team is refused before anything starts
+    args.n_robots = world.n_robots
+    _check_inputs(args, world.n_robots)
+    if args.train is None:
+        args.train = 0 if args.tables else TRAIN_ROUNDS
     t0 = time.monotonic()
     tables = Path(args.tables) if args.tables else None
     seed = args.seed
     with tempfile.TemporaryDirectory(prefix="sqkf-run-") as scratch:
         if tables is None and args.train > 0:
-            tables = Path(scratch) / "tables.npz"
+            tables = Path(args.save) if args.save else Path(scratch) / "tables.npz"
             _train_first(args, world, tables)
             seed = Protocol(seed=args.seed).eval_seed  # play layouts the training did not see
+            if args.save:
+                console().print(f"tables written to {args.save}")
         robot_args = ["--learner-config", args.learner_config] if args.learner_config else []
         if args.arbitrate:
             robot_args.append("--arbitrate")
         t1 = time.monotonic()
-        with LocalSystem(args.robots, learner=args.learner, rounds=args.rounds, seed=seed, world=args.world,
+        with LocalSystem(world.n_robots, learner=args.learner, rounds=args.rounds, seed=seed, world=args.world,
                          max_steps=args.max_steps, tables=tables, robot_args=robot_args,
                          world_config=Path(args.world_config) if args.world_config else None,
-                         connect_session=False) as system:
+                         connect_session=False, logs=True, own_session=True,
+                         observers=[["record", str(args.record)]] if args.record else []) as system:
             line = LiveLine(args.rounds)
             with Live(line.text(), console=console(), auto_refresh=False) as live:
                 def progress() -> None:
@@ -122,27 +157,38 @@ def cmd_run(args: argparse.Namespace) -> int:
                 console().print()  # a terminal's Live ends its line itself
             rounds = system.events("RoundEvent")
             steps = len(system.events("StepEvent"))
+            failures = _failures(system, codes)
+            if args.record:
+                system.stop_observers()
     elapsed = time.monotonic() - t1
     console().print(_summary(args, seed, rounds))
     reached = sum(1 for r in rounds if r["reached"])
     console().print(f"{reached} of {len(rounds)} rounds reached the goal; {steps} steps in {elapsed:.1f} s including "
                   f"start-up ({steps / max(elapsed, 1e-9):.0f} steps/s); {time.monotonic() - t0:.1f} s in all")
     console().print(f"robot exit codes {codes}")
+    for line in failures:
+        console().print(line, markup=False, highlight=False)
+    if args.record:
+        console().print(f"recorded to {args.record} (`sqkf info {args.record}`, `sqkf render {args.record} ...`)")
     return 0 if all(c == 0 for c in codes) and len(rounds) == args.rounds else 1
 
 
 def add_run_command(sub: argparse._SubParsersAction) -> None:
     ru = sub.add_parser("run", help="train in-process, then env + N robots as separate processes on loopback; "
                                     "K rounds; a summary")
-    ru.add_argument("--learner", default="sqkf+planner", choices=LEARNERS,
-                    help="default: SQKF with §2.5's arbitrator and the leader's planner (Fig 2.1's top level)")
+    ru.add_argument("--learner", default=DEFAULT_LEARNER, choices=LEARNERS,
+                    help="the team's learner (sqkf+planner: SQKF with §2.5's arbitrator and the leader's planner, "
+                         "Fig 2.1's top level)")
     learner_opts(ru)
     ru.add_argument("--rounds", type=int, default=2, help="rounds the processes play")
-    ru.add_argument("--train", type=int, default=1000,
-                    help="rounds to train in-process first (0: untrained robots); not with --tables")
+    ru.add_argument("--train", type=int, default=None,
+                    help=f"rounds to train in-process first (default: {TRAIN_ROUNDS}; 0: untrained robots); "
+                         "not with --tables")
     ru.add_argument("--arbitrate", action="store_true", help="§2.5's learning/planning switch, in training and play")
     ru.add_argument("--world", default=None, help="namespace of the run (default: a fresh one, so runs never meet)")
     ru.add_argument("--tables", help="play with these tables (from `sqkf train`) instead of training first")
     ru.add_argument("--timeout", type=float, default=600.0, help="seconds the processes may take")
+    ru.add_argument("--save", metavar="FILE.npz", help="keep the tables trained first (for `sqkf robot --tables`)")
+    ru.add_argument("--record", metavar="FILE.mcap", help="record the processes' traffic (`sqkf info`, `sqkf render`)")
     world_opts(ru)
-    ru.set_defaults(func=cmd_run, robots=3)
+    ru.set_defaults(func=cmd_run)

@@ -87,7 +87,7 @@ def test_rounds_end_over_a_lossy_link_and_the_monitor_shows_the_retries(local_sy
         assert codes == [0, 0, 0], said
         rounds = system.events("RoundEvent")
         assert [r["steps"] for r in rounds] == [steps, steps], said
-        assert system.stop_observers() == [0]
+        assert system.stop_observers() == [130]  # 128 + SIGINT: finished its file and stopped
         world = system.keys.world
     view = view_of_recording(recording, world)
     retries = {rid: rv.state.retries for rid, rv in view.robots.items() if rv.state is not None}

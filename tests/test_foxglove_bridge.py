@@ -98,7 +98,7 @@ def test_a_live_round_is_seen_in_foxglove_as_json_channels_and_a_scene(local_sys
         assert all(validator.is_valid(e) for e in events)
         assert [e["step"] for e in events] == sorted(e["step"] for e in events)
         assert system.wait_robots(120) == [0, 0, 0]
-        assert system.stop_observers() == [0]
+        assert system.stop_observers() == [130]  # 128 + SIGINT: it finished and stopped
         assert re.search(r"bridged \d+ messages", system.observer_output(0).read_text())
 
 

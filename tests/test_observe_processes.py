@@ -58,7 +58,7 @@ def test_record_replay_record_round_trips_byte_identical_payloads(local_system, 
     first, second = tmp_path / "first.mcap", tmp_path / "second.mcap"
     with local_system(3, rounds=1, max_steps=30, connect_session=False, observers=[["record", str(first)]]) as system:
         assert system.wait_robots(120) == [0, 0, 0]
-        assert system.stop_observers() == [0]
+        assert system.stop_observers() == [130]  # 128 + SIGINT: finished its file and stopped
         env_steps = len(system.events("StepEvent"))
     recorded = by_key(first)
     events_key = f"sqkf/{system.keys.world}/env/events"
@@ -73,7 +73,7 @@ def test_record_replay_record_round_trips_byte_identical_payloads(local_system, 
         replayer = subprocess.run(cli("replay", str(first), "--connect", endpoint, "--speed", "0",
                                       "--wait-subscribers", "30"), capture_output=True, text=True, timeout=120)
         assert replayer.returncode == 0, replayer.stdout + replayer.stderr
-        assert stop(recorder, signal.SIGINT) == 0
+        assert stop(recorder, signal.SIGINT) == 130  # 128 + SIGINT, its file finished
     finally:
         stop(router)
     assert by_key(second) == recorded

@@ -57,11 +57,20 @@ def test_mismatched_file_names_the_field(tmp_path: Path):
         load_team_arrays(path, LearnerConfig(kind="sqkf"))
 
 
-def test_unreadable_file_is_refused(tmp_path: Path):
+def test_unreadable_file_is_refused_as_damaged_without_advice_to_load_it_unsafely(tmp_path: Path):
+    """A file that is not a zip (numpy would read it as a pickle) and a real one cut in half:
+    both refused as damaged, and never with numpy's advice to set allow_pickle (issue #29)."""
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip archive")
-    with pytest.raises(TableFileError, match="not a readable"):
-        load_team_arrays(bad, LearnerConfig())
+    config = LearnerConfig(kind="independent", n_states=64)
+    good = tmp_path / "good.npz"
+    save_team(good, config, [{"q": np.zeros((64, 6))} for _ in range(3)], {})
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    for path in (bad, cut):
+        with pytest.raises(TableFileError, match="damaged") as err:
+            load_team_arrays(path, config)
+        assert str(path) in str(err.value) and "pickle" not in str(err.value)
 
 
 def test_cli_train_then_evaluate(tmp_path: Path, capsys):

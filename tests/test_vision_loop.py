@@ -17,9 +17,9 @@ def test_a_full_round_in_observed_mode_takes_every_box_pose_from_the_camera(loca
     cfg.write_text(json.dumps({"max_steps": 15}))
     rec = tmp_path / "loop.mcap"
     with local_system(3, rounds=1, world_config=cfg, connect_session=False, env_args=["--observed"],
-                      observers=[["record", str(rec)], ["vision"]]) as system:
+                      observers=[["record", str(rec)], ["vision", "serve"]]) as system:
         assert system.wait_robots(180) == [0, 0, 0]
-        assert system.stop_observers() == [0, 0]
+        assert system.stop_observers() == [130, 130]  # 128 + SIGINT
         steps = system.events("StepEvent")
     assert len(steps) == 15 or steps[-1]["reached"]
     logged = list(read_log(rec))

@@ -7,6 +7,8 @@ import argparse
 import json
 from pathlib import Path
 
+from transport.options import endpoint
+
 __all__ = ["add_site_commands"]
 
 
@@ -59,14 +61,14 @@ def add_site_commands(sub: argparse._SubParsersAction) -> None:
     se.add_argument("--name", help="vision/observer: its certificate's name (default: vision / observer)")
     se.add_argument("--robots", type=int, default=3, help="env: robots 0..N-1 get access rules")
     se.add_argument("--world", default="*", help="env: the world the rules cover (* for any)")
-    se.add_argument("--listen", action="append", default=[], help="env: tls/ endpoint (default tls/0.0.0.0:7447)")
-    se.add_argument("--connect", action="append", default=[], help="clients: the env's tls/ endpoint")
+    se.add_argument("--listen", action="append", default=[], type=endpoint, metavar="ENDPOINT", help="env: tls/ endpoint (default tls/0.0.0.0:7447)")
+    se.add_argument("--connect", action="append", default=[], type=endpoint, metavar="ENDPOINT", help="clients: the env's tls/ endpoint")
     se.add_argument("--observer", action="append", default=[], help="env: an observer's certificate name")
     se.add_argument("--vision", action="append", default=[], help="env: a vision agent's certificate name")
     se.set_defaults(func=cmd_security)
 
     rt = sub.add_parser("router", help="a standalone Zenoh router (for the router set-up in deploy/)")
-    rt.add_argument("--listen", action="append", default=[], help="endpoint to listen on, repeatable (default tcp/0.0.0.0:7447)")
-    rt.add_argument("--connect", action="append", default=[], help="another router to connect to, repeatable")
+    rt.add_argument("--listen", action="append", default=[], type=endpoint, metavar="ENDPOINT", help="endpoint to listen on, repeatable (default tcp/0.0.0.0:7447)")
+    rt.add_argument("--connect", action="append", default=[], type=endpoint, metavar="ENDPOINT", help="another router to connect to, repeatable")
     rt.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (see deploy/); --listen/--connect override")
     rt.set_defaults(func=cmd_router)

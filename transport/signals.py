@@ -1,6 +1,12 @@
-"""How every process of the system is stopped: SIGTERM or SIGINT sets an event (and wakes the
-process's executor, if it has one), and the process finishes what it writes, closes its Zenoh
-session and exits."""
+"""How every process of the system is stopped (docs/commands.md, "Stopping").
+
+SIGINT and SIGTERM end every command the same way: what it writes is finished, its Zenoh
+session closed, one line says which signal stopped it, and the exit code is 128 + the
+signal's number (130, 143), as a shell reports a process a signal ended. A command that runs
+until stopped (a service, an observer) takes the signal as an event (`stop_on_signals`); any
+other command is interrupted where it stands (`interrupt_on_signals`: an `Interrupted`, which
+is a KeyboardInterrupt, so a trainer's ``except KeyboardInterrupt`` still saves its checkpoint).
+"""
 
 from __future__ import annotations
 
@@ -8,19 +14,71 @@ import signal
 import threading
 from typing import Callable
 
-__all__ = ["stop_on_signals"]
+__all__ = ["Interrupted", "StopRequest", "stop_on_signals", "interrupt_on_signals", "received", "exit_code",
+           "stopped_line", "STOP_SIGNALS"]
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_received: list[int] = []  # the signals this process was sent, in order
 
 
-def stop_on_signals(*also: Callable[[], None]) -> threading.Event:
+class Interrupted(KeyboardInterrupt):
+    """A stop signal arrived while a command was running (not waiting for one)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class StopRequest(threading.Event):
+    """Set by SIGINT or SIGTERM; ``signum`` says which came first."""
+
+    signum: int | None = None
+
+
+def received() -> int | None:
+    """The first stop signal this process was sent, if any."""
+    return _received[0] if _received else None
+
+
+def exit_code(signum: int) -> int:
+    """A shell's code for a process a signal ended: 130 for SIGINT, 143 for SIGTERM."""
+    return 128 + signum
+
+
+def stopped_line(command: str, signum: int) -> str:
+    return f"{command}: stopped by {signal.Signals(signum).name}"
+
+
+def _note(signum: int) -> None:
+    _received.append(signum)
+
+
+def interrupt_on_signals() -> None:
+    """Either signal raises `Interrupted` in the main thread (the first thing ``sqkf`` does, so a
+    process stopped while it still imports says so in one line too)."""
+
+    def handle(signum: int, _frame: object) -> None:
+        _note(signum)
+        if len(_received) == 1:  # a second signal while unwinding must not interrupt the clean-up
+            raise Interrupted(signum)
+
+    for s in STOP_SIGNALS:
+        signal.signal(s, handle)
+
+
+def stop_on_signals(*also: Callable[[], None]) -> StopRequest:
     """An event set by SIGINT or SIGTERM, which then calls each of ``also`` (e.g. an executor's
     ``stop``), so a command finishes its file and closes its session."""
-    stop = threading.Event()
+    stop = StopRequest()
 
-    def handle(*_: object) -> None:
+    def handle(signum: int, _frame: object) -> None:
+        _note(signum)
+        if stop.signum is None:
+            stop.signum = signum
         stop.set()
         for fn in also:
             fn()
 
-    signal.signal(signal.SIGTERM, handle)
-    signal.signal(signal.SIGINT, handle)
+    for s in STOP_SIGNALS:
+        signal.signal(s, handle)
     return stop

@@ -11,12 +11,11 @@ the same.
 
 from __future__ import annotations
 
-import json
-import tomllib
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from protocol.config_files import read_config_file, validation_message
 from vision_service.markers import MarkedObject
 from vision_service.tracker import MAX_CLASSES
 
@@ -59,15 +58,11 @@ class MarkerFile(BaseModel):
 def load_markers(path: Path | str) -> list[MarkedObject]:
     """The markers a file names; a `ValueError` that names the file and the field if it is wrong."""
     path = Path(path)
+    raw = read_config_file(path, "marker file")
     try:
-        text = path.read_text()
-        raw = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
         spec = MarkerFile.model_validate(raw)
-    except (OSError, json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ValueError(f"{path}: not a marker file ({type(exc).__name__}: {exc})") from None
     except ValidationError as exc:
-        details = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or '(file)'}: {e['msg']}" for e in exc.errors())
-        raise ValueError(f"{path}: {details}") from None
+        raise ValueError(f"{path}: {validation_message(exc, MarkerFile)}") from None
     return [MarkedObject(o.name, o.front, o.back, o.spacing, o.tolerance) for o in spec.objects]
 
 

@@ -8,6 +8,7 @@ from typing import Any, Literal, Mapping, Self, get_args
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from protocol.actions import N_ACTIONS
+from protocol.config_files import validation_message
 
 __all__ = ["LearnerConfig", "LearnerKind", "LEARNER_KINDS", "KIND_DEFAULTS", "checked_config"]
 
@@ -91,5 +92,4 @@ def checked_config(given: Mapping[str, Any] | None, variant: str, fields: Mappin
         return LearnerConfig(**fields)
     except ValidationError as exc:
         where = (given or {}).get("__file__", "learner parameters")
-        raise ValueError(f"{where}, learner {variant!r}: " + "; ".join(
-            f"{'.'.join(str(p) for p in e['loc']) or 'config'}: {e['msg']}" for e in exc.errors())) from None
+        raise ValueError(f"{where}, learner {variant!r}: {validation_message(exc, LearnerConfig)}") from None

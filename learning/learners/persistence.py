@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -50,15 +51,23 @@ def _open(path: Path) -> Any:
         raise TableFileError(f"{path}: no such table file")
     try:
         return np.load(path, allow_pickle=False)
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise TableFileError(f"{path}: not a readable .npz table file ({exc})") from exc
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError):
+        raise _damaged(path) from None
+
+
+def _damaged(path: Path) -> TableFileError:
+    # numpy reads a file that is not a zip as a pickle, and advises loading it unsafely: never
+    return TableFileError(f"{path}: damaged, or not a table file (not the .npz archive `sqkf train --out` writes)")
 
 
 def read_metadata(path: Path) -> dict[str, Any]:
     with _open(path) as data:
         if _META_KEY not in data.files:
             raise TableFileError(f"{path}: no metadata; not written by save_team")
-        return json.loads(bytes(data[_META_KEY]).decode())
+        try:
+            return json.loads(bytes(data[_META_KEY]).decode())
+        except (OSError, ValueError, zipfile.BadZipFile, zlib.error, EOFError):
+            raise _damaged(path) from None
 
 
 def _check(meta: dict[str, Any], config: LearnerConfig, path: Path) -> None:
@@ -77,11 +86,14 @@ def load_team_arrays(path: Path, config: LearnerConfig) -> tuple[list[dict[str, 
     _check(meta, config, Path(path))
     robots: list[dict[str, np.ndarray]] = [{} for _ in range(config.n_robots)]
     with _open(path) as data:
-        for key in data.files:
-            if key == _META_KEY:
-                continue
-            head, _, name = key.partition(".")
-            robots[int(head[1:])][name] = data[key]
+        try:
+            for key in data.files:
+                if key == _META_KEY:
+                    continue
+                head, _, name = key.partition(".")
+                robots[int(head[1:])][name] = data[key]
+        except (OSError, ValueError, zipfile.BadZipFile, zlib.error, EOFError):
+            raise _damaged(path) from None
     return robots, meta
 
 

@@ -3,11 +3,11 @@ parameters a user gives in a file (``--learner-config``)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from protocol.config_files import read_config_file
 from world.config import WorldConfig
 from learning.learners import LearnerConfig
 from learning.learners.config import LEARNER_KINDS, checked_config
@@ -50,15 +50,7 @@ def read_learner_config(path: str | Path | None) -> dict[str, Any]:
     and optionally ``{"<variant>": {fields}}`` for one (e.g. ``{"sqkf": {"learning_rate": 0.2}}``)."""
     if path is None:
         return {}
-    try:
-        data = json.loads(Path(path).read_text())
-    except OSError as exc:
-        raise ValueError(f"--learner-config {path}: cannot read it ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"--learner-config {path}: not JSON ({exc.msg}, line {exc.lineno})") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"--learner-config {path}: expected a JSON object of learner fields, got "
-                         f"{type(data).__name__}")
+    data = read_config_file(path, "--learner-config")
     for name in VARIANTS:
         if name in data and not isinstance(data[name], dict):
             raise ValueError(f"--learner-config {path}: {name!r} must hold an object of that learner's fields")

@@ -1,0 +1,91 @@
+"""SIGINT and SIGTERM end every command the same way (issue #29 item 1): one line that names the
+signal, exit code 128 + its number, no traceback, no process left behind, and a robot's
+``--save`` tables written before it goes (thesis §6.4: what a robot learned is kept)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from learning.learners.persistence import read_metadata
+from waiting import wait_until
+
+CLI = [sys.executable, "-m", "sqkf"]
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except FileNotFoundError:
+        return []
+
+
+def _gone(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
+    except FileNotFoundError:
+        return True
+    return state in ("Z", "X")
+
+
+def _said(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.strip()]
+
+
+def test_sigint_mid_round_ends_a_robot_with_130_and_its_tables_saved(local_system, tmp_path):
+    """Ctrl-C on one robot mid-round: it leaves the team at once, writes its --save tables
+    (atomically, loadable), says one line naming SIGINT and exits 130; no traceback."""
+    save = tmp_path / "robot-1.npz"
+    with local_system(3, learner="sqkf", rounds=1000, seed=6, max_steps=5000, logs=True,
+                      robot_extra={1: ["--save", str(save)]}) as system:
+        assert wait_until(lambda: len(system.events("StepEvent")) > 30, 60), "the team never played"
+        system.robot_procs[1].send_signal(signal.SIGINT)
+        code = system.robot_procs[1].wait(20)
+        out = system.robot_output(1).read_text()
+    assert code == 130, out
+    assert "Traceback" not in out
+    assert [line for line in _said(out) if "stopped by" in line] == ["sqkf robot: stopped by SIGINT"]
+    meta = read_metadata(save)
+    assert meta["robot"] == 1 and meta["rounds_trained"] >= 0
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_at_a_seeded_moment_of_start_up_is_one_line_and_128_plus_its_number(signum):
+    """A command stopped while it still imports, or once it runs (here `sqkf train`, which does
+    not wait for a signal but is cut where it stands): one line, no traceback."""
+    moments = np.random.default_rng(29 + signum).uniform(0.3, 2.5, size=2)
+    for at in moments:
+        proc = subprocess.Popen([*CLI, "train", "--rounds", "100000", "--out", os.devnull + ".npz"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(at)  # the moment itself is the test input
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 128 + signum, (at, out, err)
+        assert "Traceback" not in out + err
+        assert _said(err) == [f"sqkf{' train' if 'train' in err else ''}: stopped by {signal.Signals(signum).name}"]
+
+
+def test_ctrl_c_on_sqkf_run_stops_every_process_it_started_in_one_line(tmp_path):
+    """`sqkf run` with its env and three robots playing: Ctrl-C (SIGINT to the terminal's
+    process group) reaches only `sqkf run`, which stops them all; one line, exit 130."""
+    proc = subprocess.Popen([*CLI, "run", "--train", "0", "--rounds", "1000", "--max-steps", "5000"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert wait_until(lambda: len(_children(proc.pid)) == 4, 60), "sqkf run did not start its processes"
+        started = _children(proc.pid)
+        os.killpg(proc.pid, signal.SIGINT)  # what a terminal does on Ctrl-C
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, out + err
+    assert "Traceback" not in out + err
+    assert _said(err) == ["sqkf run: stopped by SIGINT"]
+    assert wait_until(lambda: all(_gone(pid) for pid in started), 10), "a process of the run was left behind"
