@@ -20,13 +20,13 @@ run: bytecode
 	$(BIN)/sqkf run
 
 demo: $(BIN)/sqkf
-	$(BIN)/sqkf demo
+	$(BIN)/sqkf demo --out results/demo
 
 test: bytecode
 	$(BIN)/python -m pytest -q
 
 experiment: $(BIN)/sqkf
-	$(BIN)/sqkf experiment thesis --optimal 100
+	$(BIN)/sqkf experiment thesis --optimal 100 --out results
 	$(BIN)/sqkf experiment thesis --learners sqkf-state --untrained 100 --train 1000 --trained 100 --out results/literal
 
 bench: bytecode

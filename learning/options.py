@@ -7,15 +7,18 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-__all__ = ["LEARNERS", "learner_opts", "learner_from_args", "overrides_from_args"]
+__all__ = ["LEARNERS", "DEFAULT_LEARNER", "learner_opts", "learner_from_args", "overrides_from_args"]
 
 # every learner `--learner` accepts: the kinds and the named readings of `learning.training.variants`
 # (written out so that `--help` need not load the learners; a test holds the two to each other)
 LEARNERS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf", "sqkf+planner",
             "sqkf-state", "sequential")
+# one default for `sqkf run`, `train` and `robot`: SQKF with §2.5's arbitrator and the leader's planner
+# (Fig 2.1's top level), the reading that reproduces the thesis's result
+DEFAULT_LEARNER = "sqkf+planner"
 
 
-def learner_opts(sp: argparse.ArgumentParser) -> None:
+def learner_opts(sp: argparse._ActionsContainer) -> None:
     sp.add_argument("--learner-config", metavar="FILE.json",
                     help="learner parameters: {field: value}, or {\"sqkf\": {…}} for one learner (README)")
 

@@ -20,7 +20,7 @@ def pose_triple(text: str, what: str) -> tuple[float, float, float]:
     return x, y, t
 
 
-def pioneer_opts(sp: argparse.ArgumentParser) -> None:
+def pioneer_opts(sp: argparse._ActionsContainer) -> None:
     """What a Pioneer body is built from (``sqkf robot --backend pioneer``)."""
     sp.add_argument("--port", help="pioneer: the serial port (e.g. /dev/ttyUSB0, or an emulator's pty)")
     sp.add_argument("--model", default="p3dx", choices=MODELS, help="with --backend pioneer: which Pioneer")

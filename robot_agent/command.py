@@ -7,9 +7,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from learning.options import LEARNERS, learner_from_args, learner_opts, overrides_from_args
+from learning.options import DEFAULT_LEARNER, LEARNERS, learner_from_args, learner_opts, overrides_from_args
 from pioneer.command import pioneer_from_args, pioneer_opts
-from transport.options import connect_from_args, link_from_args, link_opts, zenoh_opts
+from transport.options import connect_from_args, endpoint, link_from_args, link_opts, zenoh_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_robot_command"]
@@ -48,39 +48,49 @@ def add_robot_command(sub: argparse._SubParsersAction) -> None:
     from robot_agent.agent import STEP_MESSAGES
     from robot_agent.bodies import BODIES
 
-    ro = sub.add_parser("robot", help="one robot agent process")
-    zenoh_opts(ro)
-    ro.add_argument("--id", type=int, required=True, help="position in the sequence, 0-based")
-    link_opts(ro)
-    ro.add_argument("--learner", default="sqkf", choices=LEARNERS, help="this robot's learner (every robot of a team uses the same)")
-    learner_opts(ro)
-    ro.add_argument("--rounds", type=int, default=1, help="rounds to play, then leave the team")
-    ro.add_argument("--tables", help="start from tables exported by `sqkf train`")
-    ro.add_argument("--save", help="write this robot's tables here when done ('{id}' becomes the robot id)")
-    ro.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
-                    help="with --save: also write the tables every N rounds (atomically), so a killed robot "
-                         "restarted with --tables FILE keeps what it learned")
-    ro.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
-    ro.add_argument("--team-timeout", type=float, default=60.0,
-                    help="seconds to wait for the team to assemble, and for a lost env to come back")
-    ro.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
-    ro.add_argument("--mode", default="client", choices=["client", "peer"],
-                    help="client: every message goes through the env's router (default; its access rules see "
-                         "everything); peer: robots also link to each other directly, for a trusted network")
-    ro.add_argument("--listen", action="append", default=[],
-                    help="peer mode: where this robot accepts its teammates' links (default tcp/127.0.0.1:0, this "
-                         "host only; on a LAN e.g. tcp/0.0.0.0:0)")
-    ro.add_argument("--step-messages", default="publish", choices=STEP_MESSAGES,
-                    help="publish: the action list and this robot's action and readiness go one-way, the step "
-                         "event acknowledging them (default); rpc: as the thesis's calls, each waiting for its reply")
-    ro.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
-                    help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
-    ro.add_argument("--backend", default="sim", choices=sorted(BODIES), help="who carries out the pushes")
-    pioneer_opts(ro)
-    ro.add_argument("--no-camera-fix", action="store_true",
-                    help="pioneer: odometry only, even when the vision agent sees this robot's marker (by default "
-                         "its estimates correct the odometry; without a camera nothing changes)")
-    ro.add_argument("--arbitrate", action="store_true",
-                    help="§2.5: hand decisions to the leader's planner (robot 0) when a local minimum is detected")
-    world_opts(ro, max_steps=False)
+    from robot_agent.progress import SUMMARY_HELP
+
+    ro = sub.add_parser("robot", help="one robot agent process", epilog=SUMMARY_HELP)
+    team = ro.add_argument_group("its team and rounds")
+    team.add_argument("--id", type=int, required=True, help="position in the sequence, 0-based")
+    team.add_argument("--rounds", type=int, default=1, help="rounds to play, then leave the team")
+    team.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
+    team.add_argument("--team-timeout", type=float, default=60.0,
+                      help="seconds to wait for the team to assemble, and for a lost env to come back")
+    world_opts(team, max_steps=False)
+
+    mind = ro.add_argument_group("its learner and tables")
+    mind.add_argument("--learner", default=DEFAULT_LEARNER, choices=LEARNERS,
+                      help="this robot's learner (every robot of a team uses the same; loaded --tables name theirs)")
+    learner_opts(mind)
+    mind.add_argument("--tables", help="start from tables exported by `sqkf train` or `sqkf run --save`")
+    mind.add_argument("--save", help="write this robot's tables here when done or stopped ('{id}' becomes the id)")
+    mind.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
+                      help="with --save: also write the tables every N rounds (atomically), so a killed robot "
+                           "restarted with --tables FILE keeps what it learned")
+    mind.add_argument("--keep-actions", type=float, metavar="THRESHOLD",
+                      help="§6.4 policy: keep the previous push unless its reward fell below THRESHOLD")
+    mind.add_argument("--arbitrate", action="store_true",
+                      help="§2.5: hand decisions to the leader's planner (robot 0) when a local minimum is detected")
+
+    net = ro.add_argument_group("its link to the env and the team")
+    zenoh_opts(net)
+    net.add_argument("--mode", default="client", choices=["client", "peer"],
+                     help="client: every message goes through the env's router (default; its access rules see "
+                          "everything); peer: robots also link to each other directly, for a trusted network")
+    net.add_argument("--listen", action="append", default=[], type=endpoint, metavar="ENDPOINT",
+                     help="peer mode: where this robot accepts its teammates' links (default tcp/127.0.0.1:0, this "
+                          "host only; on a LAN e.g. tcp/0.0.0.0:0)")
+    net.add_argument("--step-messages", default="publish", choices=STEP_MESSAGES,
+                     help="publish: the action list and this robot's action and readiness go one-way, the step "
+                          "event acknowledging them (default); rpc: as the thesis's calls, each waiting for its reply")
+    net.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
+    link_opts(net)
+
+    body = ro.add_argument_group("its body (sim, or a Pioneer over ARCOS)")
+    body.add_argument("--backend", default="sim", choices=sorted(BODIES), help="who carries out the pushes")
+    pioneer_opts(body)
+    body.add_argument("--no-camera-fix", action="store_true",
+                      help="pioneer: odometry only, even when the vision agent sees this robot's marker (by default "
+                           "its estimates correct the odometry; without a camera nothing changes)")
     ro.set_defaults(func=cmd_robot)

@@ -186,7 +186,7 @@ def test_the_env_logs_joins_rounds_and_departures_in_one_format():
         env.terminate()
         _, err = env.communicate(timeout=30)
     lines = err.splitlines()
-    line = r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3} (INFO|WARNING) [\w.]+: "
+    line = r"\d\d:\d\d:\d\d\.\d{3} (INFO|WARNING) [\w.]+: "  # the time of day: a journal adds the date
     said = [x for x in lines if re.match(line, x)]
     assert any(re.search(r"INFO env_service\.service: robot 2 registered \(\d of 3 registered\)", x) for x in said)
     assert any("the team of 3 is assembled" in x for x in said)

@@ -30,7 +30,7 @@ def run_first_version(world: str, world_args: Sequence[str], learner_args: Seque
             procs.append(subprocess.Popen(cli("first-version", "assistant", *net, "--id", str(i)),
                                           stdout=subprocess.DEVNULL))
         if vision:
-            procs.append(subprocess.Popen(cli("vision", *net, "--world-size", "400,400"), stdout=subprocess.DEVNULL))
+            procs.append(subprocess.Popen(cli("vision", "serve", *net, "--world-size", "400,400"), stdout=subprocess.DEVNULL))
         out, _ = world_proc.communicate(timeout=300)
         return world_proc.returncode, out
     finally:

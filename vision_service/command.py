@@ -20,8 +20,6 @@ def cmd_vision(args: argparse.Namespace) -> int:
 
         from vision_service.tuning import Tuning
 
-        if not args.image or not args.out:
-            raise ValueError("sqkf vision calibrate IMAGE --patch name:x,y,w,h … --out colours.json")
         given = {name: getattr(args, name) for name in Tuning.model_fields}
         given["area_range"] = _pair(args.area_range, "--area-range")
         try:
@@ -71,23 +69,29 @@ def _tuning_flags(group: argparse._ArgumentGroup) -> None:
 
 def add_vision_command(sub: argparse._SubParsersAction) -> None:
     vi = sub.add_parser("vision", help="the vision agent (serve), or its off-line colour calibration (calibrate)")
-    zenoh_opts(vi)
-    vi.add_argument("action", nargs="?", default="serve", choices=["serve", "calibrate"], help="serve poses, or calibrate colours from an image")
-    vi.add_argument("image", nargs="?", help="calibrate: the image to sample")
-    vi.add_argument("--source", default="synthetic",
-                    help="synthetic (renders the env's sim/truth), recording:FILE.mcap (renders a recorded world), "
-                         "device:N, file:PATH, url:URL or folder:DIR")
-    vi.add_argument("--classes", help="colour calibration JSON (sqkf vision calibrate)")
-    vi.add_argument("--floor", help="floor homography JSON (written by calibrate with --floor-point)")
-    vi.add_argument("--robots", type=int, default=3, help="robots whose markers to track")
-    vi.add_argument("--world-size", default="950,700", help="synthetic camera: the floor it sees, W,H world units")
-    vi.add_argument("--seed", type=int, default=0, help="seed of the synthetic camera's noise and layout")
-    vi.add_argument("--patch", action="append", default=[], help="calibrate: name:x,y,w,h (repeatable)")
-    vi.add_argument("--floor-point", action="append", default=[], help="calibrate: px,py=wx,wy (four or more)")
-    vi.add_argument("--out", help="calibrate: where to write the colour classes")
-    vi.add_argument("--markers", help="a marker file (JSON or TOML: each object's front and back colour, spacing, "
-                                      "size); serve: what to track (default: the synthetic world's markers for "
-                                      "--robots); calibrate: every marker colour must have a --patch")
-    vi.add_argument("--floor-out", help="calibrate: where to write the floor homography fitted to --floor-point")
-    _tuning_flags(vi.add_argument_group("calibrate: bands and gates (README's vision section)"))
-    vi.set_defaults(func=cmd_vision)
+    actions = vi.add_subparsers(dest="action", required=True, parser_class=type(vi), metavar="{serve,calibrate}")
+    serve = actions.add_parser("serve", help="track the markers and publish pose estimates on vision/poses")
+    zenoh_opts(serve)
+    serve.add_argument("--source", default="synthetic",
+                       help="synthetic (renders the env's sim/truth), recording:FILE.mcap (renders a recorded "
+                            "world), device:N, file:PATH, url:URL or folder:DIR")
+    serve.add_argument("--classes", help="colour calibration JSON (sqkf vision calibrate)")
+    serve.add_argument("--floor", help="floor homography JSON (written by calibrate with --floor-point)")
+    serve.add_argument("--robots", type=int, default=3, help="robots whose markers to track")
+    serve.add_argument("--world-size", default="950,700", help="synthetic camera: the floor it sees, W,H world units")
+    serve.add_argument("--seed", type=int, default=0, help="seed of the synthetic camera's noise and layout")
+    serve.add_argument("--markers", help="a marker file (JSON or TOML: each object's front and back colour, "
+                                         "spacing, size): what to track (default: the synthetic world's markers "
+                                         "for --robots)")
+    serve.set_defaults(func=cmd_vision)
+
+    cal = actions.add_parser("calibrate", help="learn each marker colour from named patches of an image, and fit "
+                                               "the floor homography")
+    cal.add_argument("image", help="the image to sample")
+    cal.add_argument("--patch", action="append", default=[], help="name:x,y,w,h (repeatable)")
+    cal.add_argument("--out", required=True, help="where to write the colour classes")
+    cal.add_argument("--markers", help="a marker file: every marker colour must have a --patch")
+    cal.add_argument("--floor-point", action="append", default=[], help="px,py=wx,wy (four or more)")
+    cal.add_argument("--floor-out", help="where to write the floor homography fitted to --floor-point")
+    _tuning_flags(cal.add_argument_group("bands and gates (README's vision section)"))
+    cal.set_defaults(func=cmd_vision)

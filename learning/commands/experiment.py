@@ -104,8 +104,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
     world = world_from_args(args)
     sizes = COMPARE_ROUNDS if args.which == "compare" else THESIS_ROUNDS
-    seeds = parse_seeds(args.seeds) if args.seeds else ([args.seed] if args.seed is not None
-                                                        else list(DEFAULT_SEEDS.get(args.which, (0,))))
+    seeds = parse_seeds(args.seeds) if args.seeds else list(DEFAULT_SEEDS.get(args.which, (0,)))
     protocol = Protocol(untrained=sizes[0] if args.untrained is None else args.untrained,
                         train=sizes[1] if args.train is None else args.train,
                         trained=sizes[2] if args.trained is None else args.trained, seed=seeds[0],
@@ -176,7 +175,8 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
                     help="thesis: default independent,team,sqkf,sqkf+planner,sequential; compare: all eleven; sweep: sqkf")
     ex.add_argument("--learner-config", metavar="FILE.json",
                     help="learner parameters: {field: value} for every learner, {\"sqkf\": {…}} for one")
-    ex.add_argument("--seeds", help="seeds to run, e.g. 0,1,2 or 0-4 (thesis and sweep: 0,1,2; others: 0)")
+    ex.add_argument("--seeds", help="seeds of the layouts and the learners' draws, e.g. 0,1,2 or 0-4 (default: "
+                                    "thesis and sweep 0,1,2; the others 0)")
     ex.add_argument("--untrained", type=int, default=None, help="default 500 (compare: 100)")
     ex.add_argument("--train", type=int, default=None, help="default 10000 (compare: 1000)")
     ex.add_argument("--trained", type=int, default=None, help="default 500 (compare: 100)")
@@ -185,9 +185,10 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
                          "(all without N; always on for compare)")
     ex.add_argument("--checkpoint-every", type=int, default=1000, help="training rounds between checkpoints (a run resumes from the last)")
     ex.add_argument("--jobs", type=int, default=2, help="learner × seed runs at once (processes)")
-    ex.add_argument("--out", default="results", help="folder for the results (a later run adds to it)")
+    ex.add_argument("--out", required=True, metavar="FOLDER",
+                    help="folder for the results, required (a later run adds to it; nothing is written elsewhere)")
     ex.add_argument("--quiet", action="store_true", help="no progress bars")
-    world_opts(ex, seed=None)
+    world_opts(ex, seed_flag=False)
     ex.set_defaults(func=_checked)
 
 

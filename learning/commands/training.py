@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
 
-from learning.options import LEARNERS, learner_from_args, learner_opts
+from learning.options import DEFAULT_LEARNER, LEARNERS, learner_from_args, learner_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_training_commands", "train_tables"]
@@ -98,9 +98,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def add_training_commands(sub: argparse._SubParsersAction) -> None:
     tr = sub.add_parser("train", help="train a team in-process and export its tables")
-    tr.add_argument("--learner", default="sqkf", choices=LEARNERS, help="the learner to train")
+    tr.add_argument("--learner", default=DEFAULT_LEARNER, choices=LEARNERS, help="the learner to train")
     tr.add_argument("--rounds", type=int, default=1000, help="training rounds")
-    tr.add_argument("--out", default="tables.npz", help="where to write the tables (with a .json of metadata)")
+    tr.add_argument("--out", required=True, metavar="FILE.npz",
+                    help="where to write the tables (with a .json of metadata), required")
     learner_opts(tr)
     world_opts(tr)
     tr.set_defaults(func=cmd_train)
@@ -115,6 +116,6 @@ def add_training_commands(sub: argparse._SubParsersAction) -> None:
     de.add_argument("--train", type=int, default=300, help="training rounds of each learner")
     de.add_argument("--seed", type=int, default=0, help="seed of the layouts and the learners' draws")
     de.add_argument("--jobs", type=int, default=2, help="learners trained at once (processes)")
-    de.add_argument("--out", default="results/demo", help="folder for the results")
+    de.add_argument("--out", required=True, metavar="FOLDER", help="folder for the results, required")
     de.add_argument("--quiet", action="store_true", help="no progress bars")
     de.set_defaults(func=cmd_demo)
