@@ -61,11 +61,14 @@ def cmd_record(args: argparse.Namespace) -> int:
     from observer.live import run_record
     from transport.signals import stop_on_signals
 
+    from observer.topics import topic_key
+
     stop = stop_on_signals()
+    topics = [topic_key(args.world, t) for t in args.topics]
     transport = _session(args)
     try:
         n = run_record(transport, args.world, Path(args.file), stop, duration=args.duration,
-                       announce=lambda line: print(line, flush=True))
+                       announce=lambda line: print(line, flush=True), topics=topics)
     finally:
         transport.close()
     print(f"recorded {n} messages to {args.file}", flush=True)
@@ -75,11 +78,16 @@ def cmd_record(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     from observer.live import run_replay
     from transport.mcap_log import recording
+    from transport.signals import stop_on_signals
 
     recording(args.file)
+    if args.start < 0:
+        raise ValueError(f"--start {args.start:g}: seconds into the recording, must be >= 0")
+    stop = stop_on_signals()
     transport = _session(args)
     try:
-        n = run_replay(transport, Path(args.file), args.speed, world=args.into, wait_subscribers=args.wait_subscribers)
+        n = run_replay(transport, Path(args.file), args.speed, world=args.into, wait_subscribers=args.wait_subscribers,
+                       start=args.start, loop=args.loop, stop=stop)
     except TimeoutError as exc:
         print(f"replay: {exc}", flush=True)
         return 1
@@ -89,12 +97,117 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _echo(args: argparse.Namespace, transport, stop) -> None:
+    import queue
+
+    from observer.topics import echo_line, topic_key
+
+    inbox: queue.SimpleQueue[tuple[str, bytes]] = queue.SimpleQueue()
+    sub = transport.subscribe(topic_key(args.world, args.key), lambda k, p: inbox.put((k, p)))
+    shown = 0
+    try:
+        while not stop.is_set() and (args.count is None or shown < args.count):
+            try:
+                key, payload = inbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            print(echo_line(key, payload), flush=True)
+            shown += 1
+    finally:
+        sub.close()
+
+
+def _hz(args: argparse.Namespace, transport, stop) -> None:
+    import time
+    from collections import deque
+
+    from observer.topics import hz_figures, topic_key
+
+    key = topic_key(args.world, args.key)
+    arrivals: deque[tuple[float, int]] = deque(maxlen=args.window)
+    sub = transport.subscribe(key, lambda _k, p: arrivals.append((time.monotonic(), len(p))))
+    try:
+        while not stop.wait(1.0):
+            figures = hz_figures(list(arrivals))
+            print(f"{key}: " + (figures.line() if figures else "no messages yet"), flush=True)
+    finally:
+        sub.close()
+
+
+def _list(args: argparse.Namespace, transport, stop) -> None:
+    import time
+
+    from observer.topics import Tally
+    from protocol.interfaces import ENV_INTERFACE, ROBOT_INTERFACE
+    from protocol.keys import Keys
+
+    keys, tally, t0 = Keys(args.world), Tally(), time.monotonic()
+    sub = transport.subscribe(keys.everything, lambda k, p: tally.add(k, p, time.monotonic()))
+    tokens = transport.watch(keys.alive_all)
+    stop.wait(args.listen)
+    sub.close()
+    alive = sorted(tokens.alive())
+    tokens.close()
+    print(f"publications in world {args.world!r} over {args.listen:g} s (key, schema, messages/s, KiB/s):")
+    for key, schema, _n, rate, bw in tally.rows(time.monotonic() - t0):
+        print(f"  {key}  {schema}  {rate:.1f}/s  {bw / 1024:.1f} KiB/s")
+    if not tally.counts:
+        print("  (none: is anything running in this world?)")
+    print("live services (liveliness tokens):")
+    for token in alive:
+        print(f"  {token}")
+    services = [keys.env_rpc(m.name) for m in ENV_INTERFACE.methods] if keys.alive("env") in alive else []
+    robots = sorted(int(t.rsplit("/", 1)[1]) for t in alive if t.startswith(keys.alive("robot") + "/"))
+    services += [keys.robot_rpc(r, m.name) for r in robots for m in ROBOT_INTERFACE.methods]
+    print(f"RPC services (queries; {len(services)}):")
+    for service in services:
+        print(f"  {service}")
+
+
+def cmd_topic(args: argparse.Namespace) -> int:
+    from transport.signals import stop_on_signals
+
+    stop = stop_on_signals()
+    transport = _session(args)
+    try:
+        {"list": _list, "echo": _echo, "hz": _hz}[args.verb](args, transport, stop)
+    finally:
+        transport.close()
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    import datetime
+
+    from observer.topics import recording_info
+
+    info = recording_info(args.file)
+    began = datetime.datetime.fromtimestamp(info.start_ns / 1e9, datetime.UTC).isoformat(timespec="seconds")
+    print(f"file:      {info.path} ({info.path.stat().st_size / 1024:.0f} KiB)")
+    print(f"world:     {info.world}")
+    print(f"duration:  {info.duration:.1f} s, from {began}")
+    print(f"messages:  {info.messages}")
+    print(f"rounds:    {info.rounds} ended ({info.reached} reached the goal), {info.steps} steps")
+    print("topics (messages, schema):")
+    width = max((len(k) for k, _, _ in info.per_key), default=0)
+    for key, schema, n in info.per_key:
+        print(f"  {key:<{width}}  {n:>7}  {schema}")
+    return 0
+
+
 def cmd_render(args: argparse.Namespace) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from observer.render import frames_of, round_from_log, write_round
     from transport.mcap_log import read_log
-    from observer.render import round_from_log, write_round
 
     rec = round_from_log(read_log(args.file), args.round)
-    out = write_round(rec, args.out, fps=args.fps, max_frames=args.max_frames)
+    total = frames_of(rec, args.out, args.fps, args.max_frames)
+    with Progress(TextColumn(f"rendering {Path(args.out).name}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), transient=True, disable=total == 0) as bar:
+        task = bar.add_task("frames", total=total)
+        out = write_round(rec, args.out, fps=args.fps, max_frames=args.max_frames,
+                          progress=lambda n: bar.advance(task, n))
     print(f"round {rec.round} ({len(rec.steps)} steps) -> {out}", flush=True)
     return 0
 
@@ -155,6 +268,9 @@ def add_observer_commands(sub: argparse._SubParsersAction) -> None:
     rec.add_argument("--wait", type=float, default=60.0,
                     help="seconds to wait for the env's router to answer (default: %(default)s)")
     rec.add_argument("file", help="output .mcap file")
+    rec.add_argument("--topics", action="append", default=[], metavar="PATTERN",
+                     help="record only keys matching PATTERN (a Zenoh key expression under the world, e.g. "
+                          "'env/events' or 'robot/*/state'; repeatable; default: everything)")
     rec.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     rec.add_argument("--nice", type=int, default=10, help="scheduling niceness increment (0: none)")
     rec.add_argument("--idle", action="store_true", help="Linux SCHED_IDLE: run only on otherwise idle CPU")
@@ -169,7 +285,28 @@ def add_observer_commands(sub: argparse._SubParsersAction) -> None:
     rp.add_argument("--into", help="republish under this world name instead of the recorded one")
     rp.add_argument("--wait-subscribers", type=float, default=0.0,
                     help="first wait up to this many seconds for a subscriber (e.g. a recorder)")
+    rp.add_argument("--start", type=float, default=0.0, metavar="S", help="begin S seconds into the recording")
+    rp.add_argument("--loop", action="store_true", help="play it again from --start until Ctrl-C")
     rp.set_defaults(func=cmd_replay)
+
+    to = sub.add_parser("topic", help="a live world's keys, the ROS 2 way: list, echo KEY, hz KEY")
+    verbs = to.add_subparsers(dest="verb", required=True, parser_class=type(to), metavar="{list,echo,hz}")
+    tl = verbs.add_parser("list", help="every key published over a while, with its schema and rate; live services")
+    te = verbs.add_parser("echo", help="each message on KEY as one line of JSON")
+    th = verbs.add_parser("hz", help="rate, gaps and jitter, and bytes/s on KEY, every second")
+    for verb in (tl, te, th):
+        zenoh_opts(verb)
+        verb.add_argument("--wait", type=float, default=60.0, help="seconds to wait for the env's router to answer")
+        verb.set_defaults(func=cmd_topic)
+    tl.add_argument("--listen", type=float, default=2.0, metavar="S", help="seconds to listen before listing")
+    for verb in (te, th):
+        verb.add_argument("key", help="a key under the world (env/events, robot/*/state) or a full sqkf/… key")
+    te.add_argument("--count", type=int, help="stop after this many messages (default: until Ctrl-C)")
+    th.add_argument("--window", type=int, default=1000, help="the figures are of the last N messages")
+
+    info = sub.add_parser("info", help="what a recording holds: world, duration, rounds, messages per topic")
+    info.add_argument("file", help="an .mcap recording")
+    info.set_defaults(func=cmd_info)
 
     br = sub.add_parser("bridge", help="serve a live world to another tool")
     tools = br.add_subparsers(dest="tool", required=True, parser_class=type(br))

@@ -12,7 +12,7 @@ import queue
 import threading
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 from rich.console import Console
 from rich.live import Live
@@ -116,8 +116,9 @@ def monitor_file(path: Path, world: str, speed: float, refresh: float, stop: thr
 
 
 def run_record(transport: Transport, world: str, path: Path, stop: threading.Event, duration: float | None = None,
-               announce: Callable[[str], None] = print) -> int:
-    """Record every publication of ``world`` into ``path`` until stopped; returns the count."""
+               announce: Callable[[str], None] = print, topics: Sequence[str] = ()) -> int:
+    """Record every publication of ``world`` (or only those on ``topics``, key expressions)
+    into ``path`` until stopped; returns the count."""
     keys = Keys(world)
     inbox: queue.SimpleQueue[tuple[str, bytes, int] | None] = queue.SimpleQueue()
     recorder = WorldRecorder(path, world)
@@ -128,12 +129,14 @@ def run_record(transport: Transport, world: str, path: Path, stop: threading.Eve
 
     writer = threading.Thread(target=write_all, name="mcap-writer")
     writer.start()
-    sub = transport.subscribe(keys.everything, lambda k, p: inbox.put((k, p, time.time_ns())))
-    announce(f"RECORDING {keys.everything} -> {path}")
+    patterns = list(topics) or [keys.everything]
+    subs = [transport.subscribe(p, lambda k, p: inbox.put((k, p, time.time_ns()))) for p in patterns]
+    announce(f"RECORDING {', '.join(patterns)} -> {path}")
     try:
         stop.wait(duration)
     finally:
-        sub.close()
+        for sub in subs:
+            sub.close()
         inbox.put(None)
         writer.join()
         recorder.close()
@@ -141,12 +144,18 @@ def run_record(transport: Transport, world: str, path: Path, stop: threading.Eve
 
 
 def run_replay(transport: Transport, path: Path, speed: float, world: str | None = None,
-               wait_subscribers: float = 0.0) -> int:
-    """Republish a recording; ``world`` moves it into another namespace (so a live system
-    of the recorded world is not fed old events)."""
+               wait_subscribers: float = 0.0, start: float = 0.0, loop: bool = False,
+               stop: threading.Event | None = None) -> int:
+    """Republish a recording from ``start`` s into it (again and again with ``loop``, until
+    ``stop``); ``world`` moves it into another namespace (so a live system of the recorded
+    world is not fed old events)."""
     messages = list(read_log(path))
+    if messages:
+        begin = messages[0].log_time_ns + int(start * 1e9)
+        messages = [m for m in messages if m.log_time_ns >= begin]
     if not messages:
         return 0
+    stop = stop or threading.Event()
 
     def rename(key: str) -> str:
         if world is None:
@@ -156,4 +165,10 @@ def run_replay(transport: Transport, path: Path, speed: float, world: str | None
 
     if wait_subscribers > 0 and not transport.wait_for_subscribers(rename(messages[0].key), wait_subscribers):
         raise TimeoutError(f"nobody subscribed to {rename(messages[0].key)} within {wait_subscribers:.0f} s")
-    return replay(iter(messages), transport.publish, speed=speed, rename=rename)
+    sent = 0
+    while not stop.is_set():
+        sent += replay((m for m in messages if not stop.is_set()), transport.publish, speed=speed, rename=rename,
+                       sleep=stop.wait)
+        if not loop:
+            break
+    return sent
