@@ -15,7 +15,7 @@ from protocol.actions import ACTIONS, box_to_world
 from observer.traffic import TrafficRow
 from observer.world_view import CallStats, WorldView
 
-__all__ = ["screen", "sparkline", "world_map"]
+__all__ = ["screen", "sparkline", "scaled_sparkline", "world_map", "legend"]
 
 _BLOCKS = "▁▂▃▄▅▆▇█"
 _STATUS_WIDTH = 60
@@ -30,6 +30,24 @@ def sparkline(values: list[float], width: int = 40) -> str:
     if hi - lo < 1e-12:
         return _BLOCKS[len(_BLOCKS) // 2] * len(vals)
     return "".join(_BLOCKS[min(len(_BLOCKS) - 1, int((v - lo) / (hi - lo) * len(_BLOCKS)))] for v in vals)
+
+
+def scaled_sparkline(values: list[float], width: int) -> str:
+    """A sparkline between the two ends of its scale: ``-0.12 ▁▃▅█ 0.98`` (its min and max)."""
+    vals = [v for v in values if math.isfinite(v)]
+    if not vals:
+        return "–"
+    lo, hi = f"{min(vals[-width:]):.2f}", f"{max(vals[-width:]):.2f}"
+    room = max(4, width - len(lo) - len(hi) - 2)
+    return f"{lo} {sparkline(vals[-room:], room)} {hi}"
+
+
+LEGENDS = ("o obstacle  G goal  # box  0-9 robot", "o obst. G goal # box 0-9 robot", "o obst G goal # box 0-9")
+
+
+def legend(width: int) -> str:
+    """The map's key, as long as the width allows."""
+    return next((text for text in LEGENDS if len(text) <= width), LEGENDS[-1][:width])
 
 
 def world_map(view: WorldView, cols: int = 64, rows: int = 20) -> list[str]:
@@ -90,17 +108,28 @@ def _status(view: WorldView, width: int) -> tuple[RenderableType, int]:
     else:
         round_index, step = (s.round, s.step) if s is not None else (None, None)
     dist = view.distance_to_goal
-    t.add_row("round / step", f"{_fmt(round_index, 'd')} / {_fmt(step, 'd')}")
+    rate = view.steps_rate
+    t.add_row("env", _env(view))
+    t.add_row("round / step", f"{_fmt(round_index, 'd')} / {_fmt(step, 'd')}"
+                              + ("" if rate is None else f", {rate:.0f} steps/s"))
     t.add_row("box x, y, θ°", "–" if box is None else f"{box[0]:.1f}, {box[1]:.1f}, {math.degrees(box[2]):.1f}")
-    t.add_row("goal", "–" if goal is None else f"{goal[0]:.1f}, {goal[1]:.1f}  ({_fmt(dist)} away)")
-    t.add_row("obstacles", "–" if w is None else str(len(w.obstacles)))
-    t.add_row("reward", f"last {_fmt(s.reward if s else None, '.3f')}, round avg {_fmt(view.average_reward, '.3f')}")
-    t.add_row("", Text(sparkline(list(view.rewards), width=max(8, width - 18)), style="cyan"))
+    t.add_row("goal", "–" if goal is None else f"{goal[0]:.1f}, {goal[1]:.1f} ({_fmt(dist)} away)")
+    t.add_row("reward", f"last {_fmt(s.reward if s else None, '.3f')}, avg {_fmt(view.average_reward, '.3f')}")
+    t.add_row("", Text(scaled_sparkline(list(view.rewards), width - 18), style="cyan"))
     if view.rounds:
         r = view.rounds[-1]
-        t.add_row("last round", f"{r.round}: {r.steps} steps, {'reached' if r.reached else 'missed'}, "
-                                f"Σ {r.reward_sum:.2f}")
+        t.add_row("last round", f"{r.round}: {'reached' if r.reached else 'missed'}, {r.steps} steps")
+        t.add_row("its Σ reward", f"{r.reward_sum:.2f}")
     return Panel(t, title="world", border_style="blue", width=width), t.row_count + 2
+
+
+def _env(view: WorldView) -> str:
+    """Whether the env is there, and how long since it was last heard (or since it went)."""
+    if view.env_alive is False:
+        return f"[red]gone[/] {view.now - view.env_since:.1f} s ago"
+    if view.env_heard is None:
+        return "–" if view.env_alive is None else "[green]up[/], silent"
+    return f"{'[green]up[/]' if view.env_alive else 'heard'}, last {view.now - view.env_heard:.1f} s ago"
 
 
 def _table(title: str, compact: bool) -> Table:
@@ -127,14 +156,18 @@ def _robots(view: WorldView, compact: bool, rows: int | None = None) -> Renderab
         st = rv.state
         alive = rv.alive if rv.alive is not None else (st.alive if st is not None else None)
         action = ACTIONS[st.last_action].name if st is not None and 0 <= st.last_action < len(ACTIONS) else "–"
-        if st is None:
-            state = "–"
-        elif alive is False:
+        turn = view.turn(rid)
+        if alive is False:
             state = "[dim]gone[/]"  # its last state is stale: it has left (or died)
+        elif turn is not None:
+            state = "[bold green]acting[/]" if turn == "acting" else turn
+        elif st is None:
+            state = "–"
         else:
             state = "sleeping" if st.sleeping else "awake"
+        placed = st is not None and st.step >= 0  # before its first step a robot has no pose yet
         row = [str(rid), {True: "[green]yes[/]", False: "[red]no[/]", None: "?"}[alive], state, action,
-               "–" if st is None else f"({st.pose.x:.1f}, {st.pose.y:.1f}, {math.degrees(st.pose.theta):.0f})"]
+               "–" if not placed else f"({st.pose.x:.1f}, {st.pose.y:.1f}, {math.degrees(st.pose.theta):.0f})"]
         if not compact:
             row += ["–" if st is None else f"{st.force:g}",
                     *(("–",) * 3 if st is None else (str(st.retries), str(st.timeouts), str(st.lost_wakeups)))]
@@ -156,6 +189,17 @@ def _calls(calls: list[CallStats], compact: bool, rows: int | None) -> Renderabl
         row += [_fmt(c.p99_us, ".0f")] if compact else [_fmt(c.p90_us, ".0f"), _fmt(c.p99_us, ".0f"), str(c.errors)]
         t.add_row(*row, str(c.calls))
     return t
+
+
+def _calls_line(calls: list[CallStats], width: int) -> Text:
+    """The busiest calls' median latencies in one line, whole items only (a short terminal)."""
+    line = "RPC p50:"
+    for c in calls:
+        item = f" {c.method} {_fmt(c.p50_us, '.0f')} µs"
+        if len(line) + len(item) > width - 1:
+            break
+        line += item
+    return Text(line, no_wrap=True, style="dim")
 
 
 def _traffic(view: WorldView, found: list[TrafficRow], compact: bool, rows: int | None) -> RenderableType:
@@ -194,8 +238,12 @@ def screen(view: WorldView, now: float | None = None, width: int = 120, height: 
     map_cols = max(16, min(72, width - status_width - 7))  # the panel's border and padding, the map's own
     top = Table.grid(padding=(0, 1))
     map_rows = max(4, status_lines - 4) if compact else 14
-    top.add_row(status, Panel(Text("\n".join(world_map(view, map_cols, map_rows)), no_wrap=True,
-                                   overflow="crop"), title="map (y up)", border_style="blue"))
+    if compact:
+        map_rows -= 1  # the legend's line
+    drawn = "\n".join([*world_map(view, map_cols, map_rows), legend(map_cols + 2)])
+    obstacles = f", {len(view.world.obstacles)} obstacles" if view.world is not None else ""
+    top.add_row(status, Panel(Text(drawn, no_wrap=True, overflow="crop"), title=f"map (y up{obstacles})",
+                              border_style="blue"))
     header = Text(f"sqkf monitor — world {view.keys.world!r} — {view.message_count} messages", style="bold",
                   no_wrap=True, overflow="ellipsis")
     calls, keys = view.calls(), sorted(view.traffic.rows(now), key=lambda r: -r.rate)  # each once a screen
@@ -211,13 +259,16 @@ def screen(view: WorldView, now: float | None = None, width: int = 120, height: 
         if left >= 2 * over + 2 and n_calls:
             traffic_rows = max(1, min(n_keys, (left - 2 * over) // 2))
             calls_rows = max(0, left - 2 * over - traffic_rows)
-        else:
-            traffic_rows, calls_rows = max(0, left - over), 0
+        else:  # no room for a second table: the calls get one line (below), the traffic the rest
+            one_line = 1 if n_calls else 0
+            traffic_rows, calls_rows = max(0, left - over - one_line), 0
     parts: list[RenderableType] = [header, top, _robots(view, compact, robot_rows)]
     if traffic_rows != 0:
         parts.append(_traffic(view, keys, compact, traffic_rows))
     if calls_rows != 0:
         parts.append(_calls(calls, compact, calls_rows))
+    elif calls:
+        parts.append(_calls_line(calls, width))
     if view.error_count:
         parts.append(_errors(view))
     return Group(*parts)

@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 
 from protocol.codec import DecodeError, decode_any
 from protocol.keys import Keys
-from protocol.models import (Message, RobotState, RobotStatus, RoundEvent, StepEvent, TraceBatch, WorldEvent)
+from protocol.models import (ActionList, Message, RobotState, RobotStatus, RoundEvent, StepEvent, StepReport,
+                             TraceBatch, WorldEvent)
 from observer.traffic import TrafficStats
 
 __all__ = ["WorldView", "RobotView", "CallStats", "BadMessage"]
@@ -21,6 +22,8 @@ class RobotView:
     state: RobotState | None = None
     alive: bool | None = None  # from liveliness / the env's RobotStatus
     last_seen: float = 0.0
+    reported: tuple[int, int] | None = None  # (round, step) of its last StepReport
+    list_step: int | None = None  # the step of the last action list handed to it (§3.5: SQKF's sequence)
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,11 @@ class WorldView:
         self._calls: dict[tuple[str, str], _Calls] = {}
         self.now = 0.0
         self.started: float | None = None  # the first message's time: rates need a full window
+        self.step_times: deque[float] = deque()  # when each step event of the last window came
+        self.env_alive: bool | None = None  # the env's liveliness token: None until seen either way
+        self.env_since = 0.0  # when the env's token last came or went
+        self.env_heard: float | None = None  # when the env last published
+        self.lists_seen = False  # whether this world's robots hand action lists on (SQKF) or act at once
 
     # -- input -------------------------------------------------------------------
     def ingest(self, key: str, payload: bytes, t: float) -> Message | None:
@@ -96,6 +104,8 @@ class WorldView:
             self.errors.append(BadMessage(t, key, str(exc)))
             return None
         self.traffic.add(key, len(payload), t)
+        if key.startswith(self.keys.root + "/env/"):
+            self.env_heard = t
         self._apply(key, message, t)
         return message
 
@@ -104,11 +114,25 @@ class WorldView:
         self.now = max(self.now, t)
         name = key.removeprefix(self.keys.root + "/alive/")
         self.processes[name] = alive
+        if name == "env" and alive != self.env_alive:
+            if alive and self.env_alive is False:
+                self._env_restarted()
+            self.env_alive, self.env_since = alive, t
         if name.startswith("robot/"):
             try:
                 self._robot(int(name.split("/", 1)[1])).alive = alive
             except ValueError:
                 pass
+
+    def _env_restarted(self) -> None:
+        """A new env serves new rounds: what the old one said, and the robots' old states, go."""
+        self.world, self.last_step = None, None
+        self.rounds.clear()
+        self.rewards.clear()
+        self.step_times.clear()
+        self.round_reward_sum, self.round_steps = 0.0, 0
+        for view in self.robots.values():
+            view.state, view.reported, view.list_step = None, None, None
 
     def _robot(self, robot_id: int) -> RobotView:
         return self.robots.setdefault(robot_id, RobotView())
@@ -118,6 +142,9 @@ class WorldView:
             if self.last_step is not None and (m.round != self.last_step.round or m.step == 0):
                 self.round_reward_sum, self.round_steps = 0.0, 0
             self.last_step = m
+            self.step_times.append(t)
+            while self.step_times and self.step_times[0] < t - self.window:
+                self.step_times.popleft()
             self.rewards.append(m.reward)
             self.round_reward_sum += m.reward
             self.round_steps += 1
@@ -132,6 +159,15 @@ class WorldView:
             view.state, view.last_seen = m, t
         elif isinstance(m, RobotStatus):
             self._robot(m.robot_id).alive = m.alive
+        elif isinstance(m, StepReport):
+            self._robot(m.robot_id).reported = (m.round, m.step)
+        elif isinstance(m, ActionList):
+            try:
+                robot_id = int(key.removeprefix(self.keys.root + "/robot/").split("/", 1)[0])
+            except ValueError:
+                return
+            self.lists_seen = True
+            self._robot(robot_id).list_step = m.step
         elif isinstance(m, TraceBatch):
             for i, ok, latency in zip(m.calls, m.ok, m.latency_us):
                 c = self._calls.setdefault((m.service, m.methods[i]), _Calls())
@@ -164,6 +200,30 @@ class WorldView:
     def average_reward(self) -> float | None:
         """Average reward per step of the round in progress."""
         return self.round_reward_sum / self.round_steps if self.round_steps else None
+
+    @property
+    def steps_rate(self) -> float | None:
+        """Steps per second over the last window (None before two steps, or once they stopped)."""
+        times = [t for t in self.step_times if t >= self.now - self.window]
+        if len(times) < 2:
+            return 0.0 if self.last_step is not None else None
+        return (len(times) - 1) / max(self.now - times[0], 1e-9)  # falls off while no step comes
+
+    def turn(self, robot_id: int) -> str | None:
+        """Where the robot is in the step being played: ``acting`` (its turn: robot 0 after the
+        event, a later one once its list came, every robot at once without lists), ``waiting``
+        (for the list) or ``done`` (reported); None before any step."""
+        view = self.robots.get(robot_id)
+        if view is None or self.last_step is None:
+            return None
+        round_index, step = self.last_step.round, self.last_step.step + 1
+        if self.world is not None and self.world.round > round_index:
+            round_index, step = self.world.round, 0
+        if view.reported == (round_index, step):
+            return "done"
+        if robot_id == 0 or not self.lists_seen or view.list_step == step:
+            return "acting"
+        return "waiting"
 
     @property
     def span(self) -> float:

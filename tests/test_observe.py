@@ -14,10 +14,10 @@ from PIL import Image
 from rich.console import Console
 
 from protocol.codec import decode, encode, peek_schema
-from protocol.models import Pose, RobotState, RoundEvent, StepEvent, WorldEvent
+from protocol.models import ActionList, Point, Pose, RobotState, RoundEvent, StepEvent, StepReport, WorldEvent
 from observer.live import view_of_recording
 from transport.mcap_log import read_log, replay
-from observer.render import round_from_log, write_round
+from observer.render import frames_of, round_from_log, write_round
 from world.drawing import COLOURS, draw_frame, layout, outcome
 from observer.screen import screen, sparkline, world_map
 from observer.traffic import TrafficStats
@@ -295,3 +295,125 @@ def test_monitor_from_a_recording_names_the_recorded_world(recording):
                           capture_output=True, text=True, timeout=120, env={**os.environ, "COLUMNS": "100"})
     assert done.returncode == 0, done.stderr
     assert f"world {WORLD!r}" in done.stdout and "world 'default'" not in done.stdout
+
+
+def _step(round_index: int, step: int) -> bytes:
+    return encode(StepEvent(round=round_index, step=step, actions=(0, 0, 0), reward=0.5, r_distance=0.5,
+                            r_rotation=0.0, r_obstacle=0.0, box=Pose(x=100, y=100), goal=Point(x=800, y=600),
+                            moved=True, reached=False, done=False))
+
+
+def test_the_monitor_gives_steps_per_second_of_the_last_window():
+    """Issue #29 item 4: steps/s from the step events' arrival times (§6.3: one event a step),
+    falling off once no step comes."""
+    view = WorldView(WORLD)
+    for i in range(21):  # 20 gaps of 0.05 s: 20 steps/s
+        view.ingest(f"sqkf/{WORLD}/env/events", _step(0, i), 100.0 + 0.05 * i)
+    assert view.steps_rate == pytest.approx(20.0)
+    assert "20 steps/s" in _screen_text(view, 140, None)
+    view.liveliness(f"sqkf/{WORLD}/alive/robot/0", True, 102.0)  # a second later, no step since
+    assert view.steps_rate == pytest.approx(20 / 2.0)
+
+
+def test_the_monitor_says_when_the_env_went_and_drops_its_rounds_when_a_new_one_comes():
+    """The env's liveliness token (§2.8, §6.3): gone, with how long since; a new env's world
+    shows nothing of the old one's rounds, and the robots no stale pose."""
+    view = WorldView(WORLD)
+    view.liveliness(f"sqkf/{WORLD}/alive/env", True, 10.0)
+    view.ingest(f"sqkf/{WORLD}/env/events", _step(4, 7), 10.5)
+    view.ingest(f"sqkf/{WORLD}/env/events", encode(RoundEvent(round=4, steps=8, reached=False, reward_sum=243.25)),
+                10.6)
+    view.ingest(f"sqkf/{WORLD}/robot/1/state", encode(RobotState(robot_id=1, alive=True, sleeping=True,
+                                                                 pose=Pose(x=310.5, y=20.25), round=4, step=7)), 10.7)
+    text = _screen_text(view, 80, 24)
+    assert "243.25" in text and "(310.5, 20.2" in text and "up, last 0.1 s ago" in text
+    view.liveliness(f"sqkf/{WORLD}/alive/env", False, 11.0)
+    view.liveliness(f"sqkf/{WORLD}/alive/robot/1", True, 14.5)  # the clock moves on
+    assert "gone 3.5 s ago" in _screen_text(view, 80, 24)
+    view.liveliness(f"sqkf/{WORLD}/alive/env", True, 15.0)
+    text = _screen_text(view, 80, 24)
+    assert "243.25" not in text and "310.5" not in text and "gone" not in text
+
+
+def test_the_robots_table_shows_who_is_acting_in_the_sequence():
+    """§3.5's sequence: after step s's event robot 0 acts, robot 1 acts once its list for
+    step s + 1 came, a robot that reported step s + 1 is done, and the others wait."""
+    view = WorldView(WORLD)
+    for rid in range(4):
+        view.liveliness(f"sqkf/{WORLD}/alive/robot/{rid}", True, 1.0)
+    view.ingest(f"sqkf/{WORLD}/env/events", _step(2, 9), 2.0)
+    view.ingest(f"sqkf/{WORLD}/robot/1/actions", encode(ActionList(actions=(3,), is_initial_action=False, step=10)),
+                2.001)
+    view.ingest(f"sqkf/{WORLD}/env/report/3", encode(StepReport(robot_id=3, action=1, round=2, step=10)), 2.002)
+    assert [view.turn(r) for r in range(4)] == ["acting", "acting", "waiting", "done"]
+    rows = [line for line in _screen_text(view, 80, 24).splitlines() if re.match(r"^\s*[0-3]\s+yes\s", line)]
+    assert [line.split()[2] for line in rows] == ["acting", "acting", "waiting", "done"]
+
+
+def test_the_sparkline_is_labelled_with_its_scale_and_the_map_with_its_legend(recording):
+    """Issue #29 item 4: the reward sparkline's two ends, and every mark of the map named."""
+    path, seen = recording
+    view = view_of_recording(path, WORLD)
+    text = _screen_text(view, 80, 24)
+    low, high = min(list(view.rewards)[-20:]), max(list(view.rewards)[-20:])
+    assert re.search(rf"{low:.2f} [{''.join(chr(c) for c in range(0x2581, 0x2589))}]+ {high:.2f}", text)
+    assert "o obst" in text and "G goal" in text and "# box" in text and "0-9" in text
+    assert "…" not in text  # no number cut
+
+
+def _long_round(rec, steps: int, seed: int):
+    """``rec``'s world with a round of ``steps`` steps: the box driven from its start to the goal
+    (reached at the last step) through seeded pushes, as a round of that length is drawn."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(seed)
+    start, goal = rec.world.box, rec.world.goal
+    events = []
+    for k in range(1, steps + 1):
+        f = k / steps
+        box = Pose(x=start.x + f * (goal.x - start.x), y=start.y + f * (goal.y - start.y),
+                   theta=start.theta + 0.6 * math.sin(6 * f))
+        events.append(StepEvent(round=rec.round, step=k - 1, actions=tuple(int(a) for a in rng.integers(0, 6, 3)),
+                                reward=float(rng.normal(0.5, 0.2)), r_distance=0.5, r_rotation=0.0, r_obstacle=0.0,
+                                box=box, goal=goal, moved=True, reached=k == steps, done=k == steps))
+    return replace(rec, steps=tuple(events))
+
+
+def test_a_gif_of_a_200_step_round_is_at_most_1_5_mb(recording, tmp_path):
+    """Issue #29 item 7: one shared palette, no dithering, each frame stored as its change."""
+    path, _ = recording
+    rec = _long_round(round_from_log(read_log(path), 0), 200, seed=29)
+    told: list[int] = []
+    gif = write_round(rec, tmp_path / "round.gif", progress=told.append)
+    with Image.open(gif) as im:
+        assert im.n_frames >= 200
+        for k in (0, 77, 200):  # each decoded frame is the drawn one, up to the palette's rounding
+            im.seek(k)
+            got = np.asarray(im.convert("RGB")).astype(int)
+            want = cv2.cvtColor(draw_frame(rec, k), cv2.COLOR_BGR2RGB).astype(int)
+            assert np.abs(got - want).max(axis=2).mean() < 8 and (np.abs(got - want).max(axis=2) > 60).mean() < 1e-3
+    assert gif.stat().st_size <= 1.5 * 1024 * 1024, gif.stat().st_size
+    assert sum(told) == frames_of(rec, gif)  # the progress bar ends full
+
+
+def test_the_goal_stays_visible_when_the_box_reaches_it(recording):
+    """A reached round's last frame: the goal's circle and cross are drawn over the box."""
+    path, _ = recording
+    rec = _long_round(round_from_log(read_log(path), 0), 50, seed=3)
+    img = draw_frame(rec, len(rec.steps))
+    lay = layout(rec.world)
+    goal = rec.world.goal
+    gx, gy = lay.left + int(round(goal.x * lay.scale)), lay.top + int(round((rec.world.height - goal.y) * lay.scale))
+    around = img[gy - 6:gy + 7, gx - 6:gx + 7]
+    assert (around == np.array(COLOURS["goal"], dtype=np.uint8)).all(axis=2).sum() >= 10
+
+
+def test_the_legend_stays_in_one_place_from_frame_to_frame(recording):
+    """The outcome above it has 2 lines at the start and 4 later; the legend does not move."""
+    path, _ = recording
+    rec = round_from_log(read_log(path), 0)
+    lay = layout(rec.world)
+    first, last = draw_frame(rec, 0), draw_frame(rec, len(rec.steps))
+    below = lay.top + 8 + 22 * 4 + 14  # under the outcome's four lines
+    np.testing.assert_array_equal(first[below:, lay.width - 230:], last[below:, lay.width - 230:])
+    assert "box at the start" in COLOURS

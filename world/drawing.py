@@ -25,7 +25,8 @@ _BG, _INK = (255, 255, 255), (40, 40, 40)
 _OBSTACLE, _REMOVABLE = (120, 120, 120), (190, 190, 190)
 _GOAL, _BOX, _PATH, _ROBOT = (60, 170, 60), (40, 140, 240), (200, 90, 30), (30, 30, 160)  # BGR
 COLOURS = {"fixed obstacle": _OBSTACLE, "removable obstacle": _REMOVABLE, "robot (where it pushed)": _ROBOT,
-           "goal": _GOAL, "box": _BOX, "box's trail": _PATH}  # the legend, in its order
+           "goal": _GOAL, "box": _BOX, "box at the start": _INK, "box's trail": _PATH}  # the legend, in its order
+_OUTCOME_LINES = 4  # the outcome's lines, at most: the legend below them stays put from frame to frame
 _LEFT, _TOP, _BOTTOM, _PANEL = 56, 28, 44, 230  # margins around the world, in pixels
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 
@@ -63,9 +64,6 @@ def _draw_world(rec: RoundRecord, upto: int, cv: _Canvas) -> np.ndarray:
     for o in world.obstacles:
         cv2.circle(img, cv.px(o.x, o.y), max(1, int(o.radius * cv.scale)), _REMOVABLE if o.removable else _OBSTACLE,
                    -1, cv2.LINE_AA)
-    gx, gy = world.goal.x, world.goal.y
-    cv2.circle(img, cv.px(gx, gy), max(2, int(world.goal_tolerance * cv.scale)), _GOAL, 2, cv2.LINE_AA)
-    cv2.drawMarker(img, cv.px(gx, gy), _GOAL, cv2.MARKER_CROSS, 12, 2)
     poses = [(rec.world.box.x, rec.world.box.y, rec.world.box.theta)]
     poses += [(s.box.x, s.box.y, s.box.theta) for s in rec.steps[:upto]]
     hl, hw = world.box_length / 2, world.box_width / 2
@@ -83,6 +81,9 @@ def _draw_world(rec: RoundRecord, upto: int, cv: _Canvas) -> np.ndarray:
     if len(poses) > 1:  # the centre's path, over the box so it stays visible
         pts = np.array([cv.px(p[0], p[1]) for p in poses], dtype=np.int32)
         cv2.polylines(img, [pts], False, _PATH, 2, cv2.LINE_AA)
+    gx, gy = world.goal.x, world.goal.y  # over the box: a box that reached the goal does not hide it
+    cv2.circle(img, cv.px(gx, gy), max(2, int(world.goal_tolerance * cv.scale)), _GOAL, 2, cv2.LINE_AA)
+    cv2.drawMarker(img, cv.px(gx, gy), _GOAL, cv2.MARKER_CROSS, 12, 2)
     if upto > 0:
         step = rec.steps[upto - 1]
         before = poses[-2]
@@ -155,9 +156,8 @@ def _panel(img: np.ndarray, lay: Layout, lines: list[str]) -> None:
     x = lay.width - _PANEL + 14
     y = lay.top + 8
     for i, text in enumerate(lines):
-        cv2.putText(img, text, (x, y + 10), _FONT, 0.5 if i == 0 else 0.45, _INK, 1, cv2.LINE_AA)
-        y += 22
-    y += 14
+        cv2.putText(img, text, (x, y + 10 + 22 * i), _FONT, 0.5 if i == 0 else 0.45, _INK, 1, cv2.LINE_AA)
+    y += 22 * max(_OUTCOME_LINES, len(lines)) + 14
     cv2.putText(img, "legend", (x, y + 10), _FONT, 0.45, _INK, 1, cv2.LINE_AA)
     y += 22
     for name, colour in COLOURS.items():
@@ -168,6 +168,8 @@ def _panel(img: np.ndarray, lay: Layout, lines: list[str]) -> None:
             cv2.circle(img, centre, 7, colour, 2, cv2.LINE_AA)
         elif name == "box's trail":
             cv2.line(img, (x, y + 5), (x + 16, y + 5), colour, 3, cv2.LINE_AA)
+        elif name == "box at the start":
+            cv2.rectangle(img, (x, y - 3), (x + 16, y + 13), colour, 1)
         else:
             cv2.rectangle(img, (x, y - 3), (x + 16, y + 13), colour, -1)
         cv2.putText(img, name, (x + 26, y + 10), _FONT, 0.42, _INK, 1, cv2.LINE_AA)
