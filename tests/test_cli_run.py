@@ -62,3 +62,21 @@ def test_sqkf_run_ends_with_the_live_lines_last_state():
     assert out.returncode == 0, out.stderr
     assert re.search(r"playing: round 1/1, step 20, \d+ steps/s, reward so far [+-]\d+\.\d\d \(1 rounds done\)\n",
                      out.stdout)
+
+
+def test_sqkf_run_saves_what_it_trained_and_records_what_it_played(tmp_path):
+    """`sqkf run --save FILE --record FILE.mcap` (issue #29 item 5): the tables the robots
+    loaded (§6.4), loadable by `sqkf robot --tables`, and the run's traffic, readable by `info`."""
+    from learning.learners.persistence import read_metadata
+    from observer.topics import recording_info
+
+    tables, rec = tmp_path / "team.npz", tmp_path / "run.mcap"
+    out = subprocess.run([sys.executable, "-m", "sqkf", "run", "--train", "20", "--rounds", "1", "--max-steps", "60",
+                          "--seed", "3", "--save", str(tables), "--record", str(rec)], capture_output=True,
+                         text=True, timeout=300, env={**os.environ, "COLUMNS": "120"})
+    assert out.returncode == 0, out.stdout + out.stderr
+    meta = read_metadata(tables)
+    assert meta["rounds_trained"] == 20 and meta["variant"] == "sqkf+planner"
+    info = recording_info(rec)
+    assert info.rounds == 1 and 1 <= info.steps <= 60
+    assert f"recorded to {rec}" in out.stdout and f"tables written to {tables}" in out.stdout

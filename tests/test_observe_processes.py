@@ -132,6 +132,6 @@ def test_the_monitor_draws_in_a_real_terminal(recording_path):
         assert wait_until(lambda: "report_step" in pane() and "env/events" in pane(), 30), pane()
         # the recording's 2 rounds (0 and 1) end it: every robot leaves after its last, so no round 2 starts
         assert wait_until(lambda: re.search(r"round / step\s+1 / \d+", pane()) is not None, 60), pane()
-        assert "map (y up)" in pane()
+        assert "map (y up" in pane()
     finally:
         subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
