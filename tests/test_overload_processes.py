@@ -7,7 +7,6 @@ from __future__ import annotations
 import statistics
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -19,6 +18,8 @@ from protocol.codec import decode, encode
 from protocol.models import EMPTY, ErrorKind, ErrorReply
 from transport.zenoh_session import make_config
 from waiting import wait_until
+
+PROCS = Path(__file__).parent / "procs"
 
 
 def _free_port() -> int:
@@ -34,45 +35,28 @@ def _raw(endpoint: str) -> zenoh.Session:
     return zenoh.open(make_config("client", connect=[endpoint]))
 
 
-class PoliteCaller:
-    """Calls ``get_goal`` every 5 ms on its own session and keeps the round trips."""
-
-    def __init__(self, session: zenoh.Session, key: str) -> None:
-        self.session, self.key = session, key
-        self.latencies_ms: list[float] = []
-        self.failures = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            t0 = time.perf_counter()
-            replies = list(self.session.get(self.key, payload=encode(EMPTY), timeout=5))
-            if replies and replies[0].ok is not None:
-                self.latencies_ms.append((time.perf_counter() - t0) * 1e3)
-            else:
-                self.failures += 1
-            self._stop.wait(0.005)
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(10)
+def _calls(path: Path) -> list[tuple[float, float, bool]]:
+    """The polite caller's calls so far: (sent, answered, ok), CLOCK_MONOTONIC seconds."""
+    rows = [line.split() for line in path.read_text().splitlines() if line.count(" ") == 2]
+    return [(float(a), float(b), c == "1") for a, b, c in rows]
 
 
-def test_a_burst_of_2000_queries_is_answered_within_2_s_and_a_polite_client_is_not_held_up(local_system):
+def test_a_burst_of_2000_queries_is_answered_within_2_s_and_a_polite_client_is_not_held_up(local_system, tmp_path):
     """2,000 get_obstacle_group queries sent at once from one session each get an answer or an
     `overloaded` refusal within 2 s, and another client's get_goal calls during the burst are not
     queued behind it: p99 under 150 ms, a fraction of the burst (§6.3's env server, which every
-    robot's calls go through). What p99 is on a quiet machine (about 45 ms) is the soak
-    benchmark's figure; a full suite on two cores has pushed it to 64 ms."""
+    robot's calls go through). The polite client is a process of its own, so the test's own work
+    on the burst does not hold it up; what p99 is on a quiet machine (about 45 ms) is the soak
+    benchmark's figure."""
     with local_system(3, start_robots=False, connect_session=False) as system:
-        hostile, polite_session = _raw(system.endpoint), _raw(system.endpoint)
+        log = tmp_path / "polite.txt"
+        polite = subprocess.Popen([sys.executable, str(PROCS / "polite_caller.py"), system.endpoint,
+                                   system.keys.env_rpc("get_goal"), str(log)])
+        hostile = None
         try:
-            polite = PoliteCaller(polite_session, system.keys.env_rpc("get_goal"))
-            assert wait_until(lambda: len(polite.latencies_ms) >= 5, 10)
-            before = len(polite.latencies_ms)
-            t0 = time.perf_counter()
+            assert wait_until(lambda: log.exists() and len(_calls(log)) >= 5, 30), "the polite client never got in"
+            hostile = _raw(system.endpoint)
+            t0 = time.monotonic()
             pending = [hostile.get(system.keys.env_rpc("get_obstacle_group"), payload=encode(EMPTY), timeout=10)
                        for _ in range(2000)]
             answered, refused, silent = 0, [], 0
@@ -84,18 +68,22 @@ def test_a_burst_of_2000_queries_is_answered_within_2_s_and_a_polite_client_is_n
                     answered += 1
                 else:
                     refused.append(decode(replies[0].err.payload.to_bytes(), ErrorReply))
-            elapsed = time.perf_counter() - t0
-            polite.stop()
-            during = polite.latencies_ms[before:]
+            t_end = time.monotonic()
+            assert wait_until(lambda: any(sent > t_end for sent, _, _ in _calls(log)), 10)
         finally:
-            hostile.close()
-            polite_session.close()
+            polite.terminate()
+            polite.wait(20)
+            if hostile is not None:
+                hostile.close()
+    elapsed = t_end - t0
+    calls = _calls(log)
+    during = [(b - a) * 1e3 for a, b, _ in calls if t0 <= a <= t_end]
     assert silent == 0 and answered + len(refused) == 2000
     assert answered > 0 and all(r.kind == ErrorKind.OVERLOADED for r in refused)
     assert elapsed < 2.0
-    assert polite.failures == 0 and during  # the burst is over in about 0.1 s: a few calls fall inside it
+    assert all(ok for _, _, ok in calls) and during  # the burst lasts a few tenths of a second: calls fall inside
     p99 = statistics.quantiles(during, n=100, method="inclusive")[98] if len(during) > 1 else during[0]
-    assert p99 < 150.0
+    assert p99 < 150.0, f"polite round trips during the burst (ms): {sorted(during)}; the burst took {elapsed * 1e3:.0f} ms"
 
 
 def _second_env(endpoint: str, world: str) -> list[str]:
@@ -171,7 +159,7 @@ def test_large_payloads_cost_the_env_no_more_memory_than_they_cost_zenoh_itself(
     traffic (§6.3's env server, open to every client). Zenoh's own growth is the floor: it keeps
     about 20 MB per session that sent large messages, in a router with no code of ours."""
     port = _free_port()
-    router = subprocess.Popen([sys.executable, str(Path(__file__).parent / "procs" / "raw_router.py"),
+    router = subprocess.Popen([sys.executable, str(PROCS / "raw_router.py"),
                                f"tcp/127.0.0.1:{port}", "bench/raw"], stdout=subprocess.PIPE, text=True)
     try:
         assert router.stdout is not None and router.stdout.readline().startswith("READY")

@@ -16,9 +16,11 @@ Zenoh closed the link 5 s later (issue #18). (Keeping the receive runtime apart 
 also ended the freeze, but then a subscriber declared after a publisher started missed
 every sample in about one run of six.) It takes effect at the process's first session.
 
-Every callback of a service's entities runs on Zenoh's own thread (``indirect=False``) and only
+Every subscriber's callback of a service runs on Zenoh's own thread (``indirect=False``) and only
 hands its message to the service's executor (`transport.executor`): zenoh-python would otherwise
-give each entity a Python thread of its own, and each message one thread hand-off more. An
+give each entity a Python thread of its own, and each message one thread hand-off more. A
+queryable (one per interface) keeps zenoh-python's thread: its callback admits each query, and a
+flood of queries admitted on Zenoh's one receive thread would hold up every other client's. An
 entity declared without an executor keeps zenoh-python's own callback thread.
 """
 
@@ -214,7 +216,11 @@ class ZenohTransport(Transport):
 
             admission.submit(key, len(payload), serve, refuse)
 
-        return self._keep(self.session.declare_queryable(key_expr, _callback(on_query, admission.executor)))
+        # a query's callback runs on zenoh-python's thread for the queryable, not on Zenoh's own: a
+        # flood on one interface is then admitted there, and Zenoh's one receive thread goes on
+        # taking other clients' queries (on its thread a 2,000-query burst held another client's
+        # call about 200 ms; docs/architecture.md §6)
+        return self._keep(self.session.declare_queryable(key_expr, zenoh.handlers.Callback(on_query, indirect=True)))
 
     def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
         replies = list(self.session.get(key, payload=payload, encoding=self._encoding, timeout=timeout))
