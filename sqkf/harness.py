@@ -267,7 +267,9 @@ class LocalSystem:
         """The env's event log rows so far: ``{"t": wall-clock s, "schema": name, "data": fields}``."""
         if not self.event_log.exists():
             return []
-        rows = [json.loads(line) for line in self.event_log.read_text().splitlines() if line.strip()]
+        text = self.event_log.read_text()
+        text = text[:text.rfind("\n") + 1]  # a line the env is still writing is not a row yet
+        rows = [json.loads(line) for line in text.splitlines() if line.strip()]
         return [r for r in rows if schema is None or r["schema"] == schema]
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

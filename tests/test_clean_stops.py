@@ -66,7 +66,7 @@ def test_a_signal_at_a_seeded_moment_of_start_up_is_one_line_and_128_plus_its_nu
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(at)  # the moment itself is the test input
         proc.send_signal(signum)
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=60)
         assert proc.returncode == 128 + signum, (at, out, err)
         assert "Traceback" not in out + err
         assert _said(err) == [f"sqkf{' train' if 'train' in err else ''}: stopped by {signal.Signals(signum).name}"]
@@ -89,3 +89,32 @@ def test_ctrl_c_on_sqkf_run_stops_every_process_it_started_in_one_line(tmp_path)
     assert "Traceback" not in out + err
     assert _said(err) == ["sqkf run: stopped by SIGINT"]
     assert wait_until(lambda: all(_gone(pid) for pid in started), 10), "a process of the run was left behind"
+
+
+def test_an_interrupt_python_drops_in_a_ctypes_callback_is_delivered_again():
+    """Python drops an exception raised inside a ctypes callback (numba's cache loader is one):
+    the signal is sent again a moment later, so the command still stops in one line, 130."""
+    done = subprocess.run([sys.executable, str(Path(__file__).parent / "procs" / "dropped_interrupt.py")],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 130, done.stderr
+    assert "callback done" in done.stdout  # the first interrupt was indeed dropped inside the callback
+    assert _said(done.stderr) == ["dropped: stopped by SIGINT"]
+
+
+def test_ctrl_c_on_an_experiment_stops_its_workers_in_one_line(tmp_path):
+    """`sqkf experiment` trains in worker processes: Ctrl-C to the whole process group stops
+    the parent, which stops every worker (their checkpoints are atomic); one line, exit 130."""
+    proc = subprocess.Popen([*CLI, "experiment", "thesis", "--learners", "independent", "--untrained", "5",
+                             "--train", "100000", "--trained", "5", "--seeds", "0,1", "--out", str(tmp_path), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert wait_until(lambda: len(_children(proc.pid)) >= 3, 60), "the workers never started"
+        started = _children(proc.pid)  # the two workers and multiprocessing's resource tracker
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, out + err
+    assert _said(err) == ["sqkf experiment: stopped by SIGINT"]
+    assert wait_until(lambda: all(_gone(pid) for pid in started), 10), "a worker was left behind"

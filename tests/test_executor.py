@@ -14,8 +14,11 @@ from waiting import wait_until
 def test_posted_work_runs_in_order_on_the_spinning_thread_alone():
     """§6: handlers run one at a time on the owner, whatever thread posted them."""
     ex, seen = Executor("t"), []
-    posters = [threading.Thread(target=lambda i=i: ex.post(seen.append, (i, threading.get_ident())))
-               for i in range(4)]
+
+    def record(i: int) -> None:  # the thread it runs on, read where it runs (not where it was posted)
+        seen.append((i, threading.get_ident()))
+
+    posters = [threading.Thread(target=lambda i=i: ex.post(record, i)) for i in range(4)]
     for p in posters:
         p.start()
     for p in posters:

@@ -10,8 +10,11 @@ is a KeyboardInterrupt, so a trainer's ``except KeyboardInterrupt`` still saves 
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import threading
+import time
 from typing import Callable
 
 __all__ = ["Interrupted", "StopRequest", "stop_on_signals", "interrupt_on_signals", "received", "exit_code",
@@ -53,15 +56,50 @@ def _note(signum: int) -> None:
     _received.append(signum)
 
 
-def interrupt_on_signals() -> None:
+GRACE = 20.0  # seconds an interrupted command has to unwind before it is ended regardless
+
+
+def _end_after_grace(signum: int, grace: float) -> None:
+    """An exception raised where Python cannot pass it on (in a ctypes callback, such as numba's
+    cache loader) is printed and dropped, and the command would run on: end it after ``grace`` s."""
+
+    def end() -> None:
+        time.sleep(grace)
+        sys.stderr.write(f"{stopped_line('sqkf', signum)} (ended after {grace:g} s: it did not unwind)\n")
+        sys.stderr.flush()
+        os._exit(exit_code(signum))
+
+    threading.Thread(target=end, name="stop-grace", daemon=True).start()
+
+
+def interrupt_on_signals(grace: float = GRACE) -> None:
     """Either signal raises `Interrupted` in the main thread (the first thing ``sqkf`` does, so a
-    process stopped while it still imports says so in one line too)."""
+    process stopped while it still imports says so in one line too). Where Python drops the
+    exception (a ctypes callback), the signal is sent again a moment later, and after ``grace``
+    s the process ends regardless."""
+    unwinding = threading.Event()  # raised once: a second signal must not interrupt the clean-up
+    dropped = sys.unraisablehook
 
     def handle(signum: int, _frame: object) -> None:
         _note(signum)
-        if len(_received) == 1:  # a second signal while unwinding must not interrupt the clean-up
+        if not unwinding.is_set():
+            unwinding.set()
+            if len(_received) == 1:
+                _end_after_grace(signum, grace)
             raise Interrupted(signum)
 
+    def again(signum: int) -> None:
+        time.sleep(0.05)
+        unwinding.clear()
+        signal.pthread_kill(threading.main_thread().ident or 0, signum)
+
+    def unraisable(info: "sys.UnraisableHookArgs") -> None:
+        if isinstance(info.exc_value, Interrupted):  # said nothing, passed on nothing: deliver it again
+            threading.Thread(target=again, args=(info.exc_value.signum,), name="stop-again", daemon=True).start()
+            return
+        dropped(info)
+
+    sys.unraisablehook = unraisable
     for s in STOP_SIGNALS:
         signal.signal(s, handle)
 

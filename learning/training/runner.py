@@ -6,6 +6,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import queue
+import signal
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -42,6 +43,9 @@ def _init(q: Any) -> None:
     global _QUEUE
     _QUEUE = q
     parent = os.getppid()
+    # a terminal's Ctrl-C reaches the whole process group: the parent alone takes it, and stops
+    # the workers itself (their checkpoints are written atomically, so a run resumes from them)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def exit_with_parent() -> None:
         # A worker whose parent was killed would otherwise train on, orphaned, for hours.
@@ -83,16 +87,22 @@ def run_jobs(jobs: list[Job], workers: int = 2, show_progress: bool = True) -> d
         futures = {pool.submit(_work, j.label, j.world.model_dump(), j.learner.model_dump(), j.protocol,
                                str(j.out) if j.out else None, j.bounds): j.label for j in jobs}
         pending = set(futures)
-        while pending:
-            try:
-                while True:
-                    label, _, n = q.get(timeout=0.2)
-                    bar.advance(tasks[label], n)
-            except queue.Empty:
-                pass
-            for fut in [f for f in pending if f.done()]:
-                pending.discard(fut)
-                results[futures[fut]] = fut.result()
+        try:
+            while pending:
+                try:
+                    while True:
+                        label, _, n = q.get(timeout=0.2)
+                        bar.advance(tasks[label], n)
+                except queue.Empty:
+                    pass
+                for fut in [f for f in pending if f.done()]:
+                    pending.discard(fut)
+                    results[futures[fut]] = fut.result()
+        except BaseException:  # stopped (a signal) or failed: no worker trains on, and none is waited for
+            pool.shutdown(wait=False, cancel_futures=True)
+            for worker in mp.active_children():
+                worker.terminate()
+            raise
     return {label: results[label] for label in labels}
 
 
