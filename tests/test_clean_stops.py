@@ -101,15 +101,18 @@ def test_an_interrupt_python_drops_in_a_ctypes_callback_is_delivered_again():
     assert _said(done.stderr) == ["dropped: stopped by SIGINT"]
 
 
-def test_ctrl_c_on_an_experiment_stops_its_workers_in_one_line(tmp_path):
+@pytest.mark.parametrize("after", [1, 2, 3], ids=["tracker-starting", "a-worker-starting", "workers-training"])
+def test_ctrl_c_on_an_experiment_stops_its_workers_in_one_line(tmp_path, after):
     """`sqkf experiment` trains in worker processes: Ctrl-C to the whole process group stops
-    the parent, which stops every worker (their checkpoints are atomic); one line, exit 130."""
+    the parent, which stops every worker (their checkpoints are atomic); one line, exit 130,
+    whether it comes as multiprocessing's resource tracker starts, as a worker starts, or once
+    both train."""
     proc = subprocess.Popen([*CLI, "experiment", "thesis", "--learners", "independent", "--untrained", "5",
                              "--train", "100000", "--trained", "5", "--seeds", "0,1", "--out", str(tmp_path), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        assert wait_until(lambda: len(_children(proc.pid)) >= 3, 60), "the workers never started"
-        started = _children(proc.pid)  # the two workers and multiprocessing's resource tracker
+        assert wait_until(lambda: len(_children(proc.pid)) >= after, 60, poll=0.001), "no process started"
+        started = _children(proc.pid)  # multiprocessing's resource tracker, then the two workers
         os.killpg(proc.pid, signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:

@@ -3,6 +3,7 @@ one rich progress display: every case × seed is one job, writing to its own fol
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import queue
@@ -12,7 +13,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -44,7 +45,8 @@ def _init(q: Any) -> None:
     _QUEUE = q
     parent = os.getppid()
     # a terminal's Ctrl-C reaches the whole process group: the parent alone takes it, and stops
-    # the workers itself (their checkpoints are written atomically, so a run resumes from them)
+    # the workers itself (their checkpoints are written atomically, so a run resumes from them);
+    # a worker is born with SIGINT blocked (`_spawned_without_ctrl_c`), and ignores it too
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def exit_with_parent() -> None:
@@ -70,13 +72,26 @@ def _work(label: str, world: dict[str, Any], learner: dict[str, Any], protocol: 
     return summary
 
 
+@contextlib.contextmanager
+def _spawned_without_ctrl_c() -> Iterator[None]:
+    """Processes spawned meanwhile (the workers, the resource tracker) start with SIGINT blocked (a
+    signal mask is kept across exec), so a Ctrl-C while one still starts cannot break its
+    interpreter's start-up; this process gets the Ctrl-C once the window ends, not never."""
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
 def run_jobs(jobs: list[Job], workers: int = 2, show_progress: bool = True) -> dict[str, dict[str, Any]]:
     """Run every job's protocol, ``workers`` at a time; returns label → summary (labels are unique)."""
     labels = [j.label for j in jobs]
     if len(set(labels)) != len(labels):
         raise ValueError(f"jobs: labels must be unique, got {labels}")
     ctx = mp.get_context("spawn")
-    q = ctx.Queue()
+    with _spawned_without_ctrl_c():  # a queue starts multiprocessing's resource tracker
+        q = ctx.Queue()
     results: dict[str, dict[str, Any]] = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   disable=not show_progress) as bar, \
@@ -84,10 +99,11 @@ def run_jobs(jobs: list[Job], workers: int = 2, show_progress: bool = True) -> d
                                 initargs=(q,)) as pool:
         tasks = {j.label: bar.add_task(f"{j.label:<30}", total=j.protocol.untrained + j.protocol.train
                                        + j.protocol.trained) for j in jobs}
-        futures = {pool.submit(_work, j.label, j.world.model_dump(), j.learner.model_dump(), j.protocol,
-                               str(j.out) if j.out else None, j.bounds): j.label for j in jobs}
-        pending = set(futures)
         try:
+            with _spawned_without_ctrl_c():
+                futures = {pool.submit(_work, j.label, j.world.model_dump(), j.learner.model_dump(), j.protocol,
+                                       str(j.out) if j.out else None, j.bounds): j.label for j in jobs}
+            pending = set(futures)
             while pending:
                 try:
                     while True:
