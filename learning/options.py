@@ -20,7 +20,8 @@ DEFAULT_LEARNER = "sqkf+planner"
 
 def learner_opts(sp: argparse._ActionsContainer) -> None:
     sp.add_argument("--learner-config", metavar="FILE.json",
-                    help="learner parameters: {field: value}, or {\"sqkf\": {…}} for one learner (README)")
+                    help="learner parameters: {field: value}, or {\"sqkf\": {…}} for one learner "
+                         "(the README's commands)")
 
 
 def learner_from_args(args: argparse.Namespace, n_robots: int, **overrides: Any) -> Any:

@@ -198,14 +198,16 @@ def test_interfaces_cover_every_java_method_of_the_thesis():
     assert {m.java for m in ROBOT_INTERFACE.methods} == {"receiveRobotActionList", "getPose", "awakeMe", "isSleeping"}
 
 
-def test_readme_interface_table_matches_the_interfaces():
-    """The README's Java → Python → key → models table is the one the code defines."""
+@pytest.mark.parametrize("page", ["README.md", "docs/thesis.md"])
+def test_the_interface_table_of_the_docs_matches_the_interfaces(page):
+    """The README's and the thesis page's Java → Python → key → models table is the one the
+    code defines (the thesis's Appendix interfaces)."""
     from pathlib import Path
 
     from protocol.interfaces import markdown_table
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    assert markdown_table() in readme
+    text = (Path(__file__).resolve().parent.parent / page).read_text()
+    assert markdown_table() in text
 
 
 def test_a_failing_periodic_publication_is_logged_once_and_the_ticks_go_on(caplog):

@@ -6,7 +6,7 @@ Zenoh reassembles a message in full before any callback of ours sees it, so our 
 1 MiB limit alone let a client make the env hold many 2 MiB messages. The receive side's
 ``max_message_size`` is meant to refuse a larger one while its fragments arrive; measured in
 zenoh 1.10.2 it drops only a session's first (unanswered), so `ZenohTransport` also refuses
-an oversized request before copying it (README, "Overload and resource limits"). The rest bound what
+an oversized request before copying it (docs/faults-and-tls.md, "Overload and resource limits"). The rest bound what
 a crowd of clients can make a process hold: how many sessions and half-open connections it
 keeps, and how long a blocked send may wait before its link is closed.
 """

@@ -93,5 +93,5 @@ def add_vision_command(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--markers", help="a marker file: every marker colour must have a --patch")
     cal.add_argument("--floor-point", action="append", default=[], help="px,py=wx,wy (four or more)")
     cal.add_argument("--floor-out", help="where to write the floor homography fitted to --floor-point")
-    _tuning_flags(cal.add_argument_group("bands and gates (README's vision section)"))
+    _tuning_flags(cal.add_argument_group("bands and gates (docs/vision.md)"))
     cal.set_defaults(func=cmd_vision)

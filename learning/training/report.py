@@ -1,5 +1,5 @@
 """An experiment's report: each case's phases as mean ± spread over seeds, as a console table
-and as the Markdown of the README's results and comparison tables, and the thesis's figures
+and as the Markdown of the results and comparison tables (docs/results.md, docs/marl.md), and the thesis's figures
 (densities Fig 4.3/4.4, 4.11/4.12; learning curves Fig 4.5/4.6; a sweep's sensitivity)."""
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def results_table(title: str, summaries: dict[str, dict[str, Any]], thesis: dict
 
 def results_markdown(summaries: dict[str, dict[str, Any]], thesis: dict[str, str] | None, protocol: Any,
                      seeds: Sequence[int]) -> str:
-    """The same table as Markdown, for the README's results section."""
+    """The same table as Markdown, for the results page (docs/results.md)."""
     head = ["learner", "phase", *_COLUMNS] + (["thesis"] if thesis else [])
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" if i < 2 or h == "thesis" else "---:"
                                                            for i, h in enumerate(head)) + "|"]
@@ -89,7 +89,7 @@ def results_markdown(summaries: dict[str, dict[str, Any]], thesis: dict[str, str
 
 
 def comparison_markdown(summaries: dict[str, dict[str, Any]], protocol: Any) -> str:
-    """The README's comparison table: every learner on the same seeded layouts."""
+    """The comparison table (docs/marl.md): every learner on the same seeded layouts."""
     lines = ["| learner | steps before (median) | steps after (median) | reached after | avg reward after | "
              "steps ÷ optimal after (median) |",
              "|---|---:|---:|---:|---:|---:|"]
