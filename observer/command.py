@@ -142,7 +142,7 @@ def _list(args: argparse.Namespace, transport, stop) -> None:
     from protocol.keys import Keys
 
     keys, tally, t0 = Keys(args.world), Tally(), time.monotonic()
-    sub = transport.subscribe(keys.everything, lambda k, p: tally.add(k, p, time.monotonic()))
+    sub = transport.subscribe(keys.everything, tally.add)
     tokens = transport.watch(keys.alive_all)
     stop.wait(args.listen)
     sub.close()

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
+from observer.zenoh_cli_codec import described
 from protocol.codec import DecodeError, decode_any, peek_schema
 from protocol.keys import Keys
 
@@ -27,12 +28,7 @@ def topic_key(world: str, key: str) -> str:
 
 def echo_line(key: str, payload: bytes) -> str:
     """One message as one line of JSON: its key, schema, version and fields (or why it did not decode)."""
-    try:
-        message = decode_any(payload)
-    except DecodeError as exc:
-        return json.dumps({"key": key, "error": str(exc), "bytes": len(payload)})
-    return json.dumps({"key": key, "schema": type(message).__name__, "v": type(message).schema_version,
-                       "data": message.model_dump(mode="json")}, separators=(",", ":"))
+    return json.dumps({"key": key, **described(payload)}, separators=(",", ":"))
 
 
 def _schema(payload: bytes) -> str:
@@ -44,20 +40,16 @@ def _schema(payload: bytes) -> str:
 
 @dataclass
 class Tally:
-    """Messages, bytes and schemas per key over a span of time."""
+    """Messages, bytes and schemas per key (the span they came in is the caller's)."""
 
     counts: Counter[str] = field(default_factory=Counter)
     sizes: Counter[str] = field(default_factory=Counter)
     schemas: dict[str, dict[str, None]] = field(default_factory=dict)  # each key's schemas, in order seen
-    first: float | None = None
-    last: float | None = None
 
-    def add(self, key: str, payload: bytes, t: float) -> None:
+    def add(self, key: str, payload: bytes) -> None:
         self.counts[key] += 1
         self.sizes[key] += len(payload)
         self.schemas.setdefault(key, {})[_schema(payload)] = None
-        self.first = t if self.first is None else self.first
-        self.last = t
 
     def rows(self, span: float) -> list[tuple[str, str, int, float, float]]:
         """(key, its schemas, messages, messages/s, bytes/s) per key, sorted by key."""

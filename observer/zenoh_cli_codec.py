@@ -10,17 +10,22 @@ import json
 
 from protocol.codec import DecodeError, decode_any, encode, schemas
 
-__all__ = ["decode", "encode_json"]
+__all__ = ["decode", "described", "encode_json"]
 
 
-def decode(key: str, value: bytes) -> str:
-    """A payload as ``{"schema", "v", "data"}`` JSON; one that does not decode says why."""
+def described(value: bytes) -> dict:
+    """A payload as ``{"schema", "v", "data"}``; one that does not decode says why."""
     try:
         message = decode_any(value)
     except DecodeError as exc:
-        return json.dumps({"error": str(exc), "bytes": len(value)})
-    return json.dumps({"schema": type(message).__name__, "v": type(message).schema_version,
-                       "data": message.model_dump(mode="json")}, separators=(",", ":"))
+        return {"error": str(exc), "bytes": len(value)}
+    return {"schema": type(message).__name__, "v": type(message).schema_version,
+            "data": message.model_dump(mode="json")}
+
+
+def decode(key: str, value: bytes) -> str:
+    """A payload as one line of JSON (`described`)."""
+    return json.dumps(described(value), separators=(",", ":"))
 
 
 def encode_json(key: str, value: str) -> bytes:

@@ -34,10 +34,10 @@ def test_hz_figures_are_the_rate_gaps_jitter_and_bandwidth_of_the_arrivals():
 def test_a_tally_names_every_schema_seen_on_a_key_with_its_rate():
     tally = Tally()
     state = encode(RobotState(robot_id=0, alive=True, sleeping=False, pose=Pose(x=1, y=2)))
-    for i in range(4):
-        tally.add("sqkf/w/robot/0/state", state, float(i))
-    tally.add("sqkf/w/robot/0/state", encode(RobotId(robot_id=0)), 4.0)
-    tally.add("sqkf/w/env/events", b"\xc1", 4.0)
+    for _ in range(4):
+        tally.add("sqkf/w/robot/0/state", state)
+    tally.add("sqkf/w/robot/0/state", encode(RobotId(robot_id=0)))
+    tally.add("sqkf/w/env/events", b"\xc1")
     rows = {key: (schema, n, rate) for key, schema, n, rate, _bw in tally.rows(2.0)}
     assert rows["sqkf/w/robot/0/state"] == ("RobotState|RobotId", 5, 2.5)
     assert rows["sqkf/w/env/events"][0] == "(undecodable)"

@@ -17,7 +17,7 @@ import threading
 import time
 from typing import Callable
 
-__all__ = ["Interrupted", "StopRequest", "stop_on_signals", "interrupt_on_signals", "received", "exit_code",
+__all__ = ["Interrupted", "stop_on_signals", "interrupt_on_signals", "received", "exit_code",
            "stopped_line", "STOP_SIGNALS"]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -30,12 +30,6 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
-
-
-class StopRequest(threading.Event):
-    """Set by SIGINT or SIGTERM; ``signum`` says which came first."""
-
-    signum: int | None = None
 
 
 def received() -> int | None:
@@ -104,15 +98,13 @@ def interrupt_on_signals(grace: float = GRACE) -> None:
         signal.signal(s, handle)
 
 
-def stop_on_signals(*also: Callable[[], None]) -> StopRequest:
+def stop_on_signals(*also: Callable[[], None]) -> threading.Event:
     """An event set by SIGINT or SIGTERM, which then calls each of ``also`` (e.g. an executor's
-    ``stop``), so a command finishes its file and closes its session."""
-    stop = StopRequest()
+    ``stop``), so a command finishes its file and closes its session (`received` says which)."""
+    stop = threading.Event()
 
     def handle(signum: int, _frame: object) -> None:
         _note(signum)
-        if stop.signum is None:
-            stop.signum = signum
         stop.set()
         for fn in also:
             fn()
