@@ -10,11 +10,16 @@ $(BIN)/sqkf: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,plots]'
 	touch $(BIN)/sqkf
 
-.PHONY: run demo test experiment bench soak clean bytecode
+.PHONY: run demo test test-quick picture docs experiment bench soak clean bytecode kernels
 # every process of the system starts as a new interpreter: compile the project once (a machine
 # with PYTHONDONTWRITEBYTECODE set would otherwise compile every module at every start)
 bytecode: $(BIN)/sqkf
 	$(BIN)/python -m compileall -q -j 0 -x '/\.' .
+
+# numba's cache filled once, so that the suite's parallel workers and the processes they start load
+# every kernel instead of each compiling it (sqkf/kernel_cache.py; a few seconds once warm)
+kernels: bytecode
+	$(BIN)/python -m sqkf.kernel_cache
 
 run: bytecode
 	$(BIN)/sqkf run
@@ -22,8 +27,26 @@ run: bytecode
 demo: $(BIN)/sqkf
 	$(BIN)/sqkf demo --out results/demo
 
-test: bytecode
-	$(BIN)/python -m pytest -q
+# one worker more than there are cores: the process tests spend part of their time waiting on other
+# processes, and the spare worker fills it (docs/development.md)
+TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 1 )))
+
+test: kernels
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal
+
+# the edit loop: the unit tests only (no process, no network), in parallel
+test-quick: kernels
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal tests/unit
+
+# the README's picture: a trained team's round over Zenoh, recorded and drawn
+picture: bytecode
+	mkdir -p results/picture
+	$(BIN)/sqkf run --rounds 1 --seed 7 --record results/picture/round.mcap
+	$(BIN)/sqkf render results/picture/round.mcap --out docs/round.png
+
+# the documentation site, checked as the tests check it; `mkdocs serve` to read it
+docs: $(BIN)/sqkf
+	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict
 
 experiment: $(BIN)/sqkf
 	$(BIN)/sqkf experiment thesis --optimal 100 --out results

@@ -1,5 +1,5 @@
 # The documentation site (issue #30): `mkdocs serve` to read it, `mkdocs build --strict` to check it
-# (tests/test_docs_site.py builds it so, and a broken link or a page left out of the nav fails;
+# (tests/unit/test_docs_site.py builds it so, and a broken link or a page left out of the nav fails;
 # not with -q, which silences the warnings strict mode counts).
 site_name: sqkf — cooperative robots that learn to push a box
 site_description: Wang (UBC 2008), Sequential Q-learning with Kalman filtering, as a distributed system over Zenoh
@@ -16,10 +16,12 @@ markdown_extensions:
       permalink: true
 nav:
   - Home: index.md
+  - Quick start: quickstart.md
   - Design:
       - Architecture: architecture.md
       - The thesis in the code: thesis.md
       - The command line: commands.md
+      - Command-line reference: cli.md
   - Results:
       - The thesis experiment: results.md
       - Benchmarks: benchmarks.md

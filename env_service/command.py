@@ -12,6 +12,16 @@ from world.options import world_from_args, world_opts
 __all__ = ["add_env_command"]
 
 
+def _steps_per_second(text: str) -> float:
+    try:
+        rate = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of steps a second") from None
+    if not (rate > 0 and rate < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r}: steps a second must be a positive number")
+    return rate
+
+
 def _cmd_env(args: argparse.Namespace) -> int:
     from env_service.process import run_env
     from protocol.keys import DEFAULT_CONNECT, Keys
@@ -21,7 +31,8 @@ def _cmd_env(args: argparse.Namespace) -> int:
         listen = [DEFAULT_CONNECT]  # this host only, unless told otherwise (--listen tcp/0.0.0.0:7447 for a LAN)
     return run_env(world_from_args(args), args.seed, Keys(args.world), listen, args.connect, mode=args.mode,
                    trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
-                   zenoh_config=args.zenoh_config, observed=args.observed, link=link_from_args(args, 1000))
+                   zenoh_config=args.zenoh_config, observed=args.observed, link=link_from_args(args, 1000),
+                   pace=args.pace)
 
 
 def add_env_command(sub: argparse._SubParsersAction) -> None:
@@ -35,6 +46,9 @@ def add_env_command(sub: argparse._SubParsersAction) -> None:
     en.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     en.add_argument("--observed", action="store_true",
                     help="take the box pose from the vision agent (vision/poses) instead of the env's own state")
+    en.add_argument("--pace", type=_steps_per_second, metavar="STEPS_PER_S",
+                    help="at most this many team steps a second (default: as fast as the team goes): the pace of "
+                         "real pushes, or one a person watching the monitor can follow")
     link_opts(en)
     world_opts(en)
     en.set_defaults(func=_cmd_env)

@@ -19,7 +19,8 @@ __all__ = ["run_env"]
 
 def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connect: list[str],
             mode: str = "router", trace: bool = True, event_log: Path | None = None,
-            zenoh_config: str | None = None, observed: bool = False, link: LinkOptions = LinkOptions()) -> int:
+            zenoh_config: str | None = None, observed: bool = False, link: LinkOptions = LinkOptions(),
+            pace: float | None = None) -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
     executor = Executor("env")
     stop = stop_on_signals(executor.stop)
@@ -28,7 +29,7 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
     try:
         _refuse_a_second_env(bus, keys)
         runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log,
-                             observed=observed, rpc_timeout=link.rpc_timeout, executor=executor)
+                             observed=observed, rpc_timeout=link.rpc_timeout, executor=executor, pace=pace)
         locators = bus.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
         runtime.spin(stop)  # this thread is the env's one flow of control until a signal

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import threading
 import time
 from pathlib import Path
@@ -49,20 +50,47 @@ class _WorldThread:
         self._work.close()
 
 
+class _Paced:
+    """At most one team step every ``period`` s: a step's result is handed on (its events published,
+    the team woken) no sooner than ``period`` after the last was. A lab's pace: a simulation that
+    steps as often as real pushes could, or slowly enough for people watching to follow."""
+
+    def __init__(self, executor: Executor, period: float, step_world: StepWorld) -> None:
+        self._executor, self.period, self._step_world = executor, period, step_world
+        self._last = -math.inf
+
+    def __call__(self, work: Callable[[], T], then: Callable[[T], None]) -> None:
+        def hand_on(result: T) -> None:
+            wait = self._last + self.period - time.monotonic()
+            if wait > 0:
+                self._executor.after(wait, lambda: self._hand(then, result))
+            else:
+                self._hand(then, result)
+
+        self._step_world(work, hand_on)
+
+    def _hand(self, then: Callable[[T], None], result: T) -> None:
+        self._last = time.monotonic()
+        then(result)
+
+
 class EnvRuntime:
     """``trace`` publishes a `TraceBatch` of the calls served every ``tick`` seconds; the world
     snapshot (`WorldEvent`) goes out at every change and every ``world_every`` s. Given no
-    ``executor``, the runtime spins one on a thread of its own (a harness in one process)."""
+    ``executor``, the runtime spins one on a thread of its own (a harness in one process). ``pace``
+    caps the team's steps a second (`_Paced`; None: as fast as the team goes)."""
 
     def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = True,
                  rpc_timeout: float = 2.0, event_log: Path | None = None, tick: float = 0.25,
                  world_every: float = 2.0, observed: bool = False, vision_timeout: float = 2.0,
-                 executor: Executor | None = None) -> None:
+                 executor: Executor | None = None, pace: float | None = None) -> None:
         self.transport, self.keys = transport, keys
         self.executor = executor or Executor("env")
         self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
         step_world: StepWorld = step_here if world.step_is_quick else _WorldThread(self.executor)
         self.world_thread = step_world if isinstance(step_world, _WorldThread) else None
+        if pace is not None:
+            step_world = _Paced(self.executor, 1.0 / pace, step_world)
         self.service = EnvService(world, seed, notify=self._notify, step_world=step_world)
         self._robot_keys = [keys.robot_rpc(i, "awake_me") for i in range(world.config.n_robots)]
         self._traces = TraceBuffer(ENV, lambda b: transport.publish(keys.trace(ENV), encode(b))) if trace else None

@@ -35,7 +35,7 @@ class LocalSystem:
                  observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
                  robot_extra: dict[int, Sequence[str]] | None = None, listen: str = "tcp/127.0.0.1:0",
                  session_config: Path | None = None, quiet: bool = False, log_level: str = "WARNING",
-                 logs: bool = False, own_session: bool = False) -> None:
+                 logs: bool = False, own_session: bool = False, pace: float | None = None) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -58,6 +58,9 @@ class LocalSystem:
         # the processes in a session of their own: a terminal's Ctrl-C reaches only the caller, which
         # then stops them (`sqkf run`: one line, not one per process)
         self.own_session = own_session
+        # the env's --pace: at most this many steps a second (a test that only needs a team at play
+        # spends a fraction of the CPU a team at full speed takes)
+        self.pace = pace
         self._starts: dict[int, int] = {}  # how many processes each robot id has had
         self._tail = 0  # how far `new_events` has read the event log
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
@@ -132,7 +135,9 @@ class LocalSystem:
         return self
 
     def _start_env(self, env_net: list[str], extra: Sequence[str] = ()) -> None:
-        args = self._cli("env", *env_net, "--events", str(self.event_log), *self._world_args(), *self.env_args, *extra)
+        paced = ["--pace", str(self.pace)] if self.pace else []
+        args = self._cli("env", *env_net, "--events", str(self.event_log), *self._world_args(), *paced, *self.env_args,
+                         *extra)
         if self.logs:
             with open(self.env_output(), "a") as err:
                 self.env_proc = self._popen(args, stdout=subprocess.PIPE, stderr=err, text=True)
@@ -274,6 +279,17 @@ class LocalSystem:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
+        again: KeyboardInterrupt | None = None
+        while True:  # a second stop (Ctrl-C again, or an interrupt sent again) cannot cut the ending short
+            try:
+                self._end_processes()
+                break
+            except KeyboardInterrupt as stop:
+                again = stop
+        if again is not None:
+            raise again
+
+    def _end_processes(self) -> None:
         if self.transport is not None:
             self.transport.close()
             self.transport = None

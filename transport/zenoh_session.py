@@ -79,6 +79,9 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
     cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
     cfg.insert_json5("scouting/multicast/enabled", "false")
+    # open() otherwise waits 500 ms for scouting replies that cannot come with multicast off: every
+    # process started half a second later for nothing (links to the endpoints given form at once)
+    cfg.insert_json5("scouting/delay", "0")
     if mode == "client":
         cfg.insert_json5("connect/timeout_ms", str(int((connect_timeout or 10.0) * 1000)))
     if lease_ms:

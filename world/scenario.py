@@ -14,9 +14,15 @@ import numpy as np
 from world.config import WorldConfig
 from world.dynamics import box_inside_world, box_overlaps_circle
 
-__all__ = ["Layout", "generate_layout", "LayoutError"]
+__all__ = ["Layout", "generate_layout", "LayoutError", "TRAP_BOX", "TRAP_GOAL", "TRAP_CUP"]
 
 _MAX_TRIES = 10_000
+
+# Fig 2.3's situation, a constructed layout (`fixed_layout`) for the arbitrator and the planner: a cup
+# of obstacles between the box and the goal, open away from it, where pushing for reward alone stalls
+TRAP_BOX, TRAP_GOAL = (300.0, 350.0, 0.0), (800.0, 350.0)
+TRAP_CUP = [(300 + 130 * math.cos(math.radians(a)), 350 + 130 * math.sin(math.radians(a)), 20.0)
+            for a in range(-90, 91, 18)]
 
 
 class LayoutError(RuntimeError):

@@ -128,7 +128,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     labels = [label for label, _, _ in cases]
     shown = {label: merged[label] for label in labels}
     thesis = THESIS if args.which == "thesis" else None
-    if not write_figures(out, list(merged), args.which, shown):
+    if not args.no_figures and not write_figures(out, list(merged), args.which, shown):
         console().print("[yellow]matplotlib not installed (extra 'plots'): skipping figures[/]")
     atomic_write_bytes(out / "results.md", results_markdown(shown, thesis, protocol, seeds).encode())
     console().print(results_table(f"sqkf experiment {args.which} (seeds {','.join(map(str, seeds))})", shown, thesis))
@@ -188,6 +188,8 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--out", required=True, metavar="FOLDER",
                     help="folder for the results, required (a later run adds to it; nothing is written elsewhere)")
     ex.add_argument("--quiet", action="store_true", help="no progress bars")
+    ex.add_argument("--no-figures", action="store_true",
+                    help="tables, CSV and summaries only, no plots (scripted or repeated runs; a later run can draw them)")
     world_opts(ex, seed_flag=False)
     ex.set_defaults(func=_checked)
 

@@ -123,7 +123,8 @@ class BoxPlanner:
         a new search's first (``method="search"``), else the potential step."""
         if self.method == "search":
             here = np.asarray(box, dtype=np.float64)
-            if self._path and np.allclose(self._path[0][0], here, rtol=0, atol=1e-6):
+            # where the path said: np.allclose(…, rtol=0, atol=1e-6), without its 100 µs of checks a step
+            if self._path and float(np.abs(self._path[0][0] - here).max()) <= 1e-6:
                 return self._path.pop(0)[1]
             self._path = self._search(here, np.asarray(goal, dtype=np.float64), obstacles)
             if self._path:

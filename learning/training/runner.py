@@ -90,13 +90,15 @@ def run_jobs(jobs: list[Job], workers: int = 2, show_progress: bool = True) -> d
     if len(set(labels)) != len(labels):
         raise ValueError(f"jobs: labels must be unique, got {labels}")
     ctx = mp.get_context("spawn")
-    with _spawned_without_ctrl_c():  # a queue starts multiprocessing's resource tracker
+    # a queue starts multiprocessing's resource tracker; the pool's own queues are made here too, so a
+    # Ctrl-C cannot land between a semaphore's registration with the tracker and its finaliser (the
+    # tracker then warns of a leak on stderr)
+    with _spawned_without_ctrl_c():
         q = ctx.Queue()
+        pool = ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, initializer=_init, initargs=(q,))
     results: dict[str, dict[str, Any]] = {}
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  disable=not show_progress) as bar, \
-            ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, initializer=_init,
-                                initargs=(q,)) as pool:
+    with pool, Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                        disable=not show_progress) as bar:
         tasks = {j.label: bar.add_task(f"{j.label:<30}", total=j.protocol.untrained + j.protocol.train
                                        + j.protocol.trained) for j in jobs}
         try:

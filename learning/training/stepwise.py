@@ -1,6 +1,6 @@
 """A round driven one step at a time through the per-robot `Learner` objects and the
 `World` API: the path a distributed robot agent takes. The compiled trainer must give
-the same actions, poses and rewards (tests/test_trainer.py)."""
+the same actions, poses and rewards (tests/unit/test_trainer.py)."""
 
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ import pytest
 import websockets
 from jsonschema import Draft202012Validator
 
-from test_foxglove_format import _scene_class
+from readers import scene_class
 
 DEADLINE = 90.0
 
@@ -90,7 +90,7 @@ def test_a_live_round_is_seen_in_foxglove_as_json_channels_and_a_scene(local_sys
 
         scenes, steps = asyncio.run(asyncio.wait_for(view(), DEADLINE))
         assert started.wait(30)
-        SceneUpdate = _scene_class(base64.b64decode(scenes[0]["schema"]))
+        SceneUpdate = scene_class(base64.b64decode(scenes[0]["schema"]))
         ids = {e.id for e in SceneUpdate.FromString(scenes[-1]).entities}
         assert {"arena", "goal", "box"} <= ids and any(i.startswith("obstacle/") for i in ids)
         validator = Draft202012Validator(json.loads(steps[0]["schema"]))

@@ -18,7 +18,7 @@ def test_sigterm_at_seeded_random_moments_ends_each_robot_with_exit_code_143(loc
     """Each robot gets SIGTERM at its own seeded moment of the first few seconds after start
     (start-up, registration, the team's first steps), while the others play on; each exits 143."""
     moments = np.sort(np.random.default_rng(16).uniform(0.0, 4.0, size=3))
-    with local_system(3, learner="sqkf", rounds=1000, seed=3, max_steps=5000) as system:
+    with local_system(3, learner="sqkf", rounds=1000, seed=3, max_steps=5000, pace=100) as system:
         start = time.monotonic()
         for proc, at in zip(system.robot_procs, moments):
             time.sleep(max(0.0, start + at - time.monotonic()))  # the moment itself is the test input
@@ -30,7 +30,7 @@ def test_sigterm_at_seeded_random_moments_ends_each_robot_with_exit_code_143(loc
 def test_sigterm_during_a_rejoin_ends_the_robot_at_once_with_exit_code_143(local_system):
     """A robot whose env went away waits up to --team-timeout (here 120 s) to rejoin; a SIGTERM
     during that wait ends it within seconds, with exit code 143 (not an error after the wait)."""
-    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000,
+    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000, pace=100,
                       robot_args=["--team-timeout", "120"]) as system:
         env_token = system.transport.watch(system.keys.alive(ENV))
         try:

@@ -4,7 +4,6 @@ strategy), the transport FSA (Fig 2.10) walked by each robot."""
 
 from __future__ import annotations
 
-import json
 import math
 
 import pytest
@@ -89,21 +88,6 @@ def test_set_layout_refuses_a_box_inside_an_obstacle_and_changes_nothing():
     with pytest.raises(ValueError, match="overlaps an obstacle"):
         world.set_layout((400.0, 300.0, 0.0), (400.0, 600.0), [(400.0, 300.0, 30.0)])
     assert (world.pose == before).all()
-
-
-def test_a_round_in_the_physics_world_completes_with_robots_in_separate_processes(local_system, tmp_path):
-    """The distributed runtime (§6.3) over the physics backend: env and robots as processes,
-    with the physical system's policy (§6.4) — here every reward clears the threshold, so
-    after the first step every robot keeps its push."""
-    cfg = tmp_path / "physics.json"
-    cfg.write_text(json.dumps({"backend": "physics", "max_steps": 6}))
-    with local_system(3, rounds=1, world_config=cfg, connect_session=False,
-                      robot_args=["--keep-actions=-100"]) as system:
-        assert system.wait_robots(300) == [0, 0, 0]
-        steps = system.events("StepEvent")
-    assert 1 <= len(steps) <= 6 and all(len(s["actions"]) == 3 for s in steps)
-    assert any(s["moved"] for s in steps)
-    assert all(s["actions"] == steps[0]["actions"] for s in steps)
 
 
 def test_robots_wander_until_one_sees_the_box_and_that_one_leads():

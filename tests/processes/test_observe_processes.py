@@ -21,7 +21,7 @@ from transport.mcap_log import read_log
 from observer.screen import screen
 from observer.world_view import WorldView
 from recorded import WORLD
-from test_observe import _text
+from readers import rendered_text
 from waiting import wait_until
 
 
@@ -101,7 +101,7 @@ def test_a_malformed_message_on_the_bus_shows_as_an_error_row(tmp_path):
         tap = Tap(transport, view)
         assert wait_until(lambda: view.error_count >= 3, 30)
         with tap.lock:
-            text = _text(screen(view))
+            text = rendered_text(screen(view))
         tap.close()
     finally:
         transport.close()

@@ -16,11 +16,9 @@ from world.kinematic import World
 from learning.planning.arbitrator import LEARNING, PLANNING, PlanArbitrator
 from learning.planning.box_planner import BoxPlanner, local_environment
 from learning.planning.navigation import LocalMinimumDetector
+from world.scenario import TRAP_BOX as BOX, TRAP_CUP as CUP, TRAP_GOAL as GOAL
 
 CFG = WorldConfig(max_steps=1500, n_obstacles=0)
-BOX, GOAL = (300.0, 350.0, 0.0), (800.0, 350.0)
-# Fig 2.3's situation: a cup of obstacles between the box and the goal, open away from it
-CUP = [(300 + 130 * math.cos(math.radians(a)), 350 + 130 * math.sin(math.radians(a)), 20.0) for a in range(-90, 91, 18)]
 
 
 def trap() -> World:
@@ -141,17 +139,3 @@ def test_only_the_sequential_protocol_takes_an_arbitrator():
     with pytest.raises(ValueError, match="sequential"):
         RobotAgent(0, make_learner(LearnerConfig(kind="team"), 0, 1), InProcessTransport(), Keys("x"), 3,
                    arbitrator=PlanArbitrator())
-
-
-def test_robot_processes_run_the_trap_with_arbitration_on(local_system, tmp_path):
-    """`sqkf robot --arbitrate` in separate processes, on a constructed layout (`fixed_layout`)."""
-    import json
-
-    cfg = tmp_path / "trap.json"
-    cfg.write_text(json.dumps({"max_steps": 40, "n_obstacles": 0,
-                               "fixed_layout": {"box": BOX, "goal": GOAL, "obstacles": CUP}}))
-    with local_system(3, rounds=1, world_config=cfg, connect_session=False, robot_args=["--arbitrate"]) as system:
-        assert system.wait_robots(120) == [0, 0, 0]
-        steps = system.events("StepEvent")
-    assert len(steps) == 40 or steps[-1]["reached"]
-    assert all(len(set(s["actions"])) == 3 for s in steps)

@@ -14,8 +14,8 @@ import zenoh
 from transport.limits import ZENOH_LIMITS
 from transport.security import client_tls_config, env_tls_config
 from transport.zenoh_session import make_config
+from repo_paths import DEPLOY
 
-DEPLOY = Path(__file__).resolve().parent.parent / "deploy"
 EXPECTED = {  # written out here, not read from the code: 1 MiB of message plus 64 KiB of headers, and so on
     "transport/link/rx/max_message_size": 1_114_112,
     "transport/unicast/max_sessions": 256,

@@ -14,6 +14,7 @@ from transport.rpc import EnvClient, RemoteError, RobotClient, ServiceError, Unr
 from transport.trace import TraceBuffer
 from transport.base import key_matches
 from transport.inprocess import InProcessTransport
+from repo_paths import REPO
 
 
 class FakeRobot:
@@ -206,7 +207,7 @@ def test_the_interface_table_of_the_docs_matches_the_interfaces(page):
 
     from protocol.interfaces import markdown_table
 
-    text = (Path(__file__).resolve().parent.parent / page).read_text()
+    text = (REPO / page).read_text()
     assert markdown_table() in text
 
 

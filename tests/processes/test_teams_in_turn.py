@@ -46,7 +46,7 @@ def test_a_robot_rejoining_an_env_of_another_team_size_is_refused_in_one_line(lo
     """The team-size check holds at every join (§3.5's sequence of robots 0..n−1): a robot of
     a team of 3 whose env comes back running a team of 4 is told so and exits 2, rather than
     rejoin a team whose sequence it does not know."""
-    with local_system(TEAM, learner="independent", rounds=50, seed=4, max_steps=400,
+    with local_system(TEAM, learner="independent", rounds=50, seed=4, max_steps=400, pace=100,
                       logs=True) as system:
         assert wait_until(lambda: len(system.events("StepEvent")) > 20, 60)
         system.env_proc.send_signal(signal.SIGKILL)

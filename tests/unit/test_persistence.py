@@ -91,10 +91,12 @@ def test_cli_reports_a_bad_learner_name_without_a_traceback(capsys):
 
 def test_cli_experiment_writes_results_and_merges_later_cases(tmp_path: Path):
     """`sqkf experiment` writes per-case CSV/JSON/tables (+ figures), and a later run into the
-    same folder adds its cases to the index instead of replacing it."""
+    same folder adds its cases to the index instead of replacing it: the first run draws no
+    figures (`--no-figures`), the second draws them for both cases."""
     common = ["--untrained", "1", "--train", "2", "--trained", "1", "--max-steps", "200", "--out", str(tmp_path),
               "--jobs", "1", "--quiet", "--seed", "0"]
-    assert main(["experiment", "thesis", "--learners", "independent", *common]) == 0
+    assert main(["experiment", "thesis", "--learners", "independent", *common, "--no-figures"]) == 0
+    assert not (tmp_path / "thesis" / "compare_steps.png").exists()
     assert main(["experiment", "thesis", "--learners", "team", *common]) == 0
     index = json.loads((tmp_path / "thesis" / "summary.json").read_text())
     assert set(index) == {"independent", "team"}
@@ -102,3 +104,4 @@ def test_cli_experiment_writes_results_and_merges_later_cases(tmp_path: Path):
         folder = tmp_path / "thesis" / case / "seed0"
         assert {"rounds.csv", "summary.json", "tables.npz", "tables.json"} <= {p.name for p in folder.iterdir()}
     assert (tmp_path / "thesis" / "compare_steps.png").exists()
+    assert (tmp_path / "thesis" / "independent" / "density_steps.png").exists()

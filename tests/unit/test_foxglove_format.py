@@ -18,6 +18,7 @@ from transport.mcap_log import read_log, read_metadata
 from protocol.models import Point, Pose, RobotStatus, StepEvent, WorldEvent
 from observer.world_recorder import scene_topic
 
+from readers import scene_class
 from recorded import WORLD, record_inprocess_run
 
 
@@ -75,23 +76,13 @@ def test_a_topic_carries_one_type(recording):
     assert all(c.metadata["key"] == events for c in summary.channels.values() if c.topic.startswith(events + "/"))
 
 
-def _scene_class(schema_data: bytes):
-    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-
-    fds = descriptor_pb2.FileDescriptorSet.FromString(schema_data)
-    pool = descriptor_pool.DescriptorPool()
-    for fd in fds.file:
-        pool.Add(fd)
-    return message_factory.GetMessageClass(pool.FindMessageTypeByName("foxglove.SceneUpdate"))
-
-
 def test_the_scene_is_foxglove_scene_update_with_box_goal_obstacles_and_trail(recording):
     """Each step's scene parses with the protobuf schema in the file; the box stands where the
     step left it (1 world unit = 1 cm), the trail ends there, obstacles are as the snapshot."""
     path, seen = recording
     scenes = [(s, m) for s, c, m in _iter(path) if c.topic == scene_topic(WORLD)]
     assert scenes and all(s.name == "foxglove.SceneUpdate" and s.encoding == "protobuf" for s, _ in scenes)
-    SceneUpdate = _scene_class(scenes[0][0].data)
+    SceneUpdate = scene_class(scenes[0][0].data)
     last_scene = SceneUpdate.FromString(scenes[-1][1].data)
     steps = [decode(p, StepEvent) for _, p in seen if peek_schema(p)[0] == "StepEvent"]
     worlds = [decode(p, WorldEvent) for _, p in seen if peek_schema(p)[0] == "WorldEvent"]

@@ -11,7 +11,6 @@ import cv2
 import numpy as np
 import pytest
 from PIL import Image
-from rich.console import Console
 
 from protocol.codec import decode, encode, peek_schema
 from protocol.models import ActionList, Point, Pose, RobotState, RoundEvent, StepEvent, StepReport, WorldEvent
@@ -23,6 +22,7 @@ from observer.screen import screen, sparkline, world_map
 from observer.traffic import TrafficStats
 from observer.world_view import WorldView
 
+from readers import rendered_text
 from recorded import WORLD, record_inprocess_run
 
 
@@ -30,12 +30,6 @@ from recorded import WORLD, record_inprocess_run
 def recording(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "run.mcap"
     return path, record_inprocess_run(path)
-
-
-def _text(renderable, width: int = 140) -> str:
-    console = Console(record=True, width=width, file=open("/dev/null", "w"))
-    console.print(renderable)
-    return console.export_text()
 
 
 def _cells(text: str, needle: str) -> list[str]:
@@ -75,7 +69,7 @@ def test_monitor_screen_from_a_replayed_recording_shows_world_robots_reward_and_
     its action and readiness once per step, one `StepReport` since issue #17; a robot leaves
     the team after its last round, since issue #18)."""
     path, seen = recording
-    text = _text(screen(view_of_recording(path, WORLD), width=140))
+    text = rendered_text(screen(view_of_recording(path, WORLD), width=140))
     steps = [decode(p, StepEvent) for k, p in seen if peek_schema(p)[0] == "StepEvent"]
     worlds = [decode(p, WorldEvent) for k, p in seen if peek_schema(p)[0] == "WorldEvent"]
     last, goal = steps[-1], worlds[-1].goal
@@ -104,7 +98,7 @@ def test_a_malformed_message_shows_as_an_error_row_not_a_crash():
     view.ingest(f"sqkf/{WORLD}/env/events", b"\xc1 not msgpack", 10.0)
     view.ingest(f"sqkf/{WORLD}/robot/0/state", encode(RobotState(robot_id=0, alive=True, sleeping=False,
                                                                   pose=Pose(x=1, y=2))), 10.5)
-    text = _text(screen(view))
+    text = rendered_text(screen(view))
     assert "undecodable messages (1)" in text and "payload is not msgpack" in text
     assert "│  0 │" in text  # the good message after it was taken
     assert view.traffic.keys[f"sqkf/{WORLD}/env/events"].errors == 1
@@ -242,9 +236,7 @@ def test_zenoh_cli_codec_prints_and_sends_our_messages():
 
 
 def _screen_text(view, width: int, height: int | None) -> str:
-    console = Console(record=True, width=width, height=height or 500, file=open("/dev/null", "w"))
-    console.print(screen(view, width=width, height=height))
-    return console.export_text()
+    return rendered_text(screen(view, width=width, height=height), width, height or 500)
 
 
 def test_at_80_by_24_the_screen_fits_with_map_robots_and_traffic(recording):

@@ -35,7 +35,7 @@ def test_thesis_experiment_runs_every_seed_and_reports_the_spread(tmp_path: Path
 
 
 def test_a_later_run_with_another_seed_joins_the_same_case(tmp_path: Path):
-    common = ["experiment", "thesis", "--learners", "team", "--out", str(tmp_path), *TINY]
+    common = ["experiment", "thesis", "--learners", "team", "--out", str(tmp_path), "--no-figures", *TINY]
     assert main([*common, "--seed", "1"]) == 0
     assert main([*common, "--seed", "2"]) == 0
     entry = json.loads((tmp_path / "thesis" / "summary.json").read_text())["team"]

@@ -16,8 +16,8 @@ from protocol.keys import Keys
 from protocol.models import ActionList, BoolReply, ErrorReply, Pose
 from transport.rpc import RemoteError, RobotClient, Unreachable
 from transport.zenoh_session import ZenohTransport
+from repo_paths import PROCS, REPO
 
-HERE = Path(__file__).parent
 WORLD = "zt"
 
 
@@ -35,8 +35,8 @@ def robots(hub):
     transport, endpoint = hub
     keys = Keys(WORLD)
     watch = transport.watch(keys.alive("robot", None) + "/*")
-    env = dict(os.environ, PYTHONPATH=str(HERE.parent))
-    procs = {i: subprocess.Popen([sys.executable, str(HERE / "procs" / "fake_robot.py"), endpoint, WORLD, str(i)],
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    procs = {i: subprocess.Popen([sys.executable, str(PROCS / "fake_robot.py"), endpoint, WORLD, str(i)],
                                  env=env) for i in (1, 2)}
     try:
         assert watch.wait_for(lambda alive: len(alive) == 2, timeout=20), f"robots did not come up: {watch.alive()} {[p.poll() for p in procs.values()]}"

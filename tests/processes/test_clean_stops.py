@@ -16,6 +16,7 @@ import pytest
 
 from learning.learners.persistence import read_metadata
 from waiting import wait_until
+from repo_paths import PROCS
 
 CLI = [sys.executable, "-m", "sqkf"]
 
@@ -43,7 +44,7 @@ def test_sigint_mid_round_ends_a_robot_with_130_and_its_tables_saved(local_syste
     """Ctrl-C on one robot mid-round: it leaves the team at once, writes its --save tables
     (atomically, loadable), says one line naming SIGINT and exits 130; no traceback."""
     save = tmp_path / "robot-1.npz"
-    with local_system(3, learner="sqkf", rounds=1000, seed=6, max_steps=5000, logs=True,
+    with local_system(3, learner="sqkf", rounds=1000, seed=6, max_steps=5000, logs=True, pace=100,
                       robot_extra={1: ["--save", str(save)]}) as system:
         assert wait_until(lambda: len(system.events("StepEvent")) > 30, 60), "the team never played"
         system.robot_procs[1].send_signal(signal.SIGINT)
@@ -94,7 +95,7 @@ def test_ctrl_c_on_sqkf_run_stops_every_process_it_started_in_one_line(tmp_path)
 def test_an_interrupt_python_drops_in_a_ctypes_callback_is_delivered_again():
     """Python drops an exception raised inside a ctypes callback (numba's cache loader is one):
     the signal is sent again a moment later, so the command still stops in one line, 130."""
-    done = subprocess.run([sys.executable, str(Path(__file__).parent / "procs" / "dropped_interrupt.py")],
+    done = subprocess.run([sys.executable, str(PROCS / "dropped_interrupt.py")],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 130, done.stderr
     assert "callback done" in done.stdout  # the first interrupt was indeed dropped inside the callback

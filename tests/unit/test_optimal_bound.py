@@ -84,7 +84,7 @@ def test_experiment_compare_writes_the_table_with_steps_over_optimal(tmp_path):
     from sqkf.cli import main
 
     assert main(["experiment", "compare", "--learners", "hysteretic,independent", "--untrained", "2", "--train", "2",
-                 "--trained", "2", "--max-steps", "300", "--out", str(tmp_path), "--quiet"]) == 0
+                 "--trained", "2", "--max-steps", "300", "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
     table = (tmp_path / "compare" / "comparison.md").read_text()
     rows = {line.split("|")[1].strip(): line.split("|") for line in table.splitlines()[2:] if line.startswith("| ")}
     assert set(rows) == {"hysteretic", "independent"}

@@ -17,6 +17,7 @@ from transport.rpc import RemoteError
 from learning.learners import LearnerConfig, make_team
 from learning.training.stepwise import run_round_stepwise
 from waiting import wait_until
+from repo_paths import DEPLOY
 
 
 def expected_rounds(kind: str, seed: int, rounds: int, max_steps: int):
@@ -45,6 +46,21 @@ def test_separate_processes_reproduce_the_in_process_rounds(kind, robot_args):
     np.testing.assert_array_equal([s["reward"] for s in steps], np.concatenate([e[1] for e in expected]))
     np.testing.assert_array_equal([[s["box"]["x"], s["box"]["y"], s["box"]["theta"]] for s in steps],
                                   np.concatenate([e[2][1:] for e in expected]))
+
+
+def test_a_paced_env_spaces_its_steps_and_plays_the_same_rounds():
+    """`sqkf env --pace 40`: at most 40 team steps a second, so n steps take at least (n − 1) × 25 ms
+    (a lower bound, which load cannot break; the log's times of single events jitter by the
+    writing); the pace changes when the team acts, not what it does: the same seed gives the
+    in-process rounds (§6.3's protocol)."""
+    with LocalSystem(3, learner="sqkf", rounds=1, seed=5, max_steps=60, pace=40) as system:
+        assert system.wait_robots(120) == [0, 0, 0]
+        rows = system.event_rows("StepEvent")
+    took = rows[-1]["t"] - rows[0]["t"]
+    assert len(rows) >= 2 and took >= 0.95 * (len(rows) - 1) / 40, f"{len(rows)} steps in {took:.2f} s"
+    (actions, rewards, _), = expected_rounds("sqkf", 5, 1, 60)
+    np.testing.assert_array_equal([r["data"]["actions"] for r in rows], actions)
+    np.testing.assert_array_equal([r["data"]["reward"] for r in rows], rewards)
 
 
 def test_bad_requests_from_another_process_are_refused_and_the_env_keeps_serving():
@@ -82,7 +98,7 @@ def test_deploy_configs_are_valid_zenoh_configs():
 
     from transport.zenoh_session import make_config
 
-    configs = sorted((Path(__file__).resolve().parent.parent / "deploy").glob("*.json5"))
+    configs = sorted(DEPLOY.glob("*.json5"))
     assert len(configs) == 3
     for path in configs:
         make_config(config_file=str(path))
@@ -92,7 +108,7 @@ def test_env_marks_a_dead_robot_not_alive(local_system):
     """Presence: when a robot's liveliness token goes away the env sets its status false."""
     import signal
 
-    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000) as system:
+    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000, pace=100) as system:
         env = system.env_client()
         assert wait_until(lambda: len(env.get_robot_status_list().statuses) == 3, 20)
         system.robot_procs[2].send_signal(signal.SIGKILL)
@@ -108,7 +124,7 @@ def test_robots_stop_when_the_env_stays_lost(local_system):
     come back and then exits with an error instead of waiting forever."""
     import signal
 
-    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000,
+    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000, pace=100,
                       robot_args=["--team-timeout", "2"]) as system:
         assert wait_until(lambda: len(system.events("StepEvent")) > 5, 30)
         system.env_proc.send_signal(signal.SIGKILL)

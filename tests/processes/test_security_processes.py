@@ -22,8 +22,8 @@ from protocol.models import SetRobotStatus as RobotStatusChange
 from transport.base import Reply
 from transport.zenoh_session import ZenohTransport, make_config
 from waiting import wait_until
+from repo_paths import REPO
 
-REPO = Path(__file__).resolve().parent.parent
 WORLD = "tlsworld"
 
 
