@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from transport.options import endpoint, link_from_args, link_opts, zenoh_opts
@@ -17,7 +18,7 @@ def _steps_per_second(text: str) -> float:
         rate = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of steps a second") from None
-    if not (rate > 0 and rate < float("inf")):
+    if not (math.isfinite(rate) and rate > 0):
         raise argparse.ArgumentTypeError(f"{text!r}: steps a second must be a positive number")
     return rate
 

@@ -94,7 +94,6 @@ def test_router_setup_runs_a_round_with_the_env_as_a_client(local_system):
 
 
 def test_deploy_configs_are_valid_zenoh_configs():
-    from pathlib import Path
 
     from transport.zenoh_session import make_config
 

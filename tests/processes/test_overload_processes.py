@@ -21,7 +21,6 @@ from waiting import wait_until
 from repo_paths import PROCS
 
 
-
 def _free_port() -> int:
     import socket
 

@@ -6,7 +6,6 @@ env is the site's rendezvous, open to every client)."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 import zenoh

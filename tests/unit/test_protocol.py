@@ -203,7 +203,6 @@ def test_interfaces_cover_every_java_method_of_the_thesis():
 def test_the_interface_table_of_the_docs_matches_the_interfaces(page):
     """The README's and the thesis page's Java → Python → key → models table is the one the
     code defines (the thesis's Appendix interfaces)."""
-    from pathlib import Path
 
     from protocol.interfaces import markdown_table
 
