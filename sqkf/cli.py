@@ -101,17 +101,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from transport.signals import Interrupted, exit_code, received, stopped_line
+    from transport.signals import exit_code, is_stop, received, settle, stopped_line
 
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level, format=LOG_FORMAT, datefmt="%H:%M:%S")  # a journal adds the date
     name = f"sqkf {args.command}"
     try:
         code = int(args.func(args))
-    except Interrupted as stop:  # a command that does not wait for a stop was cut where it stood
-        print(stopped_line(name, stop.signum), file=sys.stderr, flush=True)
-        return exit_code(stop.signum)
-    except (ValueError, OSError) as exc:
+    except BaseException as exc:
+        if (signum := received()) is not None and is_stop(exc):  # a command that does not wait for a stop was cut where it stood
+            settle()
+            print(stopped_line(name, signum), file=sys.stderr, flush=True)
+            return exit_code(signum)
+        if not isinstance(exc, (ValueError, OSError)):
+            raise
         print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
         return 2
     if (signum := received()) is not None:  # a service or observer that took the signal and finished

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from transport.signals import Interrupted, exit_code, interrupt_on_signals, stopped_line
+from transport.signals import exit_code, interrupt_on_signals, is_stop, received, settle, stopped_line
 
 __all__ = ["launch"]
 
@@ -16,7 +16,11 @@ def launch() -> None:
         from sqkf.cli import main
 
         code = main()
-    except Interrupted as stop:  # before a command began: the imports, the parser
-        print(stopped_line("sqkf", stop.signum), file=sys.stderr, flush=True)
-        code = exit_code(stop.signum)
+    except BaseException as exc:  # stopped before a command began: the imports, the parser
+        signum = received()
+        if signum is None or not is_stop(exc):
+            raise
+        settle()
+        print(stopped_line("sqkf", signum), file=sys.stderr, flush=True)
+        code = exit_code(signum)
     sys.exit(code)

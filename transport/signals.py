@@ -18,7 +18,7 @@ import time
 from typing import Callable
 
 __all__ = ["Interrupted", "stop_on_signals", "interrupt_on_signals", "received", "exit_code",
-           "stopped_line", "STOP_SIGNALS"]
+           "stopped_line", "settle", "is_stop", "STOP_SIGNALS"]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _received: list[int] = []  # the signals this process was sent, in order
@@ -51,26 +51,65 @@ def _note(signum: int) -> None:
 
 
 GRACE = 20.0  # seconds an interrupted command has to unwind before it is ended regardless
+_POLL = 0.1  # seconds between the watchdog's looks at the main thread
+_settled = threading.Event()  # the stop reached the command's top level: nothing to deliver again
 
 
-def _end_after_grace(signum: int, grace: float) -> None:
-    """An exception raised where Python cannot pass it on (in a ctypes callback, such as numba's
-    cache loader) is printed and dropped, and the command would run on: end it after ``grace`` s."""
+def settle() -> None:
+    """The stop reached the handler that ends the command: the watchdog delivers it no more."""
+    _settled.set()
 
-    def end() -> None:
-        time.sleep(grace)
+
+def _chain(exc: BaseException | None) -> list[BaseException]:
+    seen: list[BaseException] = []
+    while exc is not None and not any(exc is e for e in seen):
+        seen.append(exc)
+        exc = exc.__cause__ or exc.__context__
+    return seen
+
+
+def is_stop(exc: BaseException) -> bool:
+    """Whether an exception is a stop signal's unwinding: the `Interrupted` itself, one raised
+    while it was being handled, or, once a signal came, one that is not an `Exception` (a Rust
+    extension turns an interrupt met inside it into a panic)."""
+    return any(isinstance(e, Interrupted) for e in _chain(exc)) or (bool(_received) and not isinstance(exc, Exception))
+
+
+def _unwinding_in(thread_id: int) -> bool:
+    """Whether that thread is handling the stop (an except, finally or ``__exit__`` on its way out)."""
+    exc = sys._current_exceptions().get(thread_id)
+    if isinstance(exc, tuple):  # Python 3.11: exc_info's triple
+        exc = exc[1]
+    return exc is not None and is_stop(exc)
+
+
+def _watch(signum: int, unwinding: threading.Event, grace: float) -> None:
+    """Deliver the stop again while the main thread runs on without it, and end the process after
+    ``grace`` s regardless. Python drops an exception raised in a ctypes callback (numba's cache
+    loader); a C extension may swallow one (numpy.random's Cython module init does, in
+    ``abc.register``); either way the command would otherwise run on as if never stopped."""
+    main = threading.main_thread().ident or 0
+    deadline = time.monotonic() + grace
+    missed = 0
+    while not _settled.wait(_POLL) and time.monotonic() < deadline:
+        missed = 0 if _unwinding_in(main) else missed + 1
+        if missed >= 2:  # two looks apart: not the instant between a raise and its handler
+            missed = 0
+            unwinding.clear()
+            signal.pthread_kill(main, signum)
+    if not _settled.is_set():
         sys.stderr.write(f"{stopped_line('sqkf', signum)} (ended after {grace:g} s: it did not unwind)\n")
         sys.stderr.flush()
         os._exit(exit_code(signum))
-
-    threading.Thread(target=end, name="stop-grace", daemon=True).start()
+    if not _settled.wait(grace):  # settled, but the exit itself hangs
+        os._exit(exit_code(signum))
 
 
 def interrupt_on_signals(grace: float = GRACE) -> None:
     """Either signal raises `Interrupted` in the main thread (the first thing ``sqkf`` does, so a
-    process stopped while it still imports says so in one line too). Where Python drops the
-    exception (a ctypes callback), the signal is sent again a moment later, and after ``grace``
-    s the process ends regardless."""
+    process stopped while it still imports says so in one line too). Where the exception is lost
+    on the way (`_watch`), the signal is delivered again, and after ``grace`` s the process ends
+    regardless. The top-level handler calls `settle`."""
     unwinding = threading.Event()  # raised once: a second signal must not interrupt the clean-up
     dropped = sys.unraisablehook
 
@@ -79,19 +118,13 @@ def interrupt_on_signals(grace: float = GRACE) -> None:
         if not unwinding.is_set():
             unwinding.set()
             if len(_received) == 1:
-                _end_after_grace(signum, grace)
+                threading.Thread(target=_watch, args=(signum, unwinding, grace), name="stop-watch",
+                                 daemon=True).start()
             raise Interrupted(signum)
 
-    def again(signum: int) -> None:
-        time.sleep(0.05)
-        unwinding.clear()
-        signal.pthread_kill(threading.main_thread().ident or 0, signum)
-
     def unraisable(info: "sys.UnraisableHookArgs") -> None:
-        if isinstance(info.exc_value, Interrupted):  # said nothing, passed on nothing: deliver it again
-            threading.Thread(target=again, args=(info.exc_value.signum,), name="stop-again", daemon=True).start()
-            return
-        dropped(info)
+        if not isinstance(info.exc_value, Interrupted):  # a dropped stop says nothing: `_watch` delivers it again
+            dropped(info)
 
     sys.unraisablehook = unraisable
     for s in STOP_SIGNALS:

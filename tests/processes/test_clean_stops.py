@@ -61,7 +61,9 @@ def test_sigint_mid_round_ends_a_robot_with_130_and_its_tables_saved(local_syste
 def test_a_signal_at_a_seeded_moment_of_start_up_is_one_line_and_128_plus_its_number(signum):
     """A command stopped while it still imports, or once it runs (here `sqkf train`, which does
     not wait for a signal but is cut where it stands): one line, no traceback."""
-    moments = np.random.default_rng(29 + signum).uniform(0.3, 2.5, size=2)
+    # from 0.6 s: before that, on a loaded machine, the interpreter itself may still be importing `site`, where
+    # CPython, not our code, meets the signal ("init_import_site", exit 1)
+    moments = np.random.default_rng(29 + signum).uniform(0.6, 2.5, size=2)
     for at in moments:
         proc = subprocess.Popen([*CLI, "train", "--rounds", "100000", "--out", os.devnull + ".npz"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -92,14 +94,18 @@ def test_ctrl_c_on_sqkf_run_stops_every_process_it_started_in_one_line(tmp_path)
     assert wait_until(lambda: all(_gone(pid) for pid in started), 10), "a process of the run was left behind"
 
 
-def test_an_interrupt_python_drops_in_a_ctypes_callback_is_delivered_again():
-    """Python drops an exception raised inside a ctypes callback (numba's cache loader is one):
-    the signal is sent again a moment later, so the command still stops in one line, 130."""
-    done = subprocess.run([sys.executable, str(PROCS / "dropped_interrupt.py")],
+@pytest.mark.parametrize("where", ["callback", "swallowed"])
+def test_an_interrupt_lost_on_its_way_is_delivered_again_in_one_line(where):
+    """Python drops an exception raised inside a ctypes callback (numba's cache loader is one), and
+    a C extension may swallow it (numpy.random's module init does): the signal is delivered again,
+    so the command still stops in one line, 130, and not by the 10 s grace period."""
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, str(PROCS / "lost_interrupt.py"), where],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 130, done.stderr
-    assert "callback done" in done.stdout  # the first interrupt was indeed dropped inside the callback
-    assert _said(done.stderr) == ["dropped: stopped by SIGINT"]
+    assert "lost" in done.stdout  # the first interrupt was indeed lost, and the program ran on
+    assert _said(done.stderr) == [f"{where}: stopped by SIGINT"]
+    assert time.monotonic() - started < 10, "ended by the grace period, not by the stop"
 
 
 @pytest.mark.parametrize("after", [1, 2, 3], ids=["tracker-starting", "a-worker-starting", "workers-training"])
