@@ -4,23 +4,12 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
-from transport.options import endpoint, link_from_args, link_opts, zenoh_opts
+from transport.options import endpoint, link_from_args, link_opts, positive, zenoh_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_env_command"]
-
-
-def _steps_per_second(text: str) -> float:
-    try:
-        rate = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of steps a second") from None
-    if not (math.isfinite(rate) and rate > 0):
-        raise argparse.ArgumentTypeError(f"{text!r}: steps a second must be a positive number")
-    return rate
 
 
 def _cmd_env(args: argparse.Namespace) -> int:
@@ -33,7 +22,7 @@ def _cmd_env(args: argparse.Namespace) -> int:
     return run_env(world_from_args(args), args.seed, Keys(args.world), listen, args.connect, mode=args.mode,
                    trace=not args.no_trace, event_log=Path(args.events) if args.events else None,
                    zenoh_config=args.zenoh_config, observed=args.observed, link=link_from_args(args, 1000),
-                   pace=args.pace)
+                   pace=args.pace, rejoin_at=args.rejoin_at)
 
 
 def add_env_command(sub: argparse._SubParsersAction) -> None:
@@ -43,11 +32,16 @@ def add_env_command(sub: argparse._SubParsersAction) -> None:
                     help="endpoint to listen on (default tcp/127.0.0.1:7447; tcp/0.0.0.0:7447 for a LAN)")
     en.add_argument("--mode", default="router", choices=["router", "peer", "client"],
                     help="router: the env is the rendezvous (default); client/peer: join a standalone `sqkf router`")
-    en.add_argument("--events", help="also append every step/round event to this JSONL file")
+    en.add_argument("--events", metavar="FILE",
+                    help="append every event to this JSONL file before it goes out; an env started again on the "
+                         "same file goes on with the round after the last one logged")
+    en.add_argument("--rejoin-at", default="round", choices=["round", "step"],
+                    help="when a robot that left (it died or its link dropped) and registered again takes part: "
+                         "from the next round (default: rounds are played whole) or from the next step")
     en.add_argument("--no-trace", action="store_true", help="do not publish the trace of the RPCs served")
     en.add_argument("--observed", action="store_true",
                     help="take the box pose from the vision agent (vision/poses) instead of the env's own state")
-    en.add_argument("--pace", type=_steps_per_second, metavar="STEPS_PER_S",
+    en.add_argument("--pace", type=positive("steps a second"), metavar="STEPS_PER_S",
                     help="at most this many team steps a second (default: as fast as the team goes): the pace of "
                          "real pushes, or one a person watching the monitor can follow")
     link_opts(en)

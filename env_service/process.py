@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from env_service.runtime import EnvRuntime
+from env_service.service import RejoinAt
 from protocol.keys import ENV, Keys
 from transport.executor import Executor
 from transport.faults import FaultyTransport, LinkOptions
@@ -20,7 +21,7 @@ __all__ = ["run_env"]
 def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connect: list[str],
             mode: str = "router", trace: bool = True, event_log: Path | None = None,
             zenoh_config: str | None = None, observed: bool = False, link: LinkOptions = LinkOptions(),
-            pace: float | None = None) -> int:
+            pace: float | None = None, rejoin_at: RejoinAt = "round") -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
     executor = Executor("env")
     stop = stop_on_signals(executor.stop)
@@ -29,7 +30,8 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
     try:
         _refuse_a_second_env(bus, keys)
         runtime = EnvRuntime(transport, keys, make_world(world), seed=seed, trace=trace, event_log=event_log,
-                             observed=observed, rpc_timeout=link.rpc_timeout, executor=executor, pace=pace)
+                             observed=observed, rpc_timeout=link.rpc_timeout, executor=executor, pace=pace,
+                             rejoin_at=rejoin_at)
         locators = bus.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
         runtime.spin(stop)  # this thread is the env's one flow of control until a signal
@@ -42,8 +44,6 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
     finally:
         transport.close()
     return 0
-
-
 
 
 def _refuse_a_second_env(bus: ZenohTransport, keys: Keys) -> None:

@@ -6,17 +6,18 @@ robots woken) all run on the env's executor, one at a time. A world whose step t
 
 from __future__ import annotations
 
-import json
 import logging
 import math
+import secrets
 import threading
 import time
 from pathlib import Path
 from typing import Callable, TypeVar
 
+from env_service.event_log import EventLog, resume_point
 from env_service.observed import CameraSteps
 from env_service.reports import StepReports
-from env_service.service import EnvService, Notice, StepWorld, Wake, step_here
+from env_service.service import EnvService, Notice, RejoinAt, StepWorld, Wake, step_here
 from protocol.codec import Packed, encode, pack
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import ENV, Keys
@@ -78,20 +79,29 @@ class EnvRuntime:
     """``trace`` publishes a `TraceBatch` of the calls served every ``tick`` seconds; the world
     snapshot (`WorldEvent`) goes out at every change and every ``world_every`` s. Given no
     ``executor``, the runtime spins one on a thread of its own (a harness in one process). ``pace``
-    caps the team's steps a second (`_Paced`; None: as fast as the team goes)."""
+    caps the team's steps a second (`_Paced`; None: as fast as the team goes). With an
+    ``event_log`` that holds rounds already, the env goes on after them (`env_service.event_log`)."""
 
     def __init__(self, transport: Transport, keys: Keys, world: World, seed: int, *, trace: bool = True,
                  rpc_timeout: float = 2.0, event_log: Path | None = None, tick: float = 0.25,
                  world_every: float = 2.0, observed: bool = False, vision_timeout: float = 2.0,
-                 executor: Executor | None = None, pace: float | None = None) -> None:
+                 executor: Executor | None = None, pace: float | None = None, rejoin_at: RejoinAt = "round"
+                 ) -> None:
         self.transport, self.keys = transport, keys
         self.executor = executor or Executor("env")
-        self._log = open(event_log, "a", encoding="utf-8") if event_log is not None else None
+        self.env_run = secrets.token_hex(4)  # an identity, not a draw: no seed wanted
+        resume = resume_point(event_log) if event_log is not None else None
+        self._log = EventLog(event_log, self.env_run) if event_log is not None else None
         step_world: StepWorld = step_here if world.step_is_quick else _WorldThread(self.executor)
         self.world_thread = step_world if isinstance(step_world, _WorldThread) else None
         if pace is not None:
             step_world = _Paced(self.executor, 1.0 / pace, step_world)
-        self.service = EnvService(world, seed, notify=self._notify, step_world=step_world)
+        self.service = EnvService(world, seed, notify=self._notify, step_world=step_world, rejoin_at=rejoin_at,
+                                  first_round=resume.first_round if resume else 0,
+                                  held=resume.held if resume else (), env_run=self.env_run)
+        if resume is not None and resume.first_round:
+            log.info("env run %s goes on from round %d: its event log %s holds rounds up to %d", self.env_run,
+                     resume.first_round, event_log, resume.first_round - 1)
         self._robot_keys = [keys.robot_rpc(i, "awake_me") for i in range(world.config.n_robots)]
         self._traces = TraceBuffer(ENV, lambda b: transport.publish(keys.trace(ENV), encode(b))) if trace else None
         tracer = self._traces.record if self._traces else None
@@ -127,22 +137,20 @@ class EnvRuntime:
             self._publish(notice.event)
 
     def _publish(self, data: Message | Packed) -> None:
+        """Logged first, then published: what any robot may learn from is in the log (`EventLog`)."""
         if isinstance(data, Packed):
+            if self._log is not None:
+                self._log.write(data.cls.__name__, data.data)
             self.transport.publish(self.keys.env_events, pack(data.cls, data.data))
-            schema, fields = data.cls.__name__, data.data
-        else:
-            self.transport.publish(self.keys.env_events, encode(data))
-            schema, fields = type(data).__name__, None
-            if isinstance(data, RoundEvent):
-                log.info("round %d ended: %s after %d steps, reward sum %.2f", data.round,
-                         "goal reached" if data.reached else "step cap", data.steps, data.reward_sum)
-            elif isinstance(data, RobotStatus):
-                log.info("robot %d %s", data.robot_id, "is up" if data.alive else "left the team")
+            return
         if self._log is not None:
-            line = json.dumps({"t": time.time(), "schema": schema,
-                               "data": fields if fields is not None else data.model_dump(mode="json")})
-            self._log.write(line + "\n")
-            self._log.flush()
+            self._log.write(type(data).__name__, data.model_dump(mode="json"))
+        self.transport.publish(self.keys.env_events, encode(data))
+        if isinstance(data, RoundEvent):
+            log.info("round %d ended: %s after %d steps, reward sum %.2f", data.round,
+                     "goal reached" if data.reached else "step cap", data.steps, data.reward_sum)
+        elif isinstance(data, RobotStatus):
+            log.info("robot %d %s", data.robot_id, "is up" if data.alive else "left the team")
 
     def spin(self, stop: threading.Event) -> None:
         """Serve on this thread until ``stop`` is set or the executor stopped (the env process's main thread)."""

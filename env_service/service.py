@@ -19,23 +19,27 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Callable, TypeVar
+from typing import Any, Callable, Literal, Sequence, TypeVar, get_args
 
 from protocol.codec import Packed
 from protocol.models import (ABSENT, EMPTY, BoolReply, BoxDimension, Empty, ErrorKind, FloatReply, Message, Obstacle,
                              ObstacleList, Point, PointReply, Pose, PoseList, PoseReply, RobotData, RobotDataList,
                              RobotId, RobotIdReply, RobotStatus, RobotStatusList, RoundEvent, RoundPhase, RoundState,
-                             SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus, StepEvent, StepReport,
-                             UrlList, WorldEvent)
+                             SetBoxPose, SetRobotAction, SetRobotPose, SetRobotStatus, StepEvent, StepQuery,
+                             StepReport, UrlList, WorldEvent)
 from transport.rpc import ServiceError
 from world.dynamics import pose_is_free
 from world.kinematic import StepResult, World
 
-__all__ = ["EnvService", "Notice", "Publish", "Wake", "StepWorld", "step_here"]
+__all__ = ["EnvService", "Notice", "Publish", "Wake", "StepWorld", "step_here", "RejoinAt", "REJOIN_AT"]
 
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
+
+# when a robot that left (it died, or its link dropped) and registered again takes part again
+RejoinAt = Literal["round", "step"]
+REJOIN_AT: tuple[str, ...] = get_args(RejoinAt)
 
 
 @dataclass(frozen=True)
@@ -75,8 +79,19 @@ class _Scene:
 
 
 class EnvService:
+    """``first_round`` and ``held``: an env restarted on its event log goes on with the round after
+    the last one logged, and answers ``get_step_event`` for the steps of that round (`held`: the
+    run that applied each and its event's fields). ``rejoin_at``: a robot that comes back takes part from the next round (the
+    default: it plays rounds whole) or from the next step. ``env_run`` names this run of the env."""
+
     def __init__(self, world: World, seed: int, notify: Callable[[Notice], None] | None = None, *,
-                 step_world: StepWorld = step_here) -> None:
+                 step_world: StepWorld = step_here, first_round: int = 0,
+                 held: Sequence[tuple[str, dict[str, Any]]] = (), rejoin_at: RejoinAt = "round", env_run: str = "") -> None:
+        if rejoin_at not in REJOIN_AT:
+            raise ValueError(f"rejoin_at: {rejoin_at!r} is not one of {', '.join(REJOIN_AT)}")
+        if first_round < 0:
+            raise ValueError(f"first_round: must be >= 0, got {first_round}")
+        self.rejoin_at, self.env_run = rejoin_at, env_run
         self.world = world
         self.config = world.config
         self.n_robots = world.config.n_robots
@@ -100,7 +115,15 @@ class EnvService:
         self.members: set[int] = set()
         self.assembled = False
         self.departed: set[int] = set()  # died or left; add_robot again to rejoin
-        self.world.reset(seed)
+        self._mid_step = False  # the whole team went during a step: it is void when the team is back
+        # the events of this round's steps and the last round's, by round: the run that applied each, its fields
+        self._held: dict[int, list[tuple[str, dict[str, Any]]]] = {}
+        # and each robot's last step, however old: the one a robot away for rounds may not have heard back about
+        self._last_pushed: dict[int, tuple[str, dict[str, Any]]] = {}
+        for run, data in held:
+            self._hold(run, data)
+        self.world.seed_rounds(seed, first_round)
+        self.world.reset()
         self.step_index = 0
         self._scene = self._take_scene()
         self.round_index = self._scene.round_index
@@ -125,24 +148,44 @@ class EnvService:
         rejoined = req.robot_id in self.departed
         self.departed.discard(req.robot_id)
         self.robots[req.robot_id] = req
-        log.info("robot %d %s (%d of %d registered)", req.robot_id, "rejoined" if rejoined else "registered",
-                 len(self.robots), self.n_robots)
+        log.info("robot %d %s (%d of %d registered)%s", req.robot_id, "rejoined" if rejoined else "registered",
+                 len(self.robots), self.n_robots,
+                 f": it plays from round {self.round_index + 1} on" if rejoined and self.assembled
+                 and self.rejoin_at == "round" else "")
         self.status[req.robot_id] = req.status
         self.poses[req.robot_id] = req.pose
         if not self.assembled and len(self._team()) == self.n_robots:
             self.assembled = True
             self.members = self._team()
-            log.info("the team of %d is assembled: round %d %s", self.n_robots, self.round_index,
-                     "goes on" if self.step_index else "starts")
+            voided = self._void_step()
+            log.info("the team of %d is assembled: round %d %s%s", self.n_robots, self.round_index,
+                     "goes on" if self.step_index else "starts",
+                     f" at step {self.step_index} (step {self.step_index - 1} is void: the whole team had gone "
+                     "during it)" if voided else "")
         return RobotIdReply(robot_id=req.robot_id)
+
+    def _void_step(self) -> bool:
+        """A team that assembles again in the middle of a round (all of it had gone) goes on at
+        the next step number, with the world unmoved: what its robots sent for the step in progress
+        before they went (a report, an action list, held back by the dropped link) is then stale
+        everywhere, and cannot mix with the step played anew (a robot choosing against an old
+        list could take an action its predecessor now takes, §4.2.1)."""
+        gone_mid_step, self._mid_step = self._mid_step, False
+        if not gone_mid_step or self.round_done:
+            return False
+        self.step_index += 1
+        self.actions.clear()
+        self.ready.clear()
+        return True
 
     def _team(self) -> set[int]:
         return {i for i in self.robots if self.status[i] and i not in self.departed}
 
-    def _re_form(self) -> None:
+    def _re_form(self, round_start: bool = False) -> None:
         """The team of the next step: the robots alive and registered. A change is logged: the
-        team goes on without a robot that died or left, and takes back one that registered again."""
-        team = self._team()
+        team goes on without a robot that died or left, and takes back one that registered again
+        (at the next round's start, unless ``rejoin_at`` is ``step``)."""
+        team = self._team() if round_start or self.rejoin_at == "step" else self._team() & self.members
         if team != self.members:
             self._log_team(team)
         self.members = team
@@ -178,6 +221,7 @@ class EnvService:
         self.actions.pop(robot_id, None)
         if self.assembled and not self._team():  # the whole team has gone: a new one assembles in full
             self.assembled = False
+            self._mid_step = True
             log.info("every robot has left: the next team of %d starts when all of it has registered", self.n_robots)
         self._maybe_advance()
 
@@ -193,13 +237,17 @@ class EnvService:
             self._step_world(lambda: (self.world.step(joint), self._take_scene()),
                              lambda done: self._stepped(joint, *done))
 
-    def _member(self, robot_id: int) -> None:
+    def _not_departed(self, robot_id: int) -> None:
+        """A robot the env let go hears that first, whatever else is wrong: it must register again."""
         if robot_id in self.departed:
             raise ServiceError(ErrorKind.NOT_MEMBER, f"robot {robot_id} left the team (it died or lost its link); "
                                "add_robot to rejoin")
+
+    def _member(self, robot_id: int) -> None:
+        self._not_departed(robot_id)
         if robot_id not in self.members:
-            raise ServiceError(ErrorKind.WRONG_PHASE, f"robot {robot_id} joins the team at the next step, not step "
-                               f"{self.step_index}")
+            raise ServiceError(ErrorKind.WRONG_PHASE, f"robot {robot_id} joins the team at the next "
+                               f"{self.rejoin_at}, not at step {self.step_index} of round {self.round_index}")
 
     def set_robot_status(self, req: SetRobotStatus) -> Empty:
         """A robot's status (§2.8's robot status list). A robot that sets its own to False is
@@ -261,6 +309,33 @@ class EnvService:
     def all_robot_ready(self, req: Empty) -> BoolReply:
         return BoolReply(value=bool(self.members) and self.members <= self.ready)
 
+    def _hold(self, run: str, data: dict[str, Any]) -> None:
+        """Keep a step's event for `get_step_event`: this round's and the last round's, and each
+        robot's last (a robot reports its next step only once it heard back about this one, so
+        that is the only one it can miss)."""
+        self._held.setdefault(data["round"], []).append((run, data))
+        for i, action in enumerate(data["actions"]):
+            if action != ABSENT:
+                self._last_pushed[i] = (run, data)
+        self._let_go(data["round"])
+
+    def _let_go(self, round_index: int) -> None:
+        for old in [r for r in self._held if r < round_index - 1]:
+            del self._held[old]
+
+    def get_step_event(self, req: StepQuery) -> StepEvent:
+        """A step's event again, for a robot that lost its wake-up with its link (or the env's
+        run before this one): what it learns from, exactly as it went out."""
+        run = req.env_run or self.env_run
+        candidates = [*self._held.get(req.round, []), *self._last_pushed.values()]
+        found = [data for by, data in candidates if by == run and data["round"] == req.round
+                 and data["step"] == req.step]
+        if not found:
+            raise ServiceError(ErrorKind.NOT_HELD, f"no event of round {req.round}, step {req.step} of env run "
+                               f"{run!r} is held (this env, run {self.env_run!r}, holds rounds "
+                               f"{sorted(self._held) or 'none'}): that step was never applied")
+        return StepEvent.model_validate(found[-1])
+
     def get_round_state(self, req: Empty) -> RoundState:
         last = self.last_step
         return RoundState(round=self.round_index, step=self.step_index,
@@ -269,7 +344,8 @@ class EnvService:
                           reached=bool(self.round_done and last is not None and last.reached),
                           last_actions=self.last_actions, world_version=self.world_version,
                           members=tuple(sorted(self.members)),
-                          chosen=tuple(self.actions.get(i, ABSENT) for i in range(self.n_robots)))
+                          chosen=tuple(self.actions.get(i, ABSENT) for i in range(self.n_robots)),
+                          env_run=self.env_run)
 
     def world_event(self) -> WorldEvent:
         """The world as an observer joining now needs it (goal, obstacles, sizes, box)."""
@@ -322,6 +398,7 @@ class EnvService:
         self._known(robot_id)
         if self._stale(round_index, step):
             return
+        self._not_departed(robot_id)
         if not self.assembled:
             raise ServiceError(ErrorKind.WRONG_PHASE, f"only {len(self.robots)} of {self.n_robots} robots registered")
         self._member(robot_id)
@@ -343,6 +420,7 @@ class EnvService:
         self._known(robot_id)
         if self._stale(round_index, step):
             return
+        self._not_departed(robot_id)
         if not self.round_done and robot_id not in self.actions:
             raise ServiceError(ErrorKind.WRONG_PHASE,
                                f"robot {robot_id} is ready without an action (set_robot_action first)")
@@ -397,13 +475,14 @@ class EnvService:
         self._re_form()  # robots that re-registered during this step join for the next
         box, goal = scene.box, scene.goal
         # our own world's numbers, as plain data: every receiver validates them, this process does not
-        event = Packed(StepEvent, {
+        fields: dict[str, Any] = {
             "round": scene.round_index, "step": self.step_index, "actions": actions, "reward": result.reward,
             "r_distance": result.r_distance, "r_rotation": result.r_rotation, "r_obstacle": result.r_obstacle,
             "box": {"x": box.x, "y": box.y, "theta": box.theta}, "goal": {"x": goal.x, "y": goal.y},
             "moved": result.moved, "reached": result.reached, "done": result.done,
-            "world_version": self.world_version, "members": tuple(sorted(self.members))})
-        notices.append(Publish(event))  # this step's awakeAllRobots: one message reaches the team
+            "world_version": self.world_version, "members": tuple(sorted(self.members))}
+        self._hold(self.env_run, fields)
+        notices.append(Publish(Packed(StepEvent, fields)))  # this step's awakeAllRobots: one message reaches the team
         self.step_index += 1
         if result.done:
             self.round_done = True
@@ -418,12 +497,13 @@ class EnvService:
         """A new layout (§3.4.4), once every robot has learned from the last step; then the team is woken."""
         self.stepping = False
         self._scene, self.round_index = scene, scene.round_index
+        self._let_go(self.round_index)
         self.world_version += 1
         self.round_reward = 0.0
         self.step_index = 0
         self.round_done = False
         if self.assembled:
-            self._re_form()  # robots that rejoined during the round's end take part
+            self._re_form(round_start=True)  # robots that rejoined during the last round take part
         self.ready.clear()
         self.actions.clear()
         self.notify(Publish(self.world_event()))

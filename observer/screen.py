@@ -13,7 +13,7 @@ from rich.text import Text
 
 from protocol.actions import ACTIONS, box_to_world
 from observer.traffic import TrafficRow
-from observer.world_view import CallStats, WorldView
+from observer.world_view import CallStats, RobotView, WorldView
 
 __all__ = ["screen", "sparkline", "scaled_sparkline", "world_map", "legend"]
 
@@ -149,7 +149,7 @@ def _robots(view: WorldView, compact: bool, rows: int | None = None) -> Renderab
     numeric = ("id", "force", "retries", "unanswered", "lost wakes")
     cols = ["id", "alive", "state", "last action", "pose (x, y, θ°)"]
     if not compact:
-        cols += ["force", "retries", "unanswered", "lost wakes"]
+        cols += ["force", "retries", "unanswered", "lost wakes", "left / back (round.step)"]
     for col in cols:
         t.add_column(col, justify="right" if col in numeric else "left", no_wrap=True)
     for rid, rv in shown:
@@ -159,6 +159,8 @@ def _robots(view: WorldView, compact: bool, rows: int | None = None) -> Renderab
         turn = view.turn(rid)
         if alive is False:
             state = "[dim]gone[/]"  # its last state is stale: it has left (or died)
+        elif view.rejoining(rid):
+            state = "[yellow]rejoining[/]"  # back, and in the team from the next round
         elif turn is not None:
             state = "[bold green]acting[/]" if turn == "acting" else turn
         elif st is None:
@@ -170,9 +172,19 @@ def _robots(view: WorldView, compact: bool, rows: int | None = None) -> Renderab
                "–" if not placed else f"({st.pose.x:.1f}, {st.pose.y:.1f}, {math.degrees(st.pose.theta):.0f})"]
         if not compact:
             row += ["–" if st is None else f"{st.force:g}",
-                    *(("–",) * 3 if st is None else (str(st.retries), str(st.timeouts), str(st.lost_wakeups)))]
+                    *(("–",) * 3 if st is None else (str(st.retries), str(st.timeouts), str(st.lost_wakeups))),
+                    _left_and_back(rv)]
         t.add_row(*row)
     return t
+
+
+def _left_and_back(rv: RobotView) -> str:
+    """When the robot last left the team and came back (``×N``: how often it left)."""
+    if rv.left is None:
+        return "–"
+    back = f"{rv.back[0]}.{rv.back[1]}" if rv.back is not None else "…"
+    times = f" ×{rv.departures}" if rv.departures > 1 else ""
+    return f"{rv.left[0]}.{rv.left[1]} / {back}{times}"
 
 
 def _calls(calls: list[CallStats], compact: bool, rows: int | None) -> RenderableType:

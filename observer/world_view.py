@@ -24,6 +24,9 @@ class RobotView:
     last_seen: float = 0.0
     reported: tuple[int, int] | None = None  # (round, step) of its last StepReport
     list_step: int | None = None  # the step of the last action list handed to it (§3.5: SQKF's sequence)
+    left: tuple[int, int] | None = None  # (round, step) of the env's last step when it left the team (issue #31)
+    back: tuple[int, int] | None = None  # and when it came back after that
+    departures: int = 0
 
 
 @dataclass(frozen=True)
@@ -120,9 +123,19 @@ class WorldView:
             self.env_alive, self.env_since = alive, t
         if name.startswith("robot/"):
             try:
-                self._robot(int(name.split("/", 1)[1])).alive = alive
+                self._presence(int(name.split("/", 1)[1]), alive)
             except ValueError:
                 pass
+
+    def _presence(self, robot_id: int, alive: bool) -> None:
+        """A robot came or went (its token, or the env's RobotStatus: each change is seen twice)."""
+        view = self._robot(robot_id)
+        where = (self.last_step.round, self.last_step.step) if self.last_step is not None else (0, 0)
+        if not alive and view.alive is not False:
+            view.left, view.back, view.departures = where, None, view.departures + 1
+        elif alive and view.alive is False and view.left is not None:
+            view.back = where
+        view.alive = alive
 
     def _env_restarted(self) -> None:
         """A new env serves new rounds: what the old one said, and the robots' old states, go."""
@@ -158,7 +171,7 @@ class WorldView:
             view = self._robot(m.robot_id)
             view.state, view.last_seen = m, t
         elif isinstance(m, RobotStatus):
-            self._robot(m.robot_id).alive = m.alive
+            self._presence(m.robot_id, m.alive)
         elif isinstance(m, StepReport):
             self._robot(m.robot_id).reported = (m.round, m.step)
         elif isinstance(m, ActionList):
@@ -208,6 +221,13 @@ class WorldView:
         if len(times) < 2:
             return 0.0 if self.last_step is not None else None
         return (len(times) - 1) / max(self.now - times[0], 1e-9)  # falls off while no step comes
+
+    def rejoining(self, robot_id: int) -> bool:
+        """Up again after it left, but not yet in the team: the env takes it back at the next round."""
+        view = self.robots.get(robot_id)
+        members = self.last_step.members if self.last_step is not None else ()
+        return bool(view is not None and view.alive and view.left is not None and members
+                    and robot_id not in members)
 
     def turn(self, robot_id: int) -> str | None:
         """Where the robot is in the step being played: ``acting`` (its turn: robot 0 after the

@@ -127,6 +127,7 @@ class EnvServerInterface(Interface):
     set_robot_pose = Method("setRobotPose", m.SetRobotPose, m.Empty, robot_scoped=True)
     set_robot_status = Method("setRobotStatus", m.SetRobotStatus, m.Empty, robot_scoped=True)
     get_round_state = Method("(round state)", m.Empty, m.RoundState, read_only=True)
+    get_step_event = Method("(a step's event again)", m.StepQuery, m.StepEvent, read_only=True)
 
 
 class RobotServerInterface(Interface):

@@ -19,6 +19,7 @@ __all__ = [
     "RobotId", "RobotIdReply", "BoolReply", "FloatReply", "PoseReply", "PointReply", "ObstacleList",
     "RobotDataList", "RobotStatusList", "PoseList", "UrlList", "SetRobotAction", "StepReport", "SetRobotPose",
     "SetRobotStatus", "SetBoxPose", "ActionList", "StepEvent", "RoundEvent", "RoundPhase", "RoundState",
+    "StepQuery",
     "RobotState", "TraceBatch", "WorldEvent", "VisionPose", "VisionPoses", "PushCommand", "StrategyCommand", "TransportState", "ErrorKind", "ErrorReply",
 ]
 
@@ -174,12 +175,14 @@ class ActionList(Message):
     ``planned``: the leader's planner holds the decision rights (§2.5) and the list is the
     whole team's joint action; robot i takes ``actions[i]`` and hands the list on."""
 
-    schema_version: ClassVar[int] = 3
+    schema_version: ClassVar[int] = 4
 
     actions: tuple[SlotAction, ...] = Field(max_length=N_ACTIONS)
     is_initial_action: bool
     step: int = Field(-1, description="the step these actions belong to (−1: not stated)")
     planned: bool = False
+    round: int = Field(-1, description="the round of that step (−1: not stated); a list delayed past its "
+                                       "round's end must not pass for the next round's step of the same number")
 
     @field_validator("actions")
     @classmethod
@@ -242,6 +245,17 @@ class RoundState(Message):
     world_version: int = Field(0, description="changes whenever the goal or the obstacle group changes")
     members: tuple[int, ...] = Field((), description="the robots taking part in this step, in sequence order")
     chosen: tuple[SlotAction, ...] = Field((), description="per robot id, its action set for this step or −1")
+    env_run: str = Field("", description="which run of the env this is: a restarted env is another run, although "
+                                          "it may go on with the same round numbers (from its event log)")
+
+
+class StepQuery(Message):
+    """Which step's event a robot asks for: the one whose wake-up it never got (its link
+    dropped, or the env was restarted, while it waited for the box response)."""
+
+    round: int = Field(ge=0)
+    step: int = Field(ge=0)
+    env_run: str = Field("", description="the env run the robot played that step with ('': the one answering)")
 
 
 class RobotState(Message):
@@ -355,7 +369,7 @@ class TransportState(Message):
 
 
 class ErrorKind(enum.StrEnum):
-    """What went wrong with a call: refused by the service (the first five), failed in it,
+    """What went wrong with a call: refused by the service (the first six), failed in it,
     or lost on the way (the last four, which the caller's side decides)."""
 
     BAD_REQUEST = "bad_request"  # malformed, out of range, or not this robot's to make
@@ -363,6 +377,7 @@ class ErrorKind(enum.StrEnum):
     DUPLICATE = "duplicate"  # another registration holds this robot id
     NOT_MEMBER = "not_member"  # the robot left the team; add_robot to rejoin
     WRONG_PHASE = "wrong_phase"  # not now: another step, round or phase of the barrier
+    NOT_HELD = "not_held"  # no such record: a step the env never applied, or one too old to keep
     INTERNAL = "internal"  # a bug at the far end; it keeps serving
     OVERLOADED = "overloaded"  # too many requests wait at the far end: nothing done, try again later
     TIMEOUT = "timeout"  # delivered, but no reply in time

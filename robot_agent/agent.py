@@ -4,8 +4,10 @@ robotServerInterface), running the step protocol of docs/architecture.md §5 aga
 The agent sleeps in `become_waiting(timeout)` until a peer hands it the action list
 (sequential SQKF) or the env's step event wakes it after a box response; the event also
 carries what it learns from. It never waits forever: on a timeout it asks the env where
-the round stands (`get_round_state`) and reads the reward and box pose itself, so a lost
-wake-up costs one timeout, not the run.
+the round stands (`get_round_state`) and, once the step was applied, asks for the step's
+event again (`get_step_event`), so a lost wake-up costs one timeout, not the run, and the
+robot learns exactly what the env's log records. A link that drops is ridden out
+(`robot_agent.membership`): the robot waits for the env, keeps its tables, and rejoins.
 
 The robot thread is the robot's one flow of control (docs/architecture.md §6): its messages,
 calls and timers are handled on its executor, which it spins while it sleeps, so its learner,
@@ -26,17 +28,19 @@ from typing import TYPE_CHECKING, Callable, Literal, get_args
 from protocol.codec import DecodeError, decode, decode_either, pack
 from protocol.interfaces import ENV_INTERFACE
 from protocol.keys import Keys
-from protocol.models import (EMPTY, ActionList, BoolReply, Empty, Pose, PoseReply, RobotId, RobotState, RobotStatus,
-                             RoundEvent, RoundState, SetRobotAction, SetRobotStatus, StepEvent, StepReport, WorldEvent)
+from protocol.models import (ABSENT, EMPTY, ActionList, BoolReply, Empty, ErrorKind, Pose, PoseReply, RobotId,
+                             RobotState, RobotStatus, RoundEvent, RoundState, SetRobotAction, SetRobotStatus,
+                             StepEvent, StepQuery, StepReport, WorldEvent)
 from transport.base import Transport
 from transport.executor import Executor
-from transport.rpc import EnvClient, RemoteError, RobotClient
+from transport.rpc import RemoteError, RobotClient
 from transport.wire_faults import WireFaults
 from robot_agent.bodies import Body, SimBody
 from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived,
                                StepArrived, Stopped, StopRequested, TeammateStatus, WakeUp)
 from learning.learners import Learner
-from robot_agent.membership import EnvLost, Membership
+from learning.learners.joint import learned_joint
+from robot_agent.membership import EnvLost, LinkLost, Membership, PatientEnvClient
 from robot_agent.surroundings import Surroundings
 from learning.planning.arbitrator import PlanArbitrator
 from robot_agent.sequence import ActionSequence, ListFields, StepPassed, fill_absent
@@ -66,13 +70,26 @@ class StepOutcome:
     done: bool
     world_version: int
 
+    @classmethod
+    def of(cls, ev: StepEvent) -> "StepOutcome":
+        return cls(ev.actions, ev.reward, (ev.box.x, ev.box.y, ev.box.theta), ev.reached, ev.done, ev.world_version)
+
 
 @dataclass
 class AgentStats:
-    rounds: int = 0
+    rounds: int = 0  # rounds this robot learned in: a round counts once, however often the link dropped in it
     steps: int = 0
     lost_wakeups: int = 0
     rejoins: int = 0  # re-registrations after the env came back or after being dropped from the team
+
+
+class _RunGone(EnvLost):
+    """The env run this robot played a step with is gone; ``outcome``: that step's, if the env
+    there now holds it (it went on from the old run's log)."""
+
+    def __init__(self, outcome: StepOutcome | None) -> None:
+        super().__init__()
+        self.outcome = outcome
 
 
 class RobotServer:
@@ -102,14 +119,15 @@ class RobotAgent:
                  force: float = 10.0, wait_timeout: float = 2.0, rpc_timeout: float = 2.0, rpc_retries: int = 2,
                  arbitrator: "PlanArbitrator | None" = None, planner: "BoxPlanner | None" = None,
                  body: Body | None = None, step_messages: StepMessages = "publish",
-                 executor: Executor | None = None) -> None:
+                 executor: Executor | None = None, link_grace: float = 60.0) -> None:
         """``arbitrator``: §2.5's switch between learning and the leader's planning (sequential
         protocol only); ``planner``: given to the leader (robot 0), who plans for the team.
         ``step_messages``: how the step-critical messages go (the action list to the next
         robot, this robot's action and readiness to the env): ``publish``, one-way, with the
         step event as the acknowledgement; or ``rpc``, as calls that wait for their replies.
         ``executor``: where the robot's handlers run; the robot thread spins it (one of its own
-        unless given)."""
+        unless given). ``link_grace``: how long the robot waits for an env that stopped
+        answering before it gives up (`LinkLost`)."""
         if arbitrator is not None and not learner.sequential:
             raise ValueError("arbitrator: the learning/planning switch runs on the sequential (SQKF) protocol")
         if step_messages not in STEP_MESSAGES:
@@ -123,8 +141,8 @@ class RobotAgent:
         self.wait_timeout = wait_timeout
         self.pose = Pose(x=0.0, y=0.0)
         scoped = {m.name for m in ENV_INTERFACE.methods if m.robot_scoped}  # called on this robot's own key
-        self.env = EnvClient(transport, lambda m: keys.env_robot_rpc(m, robot_id) if m in scoped else keys.env_rpc(m),
-                             timeout=rpc_timeout, retries=rpc_retries)
+        self.env = PatientEnvClient(transport, lambda m: keys.env_robot_rpc(m, robot_id) if m in scoped
+                                    else keys.env_rpc(m), timeout=rpc_timeout, retries=rpc_retries)
         self._peers = {j: RobotClient(transport, (lambda m, j=j: keys.robot_rpc(j, m)), timeout=rpc_timeout,
                                       retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
         self.executor = executor or Executor(f"robot-{robot_id}")
@@ -135,8 +153,15 @@ class RobotAgent:
         self._report_key = keys.step_report(robot_id)
         self._list_keys = {j: keys.action_list(j) for j in range(robot_id + 1, n_robots)}
         self.stats = AgentStats()
+        self._learned: set[tuple[str, int]] = set()  # (env run, round) of the rounds this robot learned in
+        self._round_key: tuple[str, int] | None = None  # the round the learner last started
+        # (env run, round, step) of a step this robot pushed in and never heard back about: it gave
+        # up on the env while it waited (its tables lack that step, which the env's log may hold)
+        self.unheard: list[tuple[str, int, int]] = []
         self.seen = Surroundings(self.env)  # box, goal and obstacles as of the last step
-        self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop, self.executor)
+        self.membership = Membership(robot_id, n_robots, self.env, keys, force, self._inbox, self._stop, self.executor,
+                                     link_grace)
+        self.env.on_silence = self.membership.ride_out
         self.arbitrator, self.planner = arbitrator, planner
         self.last_action = -1
         self.round = -1
@@ -265,25 +290,47 @@ class RobotAgent:
 
     def _await_outcome(self, step: int, round_index: int) -> StepOutcome:
         """Sleep until the box response of ``step``: its event, or, after a lost wake-up, the
-        round state, reward and box pose read from the env."""
+        event asked for again once the round state says the step was applied. `StepPassed` if
+        it was applied without this robot; `EnvLost` if the env it played with is gone."""
         while True:
             event = self._next_event()
             if isinstance(event, StepArrived):
                 ev = event.event
                 if ev.step == step and ev.round == round_index:
-                    return StepOutcome(ev.actions, ev.reward, (ev.box.x, ev.box.y, ev.box.theta), ev.reached,
-                                       ev.done, ev.world_version)
+                    return self._outcome_of(ev)
                 continue  # a stale event of an earlier step
             if isinstance(event, (ListArrived, TeammateStatus)):
                 continue
             state = self._round_state()
-            if state.step > step or state.done or state.round != round_index:
-                self.team.update(state.members)
-                box = self.env.get_box_pose().pose
-                return StepOutcome(state.last_actions, self.env.get_global_reward().value,
-                                   (box.x, box.y, box.theta), state.reached, state.done, state.world_version)
+            run = self.membership.env_run
+            if state.env_run != run or state.round != round_index or state.step > step:
+                outcome = self._asked_again(round_index, step, run)
+                if state.env_run != run:  # learned, or not: either way, register with the env there is now
+                    raise _RunGone(outcome)
+                if outcome is None:
+                    raise StepPassed
+                return outcome
             if event is None and self.step_messages == "publish":  # the report may be lost: say it again
                 self._report(self.last_action, round_index, step, as_calls=True)
+
+    def _outcome_of(self, ev: StepEvent) -> StepOutcome:
+        if len(ev.actions) == self.n_robots and ev.actions[self.robot_id] == ABSENT:
+            raise StepPassed  # applied without this robot (the env had let it go)
+        return StepOutcome.of(ev)
+
+    def _asked_again(self, round_index: int, step: int, run: str) -> StepOutcome | None:
+        """The event of a step this robot reported for, from the env (None: the env never applied
+        it, or applied it without this robot): what the env's log holds, nothing else."""
+        try:
+            ev = self.env.get_step_event(StepQuery(round=round_index, step=step, env_run=run))
+        except RemoteError as exc:
+            if exc.kind == ErrorKind.NOT_HELD:
+                return None
+            raise
+        try:
+            return self._outcome_of(ev)
+        except StepPassed:
+            return None
 
     def _await_round(self, round_index: int) -> None:
         """Sleep until the env has started the round after ``round_index`` (it wakes every robot)."""
@@ -326,39 +373,68 @@ class RobotAgent:
         self.pose = Pose(x=where[0], y=where[1], theta=where[2])
         self.last_action, self.round, self.step = action, round_index, step
 
-    def _start_round(self) -> None:
-        self.learner.start_round()
+    def _start_round(self, key: tuple[str, int]) -> None:
+        """A round begins for this robot: its learner's per-round schedule restarts once per round
+        (not again when it comes back to the same round after a dropped link, as a replay of
+        the env's log has it), the planning parts at every (re)entry."""
+        if key != self._round_key:
+            self.learner.start_round()
+            self._round_key = key
         for part in (self.arbitrator, self.planner):
             if part is not None:
                 part.start_round()
 
     def _play_step(self, s: int, step: int, round_index: int) -> tuple[int, StepOutcome]:
-        """Choose, push, report to the env, wait for the box response, learn: docs/architecture.md §5."""
+        """Choose, push, report to the env, wait for the box response, learn: docs/architecture.md §5.
+        If the env goes while this robot waits, the step's event is asked for once it is back."""
         action = self.sequence.choose(step, round_index, s)
         self._took(action, round_index, step)
         self._report(action, round_index, step)
-        outcome = self._await_outcome(step, round_index)
+        run = self.membership.env_run
+        try:
+            try:
+                outcome = self._await_outcome(step, round_index)
+            except EnvLost as lost:
+                if isinstance(lost, _RunGone):  # already asked of the env there is now
+                    recovered = lost.outcome
+                else:  # its token went while this robot slept: ask the env that comes back
+                    self.membership.await_env()
+                    recovered = self._asked_again(round_index, step, run)
+                if recovered is not None:
+                    self._learn(s, recovered, run, round_index)
+                raise
+        except LinkLost:
+            self.unheard.append((run, round_index, step))
+            raise
+        return self._learn(s, outcome, run, round_index), outcome
+
+    def _learn(self, s: int, outcome: StepOutcome, run: str, round_index: int) -> int:
+        """Learn the step from the env's record of it (`learned_joint`); the round counts as played."""
         s2 = self.seen.state(outcome.world_version, outcome.box)
         if self.arbitrator is not None:
             self.arbitrator.observe(outcome.box, self.seen.goal)
-        joint = self.sequence.joint_for_learning(outcome.actions, self.last_action)
-        self.learner.learn(s, joint, outcome.reward, s2, outcome.reached)
+        self.learner.learn(s, learned_joint(outcome.actions, self.learner.sequential), outcome.reward, s2,
+                           outcome.reached)
         self.stats.steps += 1
-        return s2, outcome
+        self._learned.add((run, round_index))
+        self.stats.rounds = len(self._learned)
+        return s2
 
-    def play_round(self, last: bool = False) -> bool:
-        """One round of the step protocol; returns after the next round has started, or, for
-        this robot's ``last`` round, once it has left the team (nobody then waits for it).
-        True if this robot played in it: a round that ended before it took a step (it joined
-        at the round's end, or was never let in) is no round of its own, and is not counted."""
-        self._start_round()
+    def play_round(self, rounds: int) -> bool:
+        """One round of the step protocol; returns after the next round has started, or, if it
+        is the last of this robot's ``rounds``, once it has left the team (nobody then waits for
+        it). True if this robot learned in it: a round that ended before it took a step (it
+        joined at the round's end, or was never let in) is no round of its own, and is not
+        counted; a round it comes back to after a dropped link is counted once."""
         start = self._round_state()
+        key = (self.membership.env_run, start.round)
+        self._start_round(key)
+        last = len(self._learned) + (key not in self._learned) >= rounds
         self.team.update(start.members)
         at = None if start.done else (
             (self.seen.state(start.world_version), start.step) if self.robot_id in self.team
             else self._catch_up(start.round))
         ended = start.done  # the round ended here (not moved on without this robot)
-        played = False
         while at is not None:
             s, step = at
             try:
@@ -366,21 +442,19 @@ class RobotAgent:
             except StepPassed:
                 at = self._catch_up(start.round)
                 continue
-            played = True
             if outcome.done:
                 ended = True
                 break
             at = (s2, step + 1) if self.robot_id in self.team else self._catch_up(start.round)
         else:
             ended = ended or self._round_state().round == start.round
+        played = key in self._learned
         if last and played:
             self.leave()
         elif ended:
             # learned from the last step (a retry of this after the next round began is ignored)
             self.env.set_robot_ready(RobotId(robot_id=self.robot_id, round=start.round))
             self._await_round(start.round)
-        if played:
-            self.stats.rounds += 1
         return played
 
     def leave(self) -> None:
@@ -390,10 +464,11 @@ class RobotAgent:
 
     # -- the run and its recovery --------------------------------------------------------
     def _rejoin(self, env_timeout: float) -> None:
-        """Register again: after the env came back (a new env process), or after the env
-        dropped this robot from the team (its token was briefly lost)."""
-        self.membership.await_env(env_timeout)
+        """Register again: after the env came back (a new env process, or the same one after a
+        dropped link), or after the env dropped this robot from the team (its token was lost)."""
+        self.membership.await_env()
         self.sequence.forget()
+        self.seen.forget()
         self._inbox.drain()
         self.team.reset()
         self.register()  # idempotent: the env may still hold this robot's registration
@@ -403,21 +478,26 @@ class RobotAgent:
     def run(self, rounds: int, env_timeout: float = 60.0,
             after_round: Callable[[AgentStats], None] | None = None) -> AgentStats:
         """Play ``rounds`` rounds. A lost env or a lost place in the team costs the round in
-        progress, not the run: the robot registers again and plays on. ``after_round`` is
-        called after each round played (e.g. to checkpoint the tables)."""
+        progress, not the run: the robot registers again and plays on (a call that meets
+        silence waits for the env there, up to the link grace: `LinkLost` after it).
+        ``after_round`` is called after each round played (e.g. to checkpoint the tables)."""
+        rejoin = False
         try:
             while self.stats.rounds < rounds and not self._stop.is_set():
                 try:
-                    if self.play_round(last=self.stats.rounds + 1 >= rounds) and after_round is not None:
+                    if rejoin:
+                        self._rejoin(env_timeout)
+                        rejoin = False
+                    if self.play_round(rounds) and after_round is not None:
                         after_round(self.stats)
                 except EnvLost:
-                    self._rejoin(env_timeout)
+                    rejoin = True
                 except RemoteError as exc:
                     if self._stop.is_set():  # a call cut short by the stop is no failure
                         raise Stopped from None
                     if not self.membership.lost_place(exc):
                         raise
-                    self._rejoin(env_timeout)
+                    rejoin = True
         except Stopped:  # during a round or a rejoin: what was learned so far is kept
             pass
         return self.stats

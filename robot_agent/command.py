@@ -9,7 +9,7 @@ from typing import Any
 
 from learning.options import DEFAULT_LEARNER, LEARNERS, learner_from_args, learner_opts, overrides_from_args
 from pioneer.command import pioneer_from_args, pioneer_opts
-from transport.options import connect_from_args, endpoint, link_from_args, link_opts, zenoh_opts
+from transport.options import connect_from_args, endpoint, link_from_args, link_opts, positive, zenoh_opts
 from world.options import world_from_args, world_opts
 
 __all__ = ["add_robot_command"]
@@ -41,7 +41,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
                      link=link_from_args(args, args.id), checkpoint_every=args.checkpoint_every,
                      step_messages=args.step_messages, mode=args.mode,
                      listen=args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else []),
-                     camera_fix=not args.no_camera_fix)
+                     camera_fix=not args.no_camera_fix, link_grace=args.link_grace)
 
 
 def add_robot_command(sub: argparse._SubParsersAction) -> None:
@@ -56,7 +56,11 @@ def add_robot_command(sub: argparse._SubParsersAction) -> None:
     team.add_argument("--rounds", type=int, default=1, help="rounds to play, then leave the team")
     team.add_argument("--wait-timeout", type=float, default=2.0, help="seconds before a sleeping robot re-asks the env")
     team.add_argument("--team-timeout", type=float, default=60.0,
-                      help="seconds to wait for the team to assemble, and for a lost env to come back")
+                      help="seconds to wait for the env at the start and for the team to assemble")
+    team.add_argument("--link-grace", type=positive("seconds"), default=60.0, metavar="S",
+                      help="seconds to wait for an env that stopped answering (a dropped link, an env restarting): "
+                           "the robot keeps its tables and its place, then rejoins; after S it writes --save and "
+                           "exits with code 3")
     world_opts(team, max_steps=False)
 
     mind = ro.add_argument_group("its learner and tables")

@@ -26,7 +26,7 @@ from learning.learners import LearnerConfig, make_learner, team_seeds
 from learning.learners.config import checked_config
 from learning.learners.keep_policy import KeepUnlessPoorReward
 from learning.learners.persistence import load_robot_arrays, read_metadata, save_team
-from robot_agent.membership import TeamMismatch
+from robot_agent.membership import LinkLost, TeamMismatch
 
 __all__ = ["run_robot", "robot_learner"]
 
@@ -56,14 +56,16 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
               overrides: dict[str, Any] | None = None, body: str = "sim", body_options: dict[str, Any] | None = None,
               link: LinkOptions = LinkOptions(), checkpoint_every: int = 0,
               step_messages: StepMessages = "publish", mode: str = "client", listen: list[str] | None = None,
-              camera_fix: bool = True) -> int:
+              camera_fix: bool = True, link_grace: float = 60.0) -> int:
     """Play ``rounds`` rounds; publishes this robot's state and the trace of its server every ``tick`` s.
     With ``save`` and ``checkpoint_every`` N > 0 the tables are also written after every N-th round.
     ``overrides`` change the parameters of loaded ``tables``; the leader plans in ``world_config``.
     ``mode`` ``peer`` (with ``listen``): the robots also link to each other directly, learning of
     one another through the env (Zenoh gossip), so an action list skips the env's hop.
     ``camera_fix``: a hardware body corrects its odometry with the vision agent's estimates of
-    this robot's marker, when a camera runs (`robot_agent.camera_fixes`)."""
+    this robot's marker, when a camera runs (`robot_agent.camera_fixes`). ``link_grace``: how
+    long the robot waits for an env that stopped answering (its link dropped, or the env is
+    being restarted); after it, the robot writes its tables and exits with code 3."""
     if checkpoint_every < 0:
         raise ValueError(f"checkpoint_every: must be >= 0 rounds, got {checkpoint_every}")
     asked_to_stop = stop_on_signals()  # SIGINT or SIGTERM at any moment ends the robot cleanly (130 / 143)
@@ -89,16 +91,29 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
                                               wait=team_timeout))
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
                        rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
-                       planner=planner, body=robot_body, step_messages=step_messages)
+                       planner=planner, body=robot_body, step_messages=step_messages, link_grace=link_grace)
     robot_body.on_lost(agent.stop)  # e.g. a lost serial link stops the robot's part in the round
     stop_on_signals(agent.stop)
     if asked_to_stop.is_set():  # it came while the learner loaded or the session opened
         agent.stop()
     broadcast: RobotBroadcast | None = None
 
+    def save_tables(done: AgentStats) -> None:  # atomic: temp file, fsync, rename
+        if save is not None:
+            save_team(save, learner.config, {robot_id: learner.arrays()},
+                      {"seed": seed, "robot": robot_id, "rounds_trained": done.rounds,
+                       "unheard_steps": [list(u) for u in agent.unheard]})
+
+    def kept() -> str:
+        """After a failure: what was learned is written all the same."""
+        if save is None or agent.stats.steps == 0:
+            return ""
+        save_tables(agent.stats)
+        return f" (its tables, {agent.stats.rounds} rounds, are in {save})"
+
     def on_env(key: str, alive: bool) -> None:
-        # the env's token went away (it crashed or shut down) or came back: the agent waits
-        # for it up to team_timeout s, then registers again and plays on
+        # the env's token went away (it crashed, shut down, or the link dropped) or came back: the
+        # agent waits for it up to link_grace s, then registers again and plays on
         agent.membership.env_presence(alive)
 
     try:
@@ -112,11 +127,6 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         agent.register()  # after the team-size check (TeamMismatch)
         agent.membership.wait_for_team(team_timeout)
 
-        def save_tables(done: AgentStats) -> None:  # atomic: temp file, fsync, rename
-            if save is not None:
-                save_team(save, learner.config, {robot_id: learner.arrays()},
-                          {"seed": seed, "robot": robot_id, "rounds_trained": done.rounds})
-
         progress = RobotProgress(agent, rounds)
 
         def after_round(done: AgentStats) -> None:
@@ -127,6 +137,11 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         gc.freeze()  # the start-up objects (pydantic, zenoh) leave the collector: no 30 ms full passes mid-step
         try:
             stats = agent.run(rounds, env_timeout=team_timeout, after_round=after_round)
+        except LinkLost as exc:  # nothing learned is lost: the tables are written before the robot goes
+            save_tables(agent.stats)
+            where = f"; its tables are in {save}" if save is not None else "; no --save, so its tables are not kept"
+            print(f"robot {robot_id}: {exc} after {agent.stats.rounds} rounds{where}", file=sys.stderr, flush=True)
+            return 3
         finally:
             progress.close()
         agent.stop()
@@ -139,6 +154,8 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         if body_said := robot_body.summary():
             planned += f", {body_said}"
         rejoined = f", {stats.rejoins} rejoins" if stats.rejoins else ""
+        if away := agent.membership.away:
+            rejoined += f", the env lost {len(away)} times for {sum(away):.1f} s in all"
         if isinstance(transport, FaultyTransport):
             state = agent.state()
             planned += (f"; faults injected: {transport.counts.summary()}; {state.retries} retries, "
@@ -151,14 +168,14 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
             print(f"robot {robot_id}: stopped before the team played", flush=True)
         return 0
     except TeamMismatch as exc:
-        print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
+        print(f"robot {robot_id}: {exc}{kept()}", file=sys.stderr, flush=True)
         return 2
     except (RemoteError, TimeoutError) as exc:
         if agent.stopping:  # a call or wait that the stop cut short
             if received() is None:
                 print(f"robot {robot_id}: stopped", flush=True)
             return 0
-        print(f"robot {robot_id}: {exc}", file=sys.stderr, flush=True)
+        print(f"robot {robot_id}: {exc}{kept()}", file=sys.stderr, flush=True)
         return 1
     finally:
         if broadcast is not None:

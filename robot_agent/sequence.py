@@ -6,10 +6,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Callable, NamedTuple
 
-from protocol.actions import N_ACTIONS
 from protocol.models import ABSENT, ActionList, RoundState
 from robot_agent.inbox import InboxEvent, StepArrived, TeammateStatus
 from learning.learners import Learner
+from learning.learners.joint import fill_absent
 from robot_agent.surroundings import Surroundings
 from learning.planning.arbitrator import PLANNING, PlanArbitrator
 from robot_agent.team_order import TeamOrder
@@ -28,31 +28,23 @@ class ListFields(NamedTuple):
     is_initial_action: bool
     step: int
     planned: bool
+    round: int
 
 
 class StepPassed(Exception):
     """The step this robot waited in was applied without it (it was out of the team)."""
 
 
-def fill_absent(actions: tuple[int, ...]) -> tuple[int, ...]:
-    """The joint action as a Q-table index sees it: each absent robot's slot (−1) takes the
-    lowest action no other robot in the tuple took, so the SQKF prefix stays a tuple of
-    distinct actions (§4.2.1). The world applied no force for that slot."""
-    if ABSENT not in actions:
-        return actions
-    used = {a for a in actions if a != ABSENT}
-    out = []
-    for a in actions:
-        if a == ABSENT:
-            a = next((k for k in range(N_ACTIONS) if k not in used), 0)  # all taken: only non-SQKF teams, repeats fine
-            used.add(a)
-        out.append(a)
-    return tuple(out)
+def _current(action_list: ActionList, step: int, round_index: int) -> bool:
+    """Could ``action_list`` still be this step's or a later one's? (−1: the sender did not say.)"""
+    if action_list.round >= 0 and action_list.round != round_index:
+        return action_list.round > round_index
+    return action_list.step < 0 or action_list.step >= step
 
 
 class ActionSequence:
-    """The action list's passage through one robot: ``choose`` this step's action, and
-    afterwards ``joint_for_learning`` the joint action as this robot chose against it."""
+    """The action list's passage through one robot: ``choose`` this step's action against the
+    actions of the robots before it."""
 
     def __init__(self, robot_id: int, n_robots: int, learner: Learner, team: TeamOrder,
                  send_list: Callable[[int, ListFields], None], round_state: Callable[[], RoundState],
@@ -62,7 +54,6 @@ class ActionSequence:
         self._send_list, self._round_state, self._next_event, self._seen = send_list, round_state, next_event, seen
         self.arbitrator, self.planner = arbitrator, planner
         self._early: list[ActionList] = []  # lists that arrived while waiting for something else
-        self._used: tuple[int, ...] = ()  # the prefix this robot chose against, plus its own action
         self.recovered_lists = 0  # lists rebuilt from the env's record (the sender died or the list was lost)
         self.planned_steps = 0
 
@@ -89,26 +80,27 @@ class ActionSequence:
             return None
         self.recovered_lists += 1
         prefix = tuple(state.chosen[j] if j in state.members else ABSENT for j in range(self.robot_id))
-        return ActionList(actions=prefix, is_initial_action=not before, step=step)
+        return ActionList(actions=prefix, is_initial_action=not before, step=step, round=round_index)
 
     def _await_list(self, step: int, round_index: int) -> ActionList:
         """The action list of the members before this robot for ``step``. A lost list, or a
         sender that died holding it, costs one wait: then the list is rebuilt from the env (each
         robot sets its action at the env after handing the list on)."""
         while True:
-            self._early = [e for e in self._early if e.step < 0 or e.step >= step]  # duplicates of old lists
+            self._early = [e for e in self._early if _current(e, step, round_index)]  # old lists, duplicated or late
             for i, early in enumerate(self._early):
-                if early.step == step:
+                if early.step == step and early.round in (-1, round_index):
                     return self._early.pop(i)
             if self.team.predecessor() is None:  # the leader left: this robot now starts the sequence
-                return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step)
+                return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step,
+                                  round=round_index)
             event = self._next_event()
             if event is None or isinstance(event, (TeammateStatus, StepArrived)):
                 rebuilt = self._list_from_env(step, round_index)
                 if rebuilt is not None:
                     return rebuilt
 
-    def _hand_on(self, actions: tuple[int, ...], step: int, planned: bool) -> None:
+    def _hand_on(self, actions: tuple[int, ...], step: int, round_index: int, planned: bool) -> None:
         """Give the list to the next member. If it never arrives (the list was lost, or the next
         died and its successor waits), the waiting robot rebuilds it from the env's record after
         a wait, so a dead teammate never blocks the sequence."""
@@ -117,7 +109,7 @@ class ActionSequence:
             return
         if not planned:  # members between this robot and the next left: their slots are absent
             actions = actions + (ABSENT,) * (nxt - len(actions))
-        self._send_list(nxt, ListFields(actions, self.team.predecessor() is None, step, planned))
+        self._send_list(nxt, ListFields(actions, self.team.predecessor() is None, step, planned, round_index))
 
     def _plan(self, received: ActionList | None) -> tuple[int, ...] | None:
         """The team's planned joint action this step, if planning holds the decision rights."""
@@ -133,35 +125,22 @@ class ActionSequence:
         choice given the actions before it (sequential), or on its own (independent, team)."""
         lr = self.learner
         if not lr.sequential:
-            self._used = ()
             return lr.select(s, ())
         received = self._await_list(step, round_index) if self.team.predecessor() is not None else None
-        return self._decide(received, step, s)
+        return self._decide(received, step, round_index, s)
 
-    def _decide(self, received: ActionList | None, step: int, s: int) -> int:
+    def _decide(self, received: ActionList | None, step: int, round_index: int, s: int) -> int:
         """Choose against ``received`` (None: this robot starts the sequence) and hand the list on."""
         lr = self.learner
         plan = self._plan(received)
         if plan is not None:  # the leader decides for the team (§2.5): take my place in its plan
             action = plan[self.robot_id]
             self.planned_steps += 1
-            self._used = fill_absent(tuple(plan[: self.robot_id + 1]))
-            self._hand_on(tuple(plan), step, planned=True)
+            self._hand_on(tuple(plan), step, round_index, planned=True)
         else:
             prefix = tuple(received.actions[: self.robot_id]) if received is not None else ()
             prefix = prefix + (ABSENT,) * (self.robot_id - len(prefix))  # members before me that left
             seen_as = fill_absent(prefix)
             action = lr.select(s, seen_as)
-            self._used = (*seen_as, action)
-            self._hand_on((*prefix, action), step, planned=False)
+            self._hand_on((*prefix, action), step, round_index, planned=False)
         return action
-
-    def joint_for_learning(self, actions: tuple[int, ...], own: int) -> tuple[int, ...]:
-        """The step's joint action with this robot's own view of the prefix it chose against
-        (a list rebuilt after a death may differ from the env's record) and absent slots filled;
-        ``own``: this robot's action (the slot a non-sequential learner fills)."""
-        joint = list(actions) if len(actions) == self.n_robots else [ABSENT] * self.n_robots
-        joint[: len(self._used)] = self._used
-        if not self._used:
-            joint[self.robot_id] = own
-        return fill_absent(tuple(joint))

@@ -19,6 +19,10 @@ class Surroundings:
         self.obstacles: tuple[tuple[float, float, float], ...] = ()
         self._version: int | None = None
 
+    def forget(self) -> None:
+        """Another env run numbers its world versions afresh: read goal and obstacles again."""
+        self._version = None
+
     def read_radius(self) -> None:
         self.radius = self.env.get_detection_radius().value
 

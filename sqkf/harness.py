@@ -35,7 +35,8 @@ class LocalSystem:
                  observers: Sequence[Sequence[str]] = (), env_args: Sequence[str] = (),
                  robot_extra: dict[int, Sequence[str]] | None = None, listen: str = "tcp/127.0.0.1:0",
                  session_config: Path | None = None, quiet: bool = False, log_level: str = "WARNING",
-                 logs: bool = False, own_session: bool = False, pace: float | None = None) -> None:
+                 logs: bool = False, own_session: bool = False, pace: float | None = None,
+                 place: Callable[[str], Sequence[str]] | None = None) -> None:
         self.n_robots, self.learner, self.rounds, self.seed = n_robots, learner, rounds, seed
         self.keys = Keys(world or f"local{int(time.time() * 1000) % 10**9}")
         self.max_steps, self.tables, self.world_config = max_steps, tables, world_config
@@ -61,6 +62,9 @@ class LocalSystem:
         # the env's --pace: at most this many steps a second (a test that only needs a team at play
         # spends a fraction of the CPU a team at full speed takes)
         self.pace = pace
+        # where each process runs: a command prefix for "env", "robot <id>" or "observer" (e.g. the
+        # `ip netns exec HOST` of a LAN of network namespaces); nothing: on this host
+        self.place = place or (lambda who: ())
         self._starts: dict[int, int] = {}  # how many processes each robot id has had
         self._tail = 0  # how far `new_events` has read the event log
         self._dir = tempfile.TemporaryDirectory(prefix="sqkf-run-")
@@ -73,8 +77,8 @@ class LocalSystem:
     def _popen(self, args: list[str], **kwargs: Any) -> subprocess.Popen[str]:
         return subprocess.Popen(args, start_new_session=self.own_session, **kwargs)
 
-    def _cli(self, *args: str) -> list[str]:
-        return [sys.executable, "-m", "sqkf", *args]
+    def _cli(self, *args: str, who: str = "observer") -> list[str]:
+        return [*self.place(who), sys.executable, "-m", "sqkf", *args]
 
     def _world_args(self, env: bool = True) -> list[str]:
         """What the env and robots are told of the world (the step cap only the env: it ends rounds)."""
@@ -100,7 +104,7 @@ class LocalSystem:
     def __enter__(self) -> "LocalSystem":
         try:
             if self.standalone_router:  # the router set-up: a hub, the env as one of its clients
-                self.router_proc = self._popen(self._cli("router", "--listen", "tcp/127.0.0.1:0"),
+                self.router_proc = self._popen(self._cli("router", "--listen", "tcp/127.0.0.1:0", who="env"),
                                                     stdout=subprocess.PIPE, text=True)
                 self.endpoint = self._ready_endpoint(self.router_proc, "router")
                 env_net = ["--mode", "client", "--connect", self.endpoint]
@@ -137,7 +141,7 @@ class LocalSystem:
     def _start_env(self, env_net: list[str], extra: Sequence[str] = ()) -> None:
         paced = ["--pace", str(self.pace)] if self.pace else []
         args = self._cli("env", *env_net, "--events", str(self.event_log), *self._world_args(), *paced, *self.env_args,
-                         *extra)
+                         *extra, who="env")
         if self.logs:
             with open(self.env_output(), "a") as err:
                 self.env_proc = self._popen(args, stdout=subprocess.PIPE, stderr=err, text=True)
@@ -154,10 +158,11 @@ class LocalSystem:
         if self.tables:
             args += ["--tables", str(self.tables)]
         self._starts[i] = self._starts.get(i, 0) + 1
+        cli = self._cli(*args, who=f"robot {i}")
         if not self.logs:
-            return self._popen(self._cli(*args), text=True, stdout=subprocess.DEVNULL if self.quiet else None)
+            return self._popen(cli, text=True, stdout=subprocess.DEVNULL if self.quiet else None)
         with open(self.robot_output(i), "w") as out:
-            return self._popen(self._cli(*args), text=True, stdout=out, stderr=subprocess.STDOUT)
+            return self._popen(cli, text=True, stdout=out, stderr=subprocess.STDOUT)
 
     def robot_output(self, i: int, start: int | None = None) -> Path:
         """What robot ``i``'s process printed (``logs=True``): its latest process, or its

@@ -5,16 +5,31 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+import math
+from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:  # the parsers are built before anything heavy loads: `--help` stays fast
     from transport.faults import LinkOptions
 
-__all__ = ["zenoh_opts", "link_opts", "link_from_args", "connect_from_args", "endpoint", "ENDPOINT_PROTOCOLS"]
+__all__ = ["zenoh_opts", "link_opts", "link_from_args", "connect_from_args", "endpoint", "ENDPOINT_PROTOCOLS",
+           "positive"]
 
 # Zenoh's link protocols whose address is HOST:PORT, and those whose address is a path or a name
 IP_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
 ENDPOINT_PROTOCOLS = (*IP_PROTOCOLS, "unixsock-stream", "unixpipe", "serial", "vsock")
+
+
+def positive(what: str) -> Callable[[str], float]:
+    """An argparse type: a finite number > 0 of ``what`` ("seconds", "steps a second")."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number of {what}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{text!r}: {what} must be a positive number")
+        return value
+    return parse
 
 
 def endpoint(text: str) -> str:

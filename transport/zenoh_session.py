@@ -43,6 +43,7 @@ from transport.limits import ZENOH_LIMITS
 
 __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 
+RECONNECT = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
 RUNTIME = "(rx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 
@@ -84,6 +85,9 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
     cfg.insert_json5("scouting/delay", "0")
     if mode == "client":
         cfg.insert_json5("connect/timeout_ms", str(int((connect_timeout or 10.0) * 1000)))
+        # a link that came back is found within a second (Zenoh's own backoff grows to 4 s): a robot
+        # behind a pillar rejoins at once (issue #31)
+        cfg.insert_json5("connect/retry", json.dumps(RECONNECT))
     if lease_ms:
         cfg.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
     if admin:

@@ -7,8 +7,43 @@ from __future__ import annotations
 from typing import Sequence
 
 from protocol.actions import N_ACTIONS
+from protocol.models import ABSENT
 
-__all__ = ["joint_index", "n_prefixes", "prefix_code", "extend_code", "untaken_action"]
+__all__ = ["joint_index", "n_prefixes", "prefix_code", "extend_code", "untaken_action", "fill_absent",
+           "learned_joint"]
+
+
+def fill_absent(actions: tuple[int, ...]) -> tuple[int, ...]:
+    """The joint action as a Q-table index sees it: each absent robot's slot (−1) takes the
+    lowest action no other robot in the tuple took, so the SQKF prefix stays a tuple of
+    distinct actions (§4.2.1). The world applied no force for that slot."""
+    if ABSENT not in actions:
+        return actions
+    used = {a for a in actions if a != ABSENT}
+    out = []
+    for a in actions:
+        if a == ABSENT:
+            a = next((k for k in range(N_ACTIONS) if k not in used), 0)  # all taken: only non-SQKF teams, repeats fine
+            used.add(a)
+        out.append(a)
+    return tuple(out)
+
+
+def learned_joint(actions: Sequence[int], sequential: bool) -> tuple[int, ...]:
+    """The joint action a robot learns a step from: the env's record of who pushed what (issue #31:
+    the same whether the robot saw the step's event or asked for it later, and what a replay of
+    the env's log gives). In a sequential team an action repeated by a later slot (a list lost
+    on the way) counts as absent there, so the prefix stays distinct."""
+    record = tuple(int(a) for a in actions)
+    if sequential:
+        taken: set[int] = set()
+        distinct = []
+        for a in record:
+            distinct.append(ABSENT if a in taken else a)
+            if a != ABSENT:
+                taken.add(a)
+        record = tuple(distinct)
+    return fill_absent(record)
 
 
 def joint_index(actions: Sequence[int], n_actions: int = N_ACTIONS) -> int:

@@ -118,17 +118,26 @@ def test_env_marks_a_dead_robot_not_alive(local_system):
         assert wait_until(robot2_down, 15)
 
 
-def test_robots_stop_when_the_env_stays_lost(local_system):
-    """A robot notices a lost env (its token goes away), waits --team-timeout seconds for it to
-    come back and then exits with an error instead of waiting forever."""
+def test_robots_that_lose_the_env_past_the_link_grace_write_their_tables_and_exit_3(local_system, tmp_path):
+    """Issue #31: a robot that loses the env (its token goes, and nothing answers) keeps its
+    tables and waits --link-grace seconds for it; then it writes its --save tables and exits
+    with code 3 and one line naming the grace, instead of waiting forever."""
     import signal
 
-    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000, pace=100,
-                      robot_args=["--team-timeout", "2"]) as system:
+    from learning.learners.persistence import read_metadata
+
+    save = tmp_path / "robot{id}.npz"
+    with local_system(3, learner="independent", rounds=1000, seed=1, max_steps=5000, pace=100, logs=True,
+                      robot_args=["--link-grace", "2", "--save", str(save)]) as system:
         assert wait_until(lambda: len(system.events("StepEvent")) > 5, 30)
         system.env_proc.send_signal(signal.SIGKILL)
         codes = system.wait_robots(30)
-    assert codes == [1, 1, 1]
+        said = [system.robot_output(i).read_text() for i in range(3)]
+    assert codes == [3, 3, 3]
+    for i in range(3):
+        assert f"robot {i}: the env did not answer for 2 s (--link-grace 2)" in said[i]
+        assert said[i].count("lost the env") == 1 and "Traceback" not in said[i]
+        assert read_metadata(tmp_path / f"robot{i}.npz")["robot"] == i
 
 
 def test_robot_processes_load_trained_tables_and_save_their_own(local_system, tmp_path):

@@ -24,8 +24,9 @@ def test_a_killed_robot_leaves_the_sequence_and_rejoins_when_started_again(local
     """§2.8: kill −9 robot 1 of an SQKF team mid-round → the env marks it dead at once (its
     liveliness token goes with its socket; the bound is 3 s, well inside Zenoh's 10 s lease),
     the following steps are taken by robots 0 and 2 alone (robot 2 takes its list from robot
-    0 or rebuilds it from the env), and robot 1 started again takes part in later steps."""
-    with local_system(3, learner="sqkf", rounds=1, seed=3, max_steps=3000) as system:
+    0 or rebuilds it from the env), and robot 1 started again takes part in later steps (the
+    env's named variant ``--rejoin-at step``; by default it would play from the next round)."""
+    with local_system(3, learner="sqkf", rounds=1, seed=3, max_steps=3000, env_args=["--rejoin-at", "step"]) as system:
         assert wait_until(lambda: len(system.events("StepEvent")) > 50, 60)
         killed_at = time.time()
         system.robot_procs[1].send_signal(signal.SIGKILL)

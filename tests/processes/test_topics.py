@@ -16,6 +16,7 @@ from observer.topics import Tally, echo_line, hz_figures, recording_info, topic_
 from protocol.codec import encode
 from protocol.models import Pose, RobotId, RobotState
 from transport.mcap_log import read_log
+from waiting import wait_until
 
 CLI = [sys.executable, "-m", "sqkf"]
 
@@ -115,6 +116,8 @@ def test_topic_hz_gives_the_step_rate_each_second_and_stops_on_sigint(live_world
 
 def test_record_topics_keeps_only_those_keys_and_info_tells_what_the_file_holds(live_world):
     system, rec = live_world
+    # the world plays a while first (this test may be the first of the module a worker runs)
+    assert wait_until(lambda: len(system.events("StepEvent")) > 50, 60)
     assert system.stop_observers() == [130]
     keys = {m.key for m in read_log(rec)}
     root = system.keys.root

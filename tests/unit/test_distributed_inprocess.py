@@ -4,6 +4,7 @@ rewards as the in-process trainer path (issue #3 item 7, in one process)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -18,7 +19,9 @@ from protocol.models import StepEvent
 from transport.inprocess import InProcessTransport
 from robot_agent.agent import RobotAgent
 from learning.learners import LearnerConfig, make_team
+from learning.training.from_log import replay_robot
 from learning.training.stepwise import run_round_stepwise
+from env_service.event_log import read_rows
 
 from inprocess import play
 
@@ -51,11 +54,11 @@ class LosesStepEvents(InProcessTransport):
 
 def run_distributed(kind: str, rounds: int, seed: int, transport: InProcessTransport | None = None,
                     wait_timeout: float = 0.5, step_messages: str = "publish",
-                    wrap_learners: Callable[[list], list] = lambda team: team
+                    wrap_learners: Callable[[list], list] = lambda team: team, event_log: Path | None = None
                     ) -> tuple[list[StepEvent], list[RobotAgent]]:
     transport = transport or InProcessTransport()
     keys = Keys("inproc")
-    env = EnvRuntime(transport, keys, World(CFG), seed=seed)
+    env = EnvRuntime(transport, keys, World(CFG), seed=seed, event_log=event_log)
     learners = wrap_learners(make_team(LearnerConfig(kind=kind), seed=seed))
     agents = [RobotAgent(i, lr, transport, keys, CFG.n_robots, wait_timeout=wait_timeout,
                          step_messages=step_messages) for i, lr in enumerate(learners)]
@@ -105,3 +108,34 @@ def test_an_absent_slot_takes_the_lowest_action_nobody_took():
     assert fill_absent((3, -1, 0)) == (3, 1, 0)
     assert fill_absent((-1, -1)) == (0, 1)
     assert fill_absent((2, 5)) == (2, 5)
+
+
+def _assert_tables_equal_the_replay(log: Path, agents: list[RobotAgent], kind: str, seed: int) -> None:
+    """Each robot's tables equal a fresh learner's taught the env log's steps it pushed in; the
+    exploration stream (``rng_state``) differs by the choices made, which a replay does not make."""
+    fresh = make_team(LearnerConfig(kind=kind), seed=seed)
+    for agent, learner in zip(agents, fresh):
+        replayed = replay_robot(read_rows(log), learner, agent.robot_id)
+        assert (replayed.steps, replayed.rounds) == (agent.stats.steps, agent.stats.rounds)
+        got, want = agent.learner.arrays(), learner.arrays()
+        for name in set(got) - {"rng_state"}:
+            np.testing.assert_array_equal(got[name], want[name], err_msg=f"robot {agent.robot_id}: {name}")
+
+
+@pytest.mark.parametrize("kind", ["sqkf", "independent"])
+def test_a_robots_tables_equal_the_env_logs_steps_replayed_through_its_learner(kind, tmp_path):
+    """Issue #31 (nothing learned is lost, nothing twice): the env's event log holds every step
+    a robot learned from (eq 4.2's update of the pushed entry), with obstacles that come and go."""
+    log = tmp_path / "events.jsonl"
+    _, agents = run_distributed(kind, rounds=2, seed=17, event_log=log)
+    _assert_tables_equal_the_replay(log, agents, kind, seed=17)
+
+
+def test_steps_recovered_after_lost_wakeups_are_the_ones_the_env_logged(tmp_path):
+    """A robot that missed step events asks for them again (get_step_event): what it learns is
+    what the log holds."""
+    log = tmp_path / "events.jsonl"
+    transport = LosesStepEvents(every=5)
+    _, agents = run_distributed("sqkf", rounds=1, seed=23, transport=transport, wait_timeout=0.1, event_log=log)
+    assert transport.dropped > 0
+    _assert_tables_equal_the_replay(log, agents, "sqkf", seed=23)

@@ -14,7 +14,7 @@ from protocol.interfaces import ENV_INTERFACE
 from protocol.codec import Packed
 from protocol.keys import Keys
 from protocol.models import (Pose, RobotData, RobotId, RoundEvent, SetBoxPose, SetRobotAction, SetRobotStatus,
-                             StepEvent)
+                             StepEvent, StepQuery)
 from transport.rpc import EnvClient, RemoteError, serve_interface
 from transport.inprocess import InProcessTransport
 
@@ -199,9 +199,28 @@ def test_a_robot_that_dies_with_the_rest_ready_lets_the_step_go_on_without_it(en
         client.set_robot_action(SetRobotAction(robot_id=1, action=1))
 
 
-def test_a_dead_robot_may_register_again_and_joins_at_the_next_step(env):
-    """Rejoin: add_robot is accepted for a robot that left (another robot claiming its id is a
-    duplicate, the same registration again a retry); it takes part from the step after."""
+def _served(service: EnvService) -> EnvClient:
+    transport, keys = InProcessTransport(), Keys("t")
+    serve_interface(transport, ENV_INTERFACE, service, keys.env_rpc)
+    return EnvClient(transport, keys.env_rpc, backoff=0.0)
+
+
+def _team_step(client: EnvClient, robots: tuple[int, ...]) -> None:
+    for i in robots:
+        client.set_robot_action(SetRobotAction(robot_id=i, action=i))
+        client.set_robot_ready(RobotId(robot_id=i))
+
+
+def _round_end(client: EnvClient, robots: tuple[int, ...]) -> None:
+    """Every member has learned from the last step: the next round starts."""
+    for i in robots:
+        client.set_robot_ready(RobotId(robot_id=i))
+
+
+def test_a_dead_robot_may_register_again_and_plays_from_the_next_round(env):
+    """Rejoin (issue #31): add_robot is accepted for a robot that left (another robot claiming its
+    id is a duplicate, the same registration again a retry); it takes part from the next round,
+    so the rounds it plays are whole from their start."""
     service, client, notices = env
     register_all(client)
     service.mark_presence(1, False)
@@ -210,14 +229,78 @@ def test_a_dead_robot_may_register_again_and_joins_at_the_next_step(env):
         client.add_robot(RobotData(robot_id=1, url="sqkf/t/impostor"))
     assert client.add_robot(RobotData(robot_id=1, url="sqkf/t/robot/1")).robot_id == 1
     assert client.get_round_state().members == (0, 2)
+    with pytest.raises(RemoteError, match="joins the team at the next round"):
+        client.set_robot_action(SetRobotAction(robot_id=1, action=1))
+    for _ in range(CFG.max_steps):
+        _team_step(client, (0, 2))
+    assert {e.members for e in _steps(notices)} == {(0, 2)}
+    _round_end(client, (0, 2))
+    assert client.get_round_state().round == 1 and client.get_round_state().members == (0, 1, 2)
+
+
+def test_with_rejoin_at_step_a_robot_that_came_back_plays_from_the_next_step():
+    """The named variant ``rejoin_at="step"`` (the first design, §2.8): a robot registered again
+    takes part from the step after its registration, mid-round."""
+    notices: list = []
+    service = EnvService(World(CFG), seed=3, notify=notices.append, rejoin_at="step")
+    client = _served(service)
+    register_all(client)
+    service.mark_presence(1, False)
+    client.add_robot(RobotData(robot_id=1, url="sqkf/t/robot/1"))
     with pytest.raises(RemoteError, match="joins the team at the next step"):
         client.set_robot_action(SetRobotAction(robot_id=1, action=1))
-    for i in (0, 2):
-        client.set_robot_action(SetRobotAction(robot_id=i, action=i))
-        client.set_robot_ready(RobotId(robot_id=i))
+    _team_step(client, (0, 2))
     [event] = _steps(notices)
     assert event.members == (0, 1, 2)
     assert client.get_round_state().members == (0, 1, 2)
+
+
+def test_a_steps_event_is_given_again_as_it_went_out_and_an_unapplied_step_is_not_held(env):
+    """A robot whose link dropped while it waited for the box response asks for that step's event
+    (issue #31): the env answers with the event it published; for a step it never applied it
+    says so (not_held), so the robot learns nothing it was not in."""
+    service, client, notices = env
+    register_all(client)
+    _team_step(client, (0, 1, 2))
+    _team_step(client, (0, 1, 2))
+    published = _steps(notices)
+    assert [client.get_step_event(StepQuery(round=0, step=k)) for k in (0, 1)] == published
+    with pytest.raises(RemoteError, match="not_held"):
+        client.get_step_event(StepQuery(round=0, step=2))
+    with pytest.raises(RemoteError, match="not_held"):
+        client.get_step_event(StepQuery(round=5, step=0))
+
+
+def test_the_events_of_the_round_before_last_are_let_go(env):
+    """The env holds the steps of this round and the last one, not a session's worth."""
+    service, client, _ = env
+    register_all(client)
+    for _ in range(3):
+        play_to_the_cap(client)
+        _round_end(client, (0, 1, 2))
+    assert client.get_round_state().round == 3
+    client.get_step_event(StepQuery(round=2, step=0))
+    with pytest.raises(RemoteError, match="not_held"):
+        client.get_step_event(StepQuery(round=1, step=0))
+
+
+def test_an_env_started_at_a_later_round_draws_that_rounds_layout_and_serves_the_held_steps():
+    """An env restarted on its event log goes on with the next round's number and layout (as the
+    first run would have drawn them), and answers for the steps of the interrupted round."""
+    first = EnvService(World(CFG), seed=3)
+    client = _served(first)
+    register_all(client)
+    play_to_the_cap(client)
+    _round_end(client, (0, 1, 2))
+    expected_goal = client.get_goal().point  # round 1's layout
+    held = [("first", first.get_step_event(StepQuery(round=0, step=k)).model_dump(mode="json"))
+            for k in range(CFG.max_steps)]
+    again = _served(EnvService(World(CFG), seed=3, first_round=1, held=held, env_run="again"))
+    assert again.get_round_state().round == 1
+    assert again.get_goal().point == expected_goal
+    assert again.get_step_event(StepQuery(round=0, step=2, env_run="first")).step == 2
+    with pytest.raises(RemoteError, match="not_held"):  # a step of that number, but played with another run
+        again.get_step_event(StepQuery(round=0, step=2, env_run="another"))
 
 
 def test_a_team_re_formed_without_a_member_is_logged(env, caplog):
@@ -247,6 +330,28 @@ def test_after_the_whole_team_left_one_robot_alone_starts_no_round(env):
     for i in (0, 1):
         client.add_robot(RobotData(robot_id=i, url=f"sqkf/t/robot/{i}"))
     assert client.get_round_state().members == (0, 1, 2)
+
+
+def test_a_team_back_after_all_of_it_went_mid_step_plays_on_at_the_next_step_number(env):
+    """§4.2.1, Fig 4.2 and issue #31: a team that all went during a step (the env's link cut)
+    and registered again plays that step anew under the next number, the world unmoved. A
+    report sent for the old number before the cut, arriving late, is then a stale call that
+    records nothing, so the new step's actions cannot mix with the old ones."""
+    service, client, notices = env
+    register_all(client)
+    client.set_robot_action(SetRobotAction(robot_id=0, action=4, step=0))
+    box_before = client.get_box_pose().pose
+    for i in range(3):
+        service.mark_presence(i, False)
+    register_all(client)
+    client.set_robot_action(SetRobotAction(robot_id=1, action=4, step=0))  # held back by the link
+    state = client.get_round_state()
+    assert (state.round, state.step, state.members, state.chosen) == (0, 1, (0, 1, 2), (-1, -1, -1))
+    assert client.get_box_pose().pose == box_before and _steps(notices) == []
+    for i in range(3):
+        client.set_robot_action(SetRobotAction(robot_id=i, action=i, step=1))
+        client.set_robot_ready(RobotId(robot_id=i, step=1))
+    assert [(e.step, e.actions) for e in _steps(notices)] == [(1, (0, 1, 2))]
 
 
 def test_a_retried_step_call_for_an_applied_step_changes_nothing(env):
@@ -295,3 +400,34 @@ def test_a_robot_scoped_call_on_another_robots_key_is_refused_and_changes_nothin
         assert client.get_round_state().chosen == (-1, -1, 3)
     finally:
         runtime.close()
+
+
+def test_a_robot_away_for_rounds_can_still_ask_for_its_last_step(env):
+    """A robot that reported a step and lost its link before the event reached it may come back
+    rounds later (issue #31): the env keeps each robot's last step, however old."""
+    service, client, notices = env
+    register_all(client)
+    _team_step(client, (0, 1, 2))
+    service.mark_presence(1, False)
+    for _ in range(2):
+        for _ in range(CFG.max_steps - client.get_round_state().step):
+            _team_step(client, (0, 2))
+        _round_end(client, (0, 2))
+    assert client.get_round_state().round == 2
+    assert client.get_step_event(StepQuery(round=0, step=0)) == _steps(notices)[0]
+    with pytest.raises(RemoteError, match="not_held"):  # a step robot 1 was not in, of a round let go
+        client.get_step_event(StepQuery(round=0, step=1))
+
+
+def test_a_robot_let_go_hears_first_that_it_must_register_again(env):
+    """Issue #31: the env's host dropped and every robot was let go; a robot whose link comes
+    back before it noticed calls as a member still, and is told it is not one (not that the
+    team is incomplete), so it registers again instead of stopping on the error."""
+    service, client, _ = env
+    register_all(client)
+    for i in range(3):
+        service.mark_presence(i, False)
+    with pytest.raises(RemoteError, match="not_member"):
+        client.set_robot_action(SetRobotAction(robot_id=0, action=0))
+    with pytest.raises(RemoteError, match="not_member"):
+        client.set_robot_ready(RobotId(robot_id=0))

@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from protocol.codec import decode, encode, peek_schema
-from protocol.models import ActionList, Point, Pose, RobotState, RoundEvent, StepEvent, StepReport, WorldEvent
+from protocol.models import ActionList, Point, Pose, RobotState, RobotStatus, RoundEvent, StepEvent, StepReport, WorldEvent
 from observer.live import view_of_recording
 from transport.mcap_log import read_log, replay
 from observer.render import frames_of, round_from_log, write_round
@@ -409,3 +409,27 @@ def test_the_legend_stays_in_one_place_from_frame_to_frame(recording):
     below = lay.top + 8 + 22 * 4 + 14  # under the outcome's four lines
     np.testing.assert_array_equal(first[below:, lay.width - 230:], last[below:, lay.width - 230:])
     assert "box at the start" in COLOURS
+
+
+def _step_with(round_index: int, step: int, members: tuple[int, ...]) -> bytes:
+    return encode(StepEvent(round=round_index, step=step, actions=(0, 1, 2), reward=0.5, r_distance=0.5,
+                            r_rotation=0.0, r_obstacle=0.0, box=Pose(x=100, y=100), goal=Point(x=800, y=600),
+                            moved=True, reached=False, done=False, members=members))
+
+
+def test_the_robots_table_shows_a_robot_leaving_and_coming_back():
+    """Issue #31: a robot whose link dropped is gone (the env let it go at round 3, step 40),
+    then rejoining once its token is back (it plays from the next round), with both moments."""
+    view = WorldView(WORLD)
+    for rid in range(3):
+        view.liveliness(f"sqkf/{WORLD}/alive/robot/{rid}", True, 1.0)
+    view.ingest(f"sqkf/{WORLD}/env/events", _step_with(3, 40, (0, 1, 2)), 2.0)
+    view.liveliness(f"sqkf/{WORLD}/alive/robot/1", False, 3.0)
+    view.ingest(f"sqkf/{WORLD}/env/events", encode(RobotStatus(robot_id=1, alive=False)), 3.01)  # seen twice
+    view.ingest(f"sqkf/{WORLD}/env/events", _step_with(4, 12, (0, 2)), 9.0)
+    assert re.search(r"│\s+1 │ no\s+│ gone .*│ 3\.40 / … +│", _screen_text(view, 160, None))
+    view.liveliness(f"sqkf/{WORLD}/alive/robot/1", True, 10.0)
+    text = _screen_text(view, 160, None)
+    assert re.search(r"│\s+1 │ yes\s+│ rejoining .*│ 3\.40 / 4\.12 +│", text)
+    view.ingest(f"sqkf/{WORLD}/env/events", _step_with(5, 0, (0, 1, 2)), 12.0)
+    assert "rejoining" not in _screen_text(view, 160, None)
