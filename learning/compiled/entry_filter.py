@@ -15,25 +15,18 @@ __all__ = ["ef_needs_room", "ef_step"]
 
 
 @njit(cache=True)
-def _block(f: EntryFilterArrays, s: int) -> np.ndarray:
-    """State s's covariance block as a cap × cap view; only its lower triangle is kept."""
-    at, cap = f.block_at[s], f.block_cap[s]
-    return f.pool[at: at + cap * cap].reshape((cap, cap))
-
-
-@njit(cache=True)
-def _cov(blk: np.ndarray, a: int, b: int) -> float:
-    return blk[a, b] if a >= b else blk[b, a]
+def _cov(pool: np.ndarray, at: int, a: int, b: int) -> float:
+    """Σ[a, b] of the block packed from ``at`` (its lower triangle, row by row)."""
+    return pool[at + a * (a + 1) // 2 + b] if a >= b else pool[at + b * (b + 1) // 2 + a]
 
 
 @njit(cache=True)
 def _measure(f: EntryFilterArrays, s: int, i: int, j: int, y: float, noise: float) -> None:
     """Scalar update of state s's block for y = r(i) − r(j) + v (j < 0: y = r(i) + v), Var v = noise."""
-    blk = _block(f, s)
-    n = f.block_len[s]
+    pool, at, n = f.pool, f.block_at[s], f.block_len[s]
     u = np.empty(n)
     for m in range(n):
-        u[m] = _cov(blk, m, i) - (_cov(blk, m, j) if j >= 0 else 0.0)
+        u[m] = _cov(pool, at, m, i) - (_cov(pool, at, m, j) if j >= 0 else 0.0)
     if j >= 0:
         var = u[i] - u[j] + noise
         innov = y - (f.r_hat[s, f.slot_code[s, i]] - f.r_hat[s, f.slot_code[s, j]])
@@ -45,8 +38,8 @@ def _measure(f: EntryFilterArrays, s: int, i: int, j: int, y: float, noise: floa
     for a in range(n):
         f.r_hat[s, f.slot_code[s, a]] += u[a] * gain
         ua = u[a] * inv
-        row = blk[a]
-        for b in range(a + 1):  # the row view lets the loop vectorise; the upper triangle is never read
+        row = pool[at + a * (a + 1) // 2: at + a * (a + 1) // 2 + a + 1]
+        for b in range(a + 1):  # the row view lets the loop vectorise
             row[b] -= ua * u[b]
 
 

@@ -51,6 +51,9 @@ class LearnerConfig(BaseModel):
                              "estimates compare its own pushes) or keeps its mean and variance (carry)")
     kalman_change_var: float = Field(0.0, ge=0, description="entry filter, carry: variance added to b when the "
                                                             "world state changes")
+    kalman_dtype: Literal["float64", "float32"] = Field(
+        "float64", description="entry filter: what its covariance blocks are held as (float32: half the memory, "
+                               "estimates to float32's precision; five robots)")
     arbitrate: bool = Field(False, description="§2.5: when the box is trapped (a local minimum), the leader's "
                                                "planner decides until it has escaped (sequential learners)")
     table_dtype: Literal["float64", "float32"] = "float64"

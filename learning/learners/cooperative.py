@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from learning.learners.independent import IndependentQ
-from learning.learners.kalman import RewardFilter
+from learning.learners.entry_filter import filtered, reward_filter
 
 __all__ = ["HystereticQ", "LenientQ", "DistributedQ", "IndependentKalmanQ", "td_error"]
 
@@ -114,21 +114,20 @@ class DistributedQ(IndependentQ):
 
 
 class IndependentKalmanQ(IndependentQ):
-    """Ablation: SQKF's reward filter without its sequence."""
+    """Ablation: SQKF's reward filter without its sequence. Like SQKF's, the filter is indexed
+    by the learner's own Q entry, here (s, aⁱ) (``kalman_index="state"``: by the world state)."""
 
     kind = "iqkf"
 
     def reset_tables(self) -> None:
         super().reset_tables()
-        cfg = self.config
-        self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0, window=cfg.kalman_window,
-                                   kernels=self.kernels)
+        self.filter = reward_filter(self.config, self.config.n_actions, self.kernels)
 
     def learn(self, state: int, actions: Sequence[int], reward: float, next_state: int, terminal: bool) -> float:
         s, s2 = self.check_state(state), self.check_state(next_state, "next_state")
-        used = self.filter.update(s, float(reward))
-        self.ops.q_update(self.table, s, int(actions[self.position]), used, s2, self.config.learning_rate,
-                          self.config.discount, bool(terminal))
+        a = int(actions[self.position])
+        used = filtered(self.filter, s, a, float(reward))
+        self.ops.q_update(self.table, s, a, used, s2, self.config.learning_rate, self.config.discount, bool(terminal))
         return used
 
     def arrays(self) -> dict[str, np.ndarray]:

@@ -25,6 +25,8 @@ eliminated:
 * same state, new entry: g_t − g_{t−1} − μ = r(e_t) − r(e_{t−1}) + noise of variance σ²;
 * same entry: no information on r, b is re-pinned.
 
+A block is its lower triangle packed row by row (`entry_filter_arrays`), grown by half again when full
+and compacted with the others when the pool fills (`ef_grown`), so it holds k(k+1)/2 values and a little room.
 A step costs at most one rank-1 update of one block's lower triangle (k(k+1) flops); memory grows with
 the entries visited. μ and σ² are re-estimated from the b̂ history as in §4.2.2.3. The
 tests check every value against a dense filterpy filter of this same model.
@@ -33,22 +35,58 @@ tests check every value against a dense filterpy filter of this same model.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from learning.learners.entry_filter_arrays import _MU, _T, _USED, _VAR, EntryFilterArrays, new_entry_filter
+from learning.learners.entry_filter_arrays import (_HELD, _MU, _PACKED, _T, _USED, _VAR, ES_FIELDS, EntryFilterArrays,
+                                                   new_entry_filter, packed_size)
 from learning.learners.kernels import load_kernels
 from learning.learners.noise import NoiseEstimate, check_noise_settings
 
-__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_to_arrays", "ef_from_arrays",
-           "ef_nbytes"]
+if TYPE_CHECKING:
+    from learning.learners.config import LearnerConfig
+    from learning.learners.kalman import RewardFilter
+
+__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_compacted", "ef_to_arrays",
+           "ef_from_arrays", "ef_nbytes", "reward_filter", "filtered"]
+
+
+def _live(f: EntryFilterArrays) -> int:
+    """Values the blocks need, each sized to the entries tried in its state."""
+    n = f.block_len.astype(np.int64)
+    return int((n * (n + 1) // 2).sum())
+
+
+def ef_compacted(f: EntryFilterArrays, pool_size: int, in_place: bool = False) -> EntryFilterArrays:
+    """The same filter in a pool of ``pool_size`` values, each block sized to the entries tried
+    in its state and the room the old ones left when they grew filled: ``in_place``, in its own
+    pool block by block from the lowest, so a block only ever moves down; else in a new one by
+    state, so the same filter gives the same pool however it grew."""
+    if in_place and pool_size != f.pool.shape[0]:
+        raise ValueError(f"pool_size: {pool_size} is not the pool's own size {f.pool.shape[0]}")
+    pool = f.pool if in_place else np.zeros(pool_size, dtype=f.pool.dtype)
+    block_at, block_cap = np.full_like(f.block_at, -1), np.zeros_like(f.block_cap)
+    at = 0
+    visited = np.flatnonzero(f.block_at >= 0)
+    for s in visited[np.argsort(f.block_at[visited], kind="stable")] if in_place else visited:
+        n = int(f.block_len[s])
+        size = packed_size(n)
+        pool[at: at + size] = f.pool[int(f.block_at[s]): int(f.block_at[s]) + size]
+        block_at[s], block_cap[s] = at, n
+        at += size
+    sc = f.sc.copy()
+    sc[_USED] = sc[_HELD] = at
+    return f._replace(pool=pool, block_at=block_at, block_cap=block_cap, sc=sc)
 
 
 def ef_grown(f: EntryFilterArrays) -> EntryFilterArrays:
-    """The same filter with twice the pool."""
-    pool = np.zeros(2 * f.pool.shape[0])
-    pool[: f.pool.shape[0]] = f.pool
-    return f._replace(pool=pool)
+    """The filter with room for its next step: compacted (`ef_compacted`) in its own pool while
+    the blocks then fill at most two thirds of it, else into one with room for half as much again."""
+    live, room = _live(f), packed_size(f.slot_of.shape[1])
+    if 3 * (live + room) <= 2 * f.pool.shape[0]:
+        return ef_compacted(f, f.pool.shape[0], in_place=True)
+    return ef_compacted(f, live + live // 2 + 2 * room)
 
 
 class EntryFilter(NoiseEstimate):
@@ -58,14 +96,17 @@ class EntryFilter(NoiseEstimate):
 
     def __init__(self, n_states: int, width: int, *, mu0: float = 0.0, var0: float = 0.1, window: int = 201,
                  min_var: float = 1e-9, change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False,
-                 kernels: str = "compiled") -> None:
-        """``kernels``: the compiled arithmetic, or the ``plain`` one a robot process runs."""
+                 kernels: str = "compiled", dtype: str = "float64") -> None:
+        """``kernels``: the compiled arithmetic, or the ``plain`` one a robot process runs;
+        ``dtype``: what the covariance blocks are held as (float32 halves them)."""
         if n_states <= 0 or width <= 0:
             raise ValueError(f"n_states, width: must be > 0, got {n_states}, {width}")
         check_noise_settings(window, var0, min_var)
         if change_var < 0:
             raise ValueError(f"change_var: must be >= 0, got {change_var}")
-        self.f = new_entry_filter(n_states, width, mu0, var0, window, min_var, change_var, pool, cut)
+        if dtype not in ("float64", "float32"):
+            raise ValueError(f"dtype: {dtype!r} is not float64 or float32")
+        self.f = new_entry_filter(n_states, width, mu0, var0, window, min_var, change_var, pool, cut, dtype)
         self.ops = load_kernels(kernels)
 
     @property
@@ -103,10 +144,11 @@ class EntryFilter(NoiseEstimate):
     def covariance(self, state: int) -> tuple[np.ndarray, np.ndarray]:
         """(entry codes, posterior covariance) of the entries of ``state`` seen so far."""
         f = self.f
-        n, cap, at = int(f.block_len[state]), int(f.block_cap[state]), int(f.block_at[state])
+        n, at = int(f.block_len[state]), int(f.block_at[state])
         if n == 0:
             return np.zeros(0, dtype=np.int32), np.zeros((0, 0))
-        low = np.tril(f.pool[at: at + cap * cap].reshape(cap, cap)[:n, :n])
+        low = np.zeros((n, n))
+        low[np.tril_indices(n)] = f.pool[at: at + packed_size(n)]
         return f.slot_code[state, :n].copy(), low + np.tril(low, -1).T
 
     def saved(self) -> dict[str, np.ndarray]:
@@ -121,12 +163,13 @@ class EntryFilter(NoiseEstimate):
 
 def ef_nbytes(f: EntryFilterArrays) -> int:
     """Bytes a filter holds, counting the pool as far as it is used."""
-    return sum(a.nbytes for a in f) - f.pool.nbytes + int(f.sc[_USED]) * 8
+    return sum(a.nbytes for a in f) - f.pool.nbytes + int(f.sc[_USED]) * f.pool.itemsize
 
 
 def ef_to_arrays(f: EntryFilterArrays) -> dict[str, np.ndarray]:
-    """Named copies of the filter's arrays, the pool trimmed to what is used."""
-    return {k: (v[: int(f.sc[_USED])] if k == "pool" else v).copy() for k, v in f._asdict().items()}
+    """Named copies of the filter's arrays, compacted (`ef_compacted`) to exactly its blocks: the
+    same filter gives the same arrays however its pool grew."""
+    return {k: v.copy() for k, v in ef_compacted(f, _live(f))._asdict().items()}
 
 
 def ef_from_arrays(arrays: dict[str, np.ndarray], like: EntryFilterArrays) -> EntryFilterArrays:
@@ -137,15 +180,53 @@ def ef_from_arrays(arrays: dict[str, np.ndarray], like: EntryFilterArrays) -> En
         if name not in arrays:
             raise ValueError(f"kf_{name}: missing from the saved learner (not an entry-indexed filter?)")
         arr = np.asarray(arrays[name])
+        if name == "sc" and len(ES_FIELDS) - 2 <= len(arr) < len(ES_FIELDS):
+            # saved before `packed` (square blocks: 0) or before `held` (set by the compaction below)
+            arr = np.append(arr, np.zeros(len(ES_FIELDS) - len(arr)))
         if name != "pool" and arr.shape != cur.shape:
             raise ValueError(f"kf_{name}: saved shape {arr.shape} does not match configured {cur.shape}")
         got[name] = arr.astype(cur.dtype).copy()
+    packed = got["sc"][_PACKED] > 0
     used = int(got["sc"][_USED])
-    ends = got["block_at"] + got["block_cap"].astype(np.int64) ** 2
-    if used > got["pool"].shape[0] or ends.max(initial=0) > used:
+    caps = got["block_cap"].astype(np.int64)
+    ends = got["block_at"] + (caps * (caps + 1) // 2 if packed else caps ** 2)
+    if used > got["pool"].shape[0] or ends.max(initial=0) > used or (got["block_len"] > got["block_cap"]).any():
         raise ValueError(f"kf_pool: {got['pool'].shape[0]} values, shorter than its blocks need")
-    width = like.slot_of.shape[1]
-    pool = np.zeros(max(used + width * width, like.pool.shape[0]))
-    pool[:used] = got["pool"][:used]
-    got["pool"] = pool
-    return EntryFilterArrays(**got)
+    f = EntryFilterArrays(**got)
+    if not packed:
+        f = _packed(f)
+    return ef_compacted(f, max(2 * _live(f) + packed_size(like.slot_of.shape[1]), like.pool.shape[0]))
+
+
+def _packed(f: EntryFilterArrays) -> EntryFilterArrays:
+    """A filter saved with square blocks (cap × cap, lower triangle used), its blocks packed."""
+    pool = f.pool.copy()
+    for s in np.flatnonzero(f.block_at >= 0):
+        at, cap, n = int(f.block_at[s]), int(f.block_cap[s]), int(f.block_len[s])
+        square = f.pool[at: at + cap * cap].reshape(cap, cap)
+        pool[at: at + packed_size(n)] = square[:n, :n][np.tril_indices(n)]
+    sc = f.sc.copy()
+    sc[_PACKED] = 1.0
+    return f._replace(pool=pool, block_cap=f.block_len.astype(f.block_cap.dtype), sc=sc)
+
+
+def reward_filter(cfg: "LearnerConfig", width: int, kernels: str) -> "EntryFilter | RewardFilter":
+    """A learner's §4.2.2 filter over its Q entries (``width`` per state: the prefixes of a
+    sequential robot, the own actions of an independent one), or, ``kalman_index="state"``,
+    over the world states."""
+    if cfg.kalman_index == "entry":
+        return EntryFilter(cfg.n_states, width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0, window=cfg.kalman_window,
+                           min_var=cfg.kalman_min_var, change_var=cfg.kalman_change_var,
+                           cut=cfg.kalman_across_states == "cut", kernels=kernels, dtype=cfg.kalman_dtype)
+    from learning.learners.kalman import RewardFilter
+
+    return RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0, window=cfg.kalman_window,
+                        min_var=cfg.kalman_min_var, kernels=kernels)
+
+
+def filtered(f: "EntryFilter | RewardFilter | None", state: int, code: int, reward: float) -> float:
+    """The reward a learner's Q update uses for its entry (state, code): r̂ of that entry, of
+    the state (the literal index), or the global reward itself (no filter)."""
+    if isinstance(f, EntryFilter):
+        return f.update(state, code, reward)
+    return f.update(state, reward) if f is not None else float(reward)

@@ -20,7 +20,7 @@ import numpy as np
 
 from learning.learners.joint import untaken_action
 from learning.learners.entry_filter_arrays import (_CHANGE, _CUT, _MINVAR, _MU, _MU0, _PREVG, _PREVK, _PREVS, _PREVV,
-                                                   _T, _USED, _VAR, _VAR0, FIRST_CAP, EntryFilterArrays)
+                                                   _T, _USED, _VAR, _VAR0, _HELD, FIRST_CAP, EntryFilterArrays)
 from learning.learners.filter_arrays import (_KP, _MINVAR as _KMINVAR, _MU as _KMU, _MU0 as _KMU0, _NN, _PREVG as _KPREVG,
                                              _PREVN, _T as _KT, _VAR as _KVAR, _VAR0 as _KVAR0, _WIN, MAX_PENDING,
                                              FilterArrays)
@@ -158,30 +158,34 @@ def noise_parameters(history: np.ndarray, t: int, mu0: float, var0: float, min_v
 
 # -- the entry-indexed filter (`learning.learners.entry_filter`) -------------------------
 def ef_needs_room(f: EntryFilterArrays) -> bool:
-    """Could the next step need more pool than is left? (The caller then grows it.)"""
-    width = f.slot_of.shape[1]
-    return int(f.sc[_USED]) + width * width > f.pool.shape[0]
+    """Could the next step need more pool than is left, or do the blocks left behind when
+    theirs grew take more than half as much as the blocks? (The caller then compacts or grows it.)"""
+    room = f.slot_of.shape[1] * (f.slot_of.shape[1] + 1) // 2
+    used, held = int(f.sc[_USED]), int(f.sc[_HELD])
+    return used + room > f.pool.shape[0] or used - held > held // 2 + room
 
 
 def _ef_slot(f: EntryFilterArrays, s: int, code: int) -> int:
-    """The entry's slot in state s's block, made (prior mean 0, variance 1) if new."""
+    """The entry's slot in state s's block, made (prior mean 0, variance 1) if new. A block is
+    its lower triangle packed row by row (row a from a(a+1)/2), so a bigger block is the old
+    one copied as it is, with room for half as many rows again."""
     k = int(f.slot_of[s, code])
     if k >= 0:
         return k
     width = f.slot_of.shape[1]
     cap, n = int(f.block_cap[s]), int(f.block_len[s])
-    if f.block_at[s] < 0 or n == cap:  # a first block, or one twice the size; the old one is left behind
-        new_cap = min(width, FIRST_CAP) if cap == 0 else min(width, 2 * cap)
-        at, old = int(f.sc[_USED]), int(f.block_at[s])
-        f.pool[at: at + new_cap * new_cap] = 0.0
-        for a in range(n):  # the lower triangle, row by row
-            f.pool[at + a * new_cap: at + a * new_cap + a + 1] = f.pool[old + a * cap: old + a * cap + a + 1]
+    if f.block_at[s] < 0 or n == cap:  # a first block, or a bigger one; the old one is left for `ef_compacted`
+        new_cap = min(width, FIRST_CAP) if cap == 0 else min(width, cap + max(cap // 2, FIRST_CAP))
+        at, old, size = int(f.sc[_USED]), int(f.block_at[s]), new_cap * (new_cap + 1) // 2
+        f.pool[at: at + size] = 0.0
+        if n > 0:
+            f.pool[at: at + n * (n + 1) // 2] = f.pool[old: old + n * (n + 1) // 2]
         f.block_at[s] = at
         f.block_cap[s] = new_cap
-        f.sc[_USED] = at + new_cap * new_cap
-        cap = new_cap
+        f.sc[_USED] = at + size
+        f.sc[_HELD] += size - cap * (cap + 1) // 2
     at = int(f.block_at[s])
-    f.pool[at + n * cap + n] = 1.0
+    f.pool[at + n * (n + 1) // 2 + n] = 1.0
     f.slot_of[s, code] = n
     f.slot_code[s, n] = code
     f.r_hat[s, code] = 0.0
@@ -191,13 +195,14 @@ def _ef_slot(f: EntryFilterArrays, s: int, code: int) -> int:
 
 def _ef_measure(f: EntryFilterArrays, s: int, i: int, j: int, y: float, noise: float) -> None:
     """Scalar update of state s's block for y = r(i) − r(j) + v (j < 0: y = r(i) + v), Var v = noise."""
-    at, cap, n = int(f.block_at[s]), int(f.block_cap[s]), int(f.block_len[s])
-    low = f.pool[at: at + cap * cap].reshape(cap, cap)[:n, :n]
+    at, n = int(f.block_at[s]), int(f.block_len[s])
+    packed = f.pool[at: at + n * (n + 1) // 2]
+    rows, cols = _packed_index(n)
     codes = f.slot_code[s, :n]
     r_hat = f.r_hat[s]
-    u = np.concatenate((low[i, :i], low[i:, i]))  # Σ[m, i] for every m, from the lower triangle
+    u = packed[_column(n, i)].astype(np.float64)  # Σ[m, i] for every m, from the lower triangle
     if j >= 0:
-        u -= np.concatenate((low[j, :j], low[j:, j]))
+        u -= packed[_column(n, j)]
         ui, uj = u[i], u[j]
         var = float(ui) - float(uj) + noise
         innov = y - (float(r_hat[codes[i]]) - float(r_hat[codes[j]]))
@@ -207,18 +212,25 @@ def _ef_measure(f: EntryFilterArrays, s: int, i: int, j: int, y: float, noise: f
     gain, inv = innov / var, 1.0 / var
     r_hat[codes] += u * gain
     # the rank-1 downdate of the lower triangle, each element as the compiled loop computes it
-    np.subtract(low, np.multiply.outer(u * inv, u), out=low, where=_lower(n))
+    packed -= (u * inv)[rows] * u[cols]
 
 
-_LOWER: dict[int, np.ndarray] = {}
+_PACKED_INDEX: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _lower(n: int) -> np.ndarray:
-    """The n × n lower-triangle mask (diagonal included)."""
-    got = _LOWER.get(n)
+def _packed_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of each element of an n × n lower triangle packed row by row."""
+    got = _PACKED_INDEX.get(n)
     if got is None:
-        got = _LOWER[n] = np.tri(n, dtype=bool)
+        got = _PACKED_INDEX[n] = np.tril_indices(n)
     return got
+
+
+def _column(n: int, i: int) -> np.ndarray:
+    """Where column i of a packed n × n symmetric matrix lies: (i, m) in row i for m ≤ i,
+    (m, i) in row m below."""
+    m = np.arange(n)
+    return np.where(m <= i, i * (i + 1) // 2 + m, m * (m + 1) // 2 + i)
 
 
 def ef_step(f: EntryFilterArrays, s: int, code: int, g: float) -> float:
@@ -243,8 +255,7 @@ def ef_step(f: EntryFilterArrays, s: int, code: int, g: float) -> float:
         _ef_measure(f, s, k, prev_k, g - float(sc[_PREVG]) - mu, var)
     r = float(f.r_hat[s, code])
     f.history[t % window] = g - r
-    at, cap = int(f.block_at[s]), int(f.block_cap[s])
-    sc[_PREVV] = f.pool[at + k * cap + k]  # Var(b) = Var(r(e_t)) once b is pinned
+    sc[_PREVV] = f.pool[int(f.block_at[s]) + k * (k + 1) // 2 + k]  # Var(b) = Var(r(e_t)) once b is pinned
     sc[_T] = t + 1
     sc[_PREVG] = g
     sc[_PREVS] = s

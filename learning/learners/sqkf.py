@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from learning.learners.base import Learner
-from learning.learners.entry_filter import EntryFilter
+from learning.learners.entry_filter import EntryFilter, filtered, reward_filter
 from learning.learners.joint import n_prefixes, prefix_code
 from learning.learners.kalman import RewardFilter
 
@@ -31,15 +31,8 @@ class SQKF(Learner):
         self.width = n_prefixes(self.position + 1, cfg.n_actions)
         self.table = np.zeros((cfg.n_states, self.width), dtype=cfg.table_dtype)
         self.tau = np.array([cfg.sqkf_tau0])
-        self.filter: EntryFilter | RewardFilter | None = None
-        if cfg.kalman and cfg.kalman_index == "entry":
-            self.filter = EntryFilter(cfg.n_states, self.width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
-                                      window=cfg.kalman_window, min_var=cfg.kalman_min_var,
-                                      change_var=cfg.kalman_change_var, cut=cfg.kalman_across_states == "cut",
-                                      kernels=self.kernels)
-        elif cfg.kalman:
-            self.filter = RewardFilter(cfg.n_states, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
-                                       window=cfg.kalman_window, min_var=cfg.kalman_min_var, kernels=self.kernels)
+        self.filter: EntryFilter | RewardFilter | None = (
+            reward_filter(cfg, self.width, self.kernels) if cfg.kalman else None)
 
     def start_round(self) -> None:
         if self.config.sqkf_tau_per_round:
@@ -56,9 +49,7 @@ class SQKF(Learner):
 
     def filtered_reward(self, state: int, code: int, reward: float) -> float:
         """The reward eq 4.2 uses for entry (state, code): filtered (§4.2.2), or the global one."""
-        if isinstance(self.filter, EntryFilter):
-            return self.filter.update(state, code, reward)
-        return self.filter.update(state, reward) if self.filter is not None else float(reward)
+        return filtered(self.filter, state, code, reward)
 
     def learn(self, state: int, actions: Sequence[int], reward: float, next_state: int, terminal: bool) -> float:
         s, s2 = self.check_state(state), self.check_state(next_state, "next_state")

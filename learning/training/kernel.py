@@ -51,7 +51,8 @@ def run_round(
     NEED_PLAN (set rs[plan] and ``forced``, then call again).
 
     SQKF's filter is ``kf`` (one for the team: indexed by world state, every robot's is the
-    same) or, with lp[entry_filter], ``efs``: each robot's own, indexed by its Q entry.
+    same) or, with lp[entry_filter], ``efs``: each robot's own, indexed by its Q entry (grown,
+    and compacted, by the caller: `learning.learners.entry_filter.ef_grown`).
     With lp[arbitrate] the §2.5 switch ``arb`` watches the box after every step; while it
     hands the rights to the leader, each step's joint push is the leader's plan, which the
     caller makes, and the robots learn from it as from their own choice."""

@@ -36,7 +36,7 @@ class TeamState:
                             1.0 if config.kalman else 0.0, 1.0 if self.entry else 0.0,
                             1.0 if config.arbitrate else 0.0], dtype=np.float64)
         assert len(self.lp) == len(LP_FIELDS)
-        self.pack(self._fresh())
+        self.pack(self._fresh(), fresh=True)
 
     def _fresh(self) -> list[Learner]:
         """Untrained learners; for team Q only robot 0's copy, the others being identical."""
@@ -44,32 +44,36 @@ class TeamState:
             return [make_learner(self.config, 0, team_seeds(self.config, self.seed)[0])]
         return make_team(self.config, self.seed)
 
-    def pack(self, learners: list[Learner]) -> None:
-        """Take the state of ``learners`` (one per robot, in sequence order)."""
+    def pack(self, learners: list[Learner], fresh: bool = False) -> None:
+        """Take the state of ``learners`` (one per robot, in sequence order). ``fresh``: untrained
+        learners made for this team and used no more, so their filters are taken as they are and
+        their tables, zeros, made as zeros: neither takes memory until a state is visited."""
         cfg = self.config
+        take = (lambda f: f) if fresh else _copy
         first = learners[0]
         if cfg.kind == "team":
-            self.tables = first.table.copy()
+            self.tables = np.zeros(first.table.shape, dtype=first.table.dtype) if fresh else first.table.copy()
             self.offsets = np.array([0, self.tables.shape[1]], dtype=np.int64)
             self.visits = first.visits.copy()
             self.rngs = first.rng_state[None, :].copy()
         else:
             widths = [lr.table.shape[1] for lr in learners]
             self.offsets = np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)
-            self.tables = np.ascontiguousarray(np.concatenate([lr.table for lr in learners], axis=1))
+            self.tables = (np.zeros((first.table.shape[0], int(self.offsets[-1])), dtype=first.table.dtype) if fresh
+                           else np.ascontiguousarray(np.concatenate([lr.table for lr in learners], axis=1)))
             self.visits = np.zeros(1, dtype=np.int64)
             self.rngs = np.stack([lr.rng_state for lr in learners]).copy()
         self.taus = np.array([float(lr.tau[0]) if hasattr(lr, "tau") else 0.0 for lr in learners])
         kf = getattr(first, "filter", None)
-        self.kf = _copy(kf.f) if isinstance(kf, RewardFilter) else new_filter(1, 1, 0.0, 0.1, 2, 1e-9)
+        self.kf = take(kf.f) if isinstance(kf, RewardFilter) else new_filter(1, 1, 0.0, 0.1, 2, 1e-9)
         if self.entry:
-            self.efs = tuple(_copy(lr.filter.f) for lr in learners if isinstance(lr.filter, EntryFilter))
+            self.efs = tuple(take(lr.filter.f) for lr in learners if isinstance(lr.filter, EntryFilter))
         else:  # the compiled loop takes a filter per robot either way; these are never used
             self.efs = tuple(new_entry_filter(1, 1, 0.0, 0.1, 2, 1e-9, pool=1) for _ in range(cfg.n_robots))
 
     def reset(self) -> None:
         """Back to untrained robots (zero tables, fresh schedules), same seeds."""
-        self.pack(self._fresh())
+        self.pack(self._fresh(), fresh=True)
 
     def grow_filter(self) -> None:
         """Room for the next step: the team's filter, or each robot's entry filter that needs it."""

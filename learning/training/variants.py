@@ -14,6 +14,9 @@ from learning.learners.config import LEARNER_KINDS, checked_config
 
 __all__ = ["VARIANTS", "learner_config", "read_learner_config", "given_fields", "STUDIES", "Study", "study_cases"]
 
+_ANNEALED: dict[str, Any] = {"sqkf_tau0": 0.99, "sqkf_tau_decay": 0.999, "sqkf_tau_per_round": False,
+                              "sqkf_tau_min": 0.1}
+
 # name → LearnerConfig overrides. "sqkf" is the reading that reproduces Chapter 4 (docs/
 # architecture.md §8); "sqkf-state" is §4.2.2 read literally, with Chapter 3's
 # η and §4.2.1's τ schedule (the reading that learns to stall); "sequential" drops the filter;
@@ -25,6 +28,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "sqkf-state": {"kind": "sqkf", "kalman": True, "kalman_index": "state", "learning_rate": 0.8,
                    "sqkf_tau0": 0.99, "sqkf_tau_decay": 0.999, "sqkf_tau_per_round": True, "kalman_min_var": 1e-9},
     "sequential": {"kind": "sqkf", "kalman": False},
+    # η = 0.2: in §4.3's world, whose obstacles come and go, both phases within the thesis's figures
+    "sqkf-eta0.2": {"kind": "sqkf", "kalman": True, "learning_rate": 0.2},
+    # §4.2.1's τ read over the whole run: 0.99, ×0.999 every step, never restarted (floored at 0.1), so a
+    # trained team chooses almost greedily; with the planner it is the reading nearest the optimal bound
+    "sqkf-annealed": {"kind": "sqkf", "kalman": True, **_ANNEALED},
+    "sqkf+planner-annealed": {"kind": "sqkf", "kalman": True, "arbitrate": True, **_ANNEALED},
 }  # "iqkf" is independent Q learning from the Kalman-filtered reward (an ablation)
 
 

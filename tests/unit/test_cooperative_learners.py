@@ -78,13 +78,26 @@ def test_hysteretic_q_learns_slowly_from_bad_news():
 
 
 def test_independent_q_with_the_filter_learns_from_the_filtered_reward():
-    """The ablation: eq 3.7 on r̂(s) of §4.2.2. First step, P0 = I, μ = 0: g = r(i) + b with prior
-    variances 1 (r) and 1 + σ² (b after the process noise), so r̂(i) = g · 1 / (1 + 1 + σ²)."""
+    """The ablation: eq 3.7 on r̂ of §4.2.2, indexed by the learner's entry (s, aⁱ). First step,
+    P0 = I, μ = 0: g = r(i) + b with prior variances 1 (r) and 1 + σ² (b after the process
+    noise), so r̂(i) = g · 1 / (1 + 1 + σ²)."""
     cfg = LearnerConfig(kind="iqkf", n_robots=2, n_states=4, n_actions=6, learning_rate=1.0, kalman_var0=0.1)
     lr = make_learner(cfg, 1, 0)
     used = lr.learn(2, (0, 3), 1.1, 3, True)
     assert used == pytest.approx(1.1 / (2.0 + 0.1))
     assert lr.table[2, 3] == pytest.approx(used)
+
+
+def test_independent_q_with_the_filter_credits_each_of_its_actions_apart():
+    """§4.2.2 with C_t at the learner's own entry: two pushes tried in one state, with rewards
+    1 and 3, get filtered rewards in that order (indexed by the world state, as the ablation
+    once was, every push in a state shares one r̂)."""
+    cfg = LearnerConfig(kind="iqkf", n_robots=1, n_states=2, n_actions=6, learning_rate=1.0)
+    lr = make_learner(cfg, 0, 0)
+    for _ in range(20):
+        lr.learn(0, (1,), 1.0, 0, False)
+        lr.learn(0, (4,), 3.0, 0, False)
+    assert lr.filter.estimate(0, 4) - lr.filter.estimate(0, 1) == pytest.approx(2.0, abs=0.05)
 
 
 @pytest.mark.parametrize("kind", ["hysteretic", "lenient", "distributed", "vdn", "iqkf"])

@@ -75,6 +75,21 @@ def test_matches_dense_filter_of_the_same_model(rng, n_states, width, steps, win
 
 
 @pytest.mark.parametrize("cut", [True, False])
+def test_blocks_held_in_float32_match_the_dense_filter_to_float32s_precision(rng, cut):
+    """The same model with its covariance blocks held as float32 (`kalman_dtype`, five robots):
+    each block value is rounded to float32 (relative 6e-8) as it is stored, so over 1,500
+    steps the filtered rewards stay within 3e-5 of the dense float64 filter's."""
+    n_states, width, steps = 4, 6, 1500
+    steps_ = entry_stream(rng, n_states, width, steps)
+    ref_filtered, ref_r, _, _ = dense_entry_reference(steps_, n_states, width, cut=cut)
+    f = EntryFilter(n_states, width, pool=16, cut=cut, dtype="float32")
+    fast = np.array([f.update(s, c, g) for s, c, g in steps_])
+    assert f.f.pool.dtype == np.float32
+    np.testing.assert_allclose(fast, ref_filtered, rtol=0, atol=3e-5)
+    np.testing.assert_allclose(f.f.r_hat, ref_r, rtol=0, atol=3e-5)
+
+
+@pytest.mark.parametrize("cut", [True, False])
 def test_posterior_is_block_diagonal_by_world_state_and_blocks_match_the_dense_covariance(rng, cut):
     """The dense filter of this model never correlates two states' entries; each state's block
     of its covariance is the block the fast filter keeps."""
@@ -141,6 +156,49 @@ def test_saved_filter_resumes_exactly(rng):
         a.update(s, c, g)
     b.restore_saved(a.saved())
     for s, c, g in steps_[600:]:
+        assert a.update(s, c, g) == b.update(s, c, g)
+
+
+def test_a_saved_filter_holds_each_state_s_block_over_exactly_the_entries_tried_there(rng):
+    """§4.2.2's covariance, block-diagonal by world state: saved, state s keeps the k(k+1)/2
+    values of the lower triangle over its k tried entries, nothing for untried ones or the
+    room the blocks grew into."""
+    steps_ = entry_stream(rng, 7, 40, 2500)
+    f = EntryFilter(7, 40, pool=1)
+    for s, c, g in steps_:
+        f.update(s, c, g)
+    tried = [len({c for s, c, _ in steps_ if s == state}) for state in range(7)]
+    saved = f.saved()
+    assert list(saved["kf_block_len"]) == tried
+    assert saved["kf_pool"].shape == (sum(k * (k + 1) // 2 for k in tried),)
+
+
+def test_a_filter_saved_with_square_blocks_loads_with_the_same_estimates_and_covariances(rng):
+    """Tables written before the blocks were packed (each block cap × cap, its lower triangle
+    used, no ``packed`` flag) load into the packed layout and go on as the filter they were."""
+    steps_ = entry_stream(rng, 5, 12, 1500)
+    a = EntryFilter(5, 12, window=50)
+    for s, c, g in steps_[:800]:
+        a.update(s, c, g)
+    old = a.saved()
+    square, at = [], []
+    for state in range(5):
+        codes, cov = a.covariance(state)
+        cap = len(codes) + 3  # a square block with rows to spare, as the old layout grew them
+        block = np.zeros((cap, cap))
+        block[: len(codes), : len(codes)] = np.tril(cov)
+        at.append(sum(b.size for b in square) if len(codes) else -1)
+        square.append(block if len(codes) else np.zeros((0, 0)))
+    old["kf_pool"] = np.concatenate([b.ravel() for b in square])
+    old["kf_block_at"] = np.array(at, dtype=np.int64)
+    old["kf_block_cap"] = np.array([b.shape[0] for b in square], dtype=np.int32)
+    old["kf_sc"] = old["kf_sc"][:13].copy()  # the 13 scalars of that layout: no packed, no held
+    old["kf_sc"][7] = old["kf_pool"].shape[0]  # "used"
+    b = EntryFilter(5, 12, window=50)
+    b.restore_saved(old)
+    for state in range(5):
+        np.testing.assert_array_equal(b.covariance(state)[1], a.covariance(state)[1])
+    for s, c, g in steps_[800:]:
         assert a.update(s, c, g) == b.update(s, c, g)
 
 

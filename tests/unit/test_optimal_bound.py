@@ -28,8 +28,10 @@ def test_a_straight_push_needs_the_distance_over_the_longest_step():
 
 
 def test_an_obstacle_in_the_way_costs_steps_and_the_start_pose_is_kept():
-    free = optimal_steps(_world((200.0, 350.0, 0.0), (600.0, 350.0)))
-    blocked = _world((200.0, 350.0, 0.0), (600.0, 350.0), [(400.0, 350.0, 60.0)])
+    """The box (eq 3.12-3.14) must swing round an obstacle that grazes its straight path; the
+    search works on a copy of the world."""
+    free = optimal_steps(_world((300.0, 350.0, 0.0), (500.0, 350.0)))
+    blocked = _world((300.0, 350.0, 0.0), (500.0, 350.0), [(400.0, 400.0, 25.0)])
     before = blocked.pose.copy()
     assert optimal_steps(blocked) > free
     np.testing.assert_array_equal(blocked.pose, before)

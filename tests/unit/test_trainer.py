@@ -137,6 +137,21 @@ def test_interrupted_protocol_resumes_to_the_same_results(tmp_path: Path):
     assert (out / "rounds.csv").read_text().count("\n") == 1 + 2 + 6 + 2
 
 
+def test_the_annealed_reading_carries_tau_across_rounds_down_to_its_floor():
+    """§4.2.1: τ starts at 0.99 and is multiplied by 0.999 at every step; `sqkf-annealed` never
+    restarts it, so after rounds of n1 and n2 steps each robot's τ is 0.99·0.999^(n1+n2), and
+    it stops at the 0.1 floor."""
+    from learning.training.variants import learner_config
+
+    trainer = Trainer(WorldConfig(max_steps=300), learner_config("sqkf-annealed", 3), seed=4)
+    n1 = trainer.run_round().steps
+    n2 = trainer.run_round().steps
+    np.testing.assert_allclose(trainer.team.taus, 0.99 * 0.999 ** (n1 + n2), rtol=1e-9)
+    for _ in range(12):
+        trainer.run_round()
+    np.testing.assert_array_equal(trainer.team.taus, 0.1)
+
+
 def test_world_and_learner_robot_counts_must_agree():
     with pytest.raises(ValueError, match="n_robots"):
         Trainer(WorldConfig(n_robots=3), LearnerConfig(kind="team", n_robots=2), seed=0)

@@ -94,6 +94,25 @@ def test_dynamic_obstacles_appear_and_disappear_but_never_on_the_box():
     assert changed > 0 and len(set(counts)) > 1
 
 
+def test_the_shipped_section_4_3_world_lets_every_obstacle_come_and_go():
+    """§4.3: "the obstacles may occur and disappear randomly in the path". The world file the
+    experiment runs it with (`deploy/worlds/dynamic.json`) flags every obstacle removable, and
+    within one round of 1,000 steps each of them is seen both present and absent."""
+    from protocol.config_files import model_from_file
+    from repo_paths import DEPLOY
+
+    cfg = model_from_file(DEPLOY / "worlds" / "dynamic.json", WorldConfig, "--world-config")
+    assert cfg.removable_fraction == 1.0 and cfg.dynamic_rate > 0
+    w = World(cfg, seed=3)
+    w.reset()
+    seen_on, seen_off = np.zeros(cfg.n_obstacles, bool), np.zeros(cfg.n_obstacles, bool)
+    for _ in range(1000):
+        assert not w.step([0, 1, 0]).done  # a1 + a2 cancel: the box creeps along +x
+        seen_on |= w.active
+        seen_off |= ~w.active
+    assert seen_on.all() and seen_off.all()
+
+
 def test_static_world_keeps_every_obstacle():
     """dynamic_rate = 0 (the default) leaves the obstacle set alone."""
     w = World(seed=11)
