@@ -27,9 +27,9 @@ run: bytecode
 demo: $(BIN)/sqkf
 	$(BIN)/sqkf demo --out results/demo
 
-# one worker more than there are cores: the process tests spend part of their time waiting on other
-# processes, and the spare worker fills it (docs/development.md)
-TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 1 )))
+# two workers more than there are cores: the process tests spend part of their time waiting on other
+# processes (the partition tests most of it, on cut links), and the spare workers fill it (docs/development.md)
+TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 2 )))
 
 test: kernels
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal
@@ -51,6 +51,8 @@ docs: $(BIN)/sqkf
 experiment: $(BIN)/sqkf
 	$(BIN)/sqkf experiment thesis --optimal 100 --out results
 	$(BIN)/sqkf experiment thesis --learners sqkf-state --untrained 100 --train 1000 --trained 100 --out results/literal
+	$(BIN)/sqkf experiment thesis --learners independent,sqkf,sqkf-eta0.2,sqkf-annealed,sqkf+planner,sqkf+planner-annealed \
+		--world-config deploy/worlds/dynamic.json --optimal 100 --out results/dynamic
 
 bench: bytecode
 	$(BIN)/python benchmarks/bench_kalman.py
@@ -66,6 +68,7 @@ bench: bytecode
 	$(BIN)/python benchmarks/bench_vision.py
 	$(BIN)/python benchmarks/vision_trials.py
 	$(BIN)/python benchmarks/bench_load.py
+	$(BIN)/python benchmarks/bench_cluster.py
 
 soak: $(BIN)/sqkf
 	$(BIN)/python benchmarks/soak.py

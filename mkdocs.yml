@@ -33,6 +33,7 @@ nav:
       - Real Pioneers: pioneer.md
       - The first-version system: first-version.md
       - MARL tooling: marl.md
+      - Experiments on a Ray cluster: cluster.md
       - Watching a world: watching.md
   - Development: development.md
 validation:  # --strict then fails on any of these

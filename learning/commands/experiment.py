@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
@@ -32,6 +33,7 @@ THESIS = {
     "sqkf": "1500→300; r .05→1.15 (4.3/4.4)",
     "sqkf+planner": "1500→300 (4.3), SQKF with §2.5's planner",
     "sequential": "– (SQKF without its filter)",
+    "sqkf+planner-annealed": "1500→300 (4.3), §4.2.1's τ over the run",
 }
 COMPARE_LEARNERS = ("independent", "team", "sqkf", "sqkf+planner", "sequential", "sqkf-state", "iqkf", "hysteretic",
                     "lenient", "distributed", "vdn")
@@ -99,10 +101,16 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from learning.training.experiment import Protocol
     from learning.training.report import (aggregate, comparison_markdown, results_markdown, results_table,
                                              write_figures)
-    from learning.training.runner import run_jobs, seed_jobs
+    from learning.training.runner import JobsFailed, run_jobs, seed_jobs
     from learning.training.variants import read_learner_config
 
     world = world_from_args(args)
+    _writable(Path(args.out))
+    backend = None
+    if args.cluster is not None:
+        from learning.training.cluster import RayCluster
+
+        backend = RayCluster(args.cluster)  # no Ray, a bad address, no head: said here, before any work
     sizes = COMPARE_ROUNDS if args.which == "compare" else THESIS_ROUNDS
     seeds = parse_seeds(args.seeds) if args.seeds else list(DEFAULT_SEEDS.get(args.which, (0,)))
     protocol = Protocol(untrained=sizes[0] if args.untrained is None else args.untrained,
@@ -117,7 +125,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.which == "compare" or args.optimal is not None:
         bounds = _bounds(cases, protocol, seeds, out, args.optimal, quiet=args.quiet)
     jobs = seed_jobs(cases, protocol, seeds, out, bounds)
-    results = run_jobs(jobs, args.jobs, show_progress=not args.quiet)
+    try:
+        results = run_jobs(jobs, args.jobs, show_progress=not args.quiet, backend=backend)
+    except JobsFailed as exc:
+        print(f"sqkf experiment: {exc}", file=sys.stderr, flush=True)
+        return 1
     index = out / "summary.json"
     merged: dict[str, Any] = json.loads(index.read_text()) if index.exists() else {}  # earlier runs into this folder
     for label, _, _ in cases:
@@ -136,6 +148,19 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         atomic_write_bytes(out / "comparison.md", comparison_markdown(merged, protocol).encode())  # with earlier runs
     console().print(f"results in {out}")
     return 0
+
+
+def _writable(folder: Path) -> None:
+    """This process writes every result and checkpoint, on a cluster too: it must be able to."""
+    import tempfile
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"--out {folder}: cannot write there ({exc.strerror or exc}); this process writes "
+                         "every result and checkpoint, on a cluster too") from None
 
 
 def _bounds(cases: Sequence[tuple[str, Any, Any]], protocol: Any, seeds: Sequence[int], out: Path,
@@ -184,7 +209,10 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
                     help="also compute the optimal-planner bound of the first N evaluation layouts of each seed "
                          "(all without N; always on for compare)")
     ex.add_argument("--checkpoint-every", type=int, default=1000, help="training rounds between checkpoints (a run resumes from the last)")
-    ex.add_argument("--jobs", type=int, default=2, help="learner × seed runs at once (processes)")
+    ex.add_argument("--jobs", type=int, default=2, help="learner × seed runs at once (processes on this machine)")
+    ex.add_argument("--cluster", nargs="?", const="auto", default=None, metavar="ADDRESS",
+                    help="run each job as a task on a Ray cluster: HEAD:6379, ray://HEAD:10001 or auto (the one "
+                         "started on this machine); results still written here (extra 'cluster')")
     ex.add_argument("--out", required=True, metavar="FOLDER",
                     help="folder for the results, required (a later run adds to it; nothing is written elsewhere)")
     ex.add_argument("--quiet", action="store_true", help="no progress bars")

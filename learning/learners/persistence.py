@@ -16,9 +16,10 @@ from typing import Any
 import numpy as np
 
 from learning.learners.config import LearnerConfig
-from transport.files import atomic_write, atomic_write_bytes
+from transport.files import atomic_write_bytes
+from transport.npz import npz_bytes
 
-__all__ = ["save_team", "load_team_arrays", "load_robot_arrays", "read_metadata", "TableFileError", "FORMAT_VERSION"]
+__all__ = ["save_team", "team_file_bytes", "load_team_arrays", "load_robot_arrays", "read_metadata", "TableFileError", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
 _META_KEY = "__meta__"
@@ -28,21 +29,29 @@ class TableFileError(ValueError):
     """A table file is unreadable or does not match the configuration."""
 
 
+def team_file_bytes(config: LearnerConfig, robots: list[dict[str, np.ndarray]] | dict[int, dict[str, np.ndarray]],
+                    meta: dict[str, Any]) -> tuple[bytes, bytes]:
+    """The archive and its JSON sidecar of a table file (`save_team`), as bytes that depend on
+    the tables alone (`transport.npz`)."""
+    robots = dict(enumerate(robots)) if isinstance(robots, list) else robots
+    full_meta = {"format_version": FORMAT_VERSION, "learner": config.kind, "config": config.model_dump(),
+                 "robots": sorted(robots), **meta}
+    arrays = {f"r{i}.{name}": arr for i, robot in robots.items() for name, arr in robot.items()}
+    arrays[_META_KEY] = np.frombuffer(json.dumps(full_meta).encode(), dtype=np.uint8)
+    return npz_bytes(arrays, compress=True), json.dumps(full_meta, indent=2).encode()
+
+
 def save_team(path: Path, config: LearnerConfig, robots: list[dict[str, np.ndarray]] | dict[int, dict[str, np.ndarray]],
               meta: dict[str, Any]) -> None:
     """Write robots' arrays (``r<i>.<name>``) and the metadata to ``path``; ``robots`` is
     every robot in order, or {robot id: arrays} for a file holding only some (a robot
     process saving its own tables)."""
     path = Path(path)
-    robots = dict(enumerate(robots)) if isinstance(robots, list) else robots
     if path.suffix != ".npz":
         raise ValueError(f"path: table files end in .npz, got {path.name!r}")
-    full_meta = {"format_version": FORMAT_VERSION, "learner": config.kind, "config": config.model_dump(),
-                 "robots": sorted(robots), **meta}
-    arrays = {f"r{i}.{name}": arr for i, robot in robots.items() for name, arr in robot.items()}
-    arrays[_META_KEY] = np.frombuffer(json.dumps(full_meta).encode(), dtype=np.uint8)
-    atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays), suffix=".tmp.npz")
-    atomic_write_bytes(path.with_suffix(".json"), json.dumps(full_meta, indent=2).encode())
+    archive, sidecar = team_file_bytes(config, robots, meta)
+    atomic_write_bytes(path, archive)
+    atomic_write_bytes(path.with_suffix(".json"), sidecar)
 
 
 def _open(path: Path) -> Any:

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from transport.files import atomic_write_bytes
+from transport.npz import npz_bytes
 
-__all__ = ["CheckpointError", "write_checkpoint", "read_checkpoint", "MAGIC"]
+__all__ = ["CheckpointError", "write_checkpoint", "read_checkpoint", "encode_checkpoint", "decode_checkpoint", "MAGIC"]
 
 MAGIC = b"SQKF-CHECKPOINT 1\n"
 _HEAD = struct.Struct(">32sQ")  # digest, body length
@@ -29,11 +30,14 @@ class CheckpointError(ValueError):
     """A checkpoint that is missing, truncated, corrupt or not one of ours; it was not loaded."""
 
 
+def encode_checkpoint(arrays: dict[str, np.ndarray]) -> bytes:
+    """A checkpoint's bytes: what `write_checkpoint` writes, or a cluster's worker sends its driver."""
+    body = npz_bytes(arrays)
+    return MAGIC + _HEAD.pack(hashlib.sha256(body).digest(), len(body)) + body
+
+
 def write_checkpoint(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    body = buf.getvalue()
-    atomic_write_bytes(Path(path), MAGIC + _HEAD.pack(hashlib.sha256(body).digest(), len(body)) + body)
+    atomic_write_bytes(Path(path), encode_checkpoint(arrays))
 
 
 def read_checkpoint(path: Path) -> dict[str, np.ndarray]:
@@ -43,19 +47,24 @@ def read_checkpoint(path: Path) -> dict[str, np.ndarray]:
         raw = path.read_bytes()
     except OSError as exc:
         raise CheckpointError(f"{path}: cannot be read ({exc.strerror})") from None
+    return decode_checkpoint(raw, str(path))
+
+
+def decode_checkpoint(raw: bytes, where: str) -> dict[str, np.ndarray]:
+    """The arrays of checkpoint bytes (``where`` names them in an error), checked before parsing."""
     if not raw.startswith(MAGIC):
-        raise CheckpointError(f"{path}: not an sqkf checkpoint (no {MAGIC.strip().decode()!r} header)")
+        raise CheckpointError(f"{where}: not an sqkf checkpoint (no {MAGIC.strip().decode()!r} header)")
     head = raw[len(MAGIC): len(MAGIC) + _HEAD.size]
     if len(head) < _HEAD.size:
-        raise CheckpointError(f"{path}: truncated inside its header ({len(raw)} bytes)")
+        raise CheckpointError(f"{where}: truncated inside its header ({len(raw)} bytes)")
     digest, length = _HEAD.unpack(head)
     body = raw[len(MAGIC) + _HEAD.size:]
     if len(body) != length:
-        raise CheckpointError(f"{path}: truncated or padded: the body is {len(body)} bytes, its header says {length}")
+        raise CheckpointError(f"{where}: truncated or padded: the body is {len(body)} bytes, its header says {length}")
     if hashlib.sha256(body).digest() != digest:
-        raise CheckpointError(f"{path}: corrupt: the body's SHA-256 does not match its header")
+        raise CheckpointError(f"{where}: corrupt: the body's SHA-256 does not match its header")
     try:
         with np.load(io.BytesIO(body), allow_pickle=False) as data:
             return {name: data[name] for name in data.files}
     except (OSError, ValueError, zipfile.BadZipFile) as exc:  # a digest-correct body we cannot parse
-        raise CheckpointError(f"{path}: unreadable arrays ({exc})") from None
+        raise CheckpointError(f"{where}: unreadable arrays ({exc})") from None

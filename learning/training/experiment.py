@@ -19,13 +19,13 @@ import numpy as np
 
 from world.config import WorldConfig
 from learning.learners import LearnerConfig
-from learning.learners.persistence import save_team
-from transport.files import atomic_write_bytes
-from learning.training.checkpoint import read_checkpoint, write_checkpoint
+from learning.learners.persistence import team_file_bytes
+from learning.training.checkpoint import decode_checkpoint, encode_checkpoint
+from learning.training.job_files import MARKER, Checkpoints, FolderCheckpoints, write_results
 from learning.training.stats import ROUND_COLUMNS, phase_summary, round_rows
 from learning.training.trainer import RoundResult, Trainer, make_trainer
 
-__all__ = ["Protocol", "run_protocol", "run_untrained", "run_training", "run_trained"]
+__all__ = ["Protocol", "run_protocol", "job_marker", "run_untrained", "run_training", "run_trained"]
 
 Progress = Callable[[str, int], None]
 
@@ -102,27 +102,42 @@ def _rows(results: list[RoundResult]) -> np.ndarray:
                     dtype=np.float64).reshape(-1, 6)
 
 
+def _description(world: WorldConfig, learner: LearnerConfig, protocol: Protocol) -> dict[str, object]:
+    return {"world": world.model_dump(), "learner": learner.model_dump(), "protocol": protocol.__dict__}
+
+
+def job_marker(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
+               bounds: list[int | None] | None = None) -> bytes:
+    """What a job is (its world, learner, protocol and optimal bounds), as its folder's marker."""
+    return json.dumps({**_description(world, learner, protocol), "bounds": bounds}, sort_keys=True, indent=1).encode()
+
+
 def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol, out_dir: Path | None = None,
-                 progress: Progress = _noop, bounds: list[int | None] | None = None) -> dict[str, object]:
+                 progress: Progress = _noop, bounds: list[int | None] | None = None,
+                 checkpoints: Checkpoints | None = None) -> dict[str, object]:
     """Run the three phases for one learner; writes CSV, JSON and tables under ``out_dir``.
 
-    With ``out_dir`` the training phase checkpoints every ``checkpoint_every`` rounds and
-    a re-run with the same arguments resumes from the last checkpoint.
+    The training phase checkpoints every ``checkpoint_every`` rounds (to ``out_dir``, or to
+    ``checkpoints``), and a re-run with the same arguments resumes from the last checkpoint.
+    With ``checkpoints`` and no ``out_dir`` the result files are returned, not written
+    (``summary["_files"]``: a worker hands them to the run's driver).
     """
     trainer = make_trainer(world, learner, seed=protocol.seed)
-    ckpt = Path(out_dir) / "checkpoint.ckpt" if out_dir else None
+    if checkpoints is None and out_dir is not None:
+        checkpoints = FolderCheckpoints(Path(out_dir))
     untrained: list[RoundResult] | None = None
     train_done: list[RoundResult] = []
-    fingerprint = json.dumps({"world": world.model_dump(), "learner": learner.model_dump(),
-                              "protocol": protocol.__dict__}, sort_keys=True)
-    if ckpt is not None and ckpt.exists():
-        data = read_checkpoint(ckpt)  # a damaged checkpoint raises CheckpointError: reported, never loaded
+    fingerprint = json.dumps(_description(world, learner, protocol), sort_keys=True)
+    raw = checkpoints.load() if checkpoints is not None else None
+    if raw is not None:
+        data = decode_checkpoint(raw, checkpoints.where)  # damaged: CheckpointError, reported, never loaded
         if bytes(data["fingerprint"]).decode() == fingerprint:  # else another configuration's: start over
             untrained = _results_from_rows(data["untrained"])
             train_done = _results_from_rows(data["train"])
             trainer.team.restore_checkpoint(data)
             trainer.reseed_world(protocol.seed, first_round=int(data["world_round"]) + 1)
             trainer.rounds_trained = len(train_done)
+            progress("resumed", len(train_done))  # where it goes on from (not rounds played now)
             progress("untrained", len(untrained))
             progress("train", len(train_done))
     if untrained is None:
@@ -132,33 +147,35 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
         trainer.reseed_world(protocol.seed)
 
     def checkpoint(done: list[RoundResult]) -> None:
-        if ckpt is None:
+        if checkpoints is None:
             return
-        write_checkpoint(ckpt, {"fingerprint": np.frombuffer(fingerprint.encode(), dtype=np.uint8),
-                                "untrained": _rows(untrained), "train": _rows(done),
-                                "world_round": np.array(trainer.world.round_index),
-                                **trainer.team.checkpoint_arrays()})
+        checkpoints.save(encode_checkpoint({"fingerprint": np.frombuffer(fingerprint.encode(), dtype=np.uint8),
+                                            "untrained": _rows(untrained), "train": _rows(done),
+                                            "world_round": np.array(trainer.world.round_index),
+                                            **trainer.team.checkpoint_arrays()}))
 
     train = run_training(trainer, protocol.train, progress, checkpoint, protocol.checkpoint_every, train_done)
     trained = run_trained(trainer, protocol.trained, protocol.eval_seed, progress)
-    summary = {
+    summary: dict[str, object] = {
         "learner": learner.kind, "kalman": learner.kalman if learner.kind == "sqkf" else learner.kind == "iqkf",
         "n_robots": world.n_robots, "seed": protocol.seed,
         "untrained": phase_summary(untrained, bounds), "train": phase_summary(train),
         "trained": phase_summary(trained, bounds),  # both phases play rounds 0.. of the evaluation seed
     }
-    if out_dir is not None:
-        out = Path(out_dir)
+    if checkpoints is not None:
         buf = io.StringIO()
         writer = csv.writer(buf)
         writer.writerow(ROUND_COLUMNS)
         for phase, res in (("untrained", untrained), ("train", train), ("trained", trained)):
             writer.writerows(round_rows(phase, res))
-        atomic_write_bytes(out / "rounds.csv", buf.getvalue().encode())
-        atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2).encode())
-        save_team(out / "tables.npz", learner, [trainer.team.robot_arrays(i) for i in range(learner.n_robots)],
-                  {"seed": protocol.seed, "rounds_trained": len(train), "world": world.model_dump()})
-        if ckpt is not None:
-            ckpt.unlink(missing_ok=True)
+        archive, sidecar = team_file_bytes(learner, [trainer.team.robot_arrays(i) for i in range(learner.n_robots)],
+                                           {"seed": protocol.seed, "rounds_trained": len(train),
+                                            "world": world.model_dump()})
+        files = {"rounds.csv": buf.getvalue().encode(), "summary.json": json.dumps(summary, indent=2).encode(),
+                 "tables.npz": archive, "tables.json": sidecar, MARKER: job_marker(world, learner, protocol, bounds)}
+        if out_dir is not None:
+            write_results(Path(out_dir), files)
+        else:
+            summary["_files"] = files
     summary["_results"] = {"untrained": untrained, "train": train, "trained": trained}
     return summary

@@ -30,6 +30,7 @@ PLANTED = {
     "offline": ("world/reward.py", "import zenoh"),
     "acyclic": ("transport/trace.py", "import transport.rpc"),
     "no-compiler-in-robots": ("robot_agent/inbox.py", "import learning.compiled.ops"),
+    "ray-optional": ("learning/training/runner.py", "import ray"),
 }
 
 
