@@ -43,12 +43,15 @@ def _calls(path: Path) -> list[tuple[float, float, bool]]:
 def test_a_burst_of_2000_queries_is_answered_and_a_polite_client_is_not_held_up(local_system, tmp_path):
     """2,000 get_obstacle_group queries sent at once from one session each get an answer or an
     `overloaded` refusal, and another client's get_goal calls during the burst are not queued
-    behind it (§6.3's env server, which every robot's calls go through): their p99 is under half
-    the burst's own duration, where a call queued behind the burst would wait about all of it.
-    Both sides slow alike on a loaded machine, so the comparison holds under load; the figures on
-    a quiet machine (the burst in a few tenths of a second, p99 about 45 ms) are the soak
-    benchmark's. The polite client is a process of its own, so the test's own work on the burst
-    does not hold it up."""
+    behind it (§6.3's env server, which every robot's calls go through): it gets at least three
+    answers while the burst is still being answered, and its median round trip then is under a
+    quarter of the burst's own duration. A client queued behind the burst would wait for the rest
+    of it on its first call, so it would get one answer or two inside the burst, each late. The
+    median, not the p99, because a dozen calls of a burst of a tenth of a second have one
+    scheduler stall on a loaded two-core machine (70 ms, seen in CI), and with so few calls the
+    p99 is that one call. Both sides slow alike under load, so the comparison holds; the figures on
+    a quiet machine (p99 about 45 ms) are the soak benchmark's. The polite client is a process of
+    its own, so the test's own work on the burst does not hold it up."""
     with local_system(3, start_robots=False, connect_session=False) as system:
         log = tmp_path / "polite.txt"
         polite = subprocess.Popen([sys.executable, str(PROCS / "polite_caller.py"), system.endpoint,
@@ -82,10 +85,11 @@ def test_a_burst_of_2000_queries_is_answered_and_a_polite_client_is_not_held_up(
     assert silent == 0 and answered + len(refused) == 2000
     assert answered > 0 and all(r.kind == ErrorKind.OVERLOADED for r in refused)
     assert elapsed < 10.0  # within the queries' own timeout: none was left to time out
-    assert all(ok for _, _, ok in calls) and during  # the burst lasts a few tenths of a second: calls fall inside
-    p99 = statistics.quantiles(during, n=100, method="inclusive")[98] if len(during) > 1 else during[0]
-    assert p99 < 0.5 * elapsed * 1e3, \
-        f"polite round trips during the burst (ms): {sorted(during)}; the burst took {elapsed * 1e3:.0f} ms"
+    inside = [(b - a) * 1e3 for a, b, _ in calls if t0 <= a and b <= t_end]
+    assert all(ok for _, _, ok in calls)
+    said = f"polite round trips during the burst (ms): {sorted(during)}; the burst took {elapsed * 1e3:.0f} ms"
+    assert len(inside) >= 3, said
+    assert statistics.median(during) < 0.25 * elapsed * 1e3, said
 
 
 def _second_env(endpoint: str, world: str) -> list[str]:
