@@ -21,6 +21,7 @@ from typing import Any, Callable, Sequence
 
 from protocol.keys import ENV, Keys
 from transport.rpc import EnvClient
+from transport.signals import held
 
 __all__ = ["LocalSystem"]
 
@@ -71,11 +72,17 @@ class LocalSystem:
         self.event_log = Path(self._dir.name) / "events.jsonl"
         self.env_proc: subprocess.Popen[str] | None = None
         self.robot_procs: list[subprocess.Popen[str]] = []
+        self._spawned: list[subprocess.Popen[str]] = []  # every process started, in order
         self.endpoint = ""
         self.transport: Any = None
 
     def _popen(self, args: list[str], **kwargs: Any) -> subprocess.Popen[str]:
-        return subprocess.Popen(args, start_new_session=self.own_session, **kwargs)
+        """Start a process and record it, with a stop held off until it is recorded: whatever
+        comes, `__exit__` ends every process started."""
+        with held():
+            proc = subprocess.Popen(args, start_new_session=self.own_session, **kwargs)
+            self._spawned.append(proc)
+        return proc
 
     def _cli(self, *args: str, who: str = "observer") -> list[str]:
         return [*self.place(who), sys.executable, "-m", "sqkf", *args]
@@ -302,13 +309,11 @@ class LocalSystem:
             self.stop_observers()
         except subprocess.TimeoutExpired:
             pass
-        procs = [*self.robot_procs, *self.observer_procs, self.env_proc, self.router_proc]
+        procs = self._spawned
         for p in procs:
-            if p is not None and p.poll() is None:
+            if p.poll() is None:
                 p.terminate()
         for p in procs:
-            if p is None:
-                continue
             try:
                 p.wait(10)
             except subprocess.TimeoutExpired:

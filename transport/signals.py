@@ -10,15 +10,16 @@ is a KeyboardInterrupt, so a trainer's ``except KeyboardInterrupt`` still saves 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
 import threading
 import time
-from typing import Callable
+from typing import Callable, Iterator
 
 __all__ = ["Interrupted", "stop_on_signals", "interrupt_on_signals", "received", "exit_code",
-           "stopped_line", "settle", "is_stop", "STOP_SIGNALS"]
+           "stopped_line", "settle", "is_stop", "held", "STOP_SIGNALS"]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _received: list[int] = []  # the signals this process was sent, in order
@@ -48,6 +49,27 @@ def stopped_line(command: str, signum: int) -> str:
 
 def _note(signum: int) -> None:
     _received.append(signum)
+
+
+_holding = [0]  # how deep the main thread is in `held` blocks
+_held: list[int] = []  # a stop that came inside one, raised when the outermost ends
+_interrupt: list[Callable[[int], None]] = []  # how `interrupt_on_signals` raises a stop
+
+
+@contextlib.contextmanager
+def held() -> Iterator[None]:
+    """A stop that comes inside the block is raised as it ends, not within it: a process the
+    block starts and records is recorded before the stop unwinds past it (else a Ctrl-C landing
+    between a fork and the bookkeeping leaves that process running, nobody's to stop)."""
+    _holding[0] += 1
+    try:
+        yield
+    finally:
+        _holding[0] -= 1
+        if not _holding[0] and _held and _interrupt:
+            signum = _held[0]
+            _held.clear()
+            _interrupt[0](signum)
 
 
 GRACE = 20.0  # seconds an interrupted command has to unwind before it is ended regardless
@@ -111,22 +133,31 @@ def interrupt_on_signals(grace: float = GRACE) -> None:
     on the way (`_watch`), the signal is delivered again, and after ``grace`` s the process ends
     regardless. The top-level handler calls `settle`."""
     unwinding = threading.Event()  # raised once: a second signal must not interrupt the clean-up
+    watching: list[threading.Thread] = []  # the one watchdog, started by the first stop raised
     dropped = sys.unraisablehook
+
+    def interrupt(signum: int) -> None:
+        if not unwinding.is_set():
+            unwinding.set()
+            if not watching:
+                watching.append(threading.Thread(target=_watch, args=(signum, unwinding, grace), name="stop-watch",
+                                                 daemon=True))
+                watching[0].start()
+            raise Interrupted(signum)
 
     def handle(signum: int, _frame: object) -> None:
         _note(signum)
-        if not unwinding.is_set():
-            unwinding.set()
-            if len(_received) == 1:
-                threading.Thread(target=_watch, args=(signum, unwinding, grace), name="stop-watch",
-                                 daemon=True).start()
-            raise Interrupted(signum)
+        if _holding[0]:
+            _held.append(signum)  # raised when the `held` block ends
+            return
+        interrupt(signum)
 
     def unraisable(info: "sys.UnraisableHookArgs") -> None:
         if not isinstance(info.exc_value, Interrupted):  # a dropped stop says nothing: `_watch` delivers it again
             dropped(info)
 
     sys.unraisablehook = unraisable
+    _interrupt[:] = [interrupt]
     for s in STOP_SIGNALS:
         signal.signal(s, handle)
 

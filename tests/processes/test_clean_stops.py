@@ -36,6 +36,16 @@ def _gone(pid: int) -> bool:
     return state in ("Z", "X")
 
 
+def _described(pid: int) -> str:
+    """A process as a failure message names it: its pid, state, parent and command line."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+    except FileNotFoundError:
+        return f"{pid} (gone)"
+    return f"{pid} {stat[0]} ppid {stat[1]}: {cmd}"
+
+
 def _said(text: str) -> list[str]:
     return [line for line in text.splitlines() if line.strip()]
 
@@ -75,14 +85,32 @@ def test_a_signal_at_a_seeded_moment_of_start_up_is_one_line_and_128_plus_its_nu
         assert _said(err) == [f"sqkf{' train' if 'train' in err else ''}: stopped by {signal.Signals(signum).name}"]
 
 
-def test_ctrl_c_on_sqkf_run_stops_every_process_it_started_in_one_line(tmp_path):
-    """`sqkf run` with its env and three robots playing: Ctrl-C (SIGINT to the terminal's
-    process group) reaches only `sqkf run`, which stops them all; one line, exit 130."""
-    proc = subprocess.Popen([*CLI, "run", "--train", "0", "--rounds", "1000", "--max-steps", "5000"],
+def _of_world(world: str) -> list[int]:
+    """Live processes whose command line names ``world`` (a run's env and robots, wherever they are)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            cmd = (proc / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if world.encode() in cmd and not _gone(int(proc.name)):
+            found.append(int(proc.name))
+    return found
+
+
+@pytest.mark.parametrize("after", [1, 2, 4], ids=["env-starting", "a-robot-starting", "all-playing"])
+def test_ctrl_c_on_sqkf_run_stops_every_process_it_started_in_one_line(after):
+    """`sqkf run` with its env and three robots: Ctrl-C (SIGINT to the terminal's process group)
+    reaches only `sqkf run`, which stops them all, whether it comes as the env starts, as a robot
+    starts, or once all play; one line, exit 130, and no process of the run left behind."""
+    world = f"ctrlc{after}x{os.getpid()}"
+    proc = subprocess.Popen([*CLI, "run", "--train", "0", "--rounds", "1000", "--max-steps", "5000", "--world", world],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        assert wait_until(lambda: len(_children(proc.pid)) == 4, 60), "sqkf run did not start its processes"
-        started = _children(proc.pid)
+        assert wait_until(lambda: len(_children(proc.pid)) >= after, 60, poll=0.001), \
+            "sqkf run did not start its processes"
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal does on Ctrl-C
         out, err = proc.communicate(timeout=60)
     finally:
@@ -91,7 +119,8 @@ def test_ctrl_c_on_sqkf_run_stops_every_process_it_started_in_one_line(tmp_path)
     assert proc.returncode == 130, out + err
     assert "Traceback" not in out + err
     assert _said(err) == ["sqkf run: stopped by SIGINT"]
-    assert wait_until(lambda: all(_gone(pid) for pid in started), 10), "a process of the run was left behind"
+    assert wait_until(lambda: not _of_world(world), 10), \
+        f"a process of the run was left behind: {[_described(pid) for pid in _of_world(world)]}"
 
 
 @pytest.mark.parametrize("where", ["callback", "swallowed"])
