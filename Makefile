@@ -27,16 +27,18 @@ run: bytecode
 demo: $(BIN)/sqkf
 	$(BIN)/sqkf demo --out results/demo
 
-# two workers more than there are cores: the process tests spend part of their time waiting on other
-# processes (the partition tests most of it, on cut links), and the spare workers fill it (docs/development.md)
-TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 2 )))
+# four workers more than there are cores: the process tests spend part of their time waiting on other
+# processes (the partition tests most of it, on cut links), and the spare workers fill it; tests are handed out
+# one at a time in the order tests/conftest.py gives, the long ones early (docs/development.md)
+TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 4 )))
+PARALLEL = -n $(TEST_WORKERS) --dist load --maxschedchunk 1
 
 test: kernels
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal
+	$(BIN)/python -m pytest -q $(PARALLEL)
 
 # the edit loop: the unit tests only (no process, no network), in parallel
 test-quick: kernels
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal tests/unit
+	$(BIN)/python -m pytest -q $(PARALLEL) tests/unit
 
 # the README's picture: a trained team's round over Zenoh, recorded and drawn
 picture: bytecode

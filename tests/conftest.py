@@ -15,6 +15,23 @@ settings.register_profile("deterministic", derandomize=True, database=None, dead
 settings.load_profile("deterministic")
 
 
+def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The `long` tests first, one every few others over the first half of the run: with tests
+    handed out one at a time (`make test`), they start early and on different workers, so that
+    their waits overlap the others' work and none of them is the last to end."""
+    long = [item for item in items if item.get_closest_marker("long")]
+    if not long:
+        return
+    rest = [item for item in items if not item.get_closest_marker("long")]
+    gap = max(1, len(rest) // (2 * len(long)))
+    ordered: list[pytest.Item] = []
+    for k, item in enumerate(long):
+        ordered.append(item)
+        ordered.extend(rest[k * gap:(k + 1) * gap])
+    ordered.extend(rest[len(long) * gap:])
+    items[:] = ordered
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20080301)

@@ -171,6 +171,7 @@ def _pushing_with_the_camera(seconds: float) -> tuple[float, float, int, int]:
         hub.close()
 
 
+@pytest.mark.long
 @pytest.mark.timeout(180)
 def test_a_pushing_pioneer_keeps_its_pose_to_2_cm_with_the_camera_against_5_percent_drift():
     """Issue #20's goal, in 60 s of pushes round a box (the slow test runs the full 5 minutes):

@@ -43,6 +43,7 @@ def test_sqkf_run_plays_the_rounds_in_separate_processes_and_prints_a_summary(sh
         assert reached == "yes" or int(steps) == 30
 
 
+@pytest.mark.long
 def test_the_main_job_trains_first_and_every_distributed_round_reaches_the_goal():
     """The README's main job (§6.4: tables trained in simulation, loaded into the robots):
     `sqkf run` trains the SQKF team in-process, then every round the separate robot

@@ -34,7 +34,7 @@ def test_with_no_env_a_process_waits_its_bound_then_says_so_in_one_line(command,
                           cwd=tmp_path)
     said = _said(done)
     assert done.returncode == 2
-    assert f"waiting up to 1 s" in said and f"nothing answered at {endpoint} within 1 s" in said
+    assert "waiting up to 1 s" in said and f"nothing answered at {endpoint} within 1 s" in said
     assert "Traceback" not in said and "ZError" not in said
 
 

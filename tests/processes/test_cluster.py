@@ -54,6 +54,7 @@ def _workers(name: str) -> list[int]:
     return found
 
 
+@pytest.mark.long
 def test_a_sweep_writes_the_same_bytes_locally_with_jobs_and_on_ray(ray_head, tmp_path):
     """rounds.csv, summary.json, the tables and results.md of a 4-job sweep are identical run in one
     process, in two local processes and as Ray tasks (the protocol of §4.3 is deterministic)."""
@@ -77,6 +78,7 @@ def test_a_driver_through_ray_client_writes_the_same_bytes(ray_head, tmp_path):
     assert _same_tree(tmp_path / "local", tmp_path / "client") == []
 
 
+@pytest.mark.long
 def test_a_worker_killed_mid_job_resumes_from_its_checkpoint_with_the_same_results(ray_head, tmp_path):
     """SIGKILL to the Ray worker training a job, after its first checkpoints: Ray runs the task
     again, it goes on from the last checkpoint (not round 0), and its files equal a local run's."""
@@ -103,6 +105,7 @@ def test_a_worker_killed_mid_job_resumes_from_its_checkpoint_with_the_same_resul
     assert _same_tree(tmp_path / "local", tmp_path / "ray") == []
 
 
+@pytest.mark.long
 def test_a_run_stopped_and_started_again_skips_its_finished_jobs(ray_head, tmp_path):
     """Ctrl-C to the driver once a job has finished: exit 130; the same command again runs only the
     jobs left (it says how many it skipped), and the folder ends as a run never stopped."""

@@ -20,6 +20,7 @@ def _status_rows(system, robot_id: int, alive: bool) -> list[dict]:
             if r["data"]["robot_id"] == robot_id and r["data"]["alive"] is alive]
 
 
+@pytest.mark.long
 def test_a_killed_robot_leaves_the_sequence_and_rejoins_when_started_again(local_system):
     """§2.8: kill −9 robot 1 of an SQKF team mid-round → the env marks it dead at once (its
     liveliness token goes with its socket; the bound is 3 s, well inside Zenoh's 10 s lease),
@@ -72,6 +73,7 @@ def _lossy(p: float) -> list[str]:
     return ["--faults", spec, "--rpc-timeout", "0.25", "--rpc-retries", "12", "--wait-timeout", "0.25"]
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("loss,steps", [(0.01, 60), (0.05, 40), (0.20, 20)])
 def test_rounds_end_over_a_lossy_link_and_the_monitor_shows_the_retries(local_system, tmp_path, loss, steps):
     """§1.2's unreliable channel: every process (env and robots) loses, delays, duplicates and

@@ -6,6 +6,7 @@ reason; the round goes on."""
 from __future__ import annotations
 
 import msgpack
+import pytest
 
 from protocol.models import ActionList
 from waiting import wait_until
@@ -15,6 +16,7 @@ def _envelope(schema: str, version: int, data: object) -> bytes:
     return msgpack.packb({"schema": schema, "v": version, "data": data})
 
 
+@pytest.mark.long
 def test_malformed_step_messages_are_logged_with_their_key_and_the_round_goes_on(local_system):
     """Mid-round, a StepEvent of schema version 99, 50 events that are not msgpack, 50 action
     lists with a field of the wrong type and 50 step reports that are no message reach the

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from typing import Sequence
 
+import pytest
+
 
 def cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "sqkf", *args]
@@ -64,6 +66,7 @@ def test_a_slow_ga_does_not_hold_the_robots_up_they_keep_the_last_command():
     assert reused > 0 and steps > reused  # some steps on the last command, some on fresh ones
 
 
+@pytest.mark.long
 def test_with_the_vision_agent_as_the_world_state_source_the_box_pose_is_the_cameras():
     """Fig 3.3: the vision agent reports the world state; every step's box pose comes from it."""
     _, out = run_first_version("fvcam", ["--max-steps", "60", "--observed"], ["--seed", "1"], vision=True)

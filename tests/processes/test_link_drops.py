@@ -113,6 +113,7 @@ def _cut_for(lan: NetLab, system, host: int, seconds: float) -> float:
     return time.time()
 
 
+@pytest.mark.long
 @pytest.mark.timeout(240)
 def test_a_robot_cut_off_for_3_s_keeps_its_place_and_the_team_pauses_and_goes_on(lan, lan_system, tmp_path):
     """Under Zenoh's 10 s lease nobody is dropped: the team waits for robot 1 and goes on."""
@@ -123,6 +124,7 @@ def test_a_robot_cut_off_for_3_s_keeps_its_place_and_the_team_pauses_and_goes_on
         _assert_nothing_lost(system, tmp_path)
 
 
+@pytest.mark.long
 @pytest.mark.timeout(240)
 def test_a_robot_cut_off_for_15_s_is_let_go_and_rejoins_at_the_next_round(lan, lan_system, tmp_path):
     """Past the lease the env goes on without robot 1 and logs it; robot 1 keeps its tables,
@@ -160,6 +162,7 @@ def _beyond_the_grace(lan: NetLab, lan_system, tmp_path: Path, grace: float) -> 
         _assert_nothing_lost(system, tmp_path)
 
 
+@pytest.mark.long
 @pytest.mark.timeout(240)
 def test_a_robot_cut_off_past_its_link_grace_writes_its_tables_and_exits_3(lan, lan_system, tmp_path):
     """The grace shortened to 8 s (the link stays cut for about 15 s): the robot gives up in one
@@ -174,6 +177,7 @@ def test_a_robot_cut_off_for_70_s_gives_up_after_the_default_60_s_grace(lan, lan
     _beyond_the_grace(lan, lan_system, tmp_path, grace=60.0)
 
 
+@pytest.mark.long
 @pytest.mark.timeout(240)
 def test_the_env_cut_off_for_15_s_finds_its_whole_team_again(lan, lan_system, tmp_path):
     """The env's host drops: every robot loses it, the env lets them all go; when the link is
@@ -191,6 +195,7 @@ def test_the_env_cut_off_for_15_s_finds_its_whole_team_again(lan, lan_system, tm
         _assert_nothing_lost(system, tmp_path)
 
 
+@pytest.mark.long
 @pytest.mark.timeout(240)
 def test_the_env_killed_and_restarted_on_its_address_is_rejoined_and_numbers_rounds_on(lan, lan_system, tmp_path):
     """To a robot the env's restart looks like its host dropping: it waits and rejoins. The

@@ -161,6 +161,7 @@ def _rss_mb(pid: int) -> float:
         return next(int(line.split()[1]) for line in fh if line.startswith("VmRSS")) / 1024
 
 
+@pytest.mark.long
 def test_large_payloads_cost_the_env_no_more_memory_than_they_cost_zenoh_itself(local_system, tmp_path):
     """300 requests of 2 MiB (twice our message limit) are refused before they are copied: the
     env's RSS grows by at most 5 MB more than a plain zenoh-python router's does for the same

@@ -59,13 +59,16 @@ def test_echo_decodes_a_message_to_one_line_of_json_and_says_why_one_does_not():
 
 @pytest.fixture(scope="module")
 def live_world(tmp_path_factory):
-    """An env and three SQKF robots as processes, playing long rounds, and a recording of them."""
+    """An env and three SQKF robots as processes, playing long rounds, and a recording of them,
+    handed over once the team is at play."""
     from sqkf.harness import LocalSystem
 
     rec = tmp_path_factory.mktemp("topics") / "run.mcap"
     system = LocalSystem(3, learner="sqkf", rounds=1000, seed=8, max_steps=400, connect_session=False, pace=100,
                          observers=[["record", str(rec), "--topics", "env/events", "--topics", "robot/*/state"]])
     with system:
+        # the team plays before any test looks (whichever of the module's tests a worker runs first)
+        assert wait_until(lambda: len(system.events("StepEvent")) > 50, 60), "the world never played"
         yield system, rec
 
 
@@ -116,8 +119,6 @@ def test_topic_hz_gives_the_step_rate_each_second_and_stops_on_sigint(live_world
 
 def test_record_topics_keeps_only_those_keys_and_info_tells_what_the_file_holds(live_world):
     system, rec = live_world
-    # the world plays a while first (this test may be the first of the module a worker runs)
-    assert wait_until(lambda: len(system.events("StepEvent")) > 50, 60)
     assert system.stop_observers() == [130]
     keys = {m.key for m in read_log(rec)}
     root = system.keys.root

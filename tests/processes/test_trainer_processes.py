@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from learning.learners import LearnerConfig
 
 
@@ -16,6 +18,7 @@ def _experiment(out: Path, *extra: str) -> list[str]:
             "--out", str(out), "--quiet", "--no-figures", *extra]
 
 
+@pytest.mark.long
 def test_a_trainer_killed_at_a_random_moment_resumes_to_the_same_tables(tmp_path: Path):
     """Persistence (issue #9 item 3): SIGKILL at a seeded random moment after the first
     checkpoint, then the same command again: the final Q-tables, visit counts and Kalman

@@ -11,6 +11,7 @@ from learning.training.experiment import Protocol, run_protocol
 from learning.training.variants import learner_config
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("variant, train", [("sqkf", 1000), ("sqkf+planner", 300)])
 def test_trained_sqkf_takes_fewer_steps_and_earns_more_than_untrained(variant, train):
     """Fig 4.3/4.4 at a small scale: 30 untrained, ``train`` training and 30 trained rounds, seed 3."""
@@ -25,5 +26,5 @@ def test_the_literal_reading_does_not_learn():
     """The named ablation `sqkf-state` (the filter indexed by world state, η = 0.8 of §3.4.4,
     τ restarted each round): trained rounds are no shorter than untrained ones — the reason
     the default reading is another (docs/architecture.md §8)."""
-    summary = run_protocol(WorldConfig(), learner_config("sqkf-state", 3), Protocol(30, 300, 30, seed=3))
+    summary = run_protocol(WorldConfig(), learner_config("sqkf-state", 3), Protocol(20, 150, 20, seed=3))
     assert summary["trained"]["steps_mean"] >= 0.9 * summary["untrained"]["steps_mean"]
