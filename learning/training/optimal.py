@@ -121,10 +121,15 @@ def optimal_steps(world: World, cell: float = 2.0, cell_deg: float = 3.0, max_no
     return None if steps < 0 else int(steps)
 
 
+SAVE_EVERY = 10  # new bounds between writes of the cache: a search killed mid-way loses fewer than these
+
+
 def layout_bounds(config: "WorldConfig", seed: int, rounds: int, cache: Path | None = None,
                   progress: Callable[[int], None] | None = None) -> list[int | None]:
     """The bound for rounds 0..rounds−1 of ``seed`` (the layouts an evaluation phase plays),
-    cached in ``cache`` (JSON, keyed by the world configuration and seed) when given."""
+    cached in ``cache`` (JSON, keyed by the world configuration and seed) when given. The cache
+    is written every `SAVE_EVERY` new bounds and as the search ends or is stopped, so a run
+    stopped after minutes of searching goes on from where it was."""
     from transport.files import atomic_write_bytes
 
     key = hashlib.sha256(json.dumps({"world": config.model_dump(), "seed": seed}, sort_keys=True).encode()).hexdigest()
@@ -138,13 +143,24 @@ def layout_bounds(config: "WorldConfig", seed: int, rounds: int, cache: Path | N
     world = World(config)
     world.seed_rounds(seed)
     out: list[int | None] = []
-    for r in range(rounds):
-        world.reset()
-        if str(r) not in known:
-            known[str(r)] = optimal_steps(world)
-        out.append(known[str(r)])
-        if progress is not None:
-            progress(1)
-    if cache is not None:
-        atomic_write_bytes(Path(cache), json.dumps(store).encode())
+    unsaved = 0
+
+    def save() -> None:
+        if cache is not None and unsaved:
+            atomic_write_bytes(Path(cache), json.dumps(store).encode())
+
+    try:
+        for r in range(rounds):
+            world.reset()
+            if str(r) not in known:
+                known[str(r)] = optimal_steps(world)
+                unsaved += 1
+                if unsaved >= SAVE_EVERY:
+                    save()
+                    unsaved = 0
+            out.append(known[str(r)])
+            if progress is not None:
+                progress(1)
+    finally:
+        save()
     return out

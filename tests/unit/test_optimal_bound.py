@@ -3,9 +3,11 @@ step (eq 3.12–3.14) and every joint push, the yardstick of the "steps ÷ optim
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
+import pytest
 
 from world.config import WorldConfig
 from world.dynamics import net_push
@@ -72,13 +74,32 @@ def test_bounds_of_the_evaluation_layouts_are_cached(tmp_path):
     first = layout_bounds(cfg, 7, 3, cache=cache)
     assert cache.exists() and len(first) == 3 and all(b is None or b > 0 for b in first)
     assert layout_bounds(cfg, 7, 3, cache=cache) == first
-    import json
-
     store = json.loads(cache.read_text())
     [entry] = store.values()
     entry["0"] = 12345  # a value no search gives: seen again only if read from the cache
     cache.write_text(json.dumps(store))
     assert layout_bounds(cfg, 7, 3, cache=cache)[0] == 12345
+
+
+def test_a_search_stopped_mid_way_keeps_the_bounds_it_found_and_goes_on_from_them(tmp_path):
+    """Nothing is lost on a crash: a bound search (eq 3.12-3.14's box moves) stopped after its
+    fourth layout has the four bounds in its cache, and the search run again gives the bounds an
+    uninterrupted one gives."""
+    cfg = WorldConfig(n_obstacles=3)
+    cache = tmp_path / "optimal.json"
+    done = 0
+
+    def stop_after_four(n: int) -> None:
+        nonlocal done
+        done += n
+        if done == 4:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        layout_bounds(cfg, 7, 6, cache=cache, progress=stop_after_four)
+    [kept] = json.loads(cache.read_text()).values()
+    assert sorted(kept, key=int) == ["0", "1", "2", "3"]
+    assert layout_bounds(cfg, 7, 6, cache=cache) == layout_bounds(cfg, 7, 6)
 
 
 def test_experiment_compare_writes_the_table_with_steps_over_optimal(tmp_path):
