@@ -60,7 +60,12 @@ _interrupt: list[Callable[[int], None]] = []  # how `interrupt_on_signals` raise
 def held() -> Iterator[None]:
     """A stop that comes inside the block is raised as it ends, not within it: a process the
     block starts and records is recorded before the stop unwinds past it (else a Ctrl-C landing
-    between a fork and the bookkeeping leaves that process running, nobody's to stop)."""
+    between a fork and the bookkeeping leaves that process running, nobody's to stop). Only the
+    main thread is held: the handlers run there, so no other thread is ever cut by a stop, and a
+    stop held for another thread's block would be raised in that thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     _holding[0] += 1
     try:
         yield
