@@ -131,16 +131,10 @@ class Overhead:
         self._thread.join(5)
 
 
-def _push_around(body: PioneerBody, box: tuple[float, float, float], seconds: float) -> int:
-    deadline, k = time.monotonic() + seconds, 0
-    while time.monotonic() < deadline:
-        body.carry_out(k % 6, box)
-        k += 1
-    return k
-
-
-def _pushing_with_the_camera(seconds: float) -> tuple[float, float, int, int]:
-    """(fused error, odometry error) in world units (cm) after ``seconds`` of pushes round a box."""
+def _pushing_with_the_camera(pushes: int) -> tuple[list[float], list[float], int]:
+    """(fused errors, odometry errors) in world units (cm) as each of ``pushes`` pushes round a
+    box ends, and the camera's fixes taken: a count of pushes, not of seconds, so that a loaded
+    machine makes the same moves, only slower."""
     origin, box = (395.0, 350.0, 0.0), (475.0, 350.0, 0.0)
     keys = Keys("fusion")
     hub = ZenohTransport.open("router", listen=["tcp/127.0.0.1:0"], admin=True)
@@ -156,12 +150,15 @@ def _pushing_with_the_camera(seconds: float) -> tuple[float, float, int, int]:
         sub = follow_camera(robot_bus, keys, 0, body)
         assert sub is not None
         camera = Overhead(emu, origin, hub, keys)
-        pushes = _push_around(body, box, seconds)
-        truth = camera.truth()
-        fused, odometry = body.pose(), body.odometry()
+        fused: list[float] = []
+        odometry: list[float] = []
+        for k in range(pushes):
+            body.carry_out(k % 6, box)
+            truth = camera.truth()
+            fused.append(math.dist(body.pose()[:2], truth[:2]))
+            odometry.append(math.dist(body.odometry()[:2], truth[:2]))
         sub.close()
-        fixes = body.fusion.fixes if body.fusion else 0
-        return math.dist(fused[:2], truth[:2]), math.dist(odometry[:2], truth[:2]), pushes, fixes
+        return fused, odometry, body.fusion.fixes if body.fusion else 0
     finally:
         if camera is not None:
             camera.close()
@@ -172,18 +169,20 @@ def _pushing_with_the_camera(seconds: float) -> tuple[float, float, int, int]:
 
 
 @pytest.mark.long
-@pytest.mark.timeout(180)
+@pytest.mark.timeout(240)
 def test_a_pushing_pioneer_keeps_its_pose_to_2_cm_with_the_camera_against_5_percent_drift():
-    """Issue #20's goal, in 60 s of pushes round a box (the slow test runs the full 5 minutes):
-    the fused pose within 2 cm of the truth, against the drift alone."""
-    fused, odometry, pushes, fixes = _pushing_with_the_camera(60.0)
-    assert pushes >= 6 and fixes > 100
-    assert odometry > 5.0  # 5 % drift over the pushes: well past 2 cm
-    assert fused <= 2.0
+    """Issue #20's goal, over 12 pushes round a box (about a minute; the slow test makes 60):
+    the fused pose within 2 cm of the truth as every push ends, where the drift alone goes
+    well past it."""
+    fused, odometry, fixes = _pushing_with_the_camera(12)
+    assert fixes > 100
+    assert max(odometry) > 5.0  # 5 % drift over the pushes
+    assert max(fused) <= 2.0
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(600)
+@pytest.mark.timeout(900)
 def test_five_minutes_of_pushing_with_the_camera_stays_within_2_cm():
-    fused, odometry, _, _ = _pushing_with_the_camera(300.0)
-    assert odometry > 2.0 and fused <= 2.0
+    """Issue #20's goal over 60 pushes, about five minutes."""
+    fused, odometry, _ = _pushing_with_the_camera(60)
+    assert max(odometry) > 5.0 and max(fused) <= 2.0
