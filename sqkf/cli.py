@@ -14,11 +14,12 @@ from sqkf.threads import single_thread_blas
 single_thread_blas()  # before numpy loads
 
 import argparse
+import importlib
 import logging
 import sys
-from typing import Any, NoReturn, Sequence
+from typing import Any, Callable, NoReturn, Sequence
 
-__all__ = ["main", "build_parser"]
+__all__ = ["COMMANDS", "main", "build_parser"]
 
 
 DESCRIPTION = ("Robots that learn to push a box to a goal together (Sequential Q-learning with Kalman "
@@ -76,34 +77,69 @@ def _version() -> str:
         return "unknown (not installed)"
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Every package's own sub-commands, gathered (each imports its process code only when run)."""
-    from env_service.command import add_env_command
-    from first_version.command import add_first_version_command
-    from learning.commands.experiment import add_experiment_command
-    from learning.commands.training import add_training_commands
-    from observer.command import add_observer_commands
-    from pioneer.command import add_pioneer_command
-    from robot_agent.command import add_robot_command
-    from sqkf.run import add_run_command
-    from transport.command import add_site_commands
-    from vision_service.command import add_vision_command
+class _VersionAction(argparse.Action):
+    """``--version``, looked up only when asked: reading the package metadata costs every process
+    that starts (a robot, an env) tens of milliseconds of CPU."""
 
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        print(f"sqkf {_version()}")
+        parser.exit()
+
+
+_OBSERVER = "observer.command:add_observer_commands"
+_TRAINING = "learning.commands.training:add_training_commands"
+_SITE = "transport.command:add_site_commands"
+# Each sub-command's name and the package function that adds it, so that a process builds only the
+# parser it runs: a robot or an env does not import the experiment's code to read its options
+# (tests/unit/test_cli_help.py keeps the table in step with what the functions add).
+COMMANDS: dict[str, str] = {
+    "experiment": "learning.commands.experiment:add_experiment_command",
+    "train": _TRAINING, "evaluate": _TRAINING, "demo": _TRAINING,
+    "env": "env_service.command:add_env_command",
+    "security": _SITE, "router": _SITE,
+    "robot": "robot_agent.command:add_robot_command",
+    "first-version": "first_version.command:add_first_version_command",
+    "pioneer-emulator": "pioneer.command:add_pioneer_command",
+    "run": "sqkf.run:add_run_command",
+    "monitor": _OBSERVER, "record": _OBSERVER, "replay": _OBSERVER, "topic": _OBSERVER, "info": _OBSERVER,
+    "bridge": _OBSERVER, "render": _OBSERVER,
+    "vision": "vision_service.command:add_vision_command",
+}
+
+
+def _adder(path: str) -> Callable[[Any], None]:
+    module, name = path.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """Every package's own sub-commands, gathered; given a ``command`` of `COMMANDS`, only the
+    package that adds it (each imports its process code only when run)."""
     p = Parser(prog="sqkf", description=DESCRIPTION)
-    p.add_argument("--version", action="version", version=f"sqkf {_version()}")
+    p.add_argument("--version", action=_VersionAction, help="show the version and exit")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for add in (add_experiment_command, add_training_commands, add_env_command, add_site_commands, add_robot_command,
-                add_first_version_command, add_pioneer_command, add_run_command, add_observer_commands,
-                add_vision_command):
-        add(sub)
+    paths = [COMMANDS[command]] if command in COMMANDS else dict.fromkeys(COMMANDS.values())
+    for path in paths:
+        _adder(path)(sub)
     _add_log_level(p)
     return p
+
+
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The sub-command a command line names: its first word, since ``sqkf`` itself takes only
+    ``-h`` and ``--version`` (anything else builds every parser, for the help or the error)."""
+    return argv[0] if argv and not argv[0].startswith("-") else None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     from transport.signals import exit_code, is_stop, received, settle, stopped_line
 
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(_command_of(argv)).parse_args(argv)
     logging.basicConfig(level=args.log_level, format=LOG_FORMAT, datefmt="%H:%M:%S")  # a journal adds the date
     name = f"sqkf {args.command}"
     try:

@@ -4,6 +4,8 @@ shows its default, and `--learner` lists the learners there are (the thesis's an
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 
 from sqkf.cli import build_parser
 from learning.options import LEARNERS
@@ -39,3 +41,28 @@ def test_learner_lists_every_learner_the_variants_define():
     from learning.training.variants import VARIANTS
 
     assert sorted(LEARNERS) == sorted(VARIANTS)
+
+
+def _commands(parser: argparse.ArgumentParser) -> list[str]:
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return list(sub.choices)
+
+
+def test_the_command_table_names_every_command_the_packages_add():
+    """`sqkf.cli.COMMANDS` says which package adds each sub-command, so that a process builds only
+    its own parser: the whole parser has exactly its names, and each name's package adds it."""
+    from sqkf.cli import COMMANDS
+
+    assert sorted(_commands(build_parser())) == sorted(COMMANDS)
+    for name in COMMANDS:
+        assert name in _commands(build_parser(name)), name
+
+
+def test_a_robot_builds_its_parser_without_the_experiment_or_the_env_code():
+    """`sqkf robot …` reads its options without importing what other commands run (issue #28: a
+    robot loads only what a robot needs)."""
+    probe = ("import sys\nfrom sqkf.cli import build_parser\nbuild_parser('robot')\n"
+             "print(sorted(m for m in ('learning.commands.experiment', 'env_service.command', 'observer.command')"
+             " if m in sys.modules))\n")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.strip() == "[]"
