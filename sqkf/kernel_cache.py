@@ -11,9 +11,11 @@ trap, which between them reach every kernel. With a warm cache it only loads the
 
 from __future__ import annotations
 
+from kernels.loading import skip_blas_probe
 from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
+skip_blas_probe()  # compiled as the processes `sqkf` starts load them
 
 import sys
 import time

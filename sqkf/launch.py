@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from kernels.loading import skip_blas_probe
 from transport.signals import exit_code, interrupt_on_signals, is_stop, received, settle, stopped_line
 
 __all__ = ["launch"]
@@ -12,6 +13,7 @@ __all__ = ["launch"]
 
 def launch() -> None:
     interrupt_on_signals()
+    skip_blas_probe()
     try:
         from sqkf.cli import main
 

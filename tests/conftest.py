@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from kernels.loading import skip_blas_probe
 from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
+skip_blas_probe()  # numba loads here as in every process `sqkf` starts
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -56,10 +58,16 @@ def local_system():
 
 
 @pytest.fixture(scope="session")
-def recording_path(tmp_path_factory):
-    """An MCAP recording of a real in-process run of the step protocol (tests/recorded.py)."""
+def recorded_run(tmp_path_factory):
+    """An MCAP recording of a real in-process run of the step protocol (tests/recorded.py) and
+    every (key, payload) published, collected apart from the recorder: made once per worker, and
+    only read."""
     from recorded import record_inprocess_run
 
     path = tmp_path_factory.mktemp("rec") / "run.mcap"
-    record_inprocess_run(path)
-    return path
+    return path, record_inprocess_run(path)
+
+
+@pytest.fixture(scope="session")
+def recording_path(recorded_run):
+    return recorded_run[0]
