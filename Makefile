@@ -10,16 +10,24 @@ $(BIN)/sqkf: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,plots]'
 	touch $(BIN)/sqkf
 
-.PHONY: run demo test test-quick picture docs experiment bench soak clean bytecode kernels
+.PHONY: run demo test test-quick picture docs experiment bench soak clean bytecode kernels tests-ready
 # every process of the system starts as a new interpreter: compile the project once (a machine
 # with PYTHONDONTWRITEBYTECODE set would otherwise compile every module at every start)
 bytecode: $(BIN)/sqkf
-	$(BIN)/python -m compileall -q -j 0 -x '/\.' .
+	$(BIN)/python -m compileall -q -j 0 $(wildcard */)  # the top folders: not .venv, which pip compiled
 
 # numba's cache filled once, so that the suite's parallel workers and the processes they start load
 # every kernel instead of each compiling it (sqkf/kernel_cache.py; a few seconds once warm)
 kernels: bytecode
 	$(BIN)/python -m sqkf.kernel_cache
+
+# pytest rewrites each test module's asserts on import and keeps the result only where bytecode may be
+# written: with PYTHONDONTWRITEBYTECODE set, each of the suite's workers spent 4 s of CPU rewriting them
+# all again. One collection writes them, on the second core while the kernels compile on the first.
+PYTEST = PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest
+tests-ready: bytecode
+	$(PYTEST) -q --collect-only -p no:cacheprovider >/dev/null & pid=$$!; \
+	$(BIN)/python -m sqkf.kernel_cache && wait $$pid
 
 run: bytecode
 	$(BIN)/sqkf run
@@ -29,16 +37,17 @@ demo: $(BIN)/sqkf
 
 # four workers more than there are cores: the process tests spend part of their time waiting on other
 # processes (the partition tests most of it, on cut links), and the spare workers fill it; tests are handed out
-# one at a time in the order tests/conftest.py gives, the long ones early (docs/development.md)
+# one at a time in the order tests/conftest.py gives, the long ones early, and a group of tests that share
+# a running system (xdist_group: the Ray head's) whole, first (docs/development.md)
 TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 4 )))
-PARALLEL = -n $(TEST_WORKERS) --dist load --maxschedchunk 1
+PARALLEL = -n $(TEST_WORKERS) --dist loadgroup
 
-test: kernels
-	$(BIN)/python -m pytest -q $(PARALLEL)
+test: tests-ready
+	$(PYTEST) -q $(PARALLEL)
 
 # the edit loop: the unit tests only (no process, no network), in parallel
-test-quick: kernels
-	$(BIN)/python -m pytest -q $(PARALLEL) tests/unit
+test-quick: tests-ready
+	$(PYTEST) -q $(PARALLEL) tests/unit
 
 # the README's picture: a trained team's round over Zenoh, recorded and drawn
 picture: bytecode

@@ -4,12 +4,19 @@ x0 = 0, P0 = I, with μ and σ² re-estimated as §4.2.2.3 prints it."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from filterpy.kalman import KalmanFilter
+
+if TYPE_CHECKING:
+    from filterpy.kalman import KalmanFilter
 
 
 def dense_filter(n_rewards: int) -> KalmanFilter:
-    """A filter over ``n_rewards`` rewards plus b (the last component)."""
+    """A filter over ``n_rewards`` rewards plus b (the last component); filterpy is imported here,
+    not with the module, since it brings scipy.stats (a second of CPU for every worker that collects)."""
+    from filterpy.kalman import KalmanFilter
+
     n = n_rewards + 1
     kf = KalmanFilter(dim_x=n, dim_z=1, dim_u=n)
     kf.x = np.zeros((n, 1))

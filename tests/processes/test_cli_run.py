@@ -20,6 +20,10 @@ def _sqkf_run(*args: str) -> subprocess.CompletedProcess[str]:
                           env={**os.environ, "COLUMNS": "120"})
 
 
+# the tests of the one short run go to one worker together (`make test` hands out groups whole), so it runs once
+ON_THE_SHORT_RUN = pytest.mark.xdist_group("short-run")
+
+
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
     """One short `sqkf run` with every output it has (summary, live line, --save, --record), which
@@ -32,6 +36,7 @@ def short_run(tmp_path_factory):
     return out, tables, rec
 
 
+@ON_THE_SHORT_RUN
 def test_sqkf_run_plays_the_rounds_in_separate_processes_and_prints_a_summary(short_run):
     """§6.3: env and robots as separate processes; each of the K rounds ends at the goal or the step cap."""
     out, _, _ = short_run
@@ -73,6 +78,7 @@ def test_the_live_line_follows_round_step_and_the_rounds_reward():
     assert "(1 rounds done)" in line.text()
 
 
+@ON_THE_SHORT_RUN
 def test_sqkf_run_ends_with_the_live_lines_last_state(short_run):
     """Written to a file (no terminal), the live line is printed once, as the run ended."""
     out, _, _ = short_run
@@ -81,6 +87,7 @@ def test_sqkf_run_ends_with_the_live_lines_last_state(short_run):
     assert out.stdout.count("playing: ") == 1
 
 
+@ON_THE_SHORT_RUN
 def test_sqkf_run_saves_what_it_trained_and_records_what_it_played(short_run):
     """`sqkf run --save FILE --record FILE.mcap` (issue #29 item 5): the tables the robots
     loaded (§6.4), loadable by `sqkf robot --tables`, and the run's traffic, readable by `info`."""

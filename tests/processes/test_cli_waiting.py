@@ -46,6 +46,12 @@ def test_a_robot_id_outside_the_team_is_refused_in_one_line():
     assert "Traceback" not in said
 
 
+# tests that share a module's fixture go to one worker together (`make test` hands out groups whole),
+# so that the env and the tables are made once
+ON_THE_ENV_OF_THREE = pytest.mark.xdist_group("env-of-three")
+WITH_THE_TABLES = pytest.mark.xdist_group("trained-tables")
+
+
 @pytest.fixture(scope="module")
 def env_of_three():
     """A 3-robot env on a free loopback port: its endpoint and world."""
@@ -59,6 +65,7 @@ def env_of_three():
     env.stdout.close()
 
 
+@ON_THE_ENV_OF_THREE
 @pytest.mark.parametrize("robot", [["--id", "3", "--robots", "4"], ["--id", "1", "--robots", "4"],
                                    ["--id", "1", "--robots", "2"]], ids=["outside", "larger", "smaller"])
 def test_a_robot_started_for_another_team_size_is_refused_in_one_line(robot, env_of_three):
@@ -125,6 +132,7 @@ def tables(tmp_path_factory) -> str:
     return out
 
 
+@WITH_THE_TABLES
 def test_evaluate_refuses_a_team_size_its_tables_were_not_trained_for(tables):
     """`--robots 4` with a 3-robot team's tables: exit 2, one line naming both sizes, instead of being ignored."""
     done = subprocess.run([*CLI, "evaluate", "--tables", tables, "--robots", "4", "--rounds", "1"],
@@ -133,6 +141,7 @@ def test_evaluate_refuses_a_team_size_its_tables_were_not_trained_for(tables):
     assert done.returncode == 2 and "--robots 4" in said and "3-robot team" in said and "Traceback" not in said
 
 
+@WITH_THE_TABLES
 def test_evaluate_caps_rounds_at_the_max_steps_given(tables):
     """`--max-steps 7` wins over the tables' world: every evaluated round stops at 7 steps or fewer."""
     done = subprocess.run([*CLI, "evaluate", "--tables", tables, "--max-steps", "7", "--rounds", "2"],

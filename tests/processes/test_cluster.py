@@ -5,6 +5,7 @@ checkpoint, and a run started again skips what is finished (issue #33; the proto
 from __future__ import annotations
 
 import filecmp
+import importlib.util
 import signal
 import subprocess
 import sys
@@ -12,10 +13,14 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("ray")
+from learning.training.cluster_local import LocalRayCluster
+from waiting import wait_until
 
-from learning.training.cluster_local import LocalRayCluster  # noqa: E402
-from waiting import wait_until  # noqa: E402
+# found, not imported: Ray's import is half a second of every collecting worker's CPU
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="the cluster extra is not installed")
+# the tests on the head run one after another on one worker (`make test` hands out groups whole), so
+# that they share one head: each head costs 7 s of CPU to start and keeps polling while it lives
+ON_THE_HEAD = pytest.mark.xdist_group("ray-head")
 
 CLI = [sys.executable, "-m", "sqkf"]
 SWEEP = ["experiment", "sweep", "learning_rate=0.8,0.3", "--learners", "independent", "--seeds", "0,1", "--untrained",
@@ -54,6 +59,7 @@ def _workers(name: str) -> list[int]:
     return found
 
 
+@ON_THE_HEAD
 @pytest.mark.long
 def test_a_sweep_writes_the_same_bytes_locally_with_jobs_and_on_ray(ray_head, tmp_path):
     """rounds.csv, summary.json, the tables and results.md of a 4-job sweep are identical run in one
@@ -69,6 +75,7 @@ def test_a_sweep_writes_the_same_bytes_locally_with_jobs_and_on_ray(ray_head, tm
     assert _same_tree(tmp_path / "one", tmp_path / "ray") == []
 
 
+@ON_THE_HEAD
 @pytest.mark.slow  # Ray Client's proxy starts a server process per driver; on a loaded machine it failed once
 def test_a_driver_through_ray_client_writes_the_same_bytes(ray_head, tmp_path):
     """--cluster ray://HEAD:PORT (the driver outside the cluster) gives the files of a local run."""
@@ -78,12 +85,13 @@ def test_a_driver_through_ray_client_writes_the_same_bytes(ray_head, tmp_path):
     assert _same_tree(tmp_path / "local", tmp_path / "client") == []
 
 
+@ON_THE_HEAD
 @pytest.mark.long
 def test_a_worker_killed_mid_job_resumes_from_its_checkpoint_with_the_same_results(ray_head, tmp_path):
     """SIGKILL to the Ray worker training a job, after its first checkpoints: Ray runs the task
     again, it goes on from the last checkpoint (not round 0), and its files equal a local run's."""
-    args = ["experiment", "sweep", "learning_rate=0.3", "--seeds", "0", "--untrained", "3", "--train", "600",
-            "--trained", "3", "--checkpoint-every", "50", "--no-figures", "--quiet"]
+    args = ["experiment", "sweep", "learning_rate=0.3", "--seeds", "0", "--untrained", "3", "--train", "300",
+            "--trained", "3", "--checkpoint-every", "25", "--no-figures", "--quiet"]
     driver = subprocess.Popen([*CLI, *args, "--cluster", ray_head.address, "--out", str(tmp_path / "ray")],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ray_head.env)
     try:
@@ -105,6 +113,7 @@ def test_a_worker_killed_mid_job_resumes_from_its_checkpoint_with_the_same_resul
     assert _same_tree(tmp_path / "local", tmp_path / "ray") == []
 
 
+@ON_THE_HEAD
 @pytest.mark.long
 def test_a_run_stopped_and_started_again_skips_its_finished_jobs(ray_head, tmp_path):
     """Ctrl-C to the driver once a job has finished: exit 130; the same command again runs only the
@@ -131,7 +140,7 @@ def test_a_run_stopped_and_started_again_skips_its_finished_jobs(ray_head, tmp_p
     assert _same_tree(tmp_path / "clean", out) == []
 
 
-@pytest.mark.parametrize("where", ["local", "ray"])
+@pytest.mark.parametrize("where", ["local", pytest.param("ray", marks=ON_THE_HEAD)])
 def test_a_failed_job_is_named_with_its_learner_and_seed_and_the_others_are_written(where, request, tmp_path):
     """A job whose checkpoint was damaged on disk fails (it is never loaded damaged), its error is
     printed with its learner and seed, the other jobs finish, and the run exits 1."""

@@ -20,6 +20,9 @@ from waiting import wait_until
 
 CLI = [sys.executable, "-m", "sqkf"]
 
+# the tests on the live world run one after another on one worker (`make test` hands out groups whole), so the world starts once
+ON_THE_LIVE_WORLD = pytest.mark.xdist_group("live-world")
+
 
 def test_hz_figures_are_the_rate_gaps_jitter_and_bandwidth_of_the_arrivals():
     """Gaps 0.1, 0.3, 0.2 s: rate 3 / 0.6 s, shortest 0.1, longest 0.3, spread their pstdev."""
@@ -77,6 +80,7 @@ def _sqkf(system, *args: str, timeout: float = 60) -> subprocess.CompletedProces
                           capture_output=True, text=True, timeout=timeout)
 
 
+@ON_THE_LIVE_WORLD
 def test_topic_list_names_each_key_with_its_schemas_and_the_live_services(live_world):
     system, _ = live_world
     done = _sqkf(system, "topic", "list", "--listen", "1.5")
@@ -92,6 +96,7 @@ def test_topic_list_names_each_key_with_its_schemas_and_the_live_services(live_w
     assert f"{root}/env/rpc/add_robot" in lines
 
 
+@ON_THE_LIVE_WORLD
 def test_topic_echo_prints_each_step_event_as_json(live_world):
     system, _ = live_world
     done = _sqkf(system, "topic", "echo", "env/events", "--count", "5")
@@ -102,6 +107,7 @@ def test_topic_echo_prints_each_step_event_as_json(live_world):
     assert steps and all(b > a for a, b in zip(steps, steps[1:]))  # in order, as the env published them
 
 
+@ON_THE_LIVE_WORLD
 def test_topic_hz_gives_the_step_rate_each_second_and_stops_on_sigint(live_world):
     system, _ = live_world
     proc = subprocess.Popen([*CLI, "topic", "hz", "env/report/0", "--world", system.keys.world,
@@ -117,6 +123,7 @@ def test_topic_hz_gives_the_step_rate_each_second_and_stops_on_sigint(live_world
     assert rate > 5  # a robot reports each step; the team plays tens of steps a second at least
 
 
+@ON_THE_LIVE_WORLD
 def test_record_topics_keeps_only_those_keys_and_info_tells_what_the_file_holds(live_world):
     system, rec = live_world
     assert system.stop_observers() == [130]

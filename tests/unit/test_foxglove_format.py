@@ -19,13 +19,13 @@ from protocol.models import Point, Pose, RobotStatus, StepEvent, WorldEvent
 from observer.world_recorder import scene_topic
 
 from readers import scene_class
-from recorded import WORLD, record_inprocess_run
+from recorded import WORLD
 
 
-@pytest.fixture(scope="module")
-def recording(tmp_path_factory):
-    path = tmp_path_factory.mktemp("fox") / "run.mcap"
-    return path, record_inprocess_run(path)
+@pytest.fixture
+def recording(recorded_run):
+    """The worker's one recorded run (tests/conftest.py): its file and what was published."""
+    return recorded_run
 
 
 def _iter(path):

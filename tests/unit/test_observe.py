@@ -23,13 +23,13 @@ from observer.traffic import TrafficStats
 from observer.world_view import WorldView
 
 from readers import rendered_text
-from recorded import WORLD, record_inprocess_run
+from recorded import WORLD
 
 
-@pytest.fixture(scope="session")
-def recording(tmp_path_factory):
-    path = tmp_path_factory.mktemp("rec") / "run.mcap"
-    return path, record_inprocess_run(path)
+@pytest.fixture
+def recording(recorded_run):
+    """The worker's one recorded run (tests/conftest.py): its file and what was published."""
+    return recorded_run
 
 
 def _cells(text: str, needle: str) -> list[str]:
