@@ -67,7 +67,7 @@ def live_world(tmp_path_factory):
     from sqkf.harness import LocalSystem
 
     rec = tmp_path_factory.mktemp("topics") / "run.mcap"
-    system = LocalSystem(3, learner="sqkf", rounds=1000, seed=8, max_steps=400, connect_session=False, pace=100,
+    system = LocalSystem(3, learner="sqkf", rounds=1000, seed=8, max_steps=400, connect_session=False, pace=30,
                          observers=[["record", str(rec), "--topics", "env/events", "--topics", "robot/*/state"]])
     with system:
         # the team plays before any test looks (whichever of the module's tests a worker runs first)
