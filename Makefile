@@ -35,11 +35,12 @@ run: bytecode
 demo: $(BIN)/sqkf
 	$(BIN)/sqkf demo --out results/demo
 
-# four workers more than there are cores: the process tests spend part of their time waiting on other
-# processes (the partition tests most of it, on cut links), and the spare workers fill it; tests are handed out
-# one at a time in the order tests/conftest.py gives, the long ones early, and a group of tests that share
-# a running system (xdist_group: the Ray head's) whole, first (docs/development.md)
-TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 4 )))
+# two workers more than there are cores: the process tests spend part of their time waiting on other processes
+# (the partition tests most of it, on cut links), and the spare workers fill it; with four more (6 here) the suite
+# took a quarter more CPU for the same tests (its processes contend for the cores) and ended later. Tests are handed
+# out one at a time in the order tests/conftest.py gives, the long ones early, and a group of tests that share a
+# running system (xdist_group: the Ray head's) whole, first (docs/development.md)
+TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 2 )))
 PARALLEL = -n $(TEST_WORKERS) --dist loadgroup
 
 test: tests-ready
