@@ -26,8 +26,8 @@ kernels: bytecode
 # all again. One collection writes them, on the second core while the kernels compile on the first.
 PYTEST = PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest
 tests-ready: bytecode
-	$(PYTEST) -q --collect-only -p no:cacheprovider >/dev/null & pid=$$!; \
-	$(BIN)/python -m sqkf.kernel_cache && wait $$pid
+	$(PYTEST) -q --collect-only -p no:cacheprovider >/dev/null 2>&1 & pid=$$!; \
+	$(BIN)/python -m sqkf.kernel_cache; status=$$?; wait $$pid; exit $$status  # the suite itself reports a collection error
 
 run: bytecode
 	$(BIN)/sqkf run
