@@ -6,19 +6,14 @@ and exit code 2 rather than a traceback. The thesis's robots are started one per
 from __future__ import annotations
 
 import re
-import socket
 import subprocess
 import sys
 
 import pytest
 
+from ports import free_port
+
 CLI = [sys.executable, "-m", "sqkf"]
-
-
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def _said(done: subprocess.CompletedProcess[str]) -> str:
@@ -29,7 +24,7 @@ def _said(done: subprocess.CompletedProcess[str]) -> str:
                                      ["record", "out.mcap", "--wait", "1"]], ids=lambda c: c[0])
 def test_with_no_env_a_process_waits_its_bound_then_says_so_in_one_line(command, tmp_path):
     """Nothing listens at the endpoint: after the wait, exit 2 and one line naming the endpoint."""
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     done = subprocess.run([*CLI, *command, "--connect", endpoint], capture_output=True, text=True, timeout=60,
                           cwd=tmp_path)
     said = _said(done)
@@ -55,7 +50,7 @@ WITH_THE_TABLES = pytest.mark.xdist_group("trained-tables")
 @pytest.fixture(scope="module")
 def env_of_three():
     """A 3-robot env on a free loopback port: its endpoint and world."""
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = subprocess.Popen([*CLI, "env", "--listen", endpoint, "--world", "three", "--robots", "3"],
                            stdout=subprocess.PIPE, text=True)
     assert env.stdout is not None and env.stdout.readline().startswith("READY")
@@ -91,7 +86,7 @@ def test_a_robot_does_not_offer_the_step_cap_the_env_owns():
 def test_robots_started_before_the_env_wait_for_it_and_play(tmp_path):
     """Three robots started first, the env 3 s later on the endpoint they wait for: they join
     and play their round (exit 0), as ROS 2 nodes wait for their peers."""
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     world = ["--world", "early", "--robots", "3", "--seed", "0"]
     robots = [subprocess.Popen([*CLI, "robot", "--id", str(i), "--rounds", "1", "--connect", endpoint,
                                 "--team-timeout", "60", *world], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -175,7 +170,7 @@ def test_the_env_logs_joins_rounds_and_departures_in_one_format():
     """Like a ROS 2 node's INFO lines: each robot registering, the team assembling, the round
     ending (§2.8: robots join and leave; the round ends at the goal or the cap), each robot leaving,
     and a malformed request as a WARNING; every line ``time LEVEL logger: message``."""
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     world = ["--world", "logs", "--robots", "3", "--seed", "0"]
     env = subprocess.Popen([*CLI, "env", "--listen", endpoint, *world, "--max-steps", "15", "--log-level", "info"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -17,16 +17,9 @@ import zenoh
 from protocol.codec import decode, encode
 from protocol.models import EMPTY, ErrorKind, ErrorReply
 from transport.zenoh_session import make_config
+from ports import free_port
 from waiting import wait_until
 from repo_paths import PROCS
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def _raw(endpoint: str) -> zenoh.Session:
@@ -167,7 +160,7 @@ def test_large_payloads_cost_the_env_no_more_memory_than_they_cost_zenoh_itself(
     env's RSS grows by at most 5 MB more than a plain zenoh-python router's does for the same
     traffic (§6.3's env server, open to every client). Zenoh's own growth is the floor: it keeps
     about 20 MB per session that sent large messages, in a router with no code of ours."""
-    port = _free_port()
+    port = free_port()
     router = subprocess.Popen([sys.executable, str(PROCS / "raw_router.py"),
                                f"tcp/127.0.0.1:{port}", "bench/raw"], stdout=subprocess.PIPE, text=True)
     try:
