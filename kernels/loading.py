@@ -1,4 +1,6 @@
-"""How numba loads in our processes: without its BLAS probe.
+"""How the compiled maths load in our processes: numba without its BLAS probe, and BLAS (numpy's)
+on one thread (`BLAS_THREADS`, which `sqkf.threads` sets before numpy loads and a Ray job's
+runtime environment sets on its worker).
 
 When numba's array maths first load (at a process's first kernel call), numba checks that a BLAS
 is there for ``np.dot`` and the like by importing ``scipy.linalg``: a third of a second of CPU at
@@ -17,7 +19,10 @@ import sys
 import types
 from typing import Sequence
 
-__all__ = ["skip_blas_probe"]
+__all__ = ["skip_blas_probe", "BLAS_THREADS"]
+
+# the reward filter's products are small and a trainer runs one worker per core: BLAS threads only contend
+BLAS_THREADS = {var: "1" for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
 
 _ARRAY_MATHS = "numba.np.arraymath"
 _PROBE = "scipy.linalg.cython_blas"

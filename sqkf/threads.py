@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import os
 
+from kernels.loading import BLAS_THREADS
+
 __all__ = ["single_thread_blas"]
 
 
 def single_thread_blas() -> None:
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    for var, value in BLAS_THREADS.items():
+        os.environ.setdefault(var, value)

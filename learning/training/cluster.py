@@ -19,6 +19,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+from kernels.loading import BLAS_THREADS, skip_blas_probe
 from learning.training.job_files import FolderCheckpoints
 from learning.training.runner import Job, JobEvent, train_job
 
@@ -26,7 +27,6 @@ __all__ = ["RayCluster", "ClusterError", "JobBoard", "ray_address", "check_clust
 
 RETRIES = 3  # times Ray runs a task again whose worker was lost
 _FLUSH = 0.5  # seconds between a worker's progress notes to the board
-_BLAS = {var: "1" for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}  # as `sqkf.threads`
 
 
 class ClusterError(ValueError):
@@ -120,6 +120,7 @@ class _BoardCheckpoints:
 def _run_job(board: Any, label: str, world: dict[str, Any], learner: dict[str, Any], protocol: Any,
              bounds: list[int | None] | None) -> dict[str, Any]:
     """One job in a Ray worker; progress goes to the board at most every ``_FLUSH`` s."""
+    skip_blas_probe()  # numba loads in the worker as in every process `sqkf` starts
     pending = {"n": 0, "at": time.monotonic()}
 
     def note(kind: str, n: int) -> None:
@@ -156,7 +157,7 @@ class RayCluster:
         local = {"_node_ip_address": "127.0.0.1"} if host in ("127.0.0.1", "localhost") else {}
         try:
             ray.init(address=self.address, logging_level="ERROR", log_to_driver=False,
-                     runtime_env={"env_vars": _BLAS}, **local)
+                     runtime_env={"env_vars": BLAS_THREADS}, **local)
         except Exception as exc:  # noqa: BLE001 - Ray's many ways of not finding a cluster, in one line
             said = " ".join(str(exc).split())[:400] or type(exc).__name__  # Ray's reason, in one line
             raise ClusterError(f"--cluster {self.address}: cannot join the Ray cluster ({said})") from None
