@@ -18,11 +18,16 @@ def test_on_a_terminal_a_robot_keeps_one_line_with_round_step_and_steps_per_seco
     rate, the rounds only going forward."""
     master, slave = pty.openpty()
     try:
-        with local_system(3, learner="sqkf", rounds=3, seed=9, max_steps=300, logs=True) as system:
-            system.robot_procs[0].terminate()  # robot 0 is started again with its stderr on the terminal
+        with local_system(3, learner="sqkf", rounds=3, seed=9, max_steps=300, logs=True, start_robots=False) as system:
+            # robot 0 alone, so that no team can assemble yet; it is started again with its stderr on the
+            # terminal, and then robots 1 and 2: the team plays its 3 rounds with it from the first
+            # (stopped once the team played, robot 0 would rejoin at the next round and miss one)
+            system.start_robot_processes(1)
+            system.robot_procs[0].terminate()
             system.robot_procs[0].wait(20)
             args = system.robot_procs[0].args
             system.robot_procs[0] = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=slave, text=True)
+            system.start_robot_processes()
             seen = b""
             deadline = time.monotonic() + 120
             while time.monotonic() < deadline and system.robot_procs[0].poll() is None:
@@ -31,7 +36,7 @@ def test_on_a_terminal_a_robot_keeps_one_line_with_round_step_and_steps_per_seco
                     seen += os.read(master, 65536)
             while select.select([master], [], [], 0.2)[0]:
                 seen += os.read(master, 65536)
-            assert system.robot_procs[0].returncode == 0
+            assert system.robot_procs[0].returncode == 0, seen.decode(errors="replace")[-2000:]
     finally:
         os.close(master)
         os.close(slave)
