@@ -10,20 +10,17 @@ $(BIN)/sqkf: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,plots]'
 	touch $(BIN)/sqkf
 
-.PHONY: run demo test test-quick picture docs experiment bench soak clean bytecode kernels tests-ready
+.PHONY: run demo test test-quick picture docs experiment bench soak clean bytecode tests-ready
 # every process of the system starts as a new interpreter: compile the project once (a machine
 # with PYTHONDONTWRITEBYTECODE set would otherwise compile every module at every start)
 bytecode: $(BIN)/sqkf
 	$(BIN)/python -m compileall -q -j 0 $(wildcard */)  # the top folders: not .venv, which pip compiled
 
 # numba's cache filled once, so that the suite's parallel workers and the processes they start load
-# every kernel instead of each compiling it (sqkf/kernel_cache.py; a few seconds once warm)
-kernels: bytecode
-	$(BIN)/python -m sqkf.kernel_cache
-
-# pytest rewrites each test module's asserts on import and keeps the result only where bytecode may be
-# written: with PYTHONDONTWRITEBYTECODE set, each of the suite's workers spent 4 s of CPU rewriting them
-# all again. One collection writes them, on the second core while the kernels compile on the first.
+# every kernel instead of each compiling it (sqkf/kernel_cache.py; a few seconds once warm). And pytest
+# rewrites each test module's asserts on import, keeping the result only where bytecode may be written:
+# with PYTHONDONTWRITEBYTECODE set, each of the suite's workers spent 4 s of CPU rewriting them all
+# again. One collection writes them, on the second core while the kernels compile on the first.
 PYTEST = PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest
 tests-ready: bytecode
 	$(PYTEST) -q --collect-only -p no:cacheprovider >/dev/null 2>&1 & pid=$$!; \

@@ -36,14 +36,13 @@ class _Loader(importlib.abc.Loader):
         return self.inner.create_module(spec)
 
     def exec_module(self, module: types.ModuleType) -> None:
-        if _PROBE in sys.modules:  # scipy.linalg is loaded already: the probe is free
-            self.inner.exec_module(module)
-            return
-        sys.modules[_PROBE] = None  # type: ignore[assignment]  # `import` of it raises ImportError
+        held = _PROBE not in sys.modules  # loaded already, scipy.linalg makes the probe free
+        if held:
+            sys.modules[_PROBE] = None  # type: ignore[assignment]  # `import` of it raises ImportError
         try:
             self.inner.exec_module(module)
         finally:
-            if sys.modules.get(_PROBE, 0) is None:
+            if held and sys.modules.get(_PROBE, 0) is None:
                 del sys.modules[_PROBE]
 
 

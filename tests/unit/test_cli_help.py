@@ -22,6 +22,10 @@ def _options(parser: argparse.ArgumentParser, path: str) -> list[tuple[str, argp
     return found
 
 
+def _subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+
+
 def test_every_option_of_every_command_has_help_text():
     """No option is left for the user to guess: each has a line of help."""
     bare = [f"{path} {a.option_strings or a.dest}" for path, a in _options(build_parser(), "sqkf") if not a.help]
@@ -30,9 +34,7 @@ def test_every_option_of_every_command_has_help_text():
 
 def test_every_command_shows_the_defaults_in_its_help():
     """`sqkf robot --help` prints `--team-timeout`'s default (60.0) beside its text, as every command does."""
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    text = sub.choices["robot"].format_help()
+    text = _subcommands(build_parser())["robot"].format_help()
     assert "(default: 60.0)" in " ".join(text.split())
 
 
@@ -43,19 +45,14 @@ def test_learner_lists_every_learner_the_variants_define():
     assert sorted(LEARNERS) == sorted(VARIANTS)
 
 
-def _commands(parser: argparse.ArgumentParser) -> list[str]:
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return list(sub.choices)
-
-
 def test_the_command_table_names_every_command_the_packages_add():
     """`sqkf.cli.COMMANDS` says which package adds each sub-command, so that a process builds only
     its own parser: the whole parser has exactly its names, and each name's package adds it."""
     from sqkf.cli import COMMANDS
 
-    assert sorted(_commands(build_parser())) == sorted(COMMANDS)
+    assert sorted(_subcommands(build_parser())) == sorted(COMMANDS)
     for name in COMMANDS:
-        assert name in _commands(build_parser(name)), name
+        assert name in _subcommands(build_parser(name)), name
 
 
 def test_a_robot_builds_its_parser_without_the_experiment_or_the_env_code():
