@@ -1,9 +1,11 @@
 """Five-robot SQKF's memory through a training run (issue #32 item 4): the peak RSS of a
-process that trains a 5-robot team, with the entry filter's blocks and the Q tables held
-as float64 and as float32, each in a process of its own, beside the same process that only
-imports the trainer (the baseline, measured in the same run).
+process that trains a 5-robot team, for each way of holding the entry filters (``--runs``:
+kalman_storage/dtype, the dtype holding the covariance blocks and the Q tables), each in a
+process of its own, beside the same process that only imports the trainer (the baseline,
+measured in the same run). Every ``--chunk`` rounds a run prints its RSS so far.
 
-    python benchmarks/bench_five_robots.py [--rounds 10000] [--seed 0] [--dtypes float64,float32]
+    python benchmarks/bench_five_robots.py [--rounds 10000] [--seed 0]
+        [--runs auto/float32,covariance/float32] [--chunk 1000]
 """
 
 from __future__ import annotations
@@ -27,42 +29,62 @@ from world.config import WorldConfig
 from learning.training.experiment import run_training
 from learning.training.trainer import make_trainer
 from learning.training.variants import learner_config
-from learning.learners.entry_filter_arrays import ES_FIELDS
-rounds, seed, dtype = {rounds}, {seed}, {dtype!r}
+from learning.learners.entry_filter import ef_nbytes
+from learning.learners.entry_info import ei_nbytes
+rounds, seed, storage, dtype, chunk = {rounds}, {seed}, {storage!r}, {dtype!r}, {chunk}
 if rounds == 0:
     print(json.dumps({{"rss": peak_rss_mb()}}))
     raise SystemExit
-cfg = learner_config("sqkf", 5, kalman_dtype=dtype, table_dtype=dtype)
+cfg = learner_config("sqkf", 5, kalman_storage=storage, kalman_dtype=dtype, table_dtype=dtype)
 trainer = make_trainer(WorldConfig(n_robots=5), cfg, seed=seed)
 t0 = time.perf_counter()
-done = run_training(trainer, rounds)
-print(json.dumps({{"rss": peak_rss_mb(), "seconds": time.perf_counter() - t0, "steps": sum(r.steps for r in done),
-                  "reached": sum(r.reached for r in done[-500:]) / min(500, len(done)),
-                  "filter_mb": sum(int(f.sc[ES_FIELDS.index("used")]) * f.pool.itemsize
-                                   for f in trainer.team.efs) / 2 ** 20}}))
+
+def report(done):
+    team = trainer.team
+    filters = sum(ei_nbytes(team.eis[i]) if team.forms[i] else ef_nbytes(team.efs[i]) for i in range(5))
+    print(json.dumps({{"rounds": len(done), "rss": peak_rss_mb(), "seconds": time.perf_counter() - t0,
+                      "steps": sum(r.steps for r in done),
+                      "reached": sum(r.reached for r in done[-500:]) / min(500, len(done)),
+                      "filter_mb": filters / 2 ** 20}}), flush=True)
+
+report(run_training(trainer, rounds, on_chunk=report, chunk=chunk))
 """
 
 
-def measure(rounds: int, seed: int, dtype: str) -> dict[str, float]:
-    code = _CHILD.format(bench=str(Path(__file__).resolve().parent), rounds=rounds, seed=seed, dtype=dtype)
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+def measure(rounds: int, seed: int, storage: str, dtype: str, chunk: int) -> dict[str, float]:
+    """The run's last report; each report is printed as it comes."""
+    code = _CHILD.format(bench=str(Path(__file__).resolve().parent), rounds=rounds, seed=seed, storage=storage,
+                         dtype=dtype, chunk=chunk)
+    got: dict[str, float] = {}
+    with subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True) as child:
+        assert child.stdout is not None
+        for line in child.stdout:
+            got = json.loads(line)
+            if rounds and got["rounds"] < rounds:
+                print(f"  {storage}/{dtype}: {got['rounds']:,} rounds, {got['rss']:.0f} MiB peak RSS so far "
+                      f"({got['filter_mb']:.0f} MiB in the filters), {got['seconds']:.0f} s", flush=True)
+    if child.returncode:
+        raise SystemExit(f"the {storage}/{dtype} run failed ({child.returncode})")
+    return got
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=10_000, help="training rounds (the thesis's full run: 10,000)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--dtypes", default="float64,float32", help="what the blocks and tables are held as, in turn")
+    ap.add_argument("--runs", default="auto/float32,covariance/float32",
+                    help="kalman_storage/dtype of each run, in turn (dtype: the covariance blocks and the Q tables)")
+    ap.add_argument("--chunk", type=int, default=1000, help="rounds between reports of a run's RSS so far")
     args = ap.parse_args()
     print(machine())
-    base = measure(0, args.seed, "float64")
+    base = measure(0, args.seed, "auto", "float64", args.chunk)
     print(f"baseline (imports only): {base['rss']:.0f} MiB peak RSS")
-    for dtype in args.dtypes.split(","):
-        got = measure(args.rounds, args.seed, dtype)
-        print(f"5 robots, {args.rounds:,} rounds, blocks and tables {dtype}: {got['rss']:.0f} MiB peak RSS "
-              f"({got['filter_mb']:.0f} MiB in the filters' pools), {got['steps']:,} steps in {got['seconds']:.0f} s, "
-              f"last 500 rounds {got['reached']:.1%} reached")
+    for run in args.runs.split(","):
+        storage, dtype = run.split("/")
+        got = measure(args.rounds, args.seed, storage, dtype, args.chunk)
+        print(f"5 robots, {args.rounds:,} rounds, filters {storage}, blocks and tables {dtype}: {got['rss']:.0f} MiB "
+              f"peak RSS ({got['filter_mb']:.0f} MiB in the filters), {got['steps']:,} steps in {got['seconds']:.0f} s, "
+              f"last 500 rounds {got['reached']:.1%} reached", flush=True)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ LEARNER_KINDS: tuple[str, ...] = get_args(LearnerKind)  # the one list of kinds
 
 # Chapter 4 gives SQKF no learning rate or discount: these are the values chosen by
 # experiment (docs/architecture.md §8); the other learners keep §3.4.4's.
+INFORMATION_WIDTH = 120  # entries per state above which kalman_storage="auto" takes the information form
 KIND_DEFAULTS: dict[str, dict[str, Any]] = {"sqkf": {"learning_rate": 0.1, "discount": 0.9}}
 
 
@@ -54,6 +55,11 @@ class LearnerConfig(BaseModel):
     kalman_dtype: Literal["float64", "float32"] = Field(
         "float64", description="entry filter: what its covariance blocks are held as (float32: half the memory, "
                                "estimates to float32's precision; five robots)")
+    kalman_storage: Literal["auto", "covariance", "information"] = Field(
+        "auto", description="entry filter, cut: hold each state's posterior as its covariance (dense over the "
+                            "entries tried) or in information form (its precision's edges, solved for r̂ after "
+                            "each step; memory grows with the pushes observed); auto: information form for a "
+                            f"robot with more than {INFORMATION_WIDTH} entries per state")
     arbitrate: bool = Field(False, description="§2.5: when the box is trapped (a local minimum), the leader's "
                                                "planner decides until it has escaped (sequential learners)")
     table_dtype: Literal["float64", "float32"] = "float64"
@@ -83,10 +89,22 @@ class LearnerConfig(BaseModel):
         if self.kind == "hysteretic" and self.hysteretic_beta >= self.learning_rate:
             raise ValueError(f"hysteretic_beta: {self.hysteretic_beta} must be below learning_rate "
                              f"{self.learning_rate} (β < α, or it is plain independent Q)")
+        if self.kalman_storage == "information" and self.kalman_across_states == "carry":
+            raise ValueError("kalman_storage: the information form holds the cut model only "
+                             "(kalman_across_states='cut'); carry needs the covariance form")
         if self.kind == "team" and self.n_actions ** self.n_robots > 50_000_000:
             raise ValueError(f"n_robots: a team-Q joint table with {self.n_actions}^{self.n_robots} "
                              "actions per state is too large")
         return self
+
+    def filter_storage(self, width: int) -> str:
+        """How a robot with ``width`` entries per state holds its entry filter."""
+        if self.kalman_storage != "auto":
+            return self.kalman_storage
+        from learning.learners.entry_info_arrays import MAX_WIDTH
+
+        fits = self.kalman_across_states == "cut" and INFORMATION_WIDTH < width <= MAX_WIDTH
+        return "information" if fits else "covariance"
 
 
 def checked_config(given: Mapping[str, Any] | None, variant: str, fields: Mapping[str, Any]) -> LearnerConfig:

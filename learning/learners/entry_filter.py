@@ -34,18 +34,19 @@ tests check every value against a dense filterpy filter of this same model.
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from learning.learners.entry_filter_arrays import (_HELD, _MU, _PACKED, _T, _USED, _VAR, ES_FIELDS, EntryFilterArrays,
                                                    new_entry_filter, packed_size)
+from learning.learners.entry_indexed import EntryIndexedFilter
 from learning.learners.kernels import load_kernels
-from learning.learners.noise import NoiseEstimate, check_noise_settings
+from learning.learners.noise import check_noise_settings
 
 if TYPE_CHECKING:
     from learning.learners.config import LearnerConfig
+    from learning.learners.entry_info import EntryInfoFilter
     from learning.learners.kalman import RewardFilter
 
 __all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_compacted", "ef_to_arrays",
@@ -89,10 +90,11 @@ def ef_grown(f: EntryFilterArrays) -> EntryFilterArrays:
     return ef_compacted(f, live + live // 2 + 2 * room)
 
 
-class EntryFilter(NoiseEstimate):
+class EntryFilter(EntryIndexedFilter):
     """One robot's entry-indexed reward filter with the thesis's defaults (σ² = 0.1, μ = 0, n = 201)."""
 
     T, MU, VAR = _T, _MU, _VAR
+    NEEDS_ROOM, STEP = "ef_needs_room", "ef_step"
 
     def __init__(self, n_states: int, width: int, *, mu0: float = 0.0, var0: float = 0.1, window: int = 201,
                  min_var: float = 1e-9, change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False,
@@ -114,10 +116,6 @@ class EntryFilter(NoiseEstimate):
         return int(self.f.slot_of.shape[0])
 
     @property
-    def width(self) -> int:
-        return int(self.f.slot_of.shape[1])
-
-    @property
     def n_visited(self) -> int:
         return int(self.f.block_len.sum())
 
@@ -125,18 +123,14 @@ class EntryFilter(NoiseEstimate):
     def nbytes(self) -> int:
         return ef_nbytes(self.f)
 
-    def update(self, state: int, code: int, g: float) -> float:
-        """Filter the global reward of a step taken in entry (state, code)."""
-        if not 0 <= state < self.n_states:
-            raise ValueError(f"state: {state} outside 0..{self.n_states - 1}")
-        if not 0 <= code < self.width:
-            raise ValueError(f"code: {code} outside 0..{self.width - 1}")
-        if not math.isfinite(g):
-            raise ValueError(f"g: the global reward must be finite, got {g}")
-        ops = self.ops
-        while ops.ef_needs_room(self.f):
-            self.f = ef_grown(self.f)
-        return float(ops.ef_step(self.f, int(state), int(code), float(g)))
+    def grown(self, f: EntryFilterArrays) -> EntryFilterArrays:
+        return ef_grown(f)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return ef_to_arrays(self.f)
+
+    def from_arrays(self, arrays: dict[str, np.ndarray]) -> EntryFilterArrays:
+        return ef_from_arrays(arrays, self.f)
 
     def estimate(self, state: int, code: int) -> float:
         return float(self.f.r_hat[state, code])
@@ -150,15 +144,6 @@ class EntryFilter(NoiseEstimate):
         low = np.zeros((n, n))
         low[np.tril_indices(n)] = f.pool[at: at + packed_size(n)]
         return f.slot_code[state, :n].copy(), low + np.tril(low, -1).T
-
-    def saved(self) -> dict[str, np.ndarray]:
-        """The filter as a learner saves it beside its tables (``kf_<name>``)."""
-        return {f"kf_{k}": v for k, v in ef_to_arrays(self.f).items()}
-
-    def restore_saved(self, arrays: dict[str, np.ndarray]) -> None:
-        """Load the ``kf_*`` arrays of a saved learner; ValueError naming what does not fit."""
-        kf = {k[3:]: v for k, v in arrays.items() if k.startswith("kf_")}
-        self.f = ef_from_arrays(kf, self.f)
 
 
 def ef_nbytes(f: EntryFilterArrays) -> int:
@@ -175,6 +160,9 @@ def ef_to_arrays(f: EntryFilterArrays) -> dict[str, np.ndarray]:
 def ef_from_arrays(arrays: dict[str, np.ndarray], like: EntryFilterArrays) -> EntryFilterArrays:
     """Inverse of `ef_to_arrays` for a filter shaped like ``like``; ValueError naming the array
     that is missing or does not fit (``kf_<name>``)."""
+    if "row_of" in arrays:
+        raise ValueError("kf_row_of: the saved filter holds its posterior in information form; load it with "
+                         "kalman_storage='information'")
     got = {}
     for name, cur in like._asdict().items():
         if name not in arrays:
@@ -210,10 +198,16 @@ def _packed(f: EntryFilterArrays) -> EntryFilterArrays:
     return f._replace(pool=pool, block_cap=f.block_len.astype(f.block_cap.dtype), sc=sc)
 
 
-def reward_filter(cfg: "LearnerConfig", width: int, kernels: str) -> "EntryFilter | RewardFilter":
+def reward_filter(cfg: "LearnerConfig", width: int, kernels: str) -> "EntryFilter | EntryInfoFilter | RewardFilter":
     """A learner's §4.2.2 filter over its Q entries (``width`` per state: the prefixes of a
-    sequential robot, the own actions of an independent one), or, ``kalman_index="state"``,
-    over the world states."""
+    sequential robot, the own actions of an independent one), held as ``cfg.filter_storage``
+    says, or, ``kalman_index="state"``, over the world states."""
+    if cfg.kalman_index == "entry" and cfg.filter_storage(width) == "information":
+        from learning.learners.entry_info import EntryInfoFilter
+
+        return EntryInfoFilter(cfg.n_states, width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0,
+                               window=cfg.kalman_window, min_var=cfg.kalman_min_var, kernels=kernels,
+                               dtype=cfg.kalman_dtype)
     if cfg.kalman_index == "entry":
         return EntryFilter(cfg.n_states, width, mu0=cfg.kalman_mu0, var0=cfg.kalman_var0, window=cfg.kalman_window,
                            min_var=cfg.kalman_min_var, change_var=cfg.kalman_change_var,
@@ -224,9 +218,9 @@ def reward_filter(cfg: "LearnerConfig", width: int, kernels: str) -> "EntryFilte
                         min_var=cfg.kalman_min_var, kernels=kernels)
 
 
-def filtered(f: "EntryFilter | RewardFilter | None", state: int, code: int, reward: float) -> float:
+def filtered(f: "EntryFilter | EntryInfoFilter | RewardFilter | None", state: int, code: int, reward: float) -> float:
     """The reward a learner's Q update uses for its entry (state, code): r̂ of that entry, of
     the state (the literal index), or the global reward itself (no filter)."""
-    if isinstance(f, EntryFilter):
+    if isinstance(f, EntryIndexedFilter):
         return f.update(state, code, reward)
     return f.update(state, reward) if f is not None else float(reward)

@@ -3,8 +3,8 @@ compiler loaded (docs/architecture.md §6). It is the arithmetic of `learning.co
 same order on the same numbers, so the same seed gives the same draws, tables and filters on
 either side; tests hold the two equal, function by function and round by round. The filters'
 steps have one source, this one, which `learning.compiled` compiles as it stands; only their
-rank-1 updates, the noise estimate and the draws are written twice, vectorised here and as
-loops there.
+rank-1 updates, the information form's solver, the noise estimate and the draws are written
+twice, vectorised here and as loops there.
 
 Scalars are worked on as Python floats with `math` (the C library's exp, the compiled side's
 too), sums are taken left to right (`numpy.cumsum`, never a pairwise or compensated sum), and
@@ -21,13 +21,18 @@ import numpy as np
 from learning.learners.joint import untaken_action
 from learning.learners.entry_filter_arrays import (_CHANGE, _CUT, _MINVAR, _MU, _MU0, _PREVG, _PREVK, _PREVS, _PREVV,
                                                    _T, _USED, _VAR, _VAR0, _HELD, FIRST_CAP, EntryFilterArrays)
+from learning.learners.entry_info_arrays import (_CHUNKS as _ICHUNKS, _ITERS as _IITERS, _MINVAR as _IMINVAR,
+                                                 _MU as _IMU, _MU0 as _IMU0, _PREVG as _IPREVG, _PREVK as _IPREVK,
+                                                 _PREVS as _IPREVS, _ROWS as _IROWS, _SOLVES as _ISOLVES,
+                                                 _T as _IT, _TOL as _ITOL, _UNCONVERGED as _IUNCONV,
+                                                 _VAR as _IVAR, _VAR0 as _IVAR0, CHUNK, EntryInfoArrays)
 from learning.learners.filter_arrays import (_KP, _MINVAR as _KMINVAR, _MU as _KMU, _MU0 as _KMU0, _NN, _PREVG as _KPREVG,
                                              _PREVN, _T as _KT, _VAR as _KVAR, _VAR0 as _KVAR0, _WIN, MAX_PENDING,
                                              FilterArrays)
 
 __all__ = ["uniform", "randint", "boltzmann_index", "greedy_index", "q_update", "glie_probability", "iql_select",
            "sqkf_select", "teamq_select", "noise_parameters", "ef_needs_room", "ef_step",
-           "kf_needs_room", "kf_step", "kf_flush", "kf_run"]
+           "ei_needs_room", "ei_step", "kf_needs_room", "kf_step", "kf_flush", "kf_run"]
 
 _M64 = (1 << 64) - 1
 _LIMITS: dict[int, int] = {}
@@ -260,6 +265,156 @@ def ef_step(f: EntryFilterArrays, s: int, code: int, g: float) -> float:
     sc[_PREVG] = g
     sc[_PREVS] = s
     sc[_PREVK] = k
+    return r
+
+
+# -- the entry-indexed filter in information form (`learning.learners.entry_info`) -------
+def ei_needs_room(f: EntryInfoArrays) -> bool:
+    """Could the next step need a row or a chunk of edges more than there is room for?"""
+    return int(f.sc[_IROWS]) >= f.n_slots.shape[0] or int(f.sc[_ICHUNKS]) >= f.next_chunk.shape[0]
+
+
+def _ei_row(f: EntryInfoArrays, s: int) -> int:
+    """State s's row, taken (no entry, no edge) at its first visit."""
+    row = int(f.row_of[s]) - 1
+    if row < 0:
+        row = int(f.sc[_IROWS])
+        f.sc[_IROWS] = row + 1
+        f.row_of[s] = row + 1
+    return row
+
+
+def _ei_slot(f: EntryInfoArrays, row: int, code: int) -> int:
+    """The entry's slot in its row, made (prior mean 0, variance 1: x 0, η 0, no weight) if new."""
+    k = int(f.slot_of[row, code]) - 1
+    if k < 0:
+        k = int(f.n_slots[row])
+        f.slot_of[row, code] = k + 1
+        f.slot_code[row, k] = code
+        f.n_slots[row] = k + 1
+    return k
+
+
+def _ei_add_edge(f: EntryInfoArrays, row: int, i: int, j: int, w: float) -> None:
+    """Λ += w (e_i − e_j)(e_i − e_j)ᵀ: the weight joins the pair's edge, or a new one. Λ's
+    diagonal takes what the stored weight took (the weights may be held as float32)."""
+    a, b = (i, j) if i < j else (j, i)
+    code = (a << 16) | b
+    c, left = int(f.first[row]), int(f.n_edges[row])
+    at = -1
+    while c > 0 and at < 0:
+        count = CHUNK if left > CHUNK else left
+        for e in range(count):
+            if f.pair[c, e] == code:
+                at = e
+                break
+        if at < 0:
+            left -= count
+            c = int(f.next_chunk[c])
+    if at < 0:
+        m = int(f.n_edges[row])
+        if m % CHUNK == 0:
+            c = int(f.sc[_ICHUNKS])
+            f.sc[_ICHUNKS] = c + 1
+            if f.first[row] == 0:
+                f.first[row] = c
+            else:
+                f.next_chunk[f.last[row]] = c
+            f.last[row] = c
+        c, at = int(f.last[row]), m % CHUNK
+        f.pair[c, at] = code
+        f.n_edges[row] = m + 1
+    before = np.float64(f.weight[c, at])  # (numba's float() keeps a float32 a float32)
+    f.weight[c, at] = before + w  # rounded once to the weights' dtype, on either side
+    taken = np.float64(f.weight[c, at]) - before
+    f.degree[row, a] += taken
+    f.degree[row, b] += taken
+
+
+def _ei_edges(f: EntryInfoArrays, row: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The row's edges as products to land: the slot each lands in (sorted, each slot's in list
+    order, as the compiled solver's adjacency holds them), whose value it takes, and its weight."""
+    m = int(f.n_edges[row])
+    pairs, weight = np.empty(m, np.int64), np.empty(m)
+    c, at = int(f.first[row]), 0
+    while c > 0:
+        count = min(CHUNK, m - at)
+        pairs[at: at + count] = f.pair[c, :count]
+        weight[at: at + count] = f.weight[c, :count]
+        at += count
+        c = int(f.next_chunk[c])
+    ends = np.stack((pairs >> 16, pairs & 0xFFFF), axis=1)
+    lands, others = ends.reshape(-1), ends[:, ::-1].reshape(-1)
+    order = np.argsort(lands, kind="stable")
+    return lands[order], others[order], np.repeat(weight, 2)[order]
+
+
+def _ei_solve(f: EntryInfoArrays, row: int) -> None:
+    """x ← Λ⁻¹η for the row, by conjugate gradients preconditioned with Λ's diagonal, from the
+    last x, until ‖η − Λx‖ ≤ tol·‖η‖ (or 4n + 50 iterations, counted as unconverged)."""
+    n = int(f.n_slots[row])
+    x, eta = f.x[row, :n], f.eta[row, :n]
+    d = 1.0 + f.degree[row, :n]
+    lands, others, weights = _ei_edges(f, row)
+    r = eta - d * x
+    np.add.at(r, lands, weights * x[others])  # r = η − Λx: Λ's off-diagonal is −w at each edge
+    limit = float(f.sc[_ITOL]) * math.sqrt(float(np.cumsum(eta * eta)[-1]))
+    z = r / d
+    p = z.copy()
+    rz, rn = float(np.cumsum(r * z)[-1]), float(np.cumsum(r * r)[-1])
+    it, most = 0, 4 * n + 50
+    while math.sqrt(rn) > limit and it < most:
+        q = d * p
+        np.subtract.at(q, lands, weights * p[others])
+        pq = float(np.cumsum(p * q)[-1])
+        if pq <= 0.0:
+            break
+        alpha = rz / pq
+        x += alpha * p
+        r -= alpha * q
+        rn = float(np.cumsum(r * r)[-1])
+        z = r / d
+        rz2 = float(np.cumsum(r * z)[-1])
+        beta = rz2 / rz
+        rz = rz2
+        p = z + beta * p
+        it += 1
+    f.sc[_ISOLVES] += 1
+    f.sc[_IITERS] += it
+    if math.sqrt(rn) > limit:
+        f.sc[_IUNCONV] += 1
+
+
+def ei_step(f: EntryInfoArrays, s: int, code: int, g: float) -> float:
+    """Feed the global reward ``g`` of the step taken in entry (s, code); returns r̂(s, code).
+    The caller has made room (`ei_needs_room`). The model is `ef_step`'s with ``cut``."""
+    sc = f.sc
+    t = int(sc[_IT])
+    mu, var = noise_parameters(f.history, t, float(sc[_IMU0]), float(sc[_IVAR0]), float(sc[_IMINVAR]), f.counted)
+    sc[_IMU], sc[_IVAR] = mu, var
+    row = _ei_row(f, s)
+    k = _ei_slot(f, row, code)
+    prev_s, prev_k = int(sc[_IPREVS]), int(sc[_IPREVK])
+    window = f.history.shape[0]
+    f.counted[t % window] = 0.0 if prev_s != s else 1.0
+    if t == 0:  # y = r(k) + v, Var v = 1 + σ² (b's prior and its noise)
+        w = 1.0 / (1.0 + var)
+        f.degree[row, k] += w
+        f.eta[row, k] += w * (g - mu)
+        _ei_solve(f, row)
+    elif prev_s == s and prev_k != k:  # y = r(k) − r(prev_k) + v, Var v = σ²
+        w = 1.0 / var
+        y = g - float(sc[_IPREVG]) - mu
+        _ei_add_edge(f, row, k, prev_k, w)
+        f.eta[row, k] += w * y
+        f.eta[row, prev_k] -= w * y
+        _ei_solve(f, row)
+    r = float(f.x[row, k])
+    f.history[t % window] = g - r
+    sc[_IT] = t + 1
+    sc[_IPREVG] = g
+    sc[_IPREVS] = s
+    sc[_IPREVK] = k
     return r
 
 

@@ -15,6 +15,7 @@ from numba import njit
 from world.kernel import (P_RADIUS, S_MOVED, S_R_DISTANCE, S_R_OBSTACLE, S_R_ROTATION, S_REACHED, S_REWARD,
                                 STEP_SIZE, drift_reward, step_box, toggle_obstacles)
 from learning.compiled.entry_filter import ef_needs_room, ef_step
+from learning.compiled.entry_info import ei_needs_room, ei_step
 from learning.compiled.joint import extend_code
 from learning.compiled.kalman import kf_needs_room, kf_step
 from learning.compiled.selection import iql_select, own_action, q_update, sqkf_select, teamq_select
@@ -43,7 +44,7 @@ def run_round(
     world_rng: np.ndarray, bias: np.ndarray, goal_moves: np.ndarray,
     tables: np.ndarray, offsets: np.ndarray, visits: np.ndarray, rngs: np.ndarray, taus: np.ndarray,
     lp: np.ndarray,
-    kf: FilterArrays, efs: tuple, arb: np.ndarray, forced: np.ndarray,
+    kf: FilterArrays, efs: tuple, eis: tuple, forms: np.ndarray, arb: np.ndarray, forced: np.ndarray,
     rs: np.ndarray, trace_rewards: np.ndarray, trace_terms: np.ndarray, trace_poses: np.ndarray,
     trace_actions: np.ndarray, trace_states: np.ndarray,
 ) -> int:
@@ -51,8 +52,9 @@ def run_round(
     NEED_PLAN (set rs[plan] and ``forced``, then call again).
 
     SQKF's filter is ``kf`` (one for the team: indexed by world state, every robot's is the
-    same) or, with lp[entry_filter], ``efs``: each robot's own, indexed by its Q entry (grown,
-    and compacted, by the caller: `learning.learners.entry_filter.ef_grown`).
+    same) or, with lp[entry_filter], each robot's own, indexed by its Q entry: ``efs[i]`` where
+    ``forms[i]`` is 0 (the covariance form), ``eis[i]`` where it is 1 (the information form); each
+    grown, and compacted, by the caller (`learning.learners.entry_filter.ef_grown`, `entry_info.ei_grown`).
     With lp[arbitrate] the §2.5 switch ``arb`` watches the box after every step; while it
     hands the rights to the leader, each step's joint push is the leader's plan, which the
     caller makes, and the robots learn from it as from their own choice."""
@@ -76,7 +78,7 @@ def run_round(
             full = False
             if lp[_ENTRY] > 0:
                 for i in range(n):
-                    full = full or ef_needs_room(efs[i])
+                    full = full or (ei_needs_room(eis[i]) if forms[i] else ef_needs_room(efs[i]))
             else:
                 full = kf_needs_room(kf, s)
             if full:
@@ -135,7 +137,7 @@ def run_round(
                 used = kf_step(kf, s, reward)
             for i in range(n):
                 if lp[_KAL] > 0 and lp[_ENTRY] > 0:
-                    used = ef_step(efs[i], s, codes[i], reward)
+                    used = ei_step(eis[i], s, codes[i], reward) if forms[i] else ef_step(efs[i], s, codes[i], reward)
                 q_update(tables[:, offsets[i]:offsets[i + 1]], s, codes[i], used, s2, lp[_ETA], lp[_BETA], terminal)
                 t = taus[i] * lp[_TDEC]
                 taus[i] = t if t > lp[_TMIN] else lp[_TMIN]

@@ -5,7 +5,8 @@ their tables side by side so one compiled loop can drive all robots. Team-Q tabl
 state-indexed SQKF filters are identical across robots by construction (same shared
 seed / same state and global reward), so the team keeps one copy of each and hands every
 robot its own copy on export (`learners`); entry-indexed filters differ per robot and
-are kept per robot (``efs``).
+are kept per robot, each in its form: ``efs`` (covariance) or ``eis`` (information), with a
+blank one of the other form at its place so that either tuple is indexed by robot.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from learning.learners import team_seeds
 from learning.compiled.entry_filter import ef_needs_room
 from learning.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_from_arrays, ef_grown, ef_to_arrays,
                                             new_entry_filter)
+from learning.learners.entry_info import (EntryInfoArrays, EntryInfoFilter, ei_from_arrays, ei_grown, ei_to_arrays,
+                                          new_entry_info)
+from learning.compiled.entry_info import ei_needs_room
 from learning.learners.kalman import FilterArrays, RewardFilter, filter_to_arrays, grown, new_filter
 from learning.training.kernel import KIND_CODES, LP_FIELDS
 
@@ -66,10 +70,13 @@ class TeamState:
         self.taus = np.array([float(lr.tau[0]) if hasattr(lr, "tau") else 0.0 for lr in learners])
         kf = getattr(first, "filter", None)
         self.kf = take(kf.f) if isinstance(kf, RewardFilter) else new_filter(1, 1, 0.0, 0.1, 2, 1e-9)
-        if self.entry:
-            self.efs = tuple(take(lr.filter.f) for lr in learners if isinstance(lr.filter, EntryFilter))
-        else:  # the compiled loop takes a filter per robot either way; these are never used
-            self.efs = tuple(new_entry_filter(1, 1, 0.0, 0.1, 2, 1e-9, pool=1) for _ in range(cfg.n_robots))
+        # the compiled loop takes a filter of each form per robot; the blank ones are never used
+        filters = [lr.filter if self.entry else None for lr in learners]
+        self.forms = np.array([isinstance(f, EntryInfoFilter) for f in filters], dtype=np.int64)
+        self.efs = tuple(take(f.f) if isinstance(f, EntryFilter) else _blank_covariance(cfg.kalman_dtype)
+                         for f in filters)
+        self.eis = tuple(take(f.f) if isinstance(f, EntryInfoFilter) else _blank_information(cfg.kalman_dtype)
+                         for f in filters)
 
     def reset(self) -> None:
         """Back to untrained robots (zero tables, fresh schedules), same seeds."""
@@ -79,6 +86,7 @@ class TeamState:
         """Room for the next step: the team's filter, or each robot's entry filter that needs it."""
         if self.entry:
             self.efs = tuple(ef_grown(f) if ef_needs_room(f) else f for f in self.efs)
+            self.eis = tuple(ei_grown(f) if ei_needs_room(f) else f for f in self.eis)
         else:
             self.kf = grown(self.kf)
 
@@ -104,14 +112,16 @@ class TeamState:
         if cfg.kind == "sqkf":
             out["tau"] = self.taus[i:i + 1].copy()
             if self.entry:
-                out.update({f"kf_{k}": v for k, v in ef_to_arrays(self.efs[i]).items()})
+                arrays = ei_to_arrays(self.eis[i]) if self.forms[i] else ef_to_arrays(self.efs[i])
+                out.update({f"kf_{k}": v for k, v in arrays.items()})
             elif cfg.kalman:
                 out.update({f"kf_{k}": v for k, v in filter_to_arrays(self.kf).items()})
         return out
 
     def snapshot(self) -> dict[str, object]:
         return {"tables": self.tables.copy(), "visits": self.visits.copy(), "rngs": self.rngs.copy(),
-                "taus": self.taus.copy(), "kf": _copy(self.kf), "efs": tuple(_copy(f) for f in self.efs)}
+                "taus": self.taus.copy(), "kf": _copy(self.kf), "efs": tuple(_copy(f) for f in self.efs),
+                "eis": tuple(_copy(f) for f in self.eis)}
 
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
         snap = self.snapshot()
@@ -119,13 +129,22 @@ class TeamState:
                **{f"kf_{n}": a for n, a in zip(FilterArrays._fields, snap["kf"])}}
         for i, f in enumerate(snap["efs"]):
             out.update({f"ef{i}_{k}": v for k, v in ef_to_arrays(f).items()})
+        for i, f in enumerate(snap["eis"]):
+            out.update({f"ei{i}_{k}": v for k, v in ei_to_arrays(f).items()})
+        out["filter_forms"] = self.forms.copy()
         return out
 
     def restore_checkpoint(self, data: dict[str, np.ndarray]) -> None:
+        saved_forms = data.get("filter_forms", np.zeros_like(self.forms))  # before the information form: all covariance
+        if not np.array_equal(saved_forms, self.forms):
+            raise ValueError(f"filter_forms: the checkpoint holds the robots' entry filters as {_forms(saved_forms)}, "
+                             f"this team as {_forms(self.forms)} (set kalman_storage to resume it)")
         efs = tuple(ef_from_arrays({k: data[f"ef{i}_{k}"] for k in EntryFilterArrays._fields}, like)
                     for i, like in enumerate(self.efs))
+        eis = tuple(ei_from_arrays({k: data[f"ei{i}_{k}"] for k in EntryInfoArrays._fields if f"ei{i}_{k}" in data},
+                                   like) if self.forms[i] else like for i, like in enumerate(self.eis))
         self.restore({"tables": data["tables"], "visits": data["visits"], "rngs": data["rngs"], "taus": data["taus"],
-                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields)), "efs": efs})
+                      "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields)), "efs": efs, "eis": eis})
 
     def restore(self, snap: dict[str, object]) -> None:
         self.tables[...] = snap["tables"]
@@ -134,7 +153,21 @@ class TeamState:
         self.taus = snap["taus"].copy()
         self.kf = _copy(snap["kf"])
         self.efs = tuple(_copy(f) for f in snap["efs"])
+        self.eis = tuple(_copy(f) for f in snap["eis"])
 
 
-def _copy(f: FilterArrays | EntryFilterArrays) -> FilterArrays | EntryFilterArrays:
+def _copy(f: FilterArrays | EntryFilterArrays | EntryInfoArrays) -> FilterArrays | EntryFilterArrays | EntryInfoArrays:
     return type(f)(*(a.copy() for a in f))
+
+
+def _forms(forms: np.ndarray) -> str:
+    return ", ".join("information" if f else "covariance" for f in forms)
+
+
+def _blank_covariance(dtype: str) -> EntryFilterArrays:
+    """A stand-in of the robots' type (a tuple the compiled loop indexes holds one type)."""
+    return new_entry_filter(1, 1, 0.0, 0.1, 2, 1e-9, pool=1, dtype=dtype)
+
+
+def _blank_information(dtype: str) -> EntryInfoArrays:
+    return new_entry_info(1, 1, 0.0, 0.1, 2, 1e-9, rows=1, chunks=2, dtype=dtype)

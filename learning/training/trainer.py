@@ -99,7 +99,7 @@ class Trainer:
         while True:
             status = run_round(t.kind, w.pose, w.obstacles, w.active, w.removable, w.goal, w.forces, w.contacts,
                                w.directions, w.params, w.rng_state, w.bias, moves, t.tables, t.offsets, t.visits, t.rngs,
-                               t.taus, t.lp, t.kf, t.efs, self.arbitration, self.forced, rs, *tr)
+                               t.taus, t.lp, t.kf, t.efs, t.eis, t.forms, self.arbitration, self.forced, rs, *tr)
             if status == DONE:
                 break
             if status == NEED_PLAN:

@@ -1,60 +1,17 @@
 """The entry-indexed reward filter (thesis §4.2.2 with C_t's 1 at the robot's own Q entry
 (s, a¹..aⁱ), eq 4.2) against a dense filterpy filter of the same model: eq 4.5-4.6 over
 every entry plus b, with b decorrelated from the old state's entries at a change of
-world state, and the §4.2.2.3 re-estimation of μ and σ²."""
+world state, and the §4.2.2.3 re-estimation of μ and σ². Bad input is refused the same
+way by both forms (covariance here, information in test_entry_info)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from dense_filter import dense_filter, observe, predict
+from dense_filter import dense_entry_reference, entry_stream
 from learning.learners.entry_filter import EntryFilter
-
-
-def dense_entry_reference(steps, n_states, width, window=201, var0=0.1, mu0=0.0, min_var=1e-9, change_var=0.0,
-                          cut=False):
-    """x = (r(e) for all |S|·width entries, b); when the world state changes, P[b, r] ← 0 and
-    P[b, b] += change_var after the prediction. ``cut`` is the limit P[b, b] → ∞: the
-    observation leaves r as it is, b = g − r(e) exactly, and b's jump there is left out of
-    the μ, σ² estimate."""
-    kf = dense_filter(n_states * width)
-    b_hist, filtered, prev_s, counted = [], [], None, []
-    for s, code, g in steps:
-        predict(kf, b_hist, window, mu0, var0, min_var, counted if cut else None)
-        counted.append(not (cut and prev_s is not None and s != prev_s))
-        e = s * width + code
-        if prev_s is not None and s != prev_s and cut:
-            kf.x[-1, 0] = g - kf.x[e, 0]
-            kf.P[-1, :] = -kf.P[e, :]
-            kf.P[:, -1] = -kf.P[:, e]
-            kf.P[-1, -1] = kf.P[e, e]
-        elif prev_s is not None and s != prev_s:
-            kf.P[-1, :-1] = 0.0
-            kf.P[:-1, -1] = 0.0
-            kf.P[-1, -1] += change_var
-            observe(kf, e, g)
-        else:
-            observe(kf, e, g)
-        b_hist.append(kf.x[-1, 0])
-        filtered.append(kf.x[s * width + code, 0])
-        prev_s = s
-    return np.array(filtered), kf.x[:-1, 0].reshape(n_states, width).copy(), kf.P, np.array(b_hist)
-
-
-def entry_stream(rng, n_states, width, steps, stay=0.7, drift=0.05, noise=0.3):
-    """World states that persist for a while (79 % of box-pushing steps keep the state), an
-    entry drawn afresh each step, and a global reward r(s, a) + random-walk b."""
-    true_r = rng.normal(0.0, 1.0, (n_states, width))
-    s = int(rng.integers(n_states))
-    b = np.cumsum(rng.normal(drift, noise, steps))
-    out = []
-    for t in range(steps):
-        if t and rng.random() > stay:
-            s = int(rng.integers(n_states))
-        code = int(rng.integers(width))
-        out.append((s, code, float(true_r[s, code] + b[t])))
-    return out
+from learning.learners.entry_info import EntryInfoFilter
 
 
 @pytest.mark.parametrize("n_states, width, steps, window, change_var, cut",
@@ -202,16 +159,23 @@ def test_a_filter_saved_with_square_blocks_loads_with_the_same_estimates_and_cov
         assert a.update(s, c, g) == b.update(s, c, g)
 
 
+@pytest.mark.parametrize("form", [EntryFilter, EntryInfoFilter], ids=["covariance", "information"])
 @pytest.mark.parametrize("kwargs, field", [({"window": 1}, "window"), ({"var0": 0.0}, "var0"),
-                                           ({"min_var": 0.0}, "min_var"), ({"change_var": -1.0}, "change_var")])
-def test_bad_parameters_name_the_field(kwargs, field):
+                                           ({"min_var": 0.0}, "min_var")])
+def test_bad_parameters_name_the_field(form, kwargs, field):
     with pytest.raises(ValueError, match=field):
-        EntryFilter(8, 6, **kwargs)
+        form(8, 6, **kwargs)
 
 
+def test_a_negative_change_variance_is_refused_naming_it():
+    with pytest.raises(ValueError, match="change_var"):
+        EntryFilter(8, 6, change_var=-1.0)
+
+
+@pytest.mark.parametrize("form", [EntryFilter, EntryInfoFilter], ids=["covariance", "information"])
 @pytest.mark.parametrize("args, field", [((8, 0, 0.5), "state"), ((0, 6, 0.5), "code"), ((0, 0, float("nan")), "g")])
-def test_bad_step_is_refused_and_nothing_changes(args, field):
-    f = EntryFilter(8, 6)
+def test_bad_step_is_refused_and_nothing_changes(form, args, field):
+    f = form(8, 6)
     f.update(1, 2, 0.5)
     saved = f.saved()
     with pytest.raises(ValueError, match=field):
@@ -221,8 +185,9 @@ def test_bad_step_is_refused_and_nothing_changes(args, field):
         np.testing.assert_array_equal(v, saved[k])
 
 
-def test_restoring_a_mismatched_filter_names_the_array():
-    a = EntryFilter(8, 6)
+@pytest.mark.parametrize("form", [EntryFilter, EntryInfoFilter], ids=["covariance", "information"])
+def test_restoring_a_mismatched_filter_names_the_array(form):
+    a = form(8, 6)
     a.update(0, 0, 1.0)
     with pytest.raises(ValueError, match="kf_slot_of"):
-        EntryFilter(8, 30).restore_saved(a.saved())
+        form(8, 30).restore_saved(a.saved())

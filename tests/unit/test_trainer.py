@@ -18,14 +18,16 @@ from learning.training.trainer import Trainer
 SMALL = WorldConfig(max_steps=600, dynamic_rate=0.01)
 
 
-@pytest.mark.parametrize("kind, kalman, world_cfg", [("independent", True, SMALL), ("team", True, SMALL),
-                                                     ("sqkf", True, SMALL), ("sqkf", False, SMALL),
-                                                     ("sqkf", True, SMALL.model_copy(update={"reward_bias": 0.2}))])
-def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman, world_cfg):
+@pytest.mark.parametrize("kind, kalman, world_cfg, storage",
+                         [("independent", True, SMALL, "auto"), ("team", True, SMALL, "auto"),
+                          ("sqkf", True, SMALL, "auto"), ("sqkf", False, SMALL, "auto"),
+                          ("sqkf", True, SMALL.model_copy(update={"reward_bias": 0.2}), "auto"),
+                          ("sqkf", True, SMALL, "information")])
+def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman, world_cfg, storage):
     """Same seed → same actions, box trajectory and rewards, whether the round runs in the
     compiled loop or robot by robot through `Learner.select/learn` and `World.step` (also
-    with eq 4.4's drifting offset on the reward)."""
-    cfg = LearnerConfig(kind=kind, kalman=kalman)
+    with eq 4.4's drifting offset on the reward, and with every entry filter in information form)."""
+    cfg = LearnerConfig(kind=kind, kalman=kalman, kalman_storage=storage)
     trainer = Trainer(world_cfg, cfg, seed=21)
     world = World(world_cfg, seed=21)
     learners = make_team(cfg, seed=21)
@@ -82,6 +84,31 @@ def test_goal_moved_mid_round_is_the_same_in_both_paths():
     np.testing.assert_array_equal(fast.trace.rewards, rewards)
     np.testing.assert_array_equal(fast.trace.poses, poses)
     np.testing.assert_array_equal(trainer.world.goal, [120.0, 600.0])
+
+
+def test_five_robots_train_the_same_rounds_with_the_last_two_filters_in_information_form():
+    """§4.2.2's filter held two ways: with five robots the fourth and fifth (360 and 720 entries
+    per state) take the information form by default, and the team plays the rounds the
+    covariance form gives, its tables to 1e-6."""
+    world = SMALL.model_copy(update={"n_robots": 5})
+    teams = {}
+    for storage in ("auto", "covariance"):
+        trainer = Trainer(world, LearnerConfig(n_robots=5, kalman_storage=storage), seed=3)
+        teams[storage] = trainer, [trainer.run_round(record=True).trace.actions for _ in range(3)]
+    assert list(teams["auto"][0].team.forms) == [0, 0, 0, 1, 1]
+    for a, b in zip(teams["auto"][1], teams["covariance"][1]):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_allclose(teams["auto"][0].team.tables, teams["covariance"][0].team.tables, rtol=0, atol=1e-6)
+
+
+def test_a_checkpoint_resumes_only_with_the_forms_its_filters_were_held_in():
+    world = SMALL.model_copy(update={"n_robots": 5})
+    trainer = Trainer(world, LearnerConfig(n_robots=5), seed=3)
+    trainer.run_round()
+    data = trainer.team.checkpoint_arrays()
+    Trainer(world, LearnerConfig(n_robots=5), seed=3).team.restore_checkpoint(data)  # the same forms resume
+    with pytest.raises(ValueError, match="filter_forms.*covariance, covariance, covariance, information, information"):
+        Trainer(world, LearnerConfig(n_robots=5, kalman_storage="covariance"), seed=3).team.restore_checkpoint(data)
 
 
 def test_untrained_rounds_each_start_from_zero_tables():
