@@ -2,7 +2,8 @@
 process that trains a 5-robot team, for each way of holding the entry filters (``--runs``:
 kalman_storage/dtype, the dtype holding the covariance blocks and the Q tables), each in a
 process of its own, beside the same process that only imports the trainer (the baseline,
-measured in the same run). Every ``--chunk`` rounds a run prints its RSS so far.
+measured in the same run). Every ``--chunk`` rounds a run prints its RSS so far. A short run
+of each first fills numba's cache, so that no run's peak is the compiler's.
 
     python benchmarks/bench_five_robots.py [--rounds 10000] [--seed 0]
         [--runs auto/float32,covariance/float32] [--chunk 1000]
@@ -81,6 +82,7 @@ def main() -> None:
     print(f"baseline (imports only): {base['rss']:.0f} MiB peak RSS")
     for run in args.runs.split(","):
         storage, dtype = run.split("/")
+        measure(2, args.seed, storage, dtype, args.chunk)  # numba compiles (and caches) its kernels: not the run's peak
         got = measure(args.rounds, args.seed, storage, dtype, args.chunk)
         print(f"5 robots, {args.rounds:,} rounds, filters {storage}, blocks and tables {dtype}: {got['rss']:.0f} MiB "
               f"peak RSS ({got['filter_mb']:.0f} MiB in the filters), {got['steps']:,} steps in {got['seconds']:.0f} s, "

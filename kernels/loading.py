@@ -1,11 +1,17 @@
-"""How the compiled maths load in our processes: numba without its BLAS probe, and BLAS (numpy's)
-on one thread (`BLAS_THREADS`, which `sqkf.threads` sets before numpy loads and a Ray job's
-runtime environment sets on its worker).
+"""How the compiled maths load in our processes: numba without its BLAS probe, from a cache kept
+per version of the kernels' sources, and BLAS (numpy's) on one thread (`BLAS_THREADS`, which
+`sqkf.threads` sets before numpy loads and a Ray job's runtime environment sets on its worker).
+
+numba keys a cached kernel by its own source file only: a kernel that calls one from another file
+(the trainer's round loop calls the filters' steps, compiled into it) would come back from the
+cache with the old callee after that file changed, and run it. So when numba is first imported,
+unless ``NUMBA_CACHE_DIR`` is set already, it is pointed at a directory named by a digest of every
+source a kernel is compiled from (`kernel_sources`): change one, and every kernel compiles afresh.
 
 When numba's array maths first load (at a process's first kernel call), numba checks that a BLAS
 is there for ``np.dot`` and the like by importing ``scipy.linalg``: a third of a second of CPU at
 every env's, experiment's and trainer's start. No kernel of ours calls BLAS (they are loops over
-scalars), so `skip_blas_probe` lets that one import fail while numba's array maths load, and
+scalars), so `install_numba_hooks` lets that one import fail while numba's array maths load, and
 numba records that it has no BLAS. A kernel that did call ``np.dot`` would then fail to compile,
 with numba's "unsupported NumPy function" error, in these processes only. scipy itself still
 imports as usual, before and after. The hook costs nothing in a process that never loads numba
@@ -13,13 +19,20 @@ imports as usual, before and after. The hook costs nothing in a process that nev
 
 from __future__ import annotations
 
+import hashlib
 import importlib.abc
 import importlib.machinery
+import os
 import sys
 import types
+from pathlib import Path
 from typing import Sequence
 
-__all__ = ["skip_blas_probe", "BLAS_THREADS"]
+__all__ = ["install_numba_hooks", "BLAS_THREADS", "kernel_sources", "kernel_cache_dir"]
+
+_ROOT = Path(__file__).resolve().parent.parent
+_PACKAGES = ("kernels", "learning", "world")
+_COMPILED_FROM = ("learning/learners/plain.py",)  # compiled as it stands by `kernels.jit.compile_together`
 
 # the reward filter's products are small and a trainer runs one worker per core: BLAS threads only contend
 BLAS_THREADS = {var: "1" for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
@@ -61,7 +74,40 @@ class _Finder(importlib.abc.MetaPathFinder):
         return None
 
 
-def skip_blas_probe() -> None:
-    """Install the hook (once): numba's array maths, when they load, find no BLAS."""
+def kernel_sources(root: Path = _ROOT) -> list[Path]:
+    """The files kernels are compiled from: those that compile one, and the plain sources they take."""
+    found = {root / name for name in _COMPILED_FROM}
+    for package in _PACKAGES:
+        for path in (root / package).rglob("*.py"):
+            text = path.read_text(encoding="utf-8")
+            if "njit" in text or "compile_together" in text:
+                found.add(path)
+    return sorted(found)
+
+
+def kernel_cache_dir(root: Path = _ROOT) -> Path:
+    """Where numba caches this version of the kernels (under ``$XDG_CACHE_HOME``, or ``~/.cache``)."""
+    digest = hashlib.sha256()
+    for path in kernel_sources(root):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "sqkf" / "numba" / digest.hexdigest()[:16]
+
+
+class _CacheFinder(importlib.abc.MetaPathFinder):
+    """Points numba's cache at `kernel_cache_dir` as numba is imported (it reads the setting then)."""
+
+    def find_spec(self, name: str, path: Sequence[str] | None, target: types.ModuleType | None = None
+                  ) -> importlib.machinery.ModuleSpec | None:
+        if name == "numba" and "NUMBA_CACHE_DIR" not in os.environ:
+            os.environ["NUMBA_CACHE_DIR"] = str(kernel_cache_dir())
+        return None
+
+
+def install_numba_hooks() -> None:
+    """Install the hooks (once): numba's array maths, when they load, find no BLAS, and numba's
+    cache is the one of these kernels' sources. Either costs nothing where numba never loads."""
     if not any(isinstance(f, _Finder) for f in sys.meta_path):
         sys.meta_path.insert(0, _Finder())
+    if "numba" not in sys.modules and not any(isinstance(f, _CacheFinder) for f in sys.meta_path):
+        sys.meta_path.insert(0, _CacheFinder())

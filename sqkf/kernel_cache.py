@@ -11,11 +11,11 @@ trap, which between them reach every kernel. With a warm cache it only loads the
 
 from __future__ import annotations
 
-from kernels.loading import skip_blas_probe
+from kernels.loading import install_numba_hooks
 from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
-skip_blas_probe()  # compiled as the processes `sqkf` starts load them
+install_numba_hooks()  # compiled as the processes `sqkf` starts load them
 
 import sys
 import time
@@ -41,6 +41,9 @@ def warm() -> list[str]:
     for learner in LEARNERS:
         run_protocol(short, learner_config(learner, short.n_robots), Protocol(untrained=1, train=1, trained=1, seed=0))
         done.append(f"trainer: {learner}")
+    five = short.model_copy(update={"n_robots": 5})  # the fourth and fifth robots' filters in information form
+    run_protocol(five, learner_config("sqkf", 5), Protocol(untrained=1, train=1, trained=1, seed=0))
+    done.append("trainer: sqkf, five robots")
     world = World(short)
     world.reset(0)
     world.step([0, 1, 2])

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from kernels.loading import skip_blas_probe
+from kernels.loading import install_numba_hooks
 from transport.signals import exit_code, interrupt_on_signals, is_stop, received, settle, stopped_line
 
 __all__ = ["launch"]
@@ -13,7 +13,7 @@ __all__ = ["launch"]
 
 def launch() -> None:
     interrupt_on_signals()
-    skip_blas_probe()
+    install_numba_hooks()
     try:
         from sqkf.cli import main
 

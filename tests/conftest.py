@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from kernels.loading import skip_blas_probe
+from kernels.loading import install_numba_hooks
 from sqkf.threads import single_thread_blas
 
 single_thread_blas()  # before numpy loads
-skip_blas_probe()  # numba loads here as in every process `sqkf` starts
+install_numba_hooks()  # numba loads here as in every process `sqkf` starts
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -19,7 +19,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-from kernels.loading import BLAS_THREADS, skip_blas_probe
+from kernels.loading import BLAS_THREADS, install_numba_hooks
 from learning.training.job_files import FolderCheckpoints
 from learning.training.runner import Job, JobEvent, train_job
 
@@ -120,7 +120,7 @@ class _BoardCheckpoints:
 def _run_job(board: Any, label: str, world: dict[str, Any], learner: dict[str, Any], protocol: Any,
              bounds: list[int | None] | None) -> dict[str, Any]:
     """One job in a Ray worker; progress goes to the board at most every ``_FLUSH`` s."""
-    skip_blas_probe()  # numba loads in the worker as in every process `sqkf` starts
+    install_numba_hooks()  # numba loads in the worker as in every process `sqkf` starts
     pending = {"n": 0, "at": time.monotonic()}
 
     def note(kind: str, n: int) -> None:
