@@ -111,11 +111,40 @@ def ei_from_arrays(arrays: dict[str, np.ndarray], like: EntryInfoArrays) -> Entr
             raise ValueError(f"kf_{name}: saved shape {arr.shape} does not match the configured filter")
         got[name] = arr.astype(cur.dtype).copy()
     f = EntryInfoArrays(**got)
-    rows, chunks = sizes[_BY_ROW], sizes[_BY_CHUNK]
-    if int(f.sc[_ROWS]) > rows or int(f.sc[_CHUNKS]) > chunks or int(f.row_of.max(initial=0)) > rows:
+    _check_links(f, sizes[_BY_ROW], sizes[_BY_CHUNK])
+    return ei_grown(f)
+
+
+def _check_links(f: EntryInfoArrays, rows: int, chunks: int) -> None:
+    """ValueError naming the array whose indices point outside the filter (a damaged file would
+    otherwise send the compiled solver outside its arrays)."""
+    if int(f.sc[_ROWS]) > rows or int(f.sc[_CHUNKS]) > chunks or not 0 <= f.row_of.min(initial=0):
         raise ValueError(f"kf_sc: {int(f.sc[_ROWS])} rows and {int(f.sc[_CHUNKS])} chunks in use, "
                          f"more than the {rows} and {chunks} saved")
-    return ei_grown(f)
+    width = f.slot_of.shape[1]
+    checks = {
+        "row_of": f.row_of.max(initial=0) <= rows,
+        "n_slots": ((f.n_slots >= 0) & (f.n_slots <= width)).all(),
+        "slot_of": ((f.slot_of >= 0) & (f.slot_of <= f.n_slots[:, None])).all(),
+        "next_chunk": ((f.next_chunk >= 0) & (f.next_chunk < chunks)).all(),
+        "first": ((f.first >= 0) & (f.first < chunks) & (f.last >= 0) & (f.last < chunks)).all(),
+        "n_edges": ((f.n_edges >= 0) & (f.n_edges <= CHUNK * chunks)).all(),
+        "slot_code": ((f.slot_code >= 0) & (f.slot_code < width)).all(),
+    }
+    for name, fine in checks.items():
+        if not fine:
+            raise ValueError(f"kf_{name}: indices outside the saved filter (a damaged file?)")
+    for row in range(rows):  # each row's chain holds its edges, each joining two of its own slots
+        c, left, n = int(f.first[row]), int(f.n_edges[row]), int(f.n_slots[row])
+        while c > 0 and left > 0:
+            pairs = f.pair[c, :min(left, CHUNK)].astype(np.int64)
+            low, high = pairs >> 16, pairs & 0xFFFF
+            if not ((low < high) & (high < n)).all():
+                raise ValueError("kf_pair: an edge joins slots outside its row (a damaged file?)")
+            left -= CHUNK
+            c = int(f.next_chunk[c])
+        if left > 0:
+            raise ValueError("kf_n_edges: a row's chain of chunks is shorter than its edges (a damaged file?)")
 
 
 class EntryInfoFilter(EntryIndexedFilter):

@@ -161,3 +161,17 @@ def test_the_information_form_with_b_carried_across_states_is_refused_naming_the
 
     with pytest.raises(ValidationError, match="kalman_storage"):
         LearnerConfig(kalman_storage="information", kalman_across_states="carry")
+
+
+@pytest.mark.parametrize("name, damage", [("row_of", lambda a: a.__setitem__(0, 999)),
+                                          ("slot_of", lambda a: a.__setitem__((0, 0), 99)),
+                                          ("next_chunk", lambda a: a.__setitem__(1, 10_000)),
+                                          ("pair", lambda a: a.__setitem__((1, 0), (5 << 16) | 40))])
+def test_a_saved_filter_whose_indices_point_outside_it_is_refused_naming_the_array(rng, name, damage):
+    """A damaged file never reaches the solver, which indexes without bounds checks when compiled."""
+    f = EntryInfoFilter(6, 12)
+    _fed(f, entry_stream(rng, 6, 12, 300))
+    saved = f.saved()
+    damage(saved[f"kf_{name}"])
+    with pytest.raises(ValueError, match=f"kf_{name}"):
+        EntryInfoFilter(6, 12).restore_saved(saved)
