@@ -27,29 +27,39 @@ from learning.learners.entry_info_arrays import (_CHUNKS, _ITERS, _MU, _ROWS, _S
                                                  CHUNK, EntryInfoArrays, blank_chunks, blank_rows, new_entry_info)
 from learning.learners.entry_indexed import EntryIndexedFilter
 from learning.learners.kernels import load_kernels
+from learning.learners.plain import ei_needs_room
 from learning.learners.noise import check_noise_settings
 
-__all__ = ["EntryInfoFilter", "EntryInfoArrays", "new_entry_info", "ei_grown", "ei_to_arrays", "ei_from_arrays",
+__all__ = ["EntryInfoFilter", "EntryInfoArrays", "new_entry_info", "ei_copy", "ei_grown", "ei_to_arrays", "ei_from_arrays",
            "ei_nbytes"]
 
 
+FIRST_CHUNKS = 1 << 12  # room for 131,072 edges before the first growth
 _BY_ROW = tuple(blank_rows(1, 1))  # sized by rows; _BY_CHUNK by chunks; the rest fixed
 _BY_CHUNK = tuple(blank_chunks(1, "float64"))
+_FIXED = ("row_of", "work", "history", "counted", "sc")
 
 
-def _with_room(f: EntryInfoArrays, rows: int, chunks: int) -> EntryInfoArrays:
+def _with_room(f: EntryInfoArrays, rows: int, chunks: int, fresh: bool = False) -> EntryInfoArrays:
     """The same filter with room for ``rows`` rows and ``chunks`` chunks (at least those in use):
-    only the arrays whose size changes are new, blank beyond what they take over."""
+    the arrays whose size changes (all, if ``fresh``) are new, blank beyond what they take over."""
     out = f._asdict()
     for names, size, used, blank in ((_BY_ROW, rows, int(f.sc[_ROWS]), blank_rows(rows, f.slot_of.shape[1])),
                                      (_BY_CHUNK, chunks, int(f.sc[_CHUNKS]),
                                       blank_chunks(chunks, f.weight.dtype.name))):
-        if size == out[names[0]].shape[0]:
+        if size == out[names[0]].shape[0] and not fresh:
             continue
         for name in names:
             blank[name][:used] = out[name][:used]
             out[name] = blank[name]
     return EntryInfoArrays(**out)
+
+
+def ei_copy(f: EntryInfoArrays) -> EntryInfoArrays:
+    """A copy with the same room, in fresh zeros: only the rows and chunks in use are written (a
+    plain copy would write every blank row too)."""
+    copied = _with_room(f, f.n_slots.shape[0], f.next_chunk.shape[0], fresh=True)
+    return copied._replace(**{name: getattr(f, name).copy() for name in _FIXED})
 
 
 def ei_grown(f: EntryInfoArrays) -> EntryInfoArrays:
@@ -112,7 +122,8 @@ def ei_from_arrays(arrays: dict[str, np.ndarray], like: EntryInfoArrays) -> Entr
         got[name] = arr.astype(cur.dtype).copy()
     f = EntryInfoArrays(**got)
     _check_links(f, sizes[_BY_ROW], sizes[_BY_CHUNK])
-    return ei_grown(f)
+    f = _with_room(f, max(like.n_slots.shape[0], sizes[_BY_ROW]), max(like.next_chunk.shape[0], sizes[_BY_CHUNK]))
+    return ei_grown(f) if ei_needs_room(f) else f
 
 
 def _check_links(f: EntryInfoArrays, rows: int, chunks: int) -> None:
@@ -165,7 +176,10 @@ class EntryInfoFilter(EntryIndexedFilter):
             raise ValueError(f"tol: the solver's relative residual must be in (0, 1), got {tol}")
         if dtype not in ("float64", "float32"):
             raise ValueError(f"dtype: {dtype!r} is not float64 or float32")
-        self.f = new_entry_info(n_states, width, mu0, var0, window, min_var, tol, dtype=dtype)
+        # a row for every state: zeros the system hands over page by page as states are visited,
+        # so the rows never move (no copy of them while both exist) and cost what was visited
+        self.f = new_entry_info(n_states, width, mu0, var0, window, min_var, tol, rows=n_states,
+                                chunks=FIRST_CHUNKS, dtype=dtype)
         self.ops = load_kernels(kernels)
 
     @property

@@ -18,8 +18,8 @@ from learning.learners import team_seeds
 from learning.compiled.entry_filter import ef_needs_room
 from learning.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_from_arrays, ef_grown, ef_to_arrays,
                                             new_entry_filter)
-from learning.learners.entry_info import (EntryInfoArrays, EntryInfoFilter, ei_from_arrays, ei_grown, ei_to_arrays,
-                                          new_entry_info)
+from learning.learners.entry_info import (EntryInfoArrays, EntryInfoFilter, ei_copy, ei_from_arrays, ei_grown,
+                                          ei_to_arrays, new_entry_info)
 from learning.compiled.entry_info import ei_needs_room
 from learning.learners.kalman import FilterArrays, RewardFilter, filter_to_arrays, grown, new_filter
 from learning.training.kernel import KIND_CODES, LP_FIELDS
@@ -157,6 +157,8 @@ class TeamState:
 
 
 def _copy(f: FilterArrays | EntryFilterArrays | EntryInfoArrays) -> FilterArrays | EntryFilterArrays | EntryInfoArrays:
+    if isinstance(f, EntryInfoArrays):
+        return ei_copy(f)  # its blank rows stay unwritten
     return type(f)(*(a.copy() for a in f))
 
 
