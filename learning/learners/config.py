@@ -17,8 +17,8 @@ LEARNER_KINDS: tuple[str, ...] = get_args(LearnerKind)  # the one list of kinds
 
 # Chapter 4 gives SQKF no learning rate or discount: these are the values chosen by
 # experiment (docs/architecture.md §8); the other learners keep §3.4.4's.
-INFORMATION_WIDTH = 120  # entries per state above which kalman_storage="auto" takes the information form
 KIND_DEFAULTS: dict[str, dict[str, Any]] = {"sqkf": {"learning_rate": 0.1, "discount": 0.9}}
+INFORMATION_WIDTH = 120  # entries per state above which kalman_storage="auto" takes the information form
 
 
 class LearnerConfig(BaseModel):

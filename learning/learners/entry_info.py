@@ -30,8 +30,8 @@ from learning.learners.kernels import load_kernels
 from learning.learners.plain import ei_needs_room
 from learning.learners.noise import check_noise_settings
 
-__all__ = ["EntryInfoFilter", "EntryInfoArrays", "new_entry_info", "ei_copy", "ei_grown", "ei_to_arrays", "ei_from_arrays",
-           "ei_nbytes"]
+__all__ = ["EntryInfoFilter", "EntryInfoArrays", "new_entry_info", "ei_copy", "ei_grown", "ei_to_arrays",
+           "ei_from_arrays", "ei_nbytes"]
 
 
 FIRST_CHUNKS = 1 << 12  # room for 131,072 edges before the first growth
@@ -129,12 +129,12 @@ def ei_from_arrays(arrays: dict[str, np.ndarray], like: EntryInfoArrays) -> Entr
 def _check_links(f: EntryInfoArrays, rows: int, chunks: int) -> None:
     """ValueError naming the array whose indices point outside the filter (a damaged file would
     otherwise send the compiled solver outside its arrays)."""
-    if int(f.sc[_ROWS]) > rows or int(f.sc[_CHUNKS]) > chunks or not 0 <= f.row_of.min(initial=0):
+    if int(f.sc[_ROWS]) > rows or int(f.sc[_CHUNKS]) > chunks:
         raise ValueError(f"kf_sc: {int(f.sc[_ROWS])} rows and {int(f.sc[_CHUNKS])} chunks in use, "
                          f"more than the {rows} and {chunks} saved")
     width = f.slot_of.shape[1]
     checks = {
-        "row_of": f.row_of.max(initial=0) <= rows,
+        "row_of": ((f.row_of >= 0) & (f.row_of <= rows)).all(),
         "n_slots": ((f.n_slots >= 0) & (f.n_slots <= width)).all(),
         "slot_of": ((f.slot_of >= 0) & (f.slot_of <= f.n_slots[:, None])).all(),
         "next_chunk": ((f.next_chunk >= 0) & (f.next_chunk < chunks)).all(),

@@ -11,6 +11,7 @@ import pytest
 from dense_filter import dense_entry_reference, entry_stream
 from learning.learners.entry_filter import EntryFilter
 from learning.learners.entry_info import EntryInfoFilter
+from learning.learners.entry_info_arrays import new_entry_info
 
 
 def _fed(f, steps):  # type: ignore[no-untyped-def]
@@ -111,8 +112,6 @@ def test_growing_rows_and_chunks_keeps_the_estimates(rng):
     steps_ = entry_stream(rng, 12, 30, 2000)
     small = EntryInfoFilter(12, 30)
     big = EntryInfoFilter(12, 30)
-    from learning.learners.entry_info_arrays import new_entry_info
-
     big.f = new_entry_info(12, 30, 0.0, 0.1, 201, 1e-9, rows=64, chunks=4096)
     small.f = new_entry_info(12, 30, 0.0, 0.1, 201, 1e-9, rows=1, chunks=2)
     for s, c, g in steps_:
