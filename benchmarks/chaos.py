@@ -3,9 +3,11 @@ network namespaces (`sqkf.netlab`, needs root) play at full speed; first undistu
 while every 20-40 s a random member's link (the env's or a robot's) drops for 1-30 s. Reports
 rounds played, re-formed (the team changed within the round) and lost (begun, never ended),
 robots alive at the end, the time from a link's return to the member's next step (median and
-p95), and the steps/s between drops against the undisturbed run, with the machine.
+p95), and the steps/s between drops against the undisturbed run, with the machine. The hosts are
+set up as deploy/sysctl/90-sqkf-lan.conf sets a LAN's machines (TCP's back-off capped at 1 s);
+``--rto-max-ms 0`` leaves the kernel's default, for the comparison.
 
-    python benchmarks/chaos.py [--minutes 10] [--baseline-minutes 2] [--seed 1]
+    python benchmarks/chaos.py [--minutes 10] [--baseline-minutes 2] [--seed 1] [--rto-max-ms 1000]
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine  # noqa: E402
 
 from sqkf.harness import LocalSystem  # noqa: E402
-from sqkf.netlab import NetLab  # noqa: E402
+from sqkf.netlab import TCP_RTO_MAX_MS, NetLab  # noqa: E402
 
 ENV_HOST = 1
 N_ROBOTS = 3
@@ -94,11 +96,15 @@ def main() -> int:
     ap.add_argument("--baseline-minutes", type=float, default=2.0, help="the undisturbed run before it")
     ap.add_argument("--seed", type=int, default=1, help="seeds the drops (who, when, how long) and the team")
     ap.add_argument("--max-steps", type=int, default=300, help="the rounds' step cap")
+    ap.add_argument("--rto-max-ms", type=int, default=TCP_RTO_MAX_MS,
+                    help="the hosts' cap on TCP's retransmission back-off (0: the kernel's default, 120 s)")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     print(f"machine: {machine()}", flush=True)
     drops: list[Drop] = []
-    with NetLab(N_ROBOTS + 1, tag="c") as lab:
+    with NetLab(N_ROBOTS + 1, tag="c", rto_max_ms=args.rto_max_ms or None) as lab:
+        print(f"hosts' TCP back-off: {f'capped at {args.rto_max_ms} ms' if lab.rto_capped else 'the kernel default'}",
+              flush=True)
         def place(who: str) -> tuple[str, ...]:
             return tuple(lab.on(ENV_HOST if who in ("env", "observer") else 2 + int(who.split()[1])))
 

@@ -126,6 +126,24 @@ def test_a_robot_cut_off_for_3_s_keeps_its_place_and_the_team_pauses_and_goes_on
 
 @pytest.mark.long
 @pytest.mark.timeout(240)
+def test_a_robot_cut_off_just_under_the_lease_steps_again_within_2_s_of_its_link(lan, lan_system, tmp_path):
+    """A cut of 8 s keeps robot 1's connection (Zenoh's lease is 10 s), while TCP's
+    retransmission timer doubles: left at the kernel's default its next try could come 5 s
+    after the link is back. On hosts set up as deploy/sysctl says (back-off capped at 1 s),
+    robot 1 pushes again within issue #31's 2 s, in its place in the team."""
+    if not lan.rto_capped:
+        pytest.skip("this kernel has no net.ipv4.tcp_rto_max_ms (Linux 6.15 and later)")
+    with lan_system() as system:
+        back = _cut_for(lan, system, _robot_host(1), 8.0)
+        assert wait_until(lambda: _first_step_with(system, 1, back) is not None, 30), _logs(system)
+        assert _first_step_with(system, 1, back) - back <= 2.0
+        assert not _status(system, 1, False), "the env let robot 1 go under its lease"
+        assert system.wait_robots(180) == [0, 0, 0]
+        _assert_nothing_lost(system, tmp_path)
+
+
+@pytest.mark.long
+@pytest.mark.timeout(240)
 def test_a_robot_cut_off_for_15_s_is_let_go_and_rejoins_at_the_next_round(lan, lan_system, tmp_path):
     """Past the lease the env goes on without robot 1 and logs it; robot 1 keeps its tables,
     waits, and when its link is back registers again and plays from the next round."""
