@@ -28,7 +28,7 @@ import types
 from pathlib import Path
 from typing import Sequence
 
-__all__ = ["install_numba_hooks", "BLAS_THREADS", "kernel_sources", "kernel_cache_dir"]
+__all__ = ["install_numba_hooks", "BLAS_THREADS", "kernel_sources", "kernel_cache_dir", "sources_digest"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 _PACKAGES = ("kernels", "learning", "world")
@@ -85,13 +85,18 @@ def kernel_sources(root: Path = _ROOT) -> list[Path]:
     return sorted(found)
 
 
+def sources_digest(paths: Sequence[Path], root: Path = _ROOT) -> str:
+    """16 hex digits that change with any of ``paths``' names (under ``root``) or contents."""
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def kernel_cache_dir(root: Path = _ROOT) -> Path:
     """Where numba caches this version of the kernels (under ``$XDG_CACHE_HOME``, or ``~/.cache``)."""
-    digest = hashlib.sha256()
-    for path in kernel_sources(root):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "sqkf" / "numba" / digest.hexdigest()[:16]
+    return base / "sqkf" / "numba" / sources_digest(kernel_sources(root), root)
 
 
 class _CacheFinder(importlib.abc.MetaPathFinder):

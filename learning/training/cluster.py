@@ -6,27 +6,37 @@ small actor, the job board, which the driver drains and writes to the job's fold
 finished task returns its result files, which the driver writes. No node needs a shared path,
 and the folder holds the same files, byte for byte, as a local run's. A worker lost mid-job
 costs only the rounds since that job's last checkpoint: Ray runs the task again, and it
-resumes from the checkpoint the board holds.
+resumes from the checkpoint the board holds. A worker whose code is not the driver's (another
+sqkf, or another numpy, on that machine) refuses its job, naming both (`code_version`): its
+numbers could differ from the driver's, silently.
 
 Ray is an optional extra (``pip install 'sqkf[cluster]'``): only ``--cluster`` imports it.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib.util
+import platform
 import socket
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from typing import Any
 
-from kernels.loading import BLAS_THREADS, install_numba_hooks
+import numpy as np
+
+from kernels.loading import BLAS_THREADS, install_numba_hooks, sources_digest
 from learning.training.job_files import FolderCheckpoints
 from learning.training.runner import Job, JobEvent, train_job
 
-__all__ = ["RayCluster", "ClusterError", "JobBoard", "ray_address", "check_cluster", "RETRIES"]
+__all__ = ["RayCluster", "ClusterError", "CodeMismatch", "JobBoard", "ray_address", "check_cluster", "code_version",
+           "RETRIES"]
 
 RETRIES = 3  # times Ray runs a task again whose worker was lost
 _FLUSH = 0.5  # seconds between a worker's progress notes to the board
+_ROOT = Path(__file__).resolve().parents[2]
+_JOB_PACKAGES = ("protocol", "kernels", "robot_model", "world", "learning")  # what a job's numbers come from
 
 
 class ClusterError(ValueError):
@@ -58,6 +68,28 @@ def check_cluster(cluster: str, timeout: float = 5.0) -> str:
             raise ClusterError(f"--cluster {address}: no Ray head answers there ({exc.strerror or exc}); start one "
                                "with `ray start --head`") from None
     return address
+
+
+class CodeMismatch(RuntimeError):
+    """A worker runs other code than its driver: its job's numbers could differ."""
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """What a job's numbers depend on, as one string: a digest of the sources of every package a
+    job runs, numpy's version and Python's."""
+    sources = sorted(path for package in _JOB_PACKAGES for path in (_ROOT / package).rglob("*.py"))
+    return f"sources {sources_digest(sources, _ROOT)}, numpy {np.__version__}, Python {platform.python_version()}"
+
+
+def _check_code(driver: str) -> None:
+    here = code_version()
+    if here != driver:
+        import ray
+
+        raise CodeMismatch(f"the worker on {ray.util.get_node_ip_address()} runs other code than the driver ({here}, "
+                           f"where the driver has {driver}): install the same sqkf, numpy and Python on every "
+                           "machine of the cluster")
 
 
 class JobBoard:
@@ -117,9 +149,11 @@ class _BoardCheckpoints:
         self.calls.shutdown()
 
 
-def _run_job(board: Any, label: str, world: dict[str, Any], learner: dict[str, Any], protocol: Any,
+def _run_job(board: Any, driver_code: str, label: str, world: dict[str, Any], learner: dict[str, Any], protocol: Any,
              bounds: list[int | None] | None) -> dict[str, Any]:
-    """One job in a Ray worker; progress goes to the board at most every ``_FLUSH`` s."""
+    """One job in a Ray worker, if the worker runs the driver's code; progress goes to the board
+    at most every ``_FLUSH`` s."""
+    _check_code(driver_code)
     install_numba_hooks()  # numba loads in the worker as in every process `sqkf` starts
     pending = {"n": 0, "at": time.monotonic()}
 
@@ -174,7 +208,9 @@ class RayCluster:
         # a run started again: each job goes on from the checkpoint in its folder, on the board before any task asks
         ray.get([self.board.seed.remote(j.label, data) for j in jobs
                  if j.out is not None and (data := FolderCheckpoints(j.out).load()) is not None])
-        self.refs = {task.options(name=f"sqkf job {j.label}").remote(self.board, *j.args()): j.label for j in jobs}
+        code = code_version()
+        self.refs = {task.options(name=f"sqkf job {j.label}").remote(self.board, code, *j.args()): j.label
+                     for j in jobs}
         self._ray = ray
 
     def poll(self, timeout: float) -> list[JobEvent]:

@@ -260,9 +260,11 @@ def run_jobs(jobs: list[Job], workers: int = 2, show_progress: bool = True, back
         console.print(f"{len(results)} of {len(jobs)} jobs already finished in their folders: not run again")
     if todo:
         errors = _drive(backend or LocalPool(workers), todo, len(results), show_progress, console, results)
-        if errors:
-            raise JobsFailed(f"{len(errors)} of {len(jobs)} jobs failed ({'; '.join(errors)}); the others' results "
-                             "are written, and the same command again runs only what is left")
+        if errors:  # each error was said as its job failed; the line that ends the run counts them
+            written = len(jobs) - len(errors)
+            raise JobsFailed(f"{len(errors)} of {len(jobs)} jobs failed (each is named above); "
+                             + (f"the other {written} jobs' results are written, and " if written else "")
+                             + "the same command again runs only what is left")
     return {label: results[label] for label in labels}
 
 

@@ -160,6 +160,24 @@ def test_a_failed_job_is_named_with_its_learner_and_seed_and_the_others_are_writ
     assert len(list(out.rglob("job.json"))) == 3
 
 
+@ON_THE_HEAD
+@pytest.mark.long
+def test_a_worker_with_other_code_than_the_driver_refuses_its_job_naming_both(ray_head, tmp_path):
+    """A machine of the cluster with another sqkf or numpy could give other numbers, silently:
+    each job fails on it, naming the worker's code and the driver's, and nothing is written.
+    The driver here believes its sources differ; the workers run this tree as installed."""
+    code = ("import sys; import learning.training.cluster as c; "
+            "c.code_version = lambda: 'sources 0123456789abcdef, numpy 0.0, Python 0.0'; "
+            f"from sqkf.launch import launch; sys.argv = ['sqkf', *{[*SWEEP, '--cluster', ray_head.address, '--out', str(tmp_path)]!r}]; launch()")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ray_head.env, timeout=300)
+    assert done.returncode == 1, done.stderr
+    said = [line for line in (done.stdout + done.stderr).splitlines() if "failed:" in line]
+    assert len(said) == 4 and "4 of 4 jobs failed (each is named above); the same command" in done.stderr, said
+    assert all("CodeMismatch: the worker on 127.0.0.1 runs other code than the driver (sources " in line
+               and "where the driver has sources 0123456789abcdef, numpy 0.0, Python 0.0" in line for line in said), said
+    assert not list(tmp_path.rglob("job.json"))
+
+
 def test_a_cluster_address_where_no_head_answers_is_one_line_at_once(tmp_path):
     """Ray waits minutes for a head that is not there; the command says so before any work."""
     from learning.training.cluster_local import free_ports
