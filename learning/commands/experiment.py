@@ -40,6 +40,7 @@ COMPARE_LEARNERS = ("independent", "team", "sqkf", "sqkf+planner", "sequential",
 THESIS_LEARNERS = ("independent", "team", "sqkf", "sqkf+planner", "sequential")
 THESIS_ROUNDS, COMPARE_ROUNDS = (500, 10_000, 500), (100, 1000, 100)
 DEFAULT_SEEDS = {"thesis": (0, 1, 2), "sweep": (0, 1, 2)}  # the others: seed 0
+LOCAL_JOBS = 2  # local processes at once by default: one per core of a two-core machine
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -209,7 +210,9 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
                     help="also compute the optimal-planner bound of the first N evaluation layouts of each seed "
                          "(all without N; always on for compare)")
     ex.add_argument("--checkpoint-every", type=int, default=1000, help="training rounds between checkpoints (a run resumes from the last)")
-    ex.add_argument("--jobs", type=int, default=2, help="learner × seed runs at once (processes on this machine)")
+    ex.add_argument("--jobs", type=int, default=None,
+                    help=f"learner × seed runs at once, in processes on this machine (default {LOCAL_JOBS}; not with "
+                         "--cluster, where each CPU of the cluster runs one)")
     ex.add_argument("--cluster", nargs="?", const="auto", default=None, metavar="ADDRESS",
                     help="run each job as a task on a Ray cluster: HEAD:6379, ray://HEAD:10001 or auto (the one "
                          "started on this machine); results still written here (extra 'cluster')")
@@ -223,6 +226,11 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
 
 
 def _checked(args: argparse.Namespace) -> int:
+    if args.cluster is not None and args.jobs is not None:
+        raise ValueError(f"--jobs {args.jobs} and --cluster: a cluster runs one job on each of its CPUs; leave --jobs out")
+    if args.jobs is not None and args.jobs < 1:
+        raise ValueError(f"--jobs: at least 1, got {args.jobs}")
+    args.jobs = LOCAL_JOBS if args.jobs is None else args.jobs
     if args.which == "sweep" and not args.param:
         raise ValueError("experiment sweep: give PARAM=V1,V2,… (e.g. learning_rate=0.8,0.3,0.1,0.05)")
     if args.which != "sweep" and args.param:
