@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import filecmp
 import importlib.util
+import os
 import signal
 import subprocess
 import sys
@@ -73,6 +74,30 @@ def test_a_sweep_writes_the_same_bytes_locally_with_jobs_and_on_ray(ray_head, tm
     assert {"rounds.csv", "summary.json", "tables.npz", "results.md", "job.json"} <= set(files)
     assert _same_tree(tmp_path / "one", tmp_path / "two") == []
     assert _same_tree(tmp_path / "one", tmp_path / "ray") == []
+
+
+@ON_THE_HEAD
+@pytest.mark.long
+def test_cluster_auto_joins_the_head_ray_names_and_writes_the_same_bytes(ray_head, tmp_path):
+    """--cluster auto (or --cluster alone) joins the cluster Ray finds here: the one RAY_ADDRESS
+    names, as `ray start` tells a shell to set it, else the last one started on this machine."""
+    local = _run([*SWEEP, "--jobs", "2", "--out", str(tmp_path / "local")])
+    auto = _run([*SWEEP, "--cluster", "--out", str(tmp_path / "auto")],
+                env={**ray_head.env, "RAY_ADDRESS": ray_head.address})
+    assert local.returncode == 0 and auto.returncode == 0, local.stderr + auto.stderr
+    assert _same_tree(tmp_path / "local", tmp_path / "auto") == []
+
+
+def test_cluster_auto_with_no_cluster_here_is_one_line_at_once(tmp_path):
+    """No RAY_ADDRESS, and no cluster started on this machine (Ray looks under the temporary
+    folder, here one of the test's own): one line, exit 2, before any work."""
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"} | {"TMPDIR": str(tmp_path)}
+    done = _run([*SWEEP, "--cluster", "auto", "--out", str(tmp_path / "out")], env=env, timeout=60)
+    assert done.returncode == 2
+    said = done.stderr.strip().splitlines()
+    assert len(said) == 1 and said[0].startswith("sqkf experiment: error: --cluster auto: cannot join the Ray "
+                                                 "cluster (Could not find any running Ray instance"), said
+    assert not (tmp_path / "out" / "sweep").exists()
 
 
 @ON_THE_HEAD
