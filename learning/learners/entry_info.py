@@ -34,7 +34,11 @@ __all__ = ["EntryInfoFilter", "EntryInfoArrays", "new_entry_info", "ei_copy", "e
            "ei_from_arrays", "ei_nbytes"]
 
 
-FIRST_CHUNKS = 1 << 12  # room for 131,072 edges before the first growth
+# Room for 2²⁰ chunks (33.5 M edges) from the start, in zeros the system hands over page by page as
+# chunks fill, as the rows are: a pool grown by copying held the old and the new pool at once, and
+# at five robots each growth stepped the peak up by 20-25 MiB. Reserved, not held: 260 MiB of
+# address space per filter (float32 weights), of which only the chunks in use are resident.
+FIRST_CHUNKS = 1 << 20
 _BY_ROW = tuple(blank_rows(1, 1))  # sized by rows; _BY_CHUNK by chunks; the rest fixed
 _BY_CHUNK = tuple(blank_chunks(1, "float64"))
 _FIXED = ("row_of", "work", "history", "counted", "sc")
