@@ -86,16 +86,18 @@ def main() -> None:
     print("|---:|---:|" + "---:|---:|" * len(variants) + "---:|---:|---:|")
     for n, r, _, m, ring, floor, alone in rows:
         cells = " | ".join(f"{m[v].rate:,.0f} | {m[v].rate / r:.2f}" for v in variants)
-        print(f"| {n} | {r:,.0f} | {cells} | {ring['client']:,.0f} / {ring['peer']:,.0f} / {ring['hand-off']:,.0f} | "
+        print(f"| {n} | {r:,.0f} | {cells} | {ring['client'].rate:,.0f} / {ring['peer'].rate:,.0f} / "
+              f"{ring['hand-off'].rate:,.0f} | "
               f"{floor:.0f} ({1e6 / floor:,.0f}) | {alone['compiled'][0]:,.0f} / {alone['plain'][0]:,.0f} |")
     print("\nCPU per team step, µs, from /proc over the same window as the rate (ours: the default wire, client)")
     print("| robots | Java RMI, all JVMs | ours: env | a robot (median) | all processes | "
-          "threads: env / most in a robot | no transport, compiled / plain |")
-    print("|---:|---:|---:|---:|---:|---:|---:|")
-    for n, _, rcpu, m, _, _, alone in rows:
+          "threads: env / most in a robot | no transport, compiled / plain | bare ring, all its processes |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n, _, rcpu, m, ring, _, alone in rows:
         c = m[variants[0]]
         print(f"| {n} | {rcpu:,.0f} | {c.env_cpu_us:,.0f} | {c.robot_cpu_us:,.0f} | {c.total_cpu_us:,.0f} | "
-              f"{c.env_threads} / {c.robot_threads} | {alone['compiled'][1]:,.0f} / {alone['plain'][1]:,.0f} |")
+              f"{c.env_threads} / {c.robot_threads} | {alone['compiled'][1]:,.0f} / {alone['plain'][1]:,.0f} | "
+              f"{ring['client'].cpu_us:,.0f} |")
     print(f"(medians of {args.pairs} alternations; RMI window {args.meas} s after its warm-up; ours "
           f"{args.rounds} × 500 steps after 50)")
 

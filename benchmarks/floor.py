@@ -2,7 +2,8 @@
 runtime setting as ours): the one-way latency of the two kinds of hop a step's messages take,
 client → router (a robot to the env) and client → router → client (one robot to the next
 through the env), and the steps per second of a ring that sends exactly a sequential step's
-messages with no application code at all (the transport's ceiling for our protocol)."""
+messages with no application code at all (the transport's ceiling for our protocol), with the
+CPU all of its processes spend per step (the transport's own floor under our CPU per step)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,11 @@ import socket
 import subprocess
 import sys
 import time
+from typing import NamedTuple
 
-__all__ = ["one_way_latencies", "ring_steps_per_second", "step_floor_us", "agents_without_transport"]
+from distributed import cpu_seconds
+
+__all__ = ["one_way_latencies", "Ring", "ring_steps_per_second", "step_floor_us", "agents_without_transport"]
 
 # a client that echoes every ping back on the pong key: what a robot's subscription does, minus the robot
 ECHO = r"""
@@ -90,8 +94,13 @@ with zenoh.open(cfg) as s:
 """
 
 
-def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, hand_off: bool = False) -> float:
-    """Steps/s of the bare message pattern of our step with ``n`` robots in ``mode`` (client:
+class Ring(NamedTuple):
+    rate: float  # steps/s
+    cpu_us: float  # CPU per step of every process of the ring (the env's hub and each robot), µs
+
+
+def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, hand_off: bool = False) -> Ring:
+    """Steps/s and CPU per step of the bare message pattern of our step with ``n`` robots in ``mode`` (client:
     everything through the env's router; peer: robots also linked directly): the env publishes
     the step event, the list runs down the sequence (n ≤ 6; beyond, every robot answers the
     event at once), each robot reports, and the last report starts the next step. ``hand_off``:
@@ -133,7 +142,10 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
 
             reports = hub.declare_subscriber("ring/report/*", on_report)
             event.put(b"e" * 60)
-            time.sleep(seconds)
+            time.sleep(seconds / 5)  # the warm-up the rate leaves out too
+            at = len(stamps), time.process_time(), [cpu_seconds(p.pid) for p in procs]
+            time.sleep(seconds * 4 / 5)
+            end = len(stamps), time.process_time(), [cpu_seconds(p.pid) for p in procs]
             done.set()
             time.sleep(0.2)
             reports.undeclare()
@@ -141,7 +153,10 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
     finally:
         _stop_all(procs)
     warm = stamps[len(stamps) // 5:]
-    return (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
+    rate = (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
+    steps = end[0] - at[0]
+    cpu = (end[1] - at[1]) + sum(b - a for a, b in zip(at[2], end[2]))  # this process is the ring's hub alone
+    return Ring(rate, cpu / steps * 1e6 if steps else float("nan"))
 
 
 def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500,
