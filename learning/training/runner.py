@@ -275,8 +275,12 @@ def _drive(backend: Backend, todo: list[Job], skipped: int, show: bool, console:
     by_label = {j.label: j for j in todo}
     errors: list[str] = []
     bar = _ProgressBar(todo, skipped, show, console)
-    with bar.display:
+    try:  # before the bar: a cluster that cannot be joined is said in one line, with no bar above it
         backend.start(todo)
+    except BaseException:
+        backend.stop()
+        raise
+    with bar.display:
         try:
             while len(bar.over) < len(todo):
                 for ev in backend.poll(0.2):

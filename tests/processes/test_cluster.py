@@ -88,15 +88,17 @@ def test_cluster_auto_joins_the_head_ray_names_and_writes_the_same_bytes(ray_hea
     assert _same_tree(tmp_path / "local", tmp_path / "auto") == []
 
 
-def test_cluster_auto_with_no_cluster_here_is_one_line_at_once(tmp_path):
-    """No RAY_ADDRESS, and no cluster started on this machine (Ray looks under the temporary
-    folder, here one of the test's own): one line, exit 2, before any work."""
-    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"} | {"TMPDIR": str(tmp_path)}
-    done = _run([*SWEEP, "--cluster", "auto", "--out", str(tmp_path / "out")], env=env, timeout=60)
+def test_cluster_auto_that_cannot_join_is_one_line_at_once(tmp_path):
+    """No RAY_ADDRESS: Ray looks for a head running on this machine. With none, or with only a
+    head this driver holds no token for (another test's, whose token is its own), the command
+    says in one line why it cannot join, exit 2, before any work (and before any progress bar)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")} | {"TMPDIR": str(tmp_path)}
+    shown = [a for a in SWEEP if a != "--quiet"]
+    done = _run([*shown, "--cluster", "auto", "--out", str(tmp_path / "out")], env=env, timeout=60)
     assert done.returncode == 2
     said = done.stderr.strip().splitlines()
     assert len(said) == 1 and said[0].startswith("sqkf experiment: error: --cluster auto: cannot join the Ray "
-                                                 "cluster (Could not find any running Ray instance"), said
+                                                 "cluster ("), said
     assert not (tmp_path / "out" / "sweep").exists()
 
 
