@@ -92,7 +92,9 @@ def test_cluster_auto_that_cannot_join_is_one_line_at_once(tmp_path):
     """No RAY_ADDRESS: Ray looks for a head running on this machine. With none, or with only a
     head this driver holds no token for (another test's, whose token is its own), the command
     says in one line why it cannot join, exit 2, before any work (and before any progress bar)."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")} | {"TMPDIR": str(tmp_path)}
+    # no token of this user's either (~/.ray/auth_token): a head of the machine's own is never joined
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")} | {"TMPDIR": str(tmp_path),
+                                                                             "HOME": str(tmp_path)}
     shown = [a for a in SWEEP if a != "--quiet"]
     done = _run([*shown, "--cluster", "auto", "--out", str(tmp_path / "out")], env=env, timeout=60)
     assert done.returncode == 2
