@@ -215,7 +215,8 @@ def add_experiment_command(sub: argparse._SubParsersAction) -> None:
                          "--cluster, where each CPU of the cluster runs one)")
     ex.add_argument("--cluster", nargs="?", const="auto", default=None, metavar="ADDRESS",
                     help="run each job as a task on a Ray cluster: HEAD:6379, ray://HEAD:10001 or auto (the one "
-                         "started on this machine); results still written here (extra 'cluster')")
+                         "RAY_ADDRESS names, else the one started on this machine); results still written here "
+                         "(extra 'cluster')")
     ex.add_argument("--out", required=True, metavar="FOLDER",
                     help="folder for the results, required (a later run adds to it; nothing is written elsewhere)")
     ex.add_argument("--quiet", action="store_true", help="no progress bars")
