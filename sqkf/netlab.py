@@ -80,7 +80,7 @@ class NetLab:
         """Cap the host's TCP retransmission back-off: a link back after a few seconds is used
         again within the cap, not after a timer that has doubled past it (where the kernel has
         no such setting, the host keeps its default and `rto_capped` says so)."""
-        if self.rto_max_ms is None or not os.path.exists(f"/proc/sys/{_RTO_MAX}"):
+        if not self.rto_capped:
             return
         subprocess.run([*self.on_ns(ns), "sysctl", "-q", "-w", f"{_RTO_MAX.replace('/', '.')}={self.rto_max_ms}"],
                        capture_output=True, text=True, check=True, timeout=30)

@@ -48,11 +48,12 @@ def _with_room(f: EntryInfoArrays, rows: int, chunks: int, fresh: bool = False) 
     """The same filter with room for ``rows`` rows and ``chunks`` chunks (at least those in use):
     the arrays whose size changes (all, if ``fresh``) are new, blank beyond what they take over."""
     out = f._asdict()
-    for names, size, used, blank in ((_BY_ROW, rows, int(f.sc[_ROWS]), blank_rows(rows, f.slot_of.shape[1])),
-                                     (_BY_CHUNK, chunks, int(f.sc[_CHUNKS]),
-                                      blank_chunks(chunks, f.weight.dtype.name))):
+    for names, size, used, make in ((_BY_ROW, rows, int(f.sc[_ROWS]), lambda: blank_rows(rows, f.slot_of.shape[1])),
+                                    (_BY_CHUNK, chunks, int(f.sc[_CHUNKS]),
+                                     lambda: blank_chunks(chunks, f.weight.dtype.name))):
         if size == out[names[0]].shape[0] and not fresh:
-            continue
+            continue  # kept as it is: no blank is made for it (the chunk pool's is a 2²⁰-chunk reservation)
+        blank = make()
         for name in names:
             blank[name][:used] = out[name][:used]
             out[name] = blank[name]
