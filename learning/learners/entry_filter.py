@@ -26,7 +26,8 @@ eliminated:
 * same entry: no information on r, b is re-pinned.
 
 A block is its lower triangle packed row by row (`entry_filter_arrays`), grown by half again when full
-and compacted with the others when the pool fills (`ef_grown`), so it holds k(k+1)/2 values and a little room.
+and compacted with the others, in place, when the blocks they outgrew take half as much (`ef_grown`), so it
+holds k(k+1)/2 values and a little room. The pool is reserved whole at the start and committed as it fills.
 A step costs at most one rank-1 update of one block's lower triangle (k(k+1) flops); memory grows with
 the entries visited. μ and σ² are re-estimated from the b̂ history as in §4.2.2.3. The
 tests check every value against a dense filterpy filter of this same model.
@@ -49,7 +50,7 @@ if TYPE_CHECKING:
     from learning.learners.entry_info import EntryInfoFilter
     from learning.learners.kalman import RewardFilter
 
-__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_compacted", "ef_to_arrays",
+__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_compacted", "ef_copy", "ef_to_arrays",
            "ef_from_arrays", "ef_nbytes", "reward_filter", "filtered"]
 
 
@@ -90,6 +91,15 @@ def ef_grown(f: EntryFilterArrays) -> EntryFilterArrays:
     return ef_compacted(f, live + live // 2 + 2 * room)
 
 
+def ef_copy(f: EntryFilterArrays) -> EntryFilterArrays:
+    """A copy with the same room, in fresh zeros: only the pool in use is written (a plain copy
+    would write, and commit, the whole reservation)."""
+    pool = np.zeros(f.pool.shape, dtype=f.pool.dtype)  # not zeros_like, which writes every page
+    used = int(f.sc[_USED])
+    pool[:used] = f.pool[:used]
+    return EntryFilterArrays(*(pool if name == "pool" else a.copy() for name, a in f._asdict().items()))
+
+
 class EntryFilter(EntryIndexedFilter):
     """One robot's entry-indexed reward filter with the thesis's defaults (σ² = 0.1, μ = 0, n = 201)."""
 
@@ -97,10 +107,11 @@ class EntryFilter(EntryIndexedFilter):
     NEEDS_ROOM, STEP = "ef_needs_room", "ef_step"
 
     def __init__(self, n_states: int, width: int, *, mu0: float = 0.0, var0: float = 0.1, window: int = 201,
-                 min_var: float = 1e-9, change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False,
+                 min_var: float = 1e-9, change_var: float = 0.0, pool: int | None = None, cut: bool = False,
                  kernels: str = "compiled", dtype: str = "float64") -> None:
         """``kernels``: the compiled arithmetic, or the ``plain`` one a robot process runs;
-        ``dtype``: what the covariance blocks are held as (float32 halves them)."""
+        ``dtype``: what the covariance blocks are held as (float32 halves them); ``pool``: its
+        values (None: every block's full size, reserved, `reserved_pool`)."""
         if n_states <= 0 or width <= 0:
             raise ValueError(f"n_states, width: must be > 0, got {n_states}, {width}")
         check_noise_settings(window, var0, min_var)

@@ -8,18 +8,32 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["EntryFilterArrays", "new_entry_filter", "ES_FIELDS", "FIRST_CAP", "packed_size"]
+__all__ = ["EntryFilterArrays", "new_entry_filter", "ES_FIELDS", "FIRST_CAP", "packed_size", "reserved_pool",
+           "MAX_RESERVED"]
 
 ES_FIELDS = ("t", "mu0", "var0", "min_var", "change_var", "mu", "var", "used",
              "prev_g", "prev_state", "prev_slot", "prev_var", "cut", "packed", "held")
 (_T, _MU0, _VAR0, _MINVAR, _CHANGE, _MU, _VAR, _USED, _PREVG, _PREVS, _PREVK, _PREVV, _CUT,
  _PACKED, _HELD) = range(len(ES_FIELDS))
 FIRST_CAP = 8
+# The most pool values reserved at the start: 2²⁶, 256 MiB of address space as float32 (the third
+# of three robots, 120 entries a state over 8,192 states, would take 89 M). Past two thirds of it
+# the pool grows by copying, as it did before the reservation; no run of ours has come near.
+MAX_RESERVED = 1 << 26
 
 
 def packed_size(rows: int) -> int:
     """Values of a packed lower triangle of ``rows`` rows."""
     return rows * (rows + 1) // 2
+
+
+def reserved_pool(n_states: int, width: int) -> int:
+    """Pool values for every block at its full size and the half again that blocks left behind
+    may take before they are compacted away in place (`ef_grown`): zeros the system commits page
+    by page as blocks fill, so the pool is never grown by copying (which held the old and the new
+    pool at once, and at five robots stepped the peak RSS up by 20-25 MiB each time)."""
+    full, room = n_states * packed_size(width), packed_size(width)
+    return min(full + full // 2 + 2 * room, MAX_RESERVED)
 
 
 class EntryFilterArrays(NamedTuple):
@@ -42,9 +56,12 @@ class EntryFilterArrays(NamedTuple):
 
 
 def new_entry_filter(n_states: int, width: int, mu0: float, var0: float, window: int, min_var: float,
-                     change_var: float = 0.0, pool: int = 1 << 16, cut: bool = False,
+                     change_var: float = 0.0, pool: int | None = None, cut: bool = False,
                      dtype: str = "float64") -> EntryFilterArrays:
-    """A fresh filter over ``n_states`` × ``width`` entries, its covariance blocks held as ``dtype``."""
+    """A fresh filter over ``n_states`` × ``width`` entries, its covariance blocks held as ``dtype``
+    in a pool of ``pool`` values (None: `reserved_pool`)."""
+    if pool is None:
+        pool = reserved_pool(n_states, width)
     sc = np.zeros(len(ES_FIELDS))
     sc[_MU0], sc[_VAR0], sc[_MINVAR], sc[_CHANGE] = mu0, var0, min_var, change_var
     sc[_CUT] = 1.0 if cut else 0.0

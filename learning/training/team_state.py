@@ -16,8 +16,8 @@ import numpy as np
 from learning.learners import Learner, LearnerConfig, make_learner, make_team
 from learning.learners import team_seeds
 from learning.compiled.entry_filter import ef_needs_room
-from learning.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_from_arrays, ef_grown, ef_to_arrays,
-                                            new_entry_filter)
+from learning.learners.entry_filter import (EntryFilter, EntryFilterArrays, ef_copy, ef_from_arrays, ef_grown,
+                                            ef_to_arrays, new_entry_filter)
 from learning.learners.entry_info import (EntryInfoArrays, EntryInfoFilter, ei_copy, ei_from_arrays, ei_grown,
                                           ei_to_arrays, new_entry_info)
 from learning.compiled.entry_info import ei_needs_room
@@ -159,6 +159,8 @@ class TeamState:
 def _copy(f: FilterArrays | EntryFilterArrays | EntryInfoArrays) -> FilterArrays | EntryFilterArrays | EntryInfoArrays:
     if isinstance(f, EntryInfoArrays):
         return ei_copy(f)  # its blank rows stay unwritten
+    if isinstance(f, EntryFilterArrays):
+        return ef_copy(f)  # nor its pool's reservation
     return type(f)(*(a.copy() for a in f))
 
 

@@ -10,7 +10,10 @@ import numpy as np
 import pytest
 
 from dense_filter import dense_entry_reference, entry_stream
-from learning.learners.entry_filter import EntryFilter
+from learning.learners.entry_filter import EntryFilter, ef_copy
+from learning.learners.entry_filter_arrays import ES_FIELDS, MAX_RESERVED, packed_size
+
+USED = ES_FIELDS.index("used")
 from learning.learners.entry_info import EntryInfoFilter
 
 
@@ -104,6 +107,41 @@ def test_pool_growth_keeps_the_estimates(rng):
     small, big = EntryFilter(10, 30, pool=1), EntryFilter(10, 30, pool=1 << 20)
     for s, c, g in steps_:
         assert small.update(s, c, g) == big.update(s, c, g)
+
+
+def test_a_default_filter_keeps_one_pool_while_its_blocks_grow_and_are_compacted(rng):
+    """§4.2.2's blocks grow with the entries tried: by default the pool is reserved for every block
+    at full size, so a block outgrown is left behind and compacted away in place, and the pool is
+    never replaced by a bigger copy (which held both at once)."""
+    f = EntryFilter(10, 30)
+    assert f.f.pool.shape[0] >= 10 * packed_size(30)
+    at, used, compacted = f.f.pool.ctypes.data, 0, False
+    for s, c, g in entry_stream(rng, 10, 30, 3000):
+        f.update(s, c, g)
+        compacted |= int(f.f.sc[USED]) < used
+        used = int(f.f.sc[USED])
+    assert compacted
+    assert f.f.pool.ctypes.data == at
+
+
+def _resident_bytes() -> int:
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * 4096
+
+
+def test_a_copy_of_a_filter_commits_only_the_pool_in_use(rng):
+    """The full protocol snapshots the team before its evaluation rounds: a copy of a filter whose
+    pool is reserved at 2²⁶ values (256 MiB as float32) writes, and so holds, only the blocks in use,
+    and is the same filter."""
+    f = EntryFilter(5, 8, pool=MAX_RESERVED, dtype="float32")
+    for s, c, g in entry_stream(rng, 5, 8, 500):
+        f.update(s, c, g)
+    before = _resident_bytes()
+    copied = ef_copy(f.f)
+    assert _resident_bytes() - before < 16 << 20
+    for mine, theirs in zip(copied, f.f):
+        np.testing.assert_array_equal(mine, theirs)
+        assert not np.shares_memory(mine, theirs)
 
 
 def test_saved_filter_resumes_exactly(rng):
