@@ -7,7 +7,8 @@ through the env only (``client``), linked directly as well (``peer``), and on th
 (``rpc``). Beside each: the CPU per step of every process and their threads, from /proc (the
 anchor samples its JVMs' CPU the same way), and the floor: the one-way hops of a step's critical
 path times their measured latency, a bare zenoh-python ring sending exactly a step's messages
-with no application code, and our agents as threads of one process with no transport.
+with no application code, the same ring with our wire contract (each message packed and validated
+on arrival, nothing else), and our agents as threads of one process with no transport.
 
     python benchmarks/bench_vs_rmi.py --rmi PATH [--robots 3,6,10,20] [--pairs 2]
 """
@@ -26,11 +27,16 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distributed import Run, run_distributed  # noqa: E402
-from floor import agents_without_transport, one_way_latencies, ring_steps_per_second, step_floor_us  # noqa: E402
+from floor import Ring, agents_without_transport, one_way_latencies, ring_steps_per_second, step_floor_us  # noqa: E402
 from machine import machine  # noqa: E402
 from rmi_anchor import anchor_folder, rmi_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
+# the floor's rings: the bare message pattern, then the same with our wire contract (issue #28's
+# floor: every message our model, validated on arrival), worked in the callback or on a thread of its own
+RINGS: dict[str, tuple[str, dict[str, bool]]] = {
+    "client": ("client", {}), "peer": ("peer", {}), "hand-off": ("client", {"hand_off": True}),
+    "contract": ("client", {"contract": True}), "contract, hand-off": ("client", {"contract": True, "hand_off": True})}
 OURS = {"client": [], "peer": ["--mode", "peer", "--listen", "tcp/127.0.0.1:0"], "rpc": ["--step-messages", "rpc"]}
 
 
@@ -65,16 +71,18 @@ def main() -> None:
         for n in sizes:
             rmi: list[dict[str, float]] = []
             mine: dict[str, list[Run]] = {v: [] for v in variants}
+            rings: dict[str, list[Ring]] = {k: [] for k in RINGS}
             for pair in range(args.pairs):
                 rmi.append(rmi_run(anchor, n, Path(work), pair + 1, args.meas))
                 for v in variants:
                     mine[v].append(ours(n, v, args.rounds, 500))
+                for k, (mode, kwargs) in RINGS.items():
+                    rings[k].append(ring_steps_per_second(n, mode, str(ROOT), **kwargs))
                 print(f"  {n} robots, pair {pair + 1}: RMI {rmi[-1]['steps_per_s']:.0f} "
                       f"({rmi[-1]['cpu_us_per_step']:.0f} µs CPU); "
-                      + "; ".join(f"{v} {mine[v][-1].rate:.0f} ({mine[v][-1].columns})" for v in variants),
-                      flush=True)
-            ring = {m: ring_steps_per_second(n, m, str(ROOT)) for m in ("client", "peer")}
-            ring["hand-off"] = ring_steps_per_second(n, "client", str(ROOT), hand_off=True)
+                      + "; ".join(f"{v} {mine[v][-1].rate:.0f} ({mine[v][-1].columns})" for v in variants)
+                      + "; rings " + ", ".join(f"{k} {x[-1].rate:.0f}" for k, x in rings.items()), flush=True)
+            ring = {k: sorted(x, key=lambda r: r.rate)[(len(x) - 1) // 2] for k, x in rings.items()}
             alone = {k: agents_without_transport(n, kernels=k) for k in ("compiled", "plain")}
             rows.append((n, statistics.median(r["steps_per_s"] for r in rmi),
                          statistics.median(r["cpu_us_per_step"] for r in rmi),
@@ -100,6 +108,16 @@ def main() -> None:
               f"{ring['client'].cpu_us:,.0f} |")
     print(f"(medians of {args.pairs} alternations; RMI window {args.meas} s after its warm-up; ours "
           f"{args.rounds} × 500 steps after 50)")
+    print("\nThe floor under the goals: the ring with our wire contract and nothing else (no learning, no world), "
+          "beside the goal's rate")
+    print("| robots | Java RMI steps/s | goal: ours ≥ | contract ring, in the callback | ÷ RMI | with a hand-off | "
+          "÷ RMI | its CPU µs per step (callback / hand-off) | Java RMI's CPU µs |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n, r, rcpu, _, ring, _, _ in rows:
+        goal = r * (1.5 if n <= 6 else 2.5)
+        bare, handed = ring["contract"], ring["contract, hand-off"]
+        print(f"| {n} | {r:,.0f} | {goal:,.0f} | {bare.rate:,.0f} | {bare.rate / r:.2f} | {handed.rate:,.0f} | "
+              f"{handed.rate / r:.2f} | {bare.cpu_us:,.0f} / {handed.cpu_us:,.0f} | {rcpu:,.0f} |")
 
 
 if __name__ == "__main__":

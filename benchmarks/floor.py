@@ -66,23 +66,42 @@ import queue, signal, sys, threading
 sys.path[:0] = [sys.argv[2]]
 from transport.zenoh_session import make_config
 import zenoh
-i, n, mode, hand_off = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6] == "1"
+i, n, mode, hand_off, contract = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6] == "1", sys.argv[7] == "1"
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
 cfg = make_config(mode, connect=[sys.argv[1]], listen=["tcp/127.0.0.1:0"] if mode == "peer" else [])
 block = zenoh.CongestionControl.BLOCK
+sequential = n <= 6
+if contract:  # each arrival validated as our robots validate it, each message packed as they pack it
+    from protocol.codec import decode, pack
+    from protocol.models import ActionList, StepEvent, StepReport
+
+    def handed(payload):
+        if i == 0 or not sequential:
+            ev = decode(payload, StepEvent)
+            step, actions = ev.step, ()
+        else:
+            got = decode(payload, ActionList)
+            step, actions = got.step, got.actions
+        actions = actions + (i % 6,)
+        return (pack(ActionList, {"actions": actions, "is_initial_action": i == 0, "step": step, "round": 0}),
+                pack(StepReport, {"robot_id": i, "action": i % 6, "round": 0, "step": step}))
+else:
+    def handed(payload):
+        return payload, payload
 with zenoh.open(cfg) as s:
     report = s.declare_publisher(f"ring/report/{i}", congestion_control=block)
     hand_on = s.declare_publisher(f"ring/list/{i + 1}", congestion_control=block) if i < n - 1 else None
-    sequential = n <= 6
 
     def send(payload):
+        listed, reported = handed(payload)
         if hand_on is not None and sequential:
-            hand_on.put(payload)
-        report.put(payload)
+            hand_on.put(listed)
+        report.put(reported)
 
     inbox = queue.SimpleQueue()
-    act = (lambda sample: inbox.put(sample.payload.to_bytes())) if hand_off else (lambda sample: send(sample.payload))
+    act = ((lambda sample: inbox.put(sample.payload.to_bytes())) if hand_off
+           else (lambda sample: send(sample.payload.to_bytes())) if contract else (lambda sample: send(sample.payload)))
     on_event = s.declare_subscriber("ring/event", act if i == 0 or not sequential else (lambda _s: None))
     on_list = s.declare_subscriber(f"ring/list/{i}", act) if i > 0 and sequential else None
     token = s.liveliness().declare_token(f"ring/alive/{i}")
@@ -94,26 +113,44 @@ with zenoh.open(cfg) as s:
 """
 
 
+def _contract_event(n: int, step: int) -> bytes:
+    """A step event as the env packs one, for the ring's hub."""
+    from protocol.codec import pack
+    from protocol.models import StepEvent
+
+    return pack(StepEvent, {"round": 0, "step": step, "actions": tuple(i % 6 for i in range(n)), "reward": 0.5,
+                            "r_distance": 0.2, "r_rotation": 0.0, "r_obstacle": 0.25,
+                            "box": {"x": 400.0, "y": 300.0, "theta": 0.1}, "goal": {"x": 700.0, "y": 150.0},
+                            "moved": True, "reached": False, "done": False, "world_version": 0,
+                            "members": tuple(range(n))})
+
+
 class Ring(NamedTuple):
     rate: float  # steps/s
     cpu_us: float  # CPU per step of every process of the ring (the env's hub and each robot), µs
 
 
-def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, hand_off: bool = False) -> Ring:
+def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, hand_off: bool = False,
+                          contract: bool = False) -> Ring:
     """Steps/s and CPU per step of the bare message pattern of our step with ``n`` robots in ``mode`` (client:
     everything through the env's router; peer: robots also linked directly): the env publishes
     the step event, the list runs down the sequence (n ≤ 6; beyond, every robot answers the
     event at once), each robot reports, and the last report starts the next step. ``hand_off``:
-    each robot sends from its own thread, woken by the callback."""
+    each robot (and, with ``contract``, the hub) works on its own thread, woken by the callback.
+    ``contract``: every message is our wire model, packed by `protocol.codec.pack` and validated
+    on arrival by `decode`, as issue #28 asks of every process: the least work a step of ours can do."""
+    import queue
     import threading
 
     import zenoh
 
+    from protocol.codec import decode
+    from protocol.models import StepReport
     from transport.zenoh_session import make_config
 
     endpoint = _free_endpoint()
     procs = [subprocess.Popen([sys.executable, "-c", RING_ROBOT, endpoint, root, str(i), str(n), mode,
-                               "1" if hand_off else "0"]) for i in range(n)]
+                               "1" if hand_off else "0", "1" if contract else "0"]) for i in range(n)]
     try:
         with zenoh.open(make_config("router", listen=[endpoint])) as hub:
             event = hub.declare_publisher("ring/event", congestion_control=zenoh.CongestionControl.BLOCK)
@@ -129,19 +166,32 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
                     continue
                 seen.add(str(sample.key_expr))
             time.sleep(1.0 + 0.1 * n)  # peer links form after the tokens
-            lock, got, stamps, done = threading.Lock(), [0], [], threading.Event()
+            got, stamps, done = [0], [], threading.Event()
+            inbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
 
-            def on_report(_sample: zenoh.Sample) -> None:
-                with lock:
-                    got[0] += 1
-                    if got[0] == n:
-                        got[0] = 0
-                        stamps.append(time.perf_counter())
-                        if not done.is_set():
-                            event.put(b"e" * 60)
+            def step_event() -> bytes:
+                return _contract_event(n, len(stamps)) if contract else b"e" * 60
 
-            reports = hub.declare_subscriber("ring/report/*", on_report)
-            event.put(b"e" * 60)
+            def on_report(payload: bytes) -> None:
+                if contract:
+                    decode(payload, StepReport)
+                got[0] += 1
+                if got[0] == n:
+                    got[0] = 0
+                    stamps.append(time.perf_counter())
+                    if not done.is_set():
+                        event.put(step_event())
+
+            def serve() -> None:
+                while (payload := inbox.get()) is not None:
+                    on_report(payload)
+
+            server = threading.Thread(target=serve, daemon=True) if contract and hand_off else None
+            if server is not None:
+                server.start()
+            reports = hub.declare_subscriber("ring/report/*", (lambda smp: inbox.put(smp.payload.to_bytes()))
+                                             if server is not None else (lambda smp: on_report(smp.payload.to_bytes())))
+            event.put(step_event())
             time.sleep(seconds / 5)  # the warm-up the rate leaves out too
             at = len(stamps), time.process_time(), [cpu_seconds(p.pid) for p in procs]
             time.sleep(seconds * 4 / 5)
@@ -150,6 +200,7 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
             time.sleep(0.2)
             reports.undeclare()
             alive.undeclare()
+            inbox.put(None)
     finally:
         _stop_all(procs)
     warm = stamps[len(stamps) // 5:]
