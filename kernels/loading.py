@@ -7,6 +7,10 @@ numba keys a cached kernel by its own source file only: a kernel that calls one 
 cache with the old callee after that file changed, and run it. So when numba is first imported,
 unless ``NUMBA_CACHE_DIR`` is set already, it is pointed at a directory named by a digest of every
 source a kernel is compiled from (`kernel_sources`): change one, and every kernel compiles afresh.
+Those are the files that compile a kernel and every project module they import, followed through
+the modules imported in turn: a plain source compiled as it stands (`kernels.jit.compile_together`)
+and the constants a kernel takes in when it compiles (the field indices of a filter's arrays) live
+in modules that compile nothing themselves.
 
 When numba's array maths first load (at a process's first kernel call), numba checks that a BLAS
 is there for ``np.dot`` and the like by importing ``scipy.linalg``: a third of a second of CPU at
@@ -23,6 +27,7 @@ import hashlib
 import importlib.abc
 import importlib.machinery
 import os
+import re
 import sys
 import types
 from pathlib import Path
@@ -74,14 +79,53 @@ class _Finder(importlib.abc.MetaPathFinder):
         return None
 
 
+# ``from a.b import (c, d)`` or ``import a.b``, at any indent (a lazy import counts as well)
+_IMPORT = re.compile(r"^[ \t]*(?:from[ \t]+([\w.]+)[ \t]+import[ \t]+(\([^)]*\)|[^\n#]*)|import[ \t]+([\w., \t]+))",
+                     re.MULTILINE)
+
+
+def _module_file(name: str, root: Path) -> Path | None:
+    """The project file of module ``name`` (its package's ``__init__.py``), None if it is not ours."""
+    as_path = root / name.replace(".", "/")
+    for path in (as_path.with_suffix(".py"), as_path / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imported(path: Path, root: Path) -> set[Path]:
+    """The project modules ``path`` imports (``from a import b`` names module a, and a.b if a is a
+    package and b one of its modules)."""
+    found = set()
+    for source, names, modules in _IMPORT.findall(path.read_text(encoding="utf-8")):
+        if modules:
+            candidates = [m.split()[0] for m in modules.split(",") if m.split()]
+        else:
+            package = _module_file(source, root)
+            if package is None:
+                continue
+            found.add(package)
+            if package.name != "__init__.py":
+                continue
+            candidates = [f"{source}.{n.split()[0]}" for n in names.strip("()").split(",") if n.split()]
+        found.update(f for f in map(lambda c: _module_file(c, root), candidates) if f is not None)
+    return found
+
+
 def kernel_sources(root: Path = _ROOT) -> list[Path]:
-    """The files kernels are compiled from: those that compile one, and the plain sources they take."""
+    """The files kernels are compiled from: those that compile one, and the project modules they
+    import, followed to the end."""
     found = {root / name for name in _COMPILED_FROM}
     for package in _PACKAGES:
         for path in (root / package).rglob("*.py"):
             text = path.read_text(encoding="utf-8")
             if "njit" in text or "compile_together" in text:
                 found.add(path)
+    todo = list(found)
+    while todo:
+        for path in _imported(todo.pop(), root) - found:
+            found.add(path)
+            todo.append(path)
     return sorted(found)
 
 

@@ -11,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from kernels.loading import kernel_cache_dir
 
 _REPO = Path(__file__).resolve().parents[2]
@@ -58,4 +60,18 @@ def test_a_change_to_a_kernels_source_and_only_that_gives_another_cache(tmp_path
     assert kernel_cache_dir(tmp_path) == first
     plain = tmp_path / "learning" / "learners" / "plain.py"
     plain.write_text(plain.read_text() + "\n# a comment\n")
+    assert kernel_cache_dir(tmp_path) != first
+
+
+@pytest.mark.parametrize("source", ["learning/planning/arbitration.py", "learning/learners/entry_filter_arrays.py",
+                                    "learning/learners/joint.py"])
+def test_a_change_to_a_module_a_kernel_takes_source_or_constants_from_gives_another_cache(tmp_path, source):
+    """Modules that compile nothing themselves but that a kernel is compiled from: §2.5's switch
+    and the joint-action codes (compiled as they stand in another file), the entry filter's field
+    indices (taken in as constants). A kernel cached before such a change would run the old code."""
+    for package in ("kernels", "learning", "world"):
+        shutil.copytree(_REPO / package, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__"))
+    first = kernel_cache_dir(tmp_path)
+    changed = tmp_path / source
+    changed.write_text(changed.read_text() + "\n# a comment\n")
     assert kernel_cache_dir(tmp_path) != first
