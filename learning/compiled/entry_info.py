@@ -19,7 +19,7 @@ __all__ = ["ei_needs_room", "ei_step"]
 @njit(cache=True)
 def _adjacency(f: EntryInfoArrays, row: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The row's edges by slot (CSR): slot u's neighbours ``other[at[u]:at[u + 1]]`` with their
-    weights, in list order, so each product lands in its slot as `plain._ei_edges` orders them."""
+    weights, in list order, so each slot's products add up in the order `plain._ei_edges` gives them."""
     at = np.zeros(n + 1, np.int64)
     c, left = f.first[row], f.n_edges[row]
     while c > 0:
@@ -59,10 +59,10 @@ def _solve(f: EntryInfoArrays, row: int) -> None:
         d[u] = 1.0 + f.degree[row, u]
     at, other, weight = _adjacency(f, row, n)
     for u in range(n):
-        acc = eta[u] - d[u] * x[u]
+        acc = 0.0
         for e in range(at[u], at[u + 1]):
             acc += weight[e] * x[other[e]]
-        r[u] = acc
+        r[u] = (eta[u] - d[u] * x[u]) + acc
     bn = 0.0
     for u in range(n):
         bn += eta[u] * eta[u]
@@ -77,11 +77,11 @@ def _solve(f: EntryInfoArrays, row: int) -> None:
     while math.sqrt(rn) > limit and it < most:
         pq = 0.0
         for u in range(n):
-            acc = d[u] * p[u]
+            acc = 0.0
             for e in range(at[u], at[u + 1]):
-                acc -= weight[e] * p[other[e]]
-            q[u] = acc
-            pq += p[u] * acc
+                acc += weight[e] * p[other[e]]
+            q[u] = d[u] * p[u] - acc
+            pq += p[u] * q[u]
         if pq <= 0.0:
             break
         alpha = rz / pq

@@ -332,8 +332,9 @@ def _ei_add_edge(f: EntryInfoArrays, row: int, i: int, j: int, w: float) -> None
 
 
 def _ei_edges(f: EntryInfoArrays, row: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The row's edges as products to land: the slot each lands in (sorted, each slot's in list
-    order, as the compiled solver's adjacency holds them), whose value it takes, and its weight."""
+    """The row's edges as products to land, two per edge in list order: the slot each lands in,
+    whose value it takes, and its weight. `np.bincount` adds them up slot by slot in that order,
+    as the compiled solver's loops do."""
     m = int(f.n_edges[row])
     pairs, weight = np.empty(m, np.int64), np.empty(m)
     c, at = int(f.first[row]), 0
@@ -344,37 +345,34 @@ def _ei_edges(f: EntryInfoArrays, row: int) -> tuple[np.ndarray, np.ndarray, np.
         at += count
         c = int(f.next_chunk[c])
     ends = np.stack((pairs >> 16, pairs & 0xFFFF), axis=1)
-    lands, others = ends.reshape(-1), ends[:, ::-1].reshape(-1)
-    order = np.argsort(lands, kind="stable")
-    return lands[order], others[order], np.repeat(weight, 2)[order]
+    return ends.reshape(-1), ends[:, ::-1].reshape(-1), np.repeat(weight, 2)
 
 
 def _ei_solve(f: EntryInfoArrays, row: int) -> None:
     """x ← Λ⁻¹η for the row, by conjugate gradients preconditioned with Λ's diagonal, from the
-    last x, until ‖η − Λx‖ ≤ tol·‖η‖ (or 4n + 50 iterations, counted as unconverged)."""
+    last x, until ‖η − Λx‖ ≤ tol·‖η‖ (or 4n + 50 iterations, counted as unconverged). Λ's
+    off-diagonal is −w at each edge: its products with a vector are summed per slot first."""
     n = int(f.n_slots[row])
     x, eta = f.x[row, :n], f.eta[row, :n]
     d = 1.0 + f.degree[row, :n]
     lands, others, weights = _ei_edges(f, row)
-    r = eta - d * x
-    np.add.at(r, lands, weights * x[others])  # r = η − Λx: Λ's off-diagonal is −w at each edge
-    limit = float(f.sc[_ITOL]) * math.sqrt(float(np.cumsum(eta * eta)[-1]))
+    r = (eta - d * x) + np.bincount(lands, weights=weights * x[others], minlength=n)  # r = η − Λx
+    limit = float(f.sc[_ITOL]) * math.sqrt(float((eta * eta).cumsum()[-1]))
     z = r / d
     p = z.copy()
-    rz, rn = float(np.cumsum(r * z)[-1]), float(np.cumsum(r * r)[-1])
+    rz, rn = float((r * z).cumsum()[-1]), float((r * r).cumsum()[-1])
     it, most = 0, 4 * n + 50
     while math.sqrt(rn) > limit and it < most:
-        q = d * p
-        np.subtract.at(q, lands, weights * p[others])
-        pq = float(np.cumsum(p * q)[-1])
+        q = d * p - np.bincount(lands, weights=weights * p[others], minlength=n)
+        pq = float((p * q).cumsum()[-1])
         if pq <= 0.0:
             break
         alpha = rz / pq
         x += alpha * p
         r -= alpha * q
-        rn = float(np.cumsum(r * r)[-1])
+        rn = float((r * r).cumsum()[-1])
         z = r / d
-        rz2 = float(np.cumsum(r * z)[-1])
+        rz2 = float((r * z).cumsum()[-1])
         beta = rz2 / rz
         rz = rz2
         p = z + beta * p
