@@ -75,8 +75,11 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         from learning.planning.arbitrator import PlanArbitrator
         from learning.planning.box_planner import BoxPlanner
 
-        arbitrator = PlanArbitrator()
-        planner = BoxPlanner(world_config or WorldConfig(n_robots=learner.config.n_robots)) if robot_id == 0 else None
+        cfg = learner.config
+        arbitrator = PlanArbitrator(escape_margin=cfg.plan_margin, max_planning_steps=cfg.plan_max_steps,
+                                    release=cfg.plan_release)
+        planner = BoxPlanner(world_config or WorldConfig(n_robots=cfg.n_robots), radius=cfg.plan_radius,
+                             clearance=cfg.plan_clearance) if robot_id == 0 else None
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
         learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
     try:  # the sim body, or a hardware backend that drives this robot's pushes (§6.2)

@@ -62,6 +62,17 @@ class LearnerConfig(BaseModel):
                             f"robot with more than {INFORMATION_WIDTH} entries per state")
     arbitrate: bool = Field(False, description="§2.5: when the box is trapped (a local minimum), the leader's "
                                                "planner decides until it has escaped (sequential learners)")
+    plan_release: Literal["nearer", "away"] = Field(
+        "nearer", description="§2.5, arbitrate: when the robots are away from the local minimum and the learners "
+                              "decide again: the box nearer the goal than where it was trapped by plan_margin "
+                              "(nearer), or plan_margin from that place in any direction (away)")
+    plan_margin: float = Field(20.0, ge=0, description="§2.5, arbitrate: the distance of plan_release, world units")
+    plan_max_steps: int = Field(400, ge=1, description="§2.5, arbitrate: the most steps the planner decides for "
+                                                       "at one trap")
+    plan_radius: float = Field(260.0, gt=0, description="§2.5, arbitrate: the radius of the leader's local "
+                                                        "environment, the obstacles its planner plans around")
+    plan_clearance: float = Field(15.0, ge=0, description="§2.5, arbitrate: how far the planner's guide keeps the "
+                                                          "box off obstacles where it can")
     table_dtype: Literal["float64", "float32"] = "float64"
     hysteretic_beta: float = Field(0.08, ge=0, le=1, description="hysteretic Q: the rate of negative δ (< η)")
     lenient_t0: float = Field(20.0, gt=0, description="lenient Q: initial temperature T(s, a)")

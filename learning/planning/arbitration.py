@@ -5,8 +5,11 @@ switch between learning and planning by the same arithmetic.
 
 The local-minimum detector keeps the last n + 1 box positions: when the last n all lie
 within ε_m of the first, the box is probably trapped. Then the leader plans until the
-box is nearer the goal than where it was trapped by ``margin``, or ``max_planning``
-steps have passed, and the learners decide again.
+robots are "away from the local minimum" (§2.5), or ``max_planning`` steps have passed, and
+the learners decide again. §2.5 does not say what away is; two readings (``release``):
+
+* ``NEARER`` (the default): the box is nearer the goal than where it was trapped by ``margin``;
+* ``AWAY``: the box is ``margin`` from where it was trapped, in any direction.
 """
 
 from __future__ import annotations
@@ -16,24 +19,33 @@ import math
 import numpy as np
 
 __all__ = ["new_arbitration", "detector_observe", "detector_reset", "arbitration_observe", "arbitration_reset",
-           "LEARN", "PLAN", "A_MODE", "A_STEP"]
+           "LEARN", "PLAN", "A_MODE", "A_STEP", "RELEASES"]
 
-ARB_FIELDS = ("n", "eps", "count", "head", "margin", "max_planning", "mode", "trapped", "planning_steps", "step")
-(A_N, A_EPS, A_COUNT, A_HEAD, A_MARGIN, A_MAXP, A_MODE, A_TRAPPED, A_PSTEPS, A_STEP) = range(len(ARB_FIELDS))
+ARB_FIELDS = ("n", "eps", "count", "head", "margin", "max_planning", "mode", "trapped", "planning_steps", "step",
+              "release", "trapped_x", "trapped_y")
+(A_N, A_EPS, A_COUNT, A_HEAD, A_MARGIN, A_MAXP, A_MODE, A_TRAPPED, A_PSTEPS, A_STEP, A_RELEASE, A_TX,
+ A_TY) = range(len(ARB_FIELDS))
 _RING = len(ARB_FIELDS)  # then n + 1 (x, y) pairs
 LEARN, PLAN = 0, 1
+NEARER, AWAY = 0, 1
+RELEASES = {"nearer": NEARER, "away": AWAY}  # `LearnerConfig.plan_release` → its code
 
 
-def new_arbitration(n: int = 3, eps: float = 2.0, margin: float = 20.0, max_planning: int = 400) -> np.ndarray:
+def new_arbitration(n: int = 3, eps: float = 2.0, margin: float = 20.0, max_planning: int = 400,
+                    release: str = "nearer") -> np.ndarray:
     """A fresh state: learning, no positions seen. The detector alone uses only n, ε and the ring."""
     if n < 3:
         raise ValueError(f"n: the thesis asks for n >= 3 successive positions, got {n}")
     if eps <= 0:
         raise ValueError(f"eps: must be > 0, got {eps}")
+    if margin < 0:
+        raise ValueError(f"margin: must be >= 0, got {margin}")
     if max_planning < 1:
         raise ValueError(f"max_planning: must be >= 1, got {max_planning}")
+    if release not in RELEASES:
+        raise ValueError(f"release: {release!r} is not one of {', '.join(RELEASES)}")
     st = np.zeros(_RING + 2 * (n + 1))
-    st[A_N], st[A_EPS], st[A_MARGIN], st[A_MAXP] = n, eps, margin, max_planning
+    st[A_N], st[A_EPS], st[A_MARGIN], st[A_MAXP], st[A_RELEASE] = n, eps, margin, max_planning, RELEASES[release]
     st[A_TRAPPED] = math.inf
     return st
 
@@ -70,11 +82,16 @@ def arbitration_observe(st: np.ndarray, x: float, y: float, gx: float, gy: float
     if st[A_MODE] == LEARN:
         if detector_observe(st, x, y):
             st[A_MODE] = PLAN
-            st[A_TRAPPED] = distance
+            st[A_TRAPPED], st[A_TX], st[A_TY] = distance, x, y
             st[A_PSTEPS] = 0
     else:
         st[A_PSTEPS] += 1
-        if distance < st[A_TRAPPED] - st[A_MARGIN] or st[A_PSTEPS] >= st[A_MAXP]:
+        if st[A_RELEASE] == AWAY:
+            dx, dy = x - st[A_TX], y - st[A_TY]
+            escaped = math.sqrt(dx * dx + dy * dy) >= st[A_MARGIN]
+        else:
+            escaped = distance < st[A_TRAPPED] - st[A_MARGIN]
+        if escaped or st[A_PSTEPS] >= st[A_MAXP]:
             st[A_MODE] = LEARN
             detector_reset(st)
     return int(st[A_MODE])

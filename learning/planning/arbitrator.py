@@ -1,8 +1,9 @@
 """The arbitrator of the architecture's top level (thesis §2.5, Fig 2.1): the learning unit
 decides until the local-minimum detector fires on the box's positions; then the robots
 hand their decision rights to the leader, whose planner decides for the team until the
-box has escaped (it is nearer the goal than it was when trapped, by ``escape_margin``)
-or ``max_planning_steps`` pass; then the rights go back to the learners. The switching
+box has escaped (by ``release``: it is nearer the goal than it was when trapped, by
+``escape_margin``, or that far from where it was trapped) or ``max_planning_steps`` pass;
+then the rights go back to the learners. The switching
 arithmetic is `arbitration`'s, shared with the fast trainer."""
 
 from __future__ import annotations
@@ -24,10 +25,12 @@ class PlanArbitrator:
     detector: LocalMinimumDetector = field(default_factory=lambda: LocalMinimumDetector(n=3, eps=2.0))
     escape_margin: float = 20.0
     max_planning_steps: int = 400
+    release: str = "nearer"
     switches: list[tuple[int, str]] = field(default_factory=list)  # (step, new mode)
 
     def __post_init__(self) -> None:
-        self.state = new_arbitration(self.detector.n, self.detector.eps, self.escape_margin, self.max_planning_steps)
+        self.state = new_arbitration(self.detector.n, self.detector.eps, self.escape_margin, self.max_planning_steps,
+                                     self.release)
 
     @property
     def mode(self) -> str:

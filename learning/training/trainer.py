@@ -59,12 +59,13 @@ class Trainer:
         self.world = World(world, seed=seed if world_seed is None else world_seed)
         self.team = self._team(learner, seed)
         self.rounds_trained = 0
-        self.arbitration = new_arbitration()  # the §2.5 switch, used when learner.arbitrate
+        self.arbitration = new_arbitration(margin=learner.plan_margin, max_planning=learner.plan_max_steps,
+                                           release=learner.plan_release)  # the §2.5 switch, used when arbitrate
         self.planner = None
         if learner.arbitrate:
             from learning.planning.box_planner import BoxPlanner
 
-            self.planner = BoxPlanner(world)
+            self.planner = BoxPlanner(world, radius=learner.plan_radius, clearance=learner.plan_clearance)
         self.forced = np.zeros(world.n_robots, dtype=np.int64)
 
     def _team(self, learner: LearnerConfig, seed: int) -> TeamState:

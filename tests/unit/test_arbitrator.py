@@ -85,6 +85,23 @@ def test_arbitrator_switches_after_n_still_positions_and_back_after_escape():
     assert arb.switches == [(4, PLANNING), (6, LEARNING)]
 
 
+def test_read_as_away_the_learners_decide_again_once_the_box_is_the_margin_from_where_it_was_trapped():
+    """§2.5's "away from the local minimum" read as distance from the trap in any direction: a box
+    carried sideways, no nearer the goal, hands the rights back; read as nearer, it does not."""
+    goal = (100.0, 0.0)
+    for release, back in (("away", LEARNING), ("nearer", PLANNING)):
+        arb = PlanArbitrator(detector=LocalMinimumDetector(n=3, eps=1.0), escape_margin=10.0, release=release)
+        for _ in range(4):
+            arb.observe((0.0, 0.0, 0.0), goal)
+        assert arb.observe((0.0, 9.0, 0.0), goal) == PLANNING  # 9 from the trap
+        assert arb.observe((0.0, 10.5, 0.0), goal) == back  # 10.5 from the trap, 100.6 from the goal
+
+
+def test_a_release_rule_that_is_neither_reading_is_refused_naming_it():
+    with pytest.raises(ValueError, match="release: 'far'"):
+        PlanArbitrator(release="far")
+
+
 def test_planner_follows_the_descent_direction_and_refuses_a_closed_environment():
     planner = BoxPlanner(CFG)
     joint = planner.plan((300.0, 350.0, 0.0), (800.0, 350.0), np.zeros((0, 3)))

@@ -42,18 +42,25 @@ def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman, world_cfg, stor
         np.testing.assert_array_equal(mine.table, theirs.table)
 
 
-def test_arbitrated_compiled_rounds_equal_step_by_step_rounds():
+@pytest.mark.parametrize("release, margin, radius, clearance", [("nearer", 20.0, 260.0, 15.0),
+                                                               ("away", 60.0, 400.0, 5.0)])
+def test_arbitrated_compiled_rounds_equal_step_by_step_rounds(release, margin, radius, clearance):
     """§2.5 in the trainer: the compiled loop asks for the leader's plan whenever the switch
     hands it the rights, and gives exactly the rounds of the step-by-step path with an
-    `PlanArbitrator` and `BoxPlanner` (planned steps included, the robots learning from them)."""
+    `PlanArbitrator` and `BoxPlanner` (planned steps included, the robots learning from them),
+    for either reading of when the robots are away from the local minimum and any local environment."""
     from learning.planning.arbitrator import PlanArbitrator
     from learning.planning.box_planner import BoxPlanner
 
     world_cfg = WorldConfig(max_steps=400)
-    cfg = LearnerConfig(kind="sqkf", arbitrate=True)
+    cfg = LearnerConfig(kind="sqkf", arbitrate=True, plan_release=release, plan_margin=margin, plan_radius=radius,
+                        plan_clearance=clearance)
     trainer = Trainer(world_cfg, cfg, seed=4)
     world = World(world_cfg, seed=4)
-    learners, arbitrator, planner = make_team(cfg, seed=4), PlanArbitrator(), BoxPlanner(world_cfg)
+    arbitrator = PlanArbitrator(escape_margin=cfg.plan_margin, max_planning_steps=cfg.plan_max_steps,
+                                release=cfg.plan_release)
+    learners = make_team(cfg, seed=4)
+    planner = BoxPlanner(world_cfg, radius=cfg.plan_radius, clearance=cfg.plan_clearance)
     planned = 0
     for _ in range(3):
         fast = trainer.run_round(record=True)
