@@ -50,8 +50,8 @@ if TYPE_CHECKING:
     from learning.learners.entry_info import EntryInfoFilter
     from learning.learners.kalman import RewardFilter
 
-__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_compacted", "ef_copy", "ef_to_arrays",
-           "ef_from_arrays", "ef_nbytes", "reward_filter", "filtered"]
+__all__ = ["EntryFilter", "EntryFilterArrays", "new_entry_filter", "ef_grown", "ef_compacted", "ef_copy",
+           "ef_to_arrays", "ef_from_arrays", "ef_nbytes", "reward_filter", "filtered"]
 
 
 def _live(f: EntryFilterArrays) -> int:
