@@ -72,14 +72,12 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     learner = robot_learner(config, robot_id, seed, tables, overrides)
     arbitrator = planner = None
     if learner.config.arbitrate:  # §2.5: every robot watches for a local minimum; robot 0 leads and plans
-        from learning.planning.arbitrator import PlanArbitrator
-        from learning.planning.box_planner import BoxPlanner
+        from learning.planning.arbitrator import arbitrator_for
+        from learning.planning.box_planner import planner_for
 
         cfg = learner.config
-        arbitrator = PlanArbitrator(escape_margin=cfg.plan_margin, max_planning_steps=cfg.plan_max_steps,
-                                    release=cfg.plan_release)
-        planner = BoxPlanner(world_config or WorldConfig(n_robots=cfg.n_robots), radius=cfg.plan_radius,
-                             clearance=cfg.plan_clearance) if robot_id == 0 else None
+        arbitrator = arbitrator_for(cfg)
+        planner = planner_for(world_config or WorldConfig(n_robots=cfg.n_robots), cfg) if robot_id == 0 else None
     if keep_threshold is not None:  # §6.4: keep the last push unless its reward was poor
         learner = KeepUnlessPoorReward(learner, keep_threshold)  # type: ignore[assignment]
     try:  # the sim body, or a hardware backend that drives this robot's pushes (§6.2)

@@ -9,13 +9,16 @@ arithmetic is `arbitration`'s, shared with the fast trainer."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 from learning.planning.arbitration import (A_MODE, A_STEP, PLAN, arbitration_observe, arbitration_reset,
                                               new_arbitration)
 from learning.planning.navigation import LocalMinimumDetector
 
-__all__ = ["PlanArbitrator", "LEARNING", "PLANNING"]
+if TYPE_CHECKING:
+    from learning.learners.config import LearnerConfig
+
+__all__ = ["PlanArbitrator", "LEARNING", "PLANNING", "arbitrator_for"]
 
 LEARNING, PLANNING = "learning", "planning"
 
@@ -51,3 +54,9 @@ class PlanArbitrator:
     def decide(self, learned: Callable[[], tuple[int, ...]], planned: Callable[[], tuple[int, ...]]) -> tuple[int, ...]:
         """The joint action of whoever holds the decision rights now."""
         return planned() if self.mode == PLANNING else learned()
+
+
+def arbitrator_for(config: "LearnerConfig") -> PlanArbitrator:
+    """The arbitrator a learner configuration's §2.5 parameters (``plan_*``) describe."""
+    return PlanArbitrator(escape_margin=config.plan_margin, max_planning_steps=config.plan_max_steps,
+                          release=config.plan_release)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -35,7 +35,10 @@ from protocol.actions import DIRECTIONS, N_ACTIONS
 from learning.planning.escape import escape_search, wavefront
 from learning.planning.navigation import LocalEnvironment, clearance, gradient
 
-__all__ = ["BoxPlanner", "local_environment"]
+if TYPE_CHECKING:
+    from learning.learners.config import LearnerConfig
+
+__all__ = ["BoxPlanner", "local_environment", "planner_for"]
 
 
 def local_environment(box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray, radius: float,
@@ -209,3 +212,8 @@ class BoxPlanner:
             return self.plan(box, goal, np.asarray(obstacles, dtype=np.float64).reshape(-1, 3))
         except ValueError:
             return None
+
+
+def planner_for(world: WorldConfig, config: "LearnerConfig") -> BoxPlanner:
+    """The leader's planner in ``world`` with a learner configuration's §2.5 parameters (``plan_*``)."""
+    return BoxPlanner(world, radius=config.plan_radius, clearance=config.plan_clearance)

@@ -63,9 +63,9 @@ class Trainer:
                                            release=learner.plan_release)  # the §2.5 switch, used when arbitrate
         self.planner = None
         if learner.arbitrate:
-            from learning.planning.box_planner import BoxPlanner
+            from learning.planning.box_planner import planner_for
 
-            self.planner = BoxPlanner(world, radius=learner.plan_radius, clearance=learner.plan_clearance)
+            self.planner = planner_for(world, learner)
         self.forced = np.zeros(world.n_robots, dtype=np.int64)
 
     def _team(self, learner: LearnerConfig, seed: int) -> TeamState:

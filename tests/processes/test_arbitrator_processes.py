@@ -27,8 +27,8 @@ def test_robot_processes_plan_with_the_planner_parameters_their_learner_config_g
     import numpy as np
 
     from learning.learners import make_team
-    from learning.planning.arbitrator import PlanArbitrator
-    from learning.planning.box_planner import BoxPlanner
+    from learning.planning.arbitrator import arbitrator_for
+    from learning.planning.box_planner import planner_for
     from learning.training.stepwise import run_round_stepwise
     from learning.training.variants import learner_config
     from world.config import WorldConfig
@@ -45,10 +45,8 @@ def test_robot_processes_plan_with_the_planner_parameters_their_learner_config_g
         wcfg = WorldConfig(max_steps=250, n_obstacles=0, fixed_layout=layout)
         world = World(wcfg)
         world.seed_rounds(5)
-        arbitrator = PlanArbitrator(escape_margin=cfg.plan_margin, max_planning_steps=cfg.plan_max_steps,
-                                    release=cfg.plan_release)
-        planner = BoxPlanner(wcfg, radius=cfg.plan_radius, clearance=cfg.plan_clearance)
-        actions, _, _ = run_round_stepwise(world, make_team(cfg, seed=5), arbitrator=arbitrator, planner=planner)
+        actions, _, _ = run_round_stepwise(world, make_team(cfg, seed=5), arbitrator=arbitrator_for(cfg),
+                                           planner=planner_for(wcfg, cfg))
         return np.asarray(actions).tolist()
 
     expected = in_process(fields)

@@ -49,18 +49,15 @@ def test_arbitrated_compiled_rounds_equal_step_by_step_rounds(release, margin, r
     hands it the rights, and gives exactly the rounds of the step-by-step path with an
     `PlanArbitrator` and `BoxPlanner` (planned steps included, the robots learning from them),
     for either reading of when the robots are away from the local minimum and any local environment."""
-    from learning.planning.arbitrator import PlanArbitrator
-    from learning.planning.box_planner import BoxPlanner
+    from learning.planning.arbitrator import arbitrator_for
+    from learning.planning.box_planner import planner_for
 
     world_cfg = WorldConfig(max_steps=400)
     cfg = LearnerConfig(kind="sqkf", arbitrate=True, plan_release=release, plan_margin=margin, plan_radius=radius,
                         plan_clearance=clearance)
     trainer = Trainer(world_cfg, cfg, seed=4)
     world = World(world_cfg, seed=4)
-    arbitrator = PlanArbitrator(escape_margin=cfg.plan_margin, max_planning_steps=cfg.plan_max_steps,
-                                release=cfg.plan_release)
-    learners = make_team(cfg, seed=4)
-    planner = BoxPlanner(world_cfg, radius=cfg.plan_radius, clearance=cfg.plan_clearance)
+    arbitrator, planner, learners = arbitrator_for(cfg), planner_for(world_cfg, cfg), make_team(cfg, seed=4)
     planned = 0
     for _ in range(3):
         fast = trainer.run_round(record=True)
