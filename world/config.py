@@ -94,6 +94,9 @@ class WorldConfig(BaseModel):
                                                   "(eq 3.12-3.14, training) or physics (the pymunk world)")
     physics: PhysicsParams = PhysicsParams()
     fixed_layout: FixedLayout | None = Field(None, description="start every round from this layout")
+    solvable_layouts: bool = Field(False, description=(
+        "draw a round's layout again where the box cannot reach the goal at all (even its inscribed disc is cut "
+        "off); the other rounds' layouts stay as they are"))
 
     @model_validator(mode="after")
     def _check(self) -> Self:

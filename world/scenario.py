@@ -1,7 +1,10 @@
 """Seeded round layouts: box, goal and obstacles drawn from a caller's Generator.
 
 Obstacles never overlap the start box or each other, and keep the goal clear by the
-box's half-diagonal so that every goal can be reached (docs/architecture.md §3).
+box's half-diagonal (docs/architecture.md §3). That alone does not make every goal
+reachable: obstacles may wall the box in. With ``solvable_layouts`` a layout whose box
+cannot reach its goal at all (`world.reachability`) is drawn again from the round's own
+generator, so no other round's layout changes.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import numpy as np
 
 from world.config import WorldConfig
 from world.dynamics import box_inside_world, box_overlaps_circle
+from world.reachability import disc_reaches
 
 __all__ = ["Layout", "generate_layout", "LayoutError", "TRAP_BOX", "TRAP_GOAL", "TRAP_CUP"]
 
@@ -39,8 +43,21 @@ class Layout:
     removable: np.ndarray
 
 
+_SOLVABLE_TRIES = 100
+
+
 def generate_layout(cfg: WorldConfig, rng: np.random.Generator) -> Layout:
-    """Draw a valid layout; raises `LayoutError` if none is found in bounded tries."""
+    """Draw a valid layout (with ``solvable_layouts``, one whose goal the box can reach); raises
+    `LayoutError` if none is found in bounded tries."""
+    for _ in range(_SOLVABLE_TRIES):
+        layout = _draw_layout(cfg, rng)
+        if not cfg.solvable_layouts or disc_reaches(layout.box[:2], layout.goal, layout.obstacles,
+                                                    min(cfg.box_length, cfg.box_width) / 2, cfg.width, cfg.height):
+            return layout
+    raise LayoutError(f"solvable_layouts: no layout of {_SOLVABLE_TRIES} let the box reach its goal")
+
+
+def _draw_layout(cfg: WorldConfig, rng: np.random.Generator) -> Layout:
     hl, hw = cfg.box_length / 2, cfg.box_width / 2
     clearance = math.hypot(hl, hw)
     for _ in range(_MAX_TRIES):
