@@ -24,6 +24,7 @@ import statistics  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import TypeVar  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distributed import Run, run_distributed  # noqa: E402
@@ -45,7 +46,10 @@ def ours(n: int, variant: str, rounds: int, steps: int) -> Run:
     return run_distributed(n, learner, rounds, steps, warmup=50, robot_args=OURS[variant])
 
 
-def _median_run(runs: list[Run]) -> Run:
+R = TypeVar("R", Run, Ring)
+
+
+def _median_run(runs: list[R]) -> R:
     """The run of median rate (its CPU and threads belong to it)."""
     return sorted(runs, key=lambda r: r.rate)[(len(runs) - 1) // 2]
 
@@ -82,7 +86,7 @@ def main() -> None:
                       f"({rmi[-1]['cpu_us_per_step']:.0f} µs CPU); "
                       + "; ".join(f"{v} {mine[v][-1].rate:.0f} ({mine[v][-1].columns})" for v in variants)
                       + "; rings " + ", ".join(f"{k} {x[-1].rate:.0f}" for k, x in rings.items()), flush=True)
-            ring = {k: sorted(x, key=lambda r: r.rate)[(len(x) - 1) // 2] for k, x in rings.items()}
+            ring = {k: _median_run(x) for k, x in rings.items()}
             alone = {k: agents_without_transport(n, kernels=k) for k in ("compiled", "plain")}
             rows.append((n, statistics.median(r["steps_per_s"] for r in rmi),
                          statistics.median(r["cpu_us_per_step"] for r in rmi),
