@@ -86,15 +86,12 @@ if contract:  # each arrival validated as our robots validate it, each message p
         actions = actions + (i % 6,)
         return (pack(ActionList, {"actions": actions, "is_initial_action": i == 0, "step": step, "round": 0}),
                 pack(StepReport, {"robot_id": i, "action": i % 6, "round": 0, "step": step}))
-else:
-    def handed(payload):
-        return payload, payload
 with zenoh.open(cfg) as s:
     report = s.declare_publisher(f"ring/report/{i}", congestion_control=block)
     hand_on = s.declare_publisher(f"ring/list/{i + 1}", congestion_control=block) if i < n - 1 else None
 
     def send(payload):
-        listed, reported = handed(payload)
+        listed, reported = handed(payload) if contract else (payload, payload)
         if hand_on is not None and sequential:
             hand_on.put(listed)
         report.put(reported)
@@ -166,31 +163,35 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
                     continue
                 seen.add(str(sample.key_expr))
             time.sleep(1.0 + 0.1 * n)  # peer links form after the tokens
-            got, stamps, done = [0], [], threading.Event()
+            lock, got, stamps, done = threading.Lock(), [0], [], threading.Event()
             inbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
 
             def step_event() -> bytes:
                 return _contract_event(n, len(stamps)) if contract else b"e" * 60
 
-            def on_report(payload: bytes) -> None:
-                if contract:
+            def on_report(payload: bytes | None) -> None:
+                if payload is not None:
                     decode(payload, StepReport)
-                got[0] += 1
-                if got[0] == n:
-                    got[0] = 0
-                    stamps.append(time.perf_counter())
-                    if not done.is_set():
-                        event.put(step_event())
+                with lock:
+                    got[0] += 1
+                    if got[0] == n:
+                        got[0] = 0
+                        stamps.append(time.perf_counter())
+                        if not done.is_set():
+                            event.put(step_event())
 
             def serve() -> None:
                 while (payload := inbox.get()) is not None:
                     on_report(payload)
 
-            server = threading.Thread(target=serve, daemon=True) if contract and hand_off else None
-            if server is not None:
-                server.start()
-            reports = hub.declare_subscriber("ring/report/*", (lambda smp: inbox.put(smp.payload.to_bytes()))
-                                             if server is not None else (lambda smp: on_report(smp.payload.to_bytes())))
+            if not contract:  # the bare pattern: the report's payload is not even copied out
+                receive = lambda _smp: on_report(None)  # noqa: E731
+            elif hand_off:
+                threading.Thread(target=serve, daemon=True).start()
+                receive = lambda smp: inbox.put(smp.payload.to_bytes())  # noqa: E731
+            else:
+                receive = lambda smp: on_report(smp.payload.to_bytes())  # noqa: E731
+            reports = hub.declare_subscriber("ring/report/*", receive)
             event.put(step_event())
             time.sleep(seconds / 5)  # the warm-up the rate leaves out too
             at = len(stamps), time.process_time(), [cpu_seconds(p.pid) for p in procs]

@@ -108,7 +108,7 @@ def _imported(path: Path, root: Path) -> set[Path]:
             if package.name != "__init__.py":
                 continue
             candidates = [f"{source}.{n.split()[0]}" for n in names.strip("()").split(",") if n.split()]
-        found.update(f for f in map(lambda c: _module_file(c, root), candidates) if f is not None)
+        found.update(f for f in (_module_file(c, root) for c in candidates) if f is not None)
     return found
 
 

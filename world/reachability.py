@@ -21,7 +21,7 @@ def disc_reaches(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, rad
     grow = max(radius - _SLACK, 0.0)
     nx, ny = int(np.ceil(width / _CELL)), int(np.ceil(height / _CELL))
     cx, cy = (np.arange(nx) + 0.5) * _CELL, (np.arange(ny) + 0.5) * _CELL
-    free = ((cx[None, :] >= grow) & (cx[None, :] <= width - grow) & (cy[:, None] >= grow) & (cy[:, None] <= height - grow))
+    free = (((cx >= grow) & (cx <= width - grow))[None, :] & ((cy >= grow) & (cy <= height - grow))[:, None])
     for ox, oy, r in np.asarray(obstacles, dtype=np.float64).reshape(-1, 3):
         free &= (cx[None, :] - ox) ** 2 + (cy[:, None] - oy) ** 2 >= (r + grow) ** 2
     sx, sy = min(int(start[0] / _CELL), nx - 1), min(int(start[1] / _CELL), ny - 1)
