@@ -318,7 +318,8 @@ if __name__ == "__main__":
     for n in (3, 6):
         rings = {mode: ring_steps_per_second(n, mode, root) for mode in ("client", "peer")}
         rings["client, hand-off"] = ring_steps_per_second(n, "client", root, hand_off=True)
+        rings["contract, hand-off"] = ring_steps_per_second(n, "client", root, hand_off=True, contract=True)
         alone, cpu = agents_without_transport(n)
-        print(f"{n} robots: hops × latency {step_floor_us(n, figures):.0f} µs per step; bare ring "
-              + ", ".join(f"{m} {r:.0f}" for m, r in rings.items())
+        print(f"{n} robots: hops × latency {step_floor_us(n, figures):.0f} µs per step; rings "
+              + ", ".join(f"{m} {r.rate:.0f} ({r.cpu_us:.0f} µs CPU)" for m, r in rings.items())
               + f" steps/s; our agents with no transport {alone:.0f} steps/s, {cpu:.0f} µs CPU per step")

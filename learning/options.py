@@ -12,7 +12,8 @@ __all__ = ["LEARNERS", "DEFAULT_LEARNER", "learner_opts", "learner_from_args", "
 # every learner `--learner` accepts: the kinds and the named readings of `learning.training.variants`
 # (written out so that `--help` need not load the learners; a test holds the two to each other)
 LEARNERS = ("independent", "team", "sqkf", "hysteretic", "lenient", "distributed", "vdn", "iqkf", "sqkf+planner",
-            "sqkf-state", "sequential", "sqkf-eta0.2", "sqkf-annealed", "sqkf+planner-annealed")
+            "sqkf-state", "sequential", "sqkf-eta0.2", "sqkf-annealed", "sqkf+planner-annealed",
+            "sqkf+planner-mapped")
 # one default for `sqkf run`, `train` and `robot`: SQKF with §2.5's arbitrator and the leader's planner
 # (Fig 2.1's top level), the reading that reproduces the thesis's result
 DEFAULT_LEARNER = "sqkf+planner"

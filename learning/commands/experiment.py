@@ -34,6 +34,7 @@ THESIS = {
     "sqkf+planner": "1500→300 (4.3), SQKF with §2.5's planner",
     "sequential": "– (SQKF without its filter)",
     "sqkf+planner-annealed": "1500→300 (4.3), §4.2.1's τ over the run",
+    "sqkf+planner-mapped": "1500→300 (4.3), and §2.5's open points by experiment",
 }
 COMPARE_LEARNERS = ("independent", "team", "sqkf", "sqkf+planner", "sequential", "sqkf-state", "iqkf", "hysteretic",
                     "lenient", "distributed", "vdn")

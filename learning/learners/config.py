@@ -62,6 +62,9 @@ class LearnerConfig(BaseModel):
                             f"robot with more than {INFORMATION_WIDTH} entries per state")
     arbitrate: bool = Field(False, description="§2.5: when the box is trapped (a local minimum), the leader's "
                                                "planner decides until it has escaped (sequential learners)")
+    plan_eps: float = Field(2.0, gt=0, description="§2.5, arbitrate: ε_m of the local-minimum detector, world "
+                                                    "units (the thesis: 'a small positive ε_m')")
+    plan_window: int = Field(3, ge=3, description="§2.5, arbitrate: the detector's n ≥ 3 successive positions")
     plan_release: Literal["nearer", "away"] = Field(
         "nearer", description="§2.5, arbitrate: when the robots are away from the local minimum and the learners "
                               "decide again: the box nearer the goal than where it was trapped by plan_margin "
@@ -71,6 +74,14 @@ class LearnerConfig(BaseModel):
                                                        "at one trap")
     plan_radius: float = Field(260.0, gt=0, description="§2.5, arbitrate: the radius of the leader's local "
                                                         "environment, the obstacles its planner plans around")
+    plan_target: Literal["straight", "path"] = Field(
+        "straight", description="§2.5, arbitrate: what the planner's search aims for: a pose escape units nearer the "
+                                "goal in a straight line (straight), or by the path around the sensed obstacles "
+                                "(path: the guide's distance, so a dead end along a wall is no way out)")
+    plan_obstacles: Literal["sensed", "remembered"] = Field(
+        "sensed", description="§2.5, arbitrate: what the planner plans around: the obstacles sensed now, within "
+                              "plan_radius of the box (sensed), or every one sensed this round, forgotten where "
+                              "the robots look again and it is gone (remembered)")
     plan_clearance: float = Field(15.0, ge=0, description="§2.5, arbitrate: how far the planner's guide keeps the "
                                                           "box off obstacles where it can")
     table_dtype: Literal["float64", "float32"] = "float64"

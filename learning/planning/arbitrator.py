@@ -58,5 +58,6 @@ class PlanArbitrator:
 
 def arbitrator_for(config: "LearnerConfig") -> PlanArbitrator:
     """The arbitrator a learner configuration's §2.5 parameters (``plan_*``) describe."""
-    return PlanArbitrator(escape_margin=config.plan_margin, max_planning_steps=config.plan_max_steps,
+    return PlanArbitrator(detector=LocalMinimumDetector(n=config.plan_window, eps=config.plan_eps),
+                          escape_margin=config.plan_margin, max_planning_steps=config.plan_max_steps,
                           release=config.plan_release)

@@ -13,6 +13,15 @@ first towards a pose ``escape`` nearer the goal), commits to it, and searches ag
 the box is not where the path said; where no path is found it falls back to the
 potential step.
 
+Two of §2.5's open points are readings here. What the search plans around: the obstacles
+sensed now (``obstacles="sensed"``, the literal "local environment"), or every one sensed
+this round (``"remembered"``). With the sensed ones alone the guide changes as obstacles
+come into and drop out of range, and in a trap met in training (round 223 of seed 0's
+evaluation layouts) the planner pushed the box back and forth between two such views for
+4,500 steps; remembering them it left in 262. And what counts as escaped: a pose ``escape``
+nearer the goal in a straight line (``target="straight"``), or by the guide's path
+(``"path"``), so a dead end along a wall is no way out.
+
 Candidates are joint actions of distinct pushes (two robots cannot share a contact point).
 The leader predicts each push with the env's kinematic box model (world.dynamics,
 eq 3.12–3.14): composed in-process, as the planning robot of the thesis knew that model.
@@ -74,6 +83,11 @@ def local_environment(box: Sequence[float], goal: Sequence[float], obstacles: np
     return LocalEnvironment((bx, by), radius, obs, local, k=k)
 
 
+def _within(obs: np.ndarray, box: Sequence[float], radius: float) -> np.ndarray:
+    """Which (x, y, r) obstacles reach into the disc of ``radius`` about the box."""
+    return np.hypot(obs[:, 0] - box[0], obs[:, 1] - box[1]) < radius + obs[:, 2]
+
+
 @dataclass
 class BoxPlanner:
     config: WorldConfig
@@ -84,11 +98,17 @@ class BoxPlanner:
     weight: float = 2.0
     max_nodes: int = 10_000
     clearance: float = 15.0  # the search's guide keeps the box this far off obstacles where it can
+    target: str = "straight"  # escape nearer by the straight line, or by the guide's path ("path")
+    obstacles: str = "sensed"  # plan around those sensed now, or every one sensed this round ("remembered")
 
     def __post_init__(self) -> None:
         cfg = self.config
         if self.method not in ("search", "potential"):
             raise ValueError(f"method: 'search' or 'potential', not {self.method!r}")
+        if self.target not in ("straight", "path"):
+            raise ValueError(f"target: 'straight' or 'path', not {self.target!r}")
+        if self.obstacles not in ("sensed", "remembered"):
+            raise ValueError(f"obstacles: 'sensed' or 'remembered', not {self.obstacles!r}")
         self.contacts = scaled_contacts(cfg)
         self.directions = np.ascontiguousarray(DIRECTIONS)
         self.forces = np.asarray(cfg.robot_forces(), dtype=np.float64)
@@ -107,10 +127,11 @@ class BoxPlanner:
         self._path: list[tuple[np.ndarray, tuple[int, ...]]] = []  # (pose it starts from, joint push)
         self._fields: dict[tuple[bytes, float], np.ndarray] = {}  # wavefronts by goal, obstacles and growth
         self._failed: set[bytes] = set()  # where a search found nothing this round: not searched again
+        self._known = np.zeros((0, 3))  # obstacles="remembered": every obstacle sensed this round
 
     def start_round(self) -> None:
         """A new layout: no committed path, and earlier failures say nothing about it."""
-        self._path, self._fields, self._failed = [], {}, set()
+        self._path, self._fields, self._failed, self._known = [], {}, set(), np.zeros((0, 3))
 
     def direction(self, box: Sequence[float], goal: Sequence[float], obstacles: np.ndarray) -> np.ndarray:
         """Unit −∇φ at the box centre (towards the local goal where φ is flat)."""
@@ -139,9 +160,7 @@ class BoxPlanner:
         team senses (those reaching into the local disc); [] when none is found. Guided first with a
         turning margin, then by the half-width alone; a spot where both found nothing is remembered
         for the round, so a trap costs one failed search, not one per planned step."""
-        obs = np.ascontiguousarray(np.asarray(obstacles, dtype=np.float64).reshape(-1, 3))
-        near = obs[np.hypot(obs[:, 0] - box[0], obs[:, 1] - box[1]) < self.radius + obs[:, 2]] if len(obs) else obs
-        near = np.ascontiguousarray(near)
+        near = self.obstacles_around(box, obstacles)
         spot = goal.tobytes() + near.tobytes() + np.floor(box[:2] / 10.0).tobytes()
         if spot in self._failed:
             return []
@@ -153,20 +172,36 @@ class BoxPlanner:
             around = field[max(iy - 3, 0): iy + 4, max(ix - 3, 0): ix + 4]  # the box's own square may be grown over
             if grow != half and not np.isfinite(around).any():
                 continue  # the margin closes every way from here
-            path = self._search_guided(box, goal, near, field)
+            path = self._search_guided(box, goal, near, field, around)
             if path:
                 return path
         self._failed.add(spot)
         return []
 
-    def _search_guided(self, box: np.ndarray, goal: np.ndarray, near: np.ndarray,
-                       field: np.ndarray) -> list[tuple[np.ndarray, tuple[int, ...]]]:
+    def obstacles_around(self, box: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        """What the leader plans around from ``box``: the obstacles reaching into the local disc (those
+        the team senses), and with ``obstacles="remembered"`` those sensed earlier this round that are
+        out of sight from here (one in sight is sensed afresh, so one moved or gone is forgotten)."""
+        obs = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+        near = obs[_within(obs, box, self.radius)]
+        if self.obstacles == "remembered":
+            near = self._known = np.concatenate((self._known[~_within(self._known, box, self.radius)], near))
+        return np.ascontiguousarray(near)
+
+    def _search_guided(self, box: np.ndarray, goal: np.ndarray, near: np.ndarray, field: np.ndarray,
+                       around: np.ndarray) -> list[tuple[np.ndarray, tuple[int, ...]]]:
+        """The search towards ``escape`` nearer the goal: in a straight line, or (``target="path"``) by the
+        guide's path from the nearest open square ``around`` the box (at the goal itself either way)."""
         active = np.ones(len(near), dtype=np.bool_)
-        target = max(math.hypot(goal[0] - box[0], goal[1] - box[1]) - self.escape, self.config.goal_tolerance)
+        tolerance = self.config.goal_tolerance
+        if self.target == "path" and np.isfinite(around).any():
+            target, by_path = tolerance, max(float(around.min()) - self.escape, 0.0)
+        else:  # (walled in by the guide: no path distance to measure by)
+            target, by_path = max(math.hypot(goal[0] - box[0], goal[1] - box[1]) - self.escape, tolerance), -1.0
         steps = np.empty(self.max_nodes, dtype=np.int64)
         n = escape_search(box.copy(), goal, target, near, active, self.moves, self.forces, self.contacts,
                           self.directions, self.params, self.reach, self.weight, 3.0, math.radians(5.0),
-                          self.max_nodes, field, 10.0, steps)
+                          self.max_nodes, field, 10.0, steps, by_path)
         path, p, out = [], box.copy(), step_out()
         for m in steps[: max(n, 0)]:
             joint = self.moves[m]
@@ -216,4 +251,5 @@ class BoxPlanner:
 
 def planner_for(world: WorldConfig, config: "LearnerConfig") -> BoxPlanner:
     """The leader's planner in ``world`` with a learner configuration's §2.5 parameters (``plan_*``)."""
-    return BoxPlanner(world, radius=config.plan_radius, clearance=config.plan_clearance)
+    return BoxPlanner(world, radius=config.plan_radius, clearance=config.plan_clearance, target=config.plan_target,
+                      obstacles=config.plan_obstacles)

@@ -1,7 +1,7 @@
 """The leader's escape search (thesis §2.4.2, §2.5): best-first over box poses, each step one
 of the team's joint pushes through the kinematic box model (eq 3.12–3.14, the exact
 rectangle against the sensed obstacles and the walls), to a pose at most ``target``
-from the goal.
+from the goal in a straight line, or at most ``path_target`` from it by the guide's path.
 
 The search is guided by a numerical navigation function (`wavefront`): the path distance
 to the goal over a grid of the local environment, obstacles grown by the box's smallest
@@ -97,8 +97,10 @@ def _key(p: np.ndarray, cell: float, cell_rad: float) -> int:
 def escape_search(start: np.ndarray, goal: np.ndarray, target: float, obstacles: np.ndarray, active: np.ndarray,
                   moves: np.ndarray, forces: np.ndarray, contacts: np.ndarray, directions: np.ndarray,
                   params: np.ndarray, reach: float, weight: float, cell: float, cell_rad: float, max_nodes: int,
-                  field: np.ndarray, field_cell: float, path: np.ndarray) -> int:
+                  field: np.ndarray, field_cell: float, path: np.ndarray, path_target: float = -1.0) -> int:
     """Write the move indices of a path into ``path``; returns its length (0: already there).
+    A pose also ends the search when the guide's path distance from it is at most
+    ``path_target`` (negative: never).
     When no pose within ``target`` is found in ``max_nodes`` poses, the path leads to the
     searched pose the guide rates best, so a search that runs out still makes headway;
     −1 when that is the start itself (or ``path`` is too short). ``field`` is the
@@ -138,10 +140,10 @@ def escape_search(start: np.ndarray, goal: np.ndarray, target: float, obstacles:
             parent[n_nodes] = i
             via[n_nodes] = m
             depth[n_nodes] = depth[i] + 1
-            if out[S_DISTANCE] <= target:
+            guide = _guide(field, field_cell, p[0], p[1], far)
+            if out[S_DISTANCE] <= target or guide <= path_target:
                 found = n_nodes
                 break
-            guide = _guide(field, field_cell, p[0], p[1], far)
             if guide < best_h:
                 best, best_h = n_nodes, guide
             heapq.heappush(heap, (depth[n_nodes] + weight * guide / reach, -depth[n_nodes], n_nodes))

@@ -59,8 +59,8 @@ class Trainer:
         self.world = World(world, seed=seed if world_seed is None else world_seed)
         self.team = self._team(learner, seed)
         self.rounds_trained = 0
-        self.arbitration = new_arbitration(margin=learner.plan_margin, max_planning=learner.plan_max_steps,
-                                           release=learner.plan_release)  # the §2.5 switch, used when arbitrate
+        self.arbitration = new_arbitration(learner.plan_window, learner.plan_eps, learner.plan_margin,
+                                           learner.plan_max_steps, learner.plan_release)  # §2.5, when arbitrate
         self.planner = None
         if learner.arbitrate:
             from learning.planning.box_planner import planner_for

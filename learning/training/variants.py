@@ -34,6 +34,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # trained team chooses almost greedily; with the planner it is the reading nearest the optimal bound
     "sqkf-annealed": {"kind": "sqkf", "kalman": True, **_ANNEALED},
     "sqkf+planner-annealed": {"kind": "sqkf", "kalman": True, "arbitrate": True, **_ANNEALED},
+    # and §2.5's open points read by experiment (docs/results.md): the leader plans around every obstacle
+    # sensed this round, and ε_m lies above the longest step a push makes (√20), so a team pushing the
+    # box back and forth is caught too
+    "sqkf+planner-mapped": {"kind": "sqkf", "kalman": True, "arbitrate": True, **_ANNEALED,
+                            "plan_obstacles": "remembered", "plan_eps": 5.0},
 }  # "iqkf" is independent Q learning from the Kalman-filtered reward (an ablation)
 
 

@@ -22,7 +22,7 @@ def test_robot_processes_run_the_trap_with_arbitration_on(local_system, tmp_path
 
 def test_robot_processes_plan_with_the_planner_parameters_their_learner_config_gives(local_system, tmp_path):
     """§2.5's open points as parameters (`plan_release`, `plan_margin`, `plan_radius`,
-    `plan_clearance`): robot processes given them in `--learner-config` play the rounds the
+    `plan_clearance`, `plan_target`, `plan_obstacles`, `plan_eps`, `plan_window`): robot processes given them in `--learner-config` play the rounds the
     in-process path plays with the same learner configuration, which differ from the defaults'."""
     import numpy as np
 
@@ -34,7 +34,8 @@ def test_robot_processes_plan_with_the_planner_parameters_their_learner_config_g
     from world.config import WorldConfig
     from world.kinematic import World
 
-    fields = {"plan_release": "away", "plan_margin": 60.0, "plan_radius": 400.0, "plan_clearance": 5.0}
+    fields = {"plan_release": "away", "plan_margin": 60.0, "plan_radius": 400.0, "plan_clearance": 5.0,
+              "plan_target": "path", "plan_obstacles": "remembered", "plan_eps": 5.0, "plan_window": 4}
     layout = {"box": BOX, "goal": GOAL, "obstacles": CUP}
     world_file, learner_file = tmp_path / "trap.json", tmp_path / "plan.json"
     world_file.write_text(json.dumps({"max_steps": 250, "n_obstacles": 0, "fixed_layout": layout}))

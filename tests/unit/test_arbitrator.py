@@ -97,6 +97,29 @@ def test_read_as_away_the_learners_decide_again_once_the_box_is_the_margin_from_
         assert arb.observe((0.0, 10.5, 0.0), goal) == back  # 10.5 from the trap, 100.6 from the goal
 
 
+def _first_firing(eps: float, track: list[tuple[float, float]]) -> int | None:
+    """The index of the position at which a fresh detector (n = 3) first fires, or None."""
+    detector = LocalMinimumDetector(n=3, eps=eps)
+    fired = [detector.observe(q) for q in track]
+    return fired.index(True) if True in fired else None
+
+
+def test_an_eps_above_the_longest_step_catches_a_box_pushed_back_and_forth():
+    """§2.5's "small positive ε_m": a greedy team caught in a two-step cycle (round 45 of seed 1's
+    evaluation layouts) moves the box the longest step the pushes allow (√20 ≈ 4.47) and back, so
+    with ε_m = 2 the detector never fires; with ε_m = 5 it fires on the fourth position."""
+    cycle = [(115.0, 468.2), (117.0, 464.2)] * 4
+    assert _first_firing(2.0, cycle) is None
+    assert _first_firing(5.0, cycle) == 3
+
+
+def test_an_eps_above_the_longest_step_leaves_a_box_pushed_steadily_at_that_speed():
+    """The same ε_m = 5 does not take a moving box for a trapped one: three steps of √20 carry it
+    13.4 from where they began."""
+    step = math.sqrt(20.0)
+    assert _first_firing(5.0, [(100.0 + step * k, 300.0) for k in range(12)]) is None
+
+
 def test_a_release_rule_that_is_neither_reading_is_refused_naming_it():
     with pytest.raises(ValueError, match="release: 'far'"):
         PlanArbitrator(release="far")

@@ -42,19 +42,23 @@ def test_compiled_rounds_equal_step_by_step_rounds(kind, kalman, world_cfg, stor
         np.testing.assert_array_equal(mine.table, theirs.table)
 
 
-@pytest.mark.parametrize("release, margin, radius, clearance", [("nearer", 20.0, 260.0, 15.0),
-                                                               ("away", 60.0, 400.0, 5.0)])
-def test_arbitrated_compiled_rounds_equal_step_by_step_rounds(release, margin, radius, clearance):
+@pytest.mark.parametrize("release, margin, radius, clearance, target, obstacles, eps, window",
+                         [("nearer", 20.0, 260.0, 15.0, "straight", "sensed", 2.0, 3),
+                          ("away", 60.0, 400.0, 5.0, "path", "remembered", 5.0, 4)])
+def test_arbitrated_compiled_rounds_equal_step_by_step_rounds(release, margin, radius, clearance, target, obstacles,
+                                                              eps, window):
     """§2.5 in the trainer: the compiled loop asks for the leader's plan whenever the switch
     hands it the rights, and gives exactly the rounds of the step-by-step path with an
     `PlanArbitrator` and `BoxPlanner` (planned steps included, the robots learning from them),
-    for either reading of when the robots are away from the local minimum and any local environment."""
+    for either reading of when the robots are away from the local minimum, of what the planner
+    aims for and plans around, and any local environment and detector (ε_m, n)."""
     from learning.planning.arbitrator import arbitrator_for
     from learning.planning.box_planner import planner_for
 
     world_cfg = WorldConfig(max_steps=400)
     cfg = LearnerConfig(kind="sqkf", arbitrate=True, plan_release=release, plan_margin=margin, plan_radius=radius,
-                        plan_clearance=clearance)
+                        plan_clearance=clearance, plan_target=target, plan_obstacles=obstacles,
+                        plan_eps=eps, plan_window=window)
     trainer = Trainer(world_cfg, cfg, seed=4)
     world = World(world_cfg, seed=4)
     arbitrator, planner, learners = arbitrator_for(cfg), planner_for(world_cfg, cfg), make_team(cfg, seed=4)
