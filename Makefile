@@ -59,9 +59,9 @@ docs: $(BIN)/sqkf
 
 experiment: $(BIN)/sqkf
 	$(BIN)/sqkf experiment thesis --optimal 100 --out results
-	$(BIN)/sqkf experiment thesis --learners sqkf-eta0.2,sqkf-annealed,sqkf+planner-annealed --optimal 100 --out results
+	$(BIN)/sqkf experiment thesis --learners sqkf-eta0.2,sqkf-annealed,sqkf+planner-annealed,sqkf+planner-mapped --optimal 100 --out results
 	$(BIN)/sqkf experiment thesis --learners sqkf-state --untrained 100 --train 1000 --trained 100 --out results/literal
-	$(BIN)/sqkf experiment thesis --learners independent,sqkf,sqkf-eta0.2,sqkf-annealed,sqkf+planner,sqkf+planner-annealed \
+	$(BIN)/sqkf experiment thesis --learners independent,sqkf,sqkf-eta0.2,sqkf-annealed,sqkf+planner,sqkf+planner-annealed,sqkf+planner-mapped \
 		--world-config deploy/worlds/dynamic.json --optimal 100 --out results/dynamic
 
 bench: bytecode
