@@ -6,7 +6,11 @@ measured in the same run). Every ``--chunk`` rounds a run prints its RSS so far.
 of each first fills numba's cache, so that no run's peak is the compiler's.
 
     python benchmarks/bench_five_robots.py [--rounds 10000] [--seed 0]
-        [--runs auto/float32,covariance/float32] [--chunk 1000]
+        [--runs auto/float32,covariance/float32] [--chunk 1000] [--checkpoint PREFIX]
+
+The full run takes longer than a working session on a two-core machine; with ``--checkpoint`` it
+is written every chunk (by a forked copy of the process, so the checkpoint's copies are not the
+measured peak) and a second invocation goes on from there, its peak counted after the load.
 """
 
 from __future__ import annotations
@@ -21,47 +25,98 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine  # noqa: E402
 
 _CHILD = """
-import json, sys, time
+import ctypes, gc, json, os, sys, time
+from pathlib import Path
+import numpy as np
 from sqkf.threads import single_thread_blas
 single_thread_blas()
 sys.path.insert(0, {bench!r})
-from machine import peak_rss_mb
+from machine import peak_rss_mb, reset_peak_rss
 from world.config import WorldConfig
-from learning.training.experiment import run_training
+from learning.training.checkpoint import read_checkpoint, write_checkpoint
+from learning.training.experiment import resume_training, run_training, training_arrays
 from learning.training.trainer import make_trainer
 from learning.training.variants import learner_config
 from learning.learners.entry_filter import ef_nbytes
 from learning.learners.entry_info import ei_nbytes
-rounds, seed, storage, dtype, chunk = {rounds}, {seed}, {storage!r}, {dtype!r}, {chunk}
+rounds, seed, storage, dtype, chunk, path = {rounds}, {seed}, {storage!r}, {dtype!r}, {chunk}, {checkpoint!r}
 if rounds == 0:
     print(json.dumps({{"rss": peak_rss_mb()}}))
     raise SystemExit
 cfg = learner_config("sqkf", 5, kalman_storage=storage, kalman_dtype=dtype, table_dtype=dtype)
 trainer = make_trainer(WorldConfig(n_robots=5), cfg, seed=seed)
+fingerprint = json.dumps({{"bench": "five robots", "seed": seed, "learner": cfg.model_dump()}}, sort_keys=True)
+done, before, earlier = [], 0.0, 0.0  # rounds done, peak RSS and seconds of the processes before this one
+if path and Path(path).exists():
+    data = read_checkpoint(Path(path))
+    got = resume_training(trainer, data, fingerprint, seed)
+    if got is not None:
+        done, before, earlier = got, float(data["peak_rss"]), float(data["seconds"])
+    del data, got
+    gc.collect()
+    ctypes.CDLL("libc.so.6").malloc_trim(0)
+    if done and not reset_peak_rss():
+        raise SystemExit("resuming needs a peak RSS that can be started again (Linux's clear_refs)")
+    print(json.dumps({{"resumed": len(done)}}), flush=True)
 t0 = time.perf_counter()
+writer = 0
+
+def peak():
+    return max(before, peak_rss_mb())
+
+def save(done, seconds):
+    # written by a forked copy (this process holds no Zenoh session, nor threads of its own), so the
+    # checkpoint's copies of the filters are that copy's memory, not the measured process's
+    global writer
+    wait()
+    writer = os.fork()
+    if writer == 0:
+        try:
+            write_checkpoint(Path(path), training_arrays(trainer, fingerprint, done, peak_rss=np.array(peak()),
+                                                         seconds=np.array(seconds)))
+        finally:
+            os._exit(0 if Path(path).exists() else 1)
+
+def wait():
+    global writer
+    if writer:
+        _, status = os.waitpid(writer, 0)
+        writer = 0
+        if status:
+            raise SystemExit(f"the checkpoint writer failed ({{status}})")
 
 def report(done):
     team = trainer.team
     filters = sum(ei_nbytes(team.eis[i]) if team.forms[i] else ef_nbytes(team.efs[i]) for i in range(5))
-    print(json.dumps({{"rounds": len(done), "rss": peak_rss_mb(), "seconds": time.perf_counter() - t0,
+    seconds = earlier + time.perf_counter() - t0
+    print(json.dumps({{"rounds": len(done), "rss": peak(), "seconds": seconds,
                       "steps": sum(r.steps for r in done),
                       "reached": sum(r.reached for r in done[-500:]) / min(500, len(done)),
                       "filter_mb": filters / 2 ** 20}}), flush=True)
+    if path:
+        save(done, seconds)
 
-report(run_training(trainer, rounds, on_chunk=report, chunk=chunk))
+final = run_training(trainer, rounds, on_chunk=report, chunk=chunk, done=done)
+if len(final) % chunk:
+    report(final)
+wait()
 """
 
 
-def measure(rounds: int, seed: int, storage: str, dtype: str, chunk: int) -> dict[str, float]:
-    """The run's last report; each report is printed as it comes."""
+def measure(rounds: int, seed: int, storage: str, dtype: str, chunk: int,
+            checkpoint: Path | None = None) -> dict[str, float]:
+    """The run's last report; each report is printed as it comes. With ``checkpoint`` the run
+    goes on from that file if it holds this run's rounds, and writes it every ``chunk`` rounds."""
     code = _CHILD.format(bench=str(Path(__file__).resolve().parent), rounds=rounds, seed=seed, storage=storage,
-                         dtype=dtype, chunk=chunk)
+                         dtype=dtype, chunk=chunk, checkpoint=str(checkpoint) if checkpoint else "")
     got: dict[str, float] = {}
     with subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True) as child:
         assert child.stdout is not None
         for line in child.stdout:
             got = json.loads(line)
-            if rounds and got["rounds"] < rounds:
+            if "resumed" in got:
+                print(f"  {storage}/{dtype}: resumed from {checkpoint} at {got['resumed']:,} rounds", flush=True)
+            elif rounds and got["rounds"] < rounds:
                 print(f"  {storage}/{dtype}: {got['rounds']:,} rounds, {got['rss']:.0f} MiB peak RSS so far "
                       f"({got['filter_mb']:.0f} MiB in the filters), {got['seconds']:.0f} s", flush=True)
     if child.returncode:
@@ -76,6 +131,10 @@ def main() -> None:
     ap.add_argument("--runs", default="auto/float32,covariance/float32",
                     help="kalman_storage/dtype of each run, in turn (dtype: the covariance blocks and the Q tables)")
     ap.add_argument("--chunk", type=int, default=1000, help="rounds between reports of a run's RSS so far")
+    ap.add_argument("--checkpoint", type=Path, default=None, metavar="PREFIX",
+                    help="keep each run's state in PREFIX.<storage>-<dtype>.ckpt every --chunk rounds, and go on "
+                         "from it when run again: the full run outlasts a session (its peak is the largest of "
+                         "its processes', each counted after its checkpoint is loaded)")
     args = ap.parse_args()
     print(machine())
     base = measure(0, args.seed, "auto", "float64", args.chunk)
@@ -83,7 +142,8 @@ def main() -> None:
     for run in args.runs.split(","):
         storage, dtype = run.split("/")
         measure(2, args.seed, storage, dtype, args.chunk)  # numba compiles (and caches) its kernels: not the run's peak
-        got = measure(args.rounds, args.seed, storage, dtype, args.chunk)
+        ckpt = None if args.checkpoint is None else Path(f"{args.checkpoint}.{storage}-{dtype}.ckpt")
+        got = measure(args.rounds, args.seed, storage, dtype, args.chunk, ckpt)
         print(f"5 robots, {args.rounds:,} rounds, filters {storage}, blocks and tables {dtype}: {got['rss']:.0f} MiB "
               f"peak RSS ({got['filter_mb']:.0f} MiB in the filters), {got['steps']:,} steps in {got['seconds']:.0f} s, "
               f"last 500 rounds {got['reached']:.1%} reached", flush=True)

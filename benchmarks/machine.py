@@ -35,6 +35,18 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def reset_peak_rss() -> bool:
+    """Start this process's peak RSS again from what it holds now (Linux: ``clear_refs`` 5); False
+    where that cannot be done. For a benchmark whose own instruments (loading a checkpoint) would
+    otherwise stand in the peak of what it measures."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
 def median_time(fn: Callable[[], object], repeats: int = 5) -> float:
     times = []
     for _ in range(repeats):

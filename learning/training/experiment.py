@@ -25,7 +25,8 @@ from learning.training.job_files import MARKER, Checkpoints, FolderCheckpoints, 
 from learning.training.stats import ROUND_COLUMNS, phase_summary, round_rows
 from learning.training.trainer import RoundResult, Trainer, make_trainer
 
-__all__ = ["Protocol", "run_protocol", "job_marker", "run_untrained", "run_training", "run_trained"]
+__all__ = ["Protocol", "run_protocol", "job_marker", "run_untrained", "run_training", "run_trained", "training_arrays",
+           "resume_training"]
 
 Progress = Callable[[str, int], None]
 
@@ -92,6 +93,27 @@ def run_training(trainer: Trainer, rounds: int, progress: Progress = _noop,
     return out
 
 
+def training_arrays(trainer: Trainer, fingerprint: str, done: list[RoundResult],
+                    **extra: np.ndarray) -> dict[str, np.ndarray]:
+    """What a checkpoint of a training run holds: the run's ``fingerprint`` (what it is), the rounds
+    ``done``, where the world's layouts have got to, the team's every array, and ``extra``."""
+    return {"fingerprint": np.frombuffer(fingerprint.encode(), dtype=np.uint8), "train": _rows(done),
+            "world_round": np.array(trainer.world.round_index), **extra, **trainer.team.checkpoint_arrays()}
+
+
+def resume_training(trainer: Trainer, data: dict[str, np.ndarray], fingerprint: str,
+                    seed: int) -> list[RoundResult] | None:
+    """The trainer put back where `training_arrays` found it, and the rounds it had done; None
+    (the trainer untouched) when the checkpoint is another run's. ``seed``: its layouts' seed."""
+    if bytes(data["fingerprint"]).decode() != fingerprint:
+        return None
+    done = _results_from_rows(data["train"])
+    trainer.team.restore_checkpoint(data)
+    trainer.reseed_world(seed, first_round=int(data["world_round"]) + 1)
+    trainer.rounds_trained = len(done)
+    return done
+
+
 def _results_from_rows(rows: np.ndarray) -> list[RoundResult]:
     return [RoundResult(int(r[0]), int(r[1]), bool(r[2]), float(r[3]), int(r[4]),
                         planned=int(r[5]) if len(r) > 5 else 0) for r in rows]
@@ -131,12 +153,9 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
     raw = checkpoints.load() if checkpoints is not None else None
     if raw is not None:
         data = decode_checkpoint(raw, checkpoints.where)  # damaged: CheckpointError, reported, never loaded
-        if bytes(data["fingerprint"]).decode() == fingerprint:  # else another configuration's: start over
-            untrained = _results_from_rows(data["untrained"])
-            train_done = _results_from_rows(data["train"])
-            trainer.team.restore_checkpoint(data)
-            trainer.reseed_world(protocol.seed, first_round=int(data["world_round"]) + 1)
-            trainer.rounds_trained = len(train_done)
+        resumed = resume_training(trainer, data, fingerprint, protocol.seed)
+        if resumed is not None:  # else another configuration's: start over
+            untrained, train_done = _results_from_rows(data["untrained"]), resumed
             progress("resumed", len(train_done))  # where it goes on from (not rounds played now)
             progress("untrained", len(untrained))
             progress("train", len(train_done))
@@ -149,10 +168,7 @@ def run_protocol(world: WorldConfig, learner: LearnerConfig, protocol: Protocol,
     def checkpoint(done: list[RoundResult]) -> None:
         if checkpoints is None:
             return
-        checkpoints.save(encode_checkpoint({"fingerprint": np.frombuffer(fingerprint.encode(), dtype=np.uint8),
-                                            "untrained": _rows(untrained), "train": _rows(done),
-                                            "world_round": np.array(trainer.world.round_index),
-                                            **trainer.team.checkpoint_arrays()}))
+        checkpoints.save(encode_checkpoint(training_arrays(trainer, fingerprint, done, untrained=_rows(untrained))))
 
     train = run_training(trainer, protocol.train, progress, checkpoint, protocol.checkpoint_every, train_done)
     trained = run_trained(trainer, protocol.trained, protocol.eval_seed, progress)

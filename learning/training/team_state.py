@@ -147,7 +147,10 @@ class TeamState:
                       "kf": FilterArrays(*(data[f"kf_{n}"] for n in FilterArrays._fields)), "efs": efs, "eis": eis})
 
     def restore(self, snap: dict[str, object]) -> None:
-        self.tables[...] = snap["tables"]
+        # only the states whose values differ are written: the tables are zeros the system hands over
+        # page by page, and a fresh team resumed from a checkpoint would otherwise hold every page of them
+        changed = np.flatnonzero((self.tables != snap["tables"]).any(axis=1))
+        self.tables[changed] = np.asarray(snap["tables"])[changed]
         self.visits = snap["visits"].copy()
         self.rngs = snap["rngs"].copy()
         self.taus = snap["taus"].copy()
