@@ -71,11 +71,13 @@ def save(done, seconds):
     wait()
     writer = os.fork()
     if writer == 0:
+        code = 1
         try:
             write_checkpoint(Path(path), training_arrays(trainer, fingerprint, done, peak_rss=np.array(peak()),
                                                          seconds=np.array(seconds)))
+            code = 0
         finally:
-            os._exit(0 if Path(path).exists() else 1)
+            os._exit(code)
 
 def wait():
     global writer
@@ -97,7 +99,7 @@ def report(done):
         save(done, seconds)
 
 final = run_training(trainer, rounds, on_chunk=report, chunk=chunk, done=done)
-if len(final) % chunk:
+if len(final) % chunk or len(final) == len(done):  # a last part-chunk, or a run already whole when resumed
     report(final)
 wait()
 """

@@ -11,7 +11,8 @@ from world.config import WorldConfig
 from world.kinematic import World
 from learning.learners import LearnerConfig
 from world.perception import state_code
-from learning.planning.arbitration import arbitration_reset, new_arbitration
+from learning.planning.arbitration import arbitration_reset
+from learning.planning.arbitrator import arbitrator_for
 from learning.training.kernel import DONE, NEED_PLAN, RS_FIELDS, run_round
 from learning.training.learner_team import LearnerTeam
 from learning.training.team_state import TeamState
@@ -59,8 +60,7 @@ class Trainer:
         self.world = World(world, seed=seed if world_seed is None else world_seed)
         self.team = self._team(learner, seed)
         self.rounds_trained = 0
-        self.arbitration = new_arbitration(learner.plan_window, learner.plan_eps, learner.plan_margin,
-                                           learner.plan_max_steps, learner.plan_release)  # §2.5, when arbitrate
+        self.arbitration = arbitrator_for(learner).state  # the §2.5 switch's vector, used when arbitrate
         self.planner = None
         if learner.arbitrate:
             from learning.planning.box_planner import planner_for
