@@ -8,6 +8,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from learning.learners.pages import sparse_zeros
+
 __all__ = ["EntryFilterArrays", "new_entry_filter", "ES_FIELDS", "FIRST_CAP", "packed_size", "reserved_pool",
            "MAX_RESERVED"]
 
@@ -68,7 +70,7 @@ def new_entry_filter(n_states: int, width: int, mu0: float, var0: float, window:
     sc[_PACKED] = 1.0
     sc[_MU], sc[_VAR] = mu0, max(var0, min_var)
     sc[_PREVS] = sc[_PREVK] = -1
-    return EntryFilterArrays(np.full((n_states, width), -1, dtype=np.int32), np.zeros((n_states, width), np.int32),
-                             np.zeros((n_states, width)), np.full(n_states, -1, dtype=np.int64),
+    return EntryFilterArrays(np.full((n_states, width), -1, dtype=np.int32), sparse_zeros((n_states, width), np.int32),
+                             sparse_zeros((n_states, width)), np.full(n_states, -1, dtype=np.int64),
                              np.zeros(n_states, np.int32), np.zeros(n_states, np.int32),
-                             np.zeros(max(pool, packed_size(width)), dtype=dtype), np.zeros(window), np.ones(window), sc)
+                             sparse_zeros(max(pool, packed_size(width)), dtype), np.zeros(window), np.ones(window), sc)

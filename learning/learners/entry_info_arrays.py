@@ -11,6 +11,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from learning.learners.pages import sparse_zeros
+
 __all__ = ["EntryInfoArrays", "new_entry_info", "EI_FIELDS", "CHUNK", "MAX_WIDTH"]
 
 EI_FIELDS = ("t", "mu0", "var0", "min_var", "mu", "var", "prev_g", "prev_state", "prev_slot", "rows", "chunks",
@@ -49,16 +51,17 @@ class EntryInfoArrays(NamedTuple):
 
 def blank_rows(rows: int, width: int) -> dict[str, np.ndarray]:
     """The per-row arrays for ``rows`` rows, blank."""
-    return {"slot_of": np.zeros((rows, width), np.int16), "slot_code": np.zeros((rows, width), np.int16),
-            "n_slots": np.zeros(rows, np.int32), "x": np.zeros((rows, width)), "eta": np.zeros((rows, width)),
-            "degree": np.zeros((rows, width)), "first": np.zeros(rows, np.int32), "last": np.zeros(rows, np.int32),
-            "n_edges": np.zeros(rows, np.int32)}
+    return {"slot_of": sparse_zeros((rows, width), np.int16), "slot_code": sparse_zeros((rows, width), np.int16),
+            "n_slots": sparse_zeros(rows, np.int32), "x": sparse_zeros((rows, width)),
+            "eta": sparse_zeros((rows, width)), "degree": sparse_zeros((rows, width)),
+            "first": sparse_zeros(rows, np.int32), "last": sparse_zeros(rows, np.int32),
+            "n_edges": sparse_zeros(rows, np.int32)}
 
 
 def blank_chunks(chunks: int, dtype: str) -> dict[str, np.ndarray]:
     """The per-chunk arrays for ``chunks`` chunks, blank, the weights held as ``dtype``."""
-    return {"next_chunk": np.zeros(chunks, np.int32), "pair": np.zeros((chunks, CHUNK), np.int32),
-            "weight": np.zeros((chunks, CHUNK), dtype=dtype)}
+    return {"next_chunk": sparse_zeros(chunks, np.int32), "pair": sparse_zeros((chunks, CHUNK), np.int32),
+            "weight": sparse_zeros((chunks, CHUNK), dtype)}
 
 
 def new_entry_info(n_states: int, width: int, mu0: float, var0: float, window: int, min_var: float,
@@ -73,6 +76,6 @@ def new_entry_info(n_states: int, width: int, mu0: float, var0: float, window: i
     sc[_MU], sc[_VAR] = mu0, max(var0, min_var)
     sc[_PREVS] = sc[_PREVK] = -1
     sc[_CHUNKS] = 1  # chunk 0 stands for none
-    return EntryInfoArrays(row_of=np.zeros(n_states, np.int32), **blank_rows(rows, width),
+    return EntryInfoArrays(row_of=sparse_zeros(n_states, np.int32), **blank_rows(rows, width),
                            **blank_chunks(max(chunks, 2), dtype), work=np.zeros((5, width)),
                            history=np.zeros(window), counted=np.ones(window), sc=sc)

@@ -7,6 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
+from learning.learners.pages import sparse_zeros
 from learning.learners.base import Learner
 
 __all__ = ["IndependentQ"]
@@ -16,7 +17,7 @@ class IndependentQ(Learner):
     kind = "independent"
 
     def reset_tables(self) -> None:
-        self.table = np.zeros((self.config.n_states, self.config.n_actions), dtype=self.config.table_dtype)
+        self.table = sparse_zeros((self.config.n_states, self.config.n_actions), self.config.table_dtype)
 
     def select(self, state: int, prefix: Sequence[int] = ()) -> int:
         s = self.check_state(state)

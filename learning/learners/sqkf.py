@@ -14,6 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
+from learning.learners.pages import sparse_zeros
 from learning.learners.base import Learner
 from learning.learners.entry_filter import EntryFilter, filtered, reward_filter
 from learning.learners.joint import n_prefixes, prefix_code
@@ -29,7 +30,7 @@ class SQKF(Learner):
     def reset_tables(self) -> None:
         cfg = self.config
         self.width = n_prefixes(self.position + 1, cfg.n_actions)
-        self.table = np.zeros((cfg.n_states, self.width), dtype=cfg.table_dtype)
+        self.table = sparse_zeros((cfg.n_states, self.width), cfg.table_dtype)
         self.tau = np.array([cfg.sqkf_tau0])
         self.filter: EntryFilter | RewardFilter | None = (
             reward_filter(cfg, self.width, self.kernels) if cfg.kalman else None)

@@ -12,6 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
+from learning.learners.pages import sparse_zeros
 from learning.learners.base import Learner
 from learning.learners.joint import joint_index
 
@@ -31,7 +32,7 @@ class TeamQ(Learner):
     def reset_tables(self) -> None:
         cfg = self.config
         self.n_joint = cfg.n_actions ** cfg.n_robots
-        self.table = np.zeros((cfg.n_states, self.n_joint), dtype=cfg.table_dtype)
+        self.table = sparse_zeros((cfg.n_states, self.n_joint), cfg.table_dtype)
         self.visits = np.zeros(cfg.n_states, dtype=np.int64)
         self.last_joint = -1
 

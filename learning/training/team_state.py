@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from learning.learners.pages import sparse_zeros
 from learning.learners import Learner, LearnerConfig, make_learner, make_team
 from learning.learners import team_seeds
 from learning.compiled.entry_filter import ef_needs_room
@@ -56,14 +57,14 @@ class TeamState:
         take = (lambda f: f) if fresh else _copy
         first = learners[0]
         if cfg.kind == "team":
-            self.tables = np.zeros(first.table.shape, dtype=first.table.dtype) if fresh else first.table.copy()
+            self.tables = sparse_zeros(first.table.shape, first.table.dtype) if fresh else first.table.copy()
             self.offsets = np.array([0, self.tables.shape[1]], dtype=np.int64)
             self.visits = first.visits.copy()
             self.rngs = first.rng_state[None, :].copy()
         else:
             widths = [lr.table.shape[1] for lr in learners]
             self.offsets = np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)
-            self.tables = (np.zeros((first.table.shape[0], int(self.offsets[-1])), dtype=first.table.dtype) if fresh
+            self.tables = (sparse_zeros((first.table.shape[0], int(self.offsets[-1])), first.table.dtype) if fresh
                            else np.ascontiguousarray(np.concatenate([lr.table for lr in learners], axis=1)))
             self.visits = np.zeros(1, dtype=np.int64)
             self.rngs = np.stack([lr.rng_state for lr in learners]).copy()
