@@ -39,7 +39,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from learning.learners.pages import sparse_zeros
 from learning.learners.entry_filter_arrays import (_HELD, _MU, _PACKED, _T, _USED, _VAR, ES_FIELDS, EntryFilterArrays,
                                                    new_entry_filter, packed_size)
 from learning.learners.entry_indexed import EntryIndexedFilter
@@ -68,7 +67,7 @@ def ef_compacted(f: EntryFilterArrays, pool_size: int, in_place: bool = False) -
     state, so the same filter gives the same pool however it grew."""
     if in_place and pool_size != f.pool.shape[0]:
         raise ValueError(f"pool_size: {pool_size} is not the pool's own size {f.pool.shape[0]}")
-    pool = f.pool if in_place else sparse_zeros(pool_size, f.pool.dtype)
+    pool = f.pool if in_place else np.zeros(pool_size, dtype=f.pool.dtype)
     block_at, block_cap = np.full_like(f.block_at, -1), np.zeros_like(f.block_cap)
     at = 0
     visited = np.flatnonzero(f.block_at >= 0)

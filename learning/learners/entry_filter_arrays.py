@@ -73,4 +73,4 @@ def new_entry_filter(n_states: int, width: int, mu0: float, var0: float, window:
     return EntryFilterArrays(np.full((n_states, width), -1, dtype=np.int32), sparse_zeros((n_states, width), np.int32),
                              sparse_zeros((n_states, width)), np.full(n_states, -1, dtype=np.int64),
                              np.zeros(n_states, np.int32), np.zeros(n_states, np.int32),
-                             sparse_zeros(max(pool, packed_size(width)), dtype), np.zeros(window), np.ones(window), sc)
+                             np.zeros(max(pool, packed_size(width)), dtype=dtype), np.zeros(window), np.ones(window), sc)

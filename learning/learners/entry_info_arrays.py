@@ -60,8 +60,8 @@ def blank_rows(rows: int, width: int) -> dict[str, np.ndarray]:
 
 def blank_chunks(chunks: int, dtype: str) -> dict[str, np.ndarray]:
     """The per-chunk arrays for ``chunks`` chunks, blank, the weights held as ``dtype``."""
-    return {"next_chunk": sparse_zeros(chunks, np.int32), "pair": sparse_zeros((chunks, CHUNK), np.int32),
-            "weight": sparse_zeros((chunks, CHUNK), dtype)}
+    return {"next_chunk": np.zeros(chunks, np.int32), "pair": np.zeros((chunks, CHUNK), np.int32),
+            "weight": np.zeros((chunks, CHUNK), dtype=dtype)}
 
 
 def new_entry_info(n_states: int, width: int, mu0: float, var0: float, window: int, min_var: float,

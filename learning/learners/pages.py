@@ -1,10 +1,12 @@
 """Zeros that take memory page by page as they are first written, in the system's base pages.
 
-The filters and tables reserve room for every state up front and count on a page never written
-costing nothing. numpy asks for transparent huge pages on its large arrays (and a kernel set to
-use them always does so unasked), and then the first write into a 2 MiB stretch takes all of it:
-a row of a few KiB written holds 2 MiB. Five robots' training held about 60 MiB more at 500
-rounds that way (docs/benchmarks.md)."""
+The filters and tables keep a row for every world state, made up front, and count on a page never
+written costing nothing. numpy asks for transparent huge pages on its large arrays (and a kernel
+set to use them always does so unasked), and then the first write into a 2 MiB stretch takes all
+of it: a row of a few KiB written holds 2 MiB. Five robots' training held about 60 MiB more at 500
+rounds that way (docs/benchmarks.md). Only the arrays indexed by state take these: the filters'
+pools, filled from the front, keep numpy's huge pages, which walk a row's chunks about a fifth
+faster."""
 
 from __future__ import annotations
 
