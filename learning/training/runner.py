@@ -20,6 +20,7 @@ import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, replace
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Protocol as Interface
 
@@ -142,7 +143,11 @@ def _work(label: str, world: dict[str, Any], learner: dict[str, Any], protocol: 
 def _spawned_without_ctrl_c() -> Iterator[None]:
     """Processes spawned meanwhile (the workers, the resource tracker) start with SIGINT blocked (a
     signal mask is kept across exec), so a Ctrl-C while one still starts cannot break its
-    interpreter's start-up; this process gets the Ctrl-C once the window ends, not never."""
+    interpreter's start-up; this process gets the Ctrl-C once the window ends, not never.
+    multiprocessing's resource tracker is started first if it is not running: its start unblocks
+    SIGINT in the thread that starts it (protecting itself the same way), which inside the window
+    would let every worker spawned after it be born open to a Ctrl-C."""
+    resource_tracker.ensure_running()
     before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield

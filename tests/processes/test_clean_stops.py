@@ -157,3 +157,35 @@ def test_ctrl_c_on_an_experiment_stops_its_workers_in_one_line(tmp_path, after):
     assert proc.returncode == 130, out + err
     assert _said(err) == ["sqkf experiment: stopped by SIGINT"]
     assert wait_until(lambda: all(_gone(pid) for pid in started), 10), "a worker was left behind"
+
+
+_SPAWN_IN_THE_WINDOW = r"""
+import multiprocessing as mp, signal, sys
+sys.path[:0] = [sys.argv[1]]
+from learning.training.runner import _spawned_without_ctrl_c
+
+def report(q):
+    q.put(signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))
+
+if __name__ == "__main__":
+    ctx = mp.get_context("spawn")
+    with _spawned_without_ctrl_c():
+        q = ctx.Queue()  # the first queue of the process: it starts multiprocessing's resource tracker
+        worker = ctx.Process(target=report, args=(q,))
+        worker.start()
+    print("worker born with SIGINT blocked:", q.get(timeout=60))
+    worker.join()
+"""
+
+
+def test_a_worker_spawned_after_the_resource_tracker_starts_is_born_with_ctrl_c_blocked(tmp_path):
+    """The experiment's workers are born with SIGINT blocked, so a Ctrl-C to the process group
+    while one still starts cannot break its start-up into a traceback (the one line above). The
+    resource tracker's own start unblocks SIGINT in the thread that starts it; the window starts
+    it first, so a worker spawned after it in the same window is born blocked all the same."""
+    script = tmp_path / "spawn_in_the_window.py"
+    script.write_text(_SPAWN_IN_THE_WINDOW)
+    done = subprocess.run([sys.executable, str(script), str(Path(__file__).resolve().parents[2])],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "worker born with SIGINT blocked: True"
