@@ -88,8 +88,12 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
     if mode == "client":
         print(f"robot {robot_id}: waiting up to {team_timeout:g} s for the env at {', '.join(connect) or zenoh_config}",
               file=sys.stderr, flush=True)
-    transport = link.wrap(ZenohTransport.open(mode, listen=listen or (), connect=connect, config_file=zenoh_config,
-                                              wait=team_timeout))
+    try:
+        transport = link.wrap(ZenohTransport.open(mode, listen=listen or (), connect=connect, config_file=zenoh_config,
+                                                  wait=team_timeout, stop=asked_to_stop))
+    except InterruptedError:  # a stop while the env was still awaited: the command says which signal
+        robot_body.close()
+        return 0
     agent = RobotAgent(robot_id, learner, transport, keys, learner.config.n_robots, wait_timeout=wait_timeout,
                        rpc_timeout=link.rpc_timeout, rpc_retries=link.rpc_retries, arbitrator=arbitrator,
                        planner=planner, body=robot_body, step_messages=step_messages, link_grace=link_grace)

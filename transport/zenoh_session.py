@@ -30,6 +30,7 @@ import functools
 import json
 import os
 import threading
+import time
 from typing import Callable, Sequence
 
 import zenoh
@@ -44,6 +45,7 @@ from transport.limits import ZENOH_LIMITS
 __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 
 RECONNECT = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
+OPEN_SLICE = 0.5  # s a stoppable client waits for its router between looks at its stop
 RUNTIME = "(rx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 
@@ -163,20 +165,33 @@ class ZenohTransport(Transport):
     @classmethod
     def open(cls, mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
              lease_ms: int | None = None, admin: bool = False, config_file: str | None = None,
-             wait: float | None = None) -> "ZenohTransport":
+             wait: float | None = None, stop: threading.Event | None = None) -> "ZenohTransport":
         """Open a session. A client waits up to ``wait`` s (10 by default) for its router, as a
-        ROS 2 node waits for its peers; if none answers, a `ConnectionError` says where it looked."""
-        config = make_config(mode, listen, connect, lease_ms, admin, config_file, connect_timeout=wait)
-        try:
-            return cls(zenoh.open(config))
-        except zenoh.ZError as exc:
-            where = (", ".join(connect) or (f"listening on {', '.join(listen)}" if listen else "")
-                     or (f"the endpoints of {config_file}" if config_file else "no endpoint"))
-            if "Timeout" in str(exc) or "Unable to connect" in str(exc):
-                raise ConnectionError(f"nothing answered at {where} within {wait or 10.0:g} s: is `sqkf env` (or "
-                                      "`sqkf router`) running there?") from None
-            raise ConnectionError(f"zenoh could not open a {mode} session ({where}): {str(exc).split(' at /')[0]}"
-                                  ) from None
+        ROS 2 node waits for its peers; if none answers, a `ConnectionError` says where it looked.
+        With ``stop``, a client waits in slices of `OPEN_SLICE` s and gives up with an
+        `InterruptedError` once ``stop`` is set: a signal's handler cannot run while zenoh waits."""
+        total = 10.0 if wait is None else wait
+        deadline = time.monotonic() + total
+        while True:
+            left = deadline - time.monotonic()
+            sliced = stop is not None and mode == "client" and left > OPEN_SLICE
+            config = make_config(mode, listen, connect, lease_ms, admin, config_file,
+                                 connect_timeout=OPEN_SLICE if sliced else (None if wait is None else max(left, 0.0)))
+            try:
+                return cls(zenoh.open(config))
+            except zenoh.ZError as exc:
+                unanswered = "Timeout" in str(exc) or "Unable to connect" in str(exc)
+                if sliced and unanswered:
+                    if stop is not None and stop.is_set():
+                        raise InterruptedError("stopped while waiting for the router") from None
+                    continue
+                where = (", ".join(connect) or (f"listening on {', '.join(listen)}" if listen else "")
+                         or (f"the endpoints of {config_file}" if config_file else "no endpoint"))
+                if unanswered:
+                    raise ConnectionError(f"nothing answered at {where} within {total:g} s: is `sqkf env` (or "
+                                          "`sqkf router`) running there?") from None
+                raise ConnectionError(f"zenoh could not open a {mode} session ({where}): "
+                                      f"{str(exc).split(' at /')[0]}") from None
 
     def admission(self, executor: Executor | None = None) -> Admission:
         """The admission of requests served on ``executor`` (the transport's own without one)."""

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from learning.learners.persistence import read_metadata
+from ports import free_port
 from waiting import wait_until
 from repo_paths import PROCS
 
@@ -189,3 +190,26 @@ def test_a_worker_spawned_after_the_resource_tracker_starts_is_born_with_ctrl_c_
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "worker born with SIGINT blocked: True"
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_robot_still_waiting_for_its_env_stops_at_once_in_one_line(signum):
+    """A robot started before its env waits for it (up to ``--team-timeout``) inside zenoh's
+    open, where no signal handler runs; it waits in slices and looks at the stop between them, so
+    a stop ends it within a second, not at the wait's end: one line, 128 + the signal's number."""
+    world = f"early{signum}x{os.getpid()}"
+    proc = subprocess.Popen([*CLI, "robot", "--id", "0", "--connect", f"tcp/127.0.0.1:{free_port()}", "--world", world],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        assert "waiting up to" in proc.stderr.readline(), "the robot did not say it waits for its env"
+        proc.send_signal(signum)
+        sent = time.monotonic()
+        out, err = proc.communicate(timeout=30)
+        took = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signum, out + err
+    assert _said(err) == [f"sqkf robot: stopped by {signal.Signals(signum).name}"]
+    assert took < 5, f"the stop took {took:.1f} s: the robot waited on for its env"
