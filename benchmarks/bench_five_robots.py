@@ -31,7 +31,7 @@ import numpy as np
 from sqkf.threads import single_thread_blas
 single_thread_blas()
 sys.path.insert(0, {bench!r})
-from machine import peak_rss_mb, reset_peak_rss
+from machine import peak_rss_mb, reset_peak_rss, rss_parts_mb
 from world.config import WorldConfig
 from learning.training.checkpoint import read_checkpoint, write_checkpoint
 from learning.training.experiment import resume_training, run_training, training_arrays
@@ -41,7 +41,7 @@ from learning.learners.entry_filter import ef_nbytes
 from learning.learners.entry_info import ei_nbytes
 rounds, seed, storage, dtype, chunk, path = {rounds}, {seed}, {storage!r}, {dtype!r}, {chunk}, {checkpoint!r}
 if rounds == 0:
-    print(json.dumps({{"rss": peak_rss_mb()}}))
+    print(json.dumps({{"rss": peak_rss_mb(), **{{k + "_mb": v for k, v in rss_parts_mb().items()}}}}))
     raise SystemExit
 cfg = learner_config("sqkf", 5, kalman_storage=storage, kalman_dtype=dtype, table_dtype=dtype)
 trainer = make_trainer(WorldConfig(n_robots=5), cfg, seed=seed)
@@ -94,7 +94,7 @@ def report(done):
     print(json.dumps({{"rounds": len(done), "rss": peak(), "seconds": seconds,
                       "steps": sum(r.steps for r in done),
                       "reached": sum(r.reached for r in done[-500:]) / min(500, len(done)),
-                      "filter_mb": filters / 2 ** 20}}), flush=True)
+                      "filter_mb": filters / 2 ** 20, **{{k + "_mb": v for k, v in rss_parts_mb().items()}}}}), flush=True)
     if path:
         save(done, seconds)
 
@@ -119,8 +119,10 @@ def measure(rounds: int, seed: int, storage: str, dtype: str, chunk: int,
             if "resumed" in got:
                 print(f"  {storage}/{dtype}: resumed from {checkpoint} at {got['resumed']:,} rounds", flush=True)
             elif rounds and got["rounds"] < rounds:
+                held = (f"; now {got['anon_mb']:.0f} MiB anonymous, {got['file_mb']:.0f} MiB of mapped files"
+                        if "anon_mb" in got else "")
                 print(f"  {storage}/{dtype}: {got['rounds']:,} rounds, {got['rss']:.0f} MiB peak RSS so far "
-                      f"({got['filter_mb']:.0f} MiB in the filters), {got['seconds']:.0f} s", flush=True)
+                      f"({got['filter_mb']:.0f} MiB in the filters), {got['seconds']:.0f} s{held}", flush=True)
     if child.returncode:
         raise SystemExit(f"the {storage}/{dtype} run failed ({child.returncode})")
     return got
@@ -140,7 +142,8 @@ def main() -> None:
     args = ap.parse_args()
     print(machine())
     base = measure(0, args.seed, "auto", "float64", args.chunk)
-    print(f"baseline (imports only): {base['rss']:.0f} MiB peak RSS")
+    files = f" ({base['file_mb']:.0f} MiB of it mapped files)" if "file_mb" in base else ""
+    print(f"baseline (imports only): {base['rss']:.0f} MiB peak RSS{files}")
     for run in args.runs.split(","):
         storage, dtype = run.split("/")
         measure(2, args.seed, storage, dtype, args.chunk)  # numba compiles (and caches) its kernels: not the run's peak
@@ -148,7 +151,9 @@ def main() -> None:
         got = measure(args.rounds, args.seed, storage, dtype, args.chunk, ckpt)
         print(f"5 robots, {args.rounds:,} rounds, filters {storage}, blocks and tables {dtype}: {got['rss']:.0f} MiB "
               f"peak RSS ({got['filter_mb']:.0f} MiB in the filters), {got['steps']:,} steps in {got['seconds']:.0f} s, "
-              f"last 500 rounds {got['reached']:.1%} reached", flush=True)
+              f"last 500 rounds {got['reached']:.1%} reached"
+              + (f"; at the end {got['anon_mb']:.0f} MiB anonymous, {got['file_mb']:.0f} MiB of mapped files"
+                 if "anon_mb" in got else ""), flush=True)
 
 
 if __name__ == "__main__":

@@ -35,6 +35,18 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def rss_parts_mb() -> dict[str, float]:
+    """What this process holds now, by kind (Linux's /proc/self/status; empty elsewhere): its
+    anonymous memory, the file pages it maps (shared libraries: numba's LLVM is most of them)."""
+    try:
+        with open("/proc/self/status") as f:
+            fields = dict(line.split(":", 1) for line in f if ":" in line)
+    except OSError:
+        return {}
+    return {name: int(fields[key].split()[0]) / 1024 for name, key in (("anon", "RssAnon"), ("file", "RssFile"))
+            if key in fields}
+
+
 def reset_peak_rss() -> bool:
     """Start this process's peak RSS again from what it holds now (Linux: ``clear_refs`` 5); False
     where that cannot be done. For a benchmark whose own instruments (loading a checkpoint) would
