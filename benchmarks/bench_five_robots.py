@@ -41,7 +41,7 @@ from learning.learners.entry_filter import ef_nbytes
 from learning.learners.entry_info import ei_nbytes
 rounds, seed, storage, dtype, chunk, path = {rounds}, {seed}, {storage!r}, {dtype!r}, {chunk}, {checkpoint!r}
 if rounds == 0:
-    print(json.dumps({{"rss": peak_rss_mb(), **{{k + "_mb": v for k, v in rss_parts_mb().items()}}}}))
+    print(json.dumps({{"rss": peak_rss_mb(), **rss_parts_mb()}}))
     raise SystemExit
 cfg = learner_config("sqkf", 5, kalman_storage=storage, kalman_dtype=dtype, table_dtype=dtype)
 trainer = make_trainer(WorldConfig(n_robots=5), cfg, seed=seed)
@@ -94,7 +94,7 @@ def report(done):
     print(json.dumps({{"rounds": len(done), "rss": peak(), "seconds": seconds,
                       "steps": sum(r.steps for r in done),
                       "reached": sum(r.reached for r in done[-500:]) / min(500, len(done)),
-                      "filter_mb": filters / 2 ** 20, **{{k + "_mb": v for k, v in rss_parts_mb().items()}}}}), flush=True)
+                      "filter_mb": filters / 2 ** 20, **rss_parts_mb()}}), flush=True)
     if path:
         save(done, seconds)
 

@@ -43,7 +43,7 @@ def rss_parts_mb() -> dict[str, float]:
             fields = dict(line.split(":", 1) for line in f if ":" in line)
     except OSError:
         return {}
-    return {name: int(fields[key].split()[0]) / 1024 for name, key in (("anon", "RssAnon"), ("file", "RssFile"))
+    return {name: int(fields[key].split()[0]) / 1024 for name, key in (("anon_mb", "RssAnon"), ("file_mb", "RssFile"))
             if key in fields}
 
 

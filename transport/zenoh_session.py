@@ -175,15 +175,15 @@ class ZenohTransport(Transport):
         while True:
             left = deadline - time.monotonic()
             sliced = stop is not None and mode == "client" and left > OPEN_SLICE
-            config = make_config(mode, listen, connect, lease_ms, admin, config_file,
-                                 connect_timeout=OPEN_SLICE if sliced else (None if wait is None else max(left, 0.0)))
+            timeout = OPEN_SLICE if sliced else (None if wait is None and stop is None else max(left, 0.0))
+            config = make_config(mode, listen, connect, lease_ms, admin, config_file, connect_timeout=timeout)
             try:
                 return cls(zenoh.open(config))
             except zenoh.ZError as exc:
                 unanswered = "Timeout" in str(exc) or "Unable to connect" in str(exc)
+                if unanswered and stop is not None and stop.is_set():
+                    raise InterruptedError("stopped while waiting for the router") from None
                 if sliced and unanswered:
-                    if stop is not None and stop.is_set():
-                        raise InterruptedError("stopped while waiting for the router") from None
                     continue
                 where = (", ".join(connect) or (f"listening on {', '.join(listen)}" if listen else "")
                          or (f"the endpoints of {config_file}" if config_file else "no endpoint"))

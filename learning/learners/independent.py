@@ -7,8 +7,8 @@ from typing import Sequence
 
 import numpy as np
 
-from learning.learners.pages import sparse_zeros
 from learning.learners.base import Learner
+from learning.learners.pages import sparse_zeros
 
 __all__ = ["IndependentQ"]
 

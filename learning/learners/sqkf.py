@@ -14,11 +14,11 @@ from typing import Sequence
 
 import numpy as np
 
-from learning.learners.pages import sparse_zeros
 from learning.learners.base import Learner
 from learning.learners.entry_filter import EntryFilter, filtered, reward_filter
 from learning.learners.joint import n_prefixes, prefix_code
 from learning.learners.kalman import RewardFilter
+from learning.learners.pages import sparse_zeros
 
 __all__ = ["SQKF"]
 

@@ -12,9 +12,9 @@ from typing import Sequence
 
 import numpy as np
 
-from learning.learners.pages import sparse_zeros
 from learning.learners.base import Learner
 from learning.learners.joint import joint_index
+from learning.learners.pages import sparse_zeros
 
 __all__ = ["TeamQ", "own_action"]
 

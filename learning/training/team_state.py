@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from learning.learners.pages import sparse_zeros
 from learning.learners import Learner, LearnerConfig, make_learner, make_team
 from learning.learners import team_seeds
 from learning.compiled.entry_filter import ef_needs_room
@@ -23,6 +22,7 @@ from learning.learners.entry_info import (EntryInfoArrays, EntryInfoFilter, ei_c
                                           ei_to_arrays, new_entry_info)
 from learning.compiled.entry_info import ei_needs_room
 from learning.learners.kalman import FilterArrays, RewardFilter, filter_to_arrays, grown, new_filter
+from learning.learners.pages import sparse_zeros
 from learning.training.kernel import KIND_CODES, LP_FIELDS
 
 __all__ = ["TeamState"]
