@@ -23,8 +23,8 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
             zenoh_config: str | None = None, observed: bool = False, link: LinkOptions = LinkOptions(),
             pace: float | None = None, rejoin_at: RejoinAt = "round") -> int:
     """Serve until SIGTERM/SIGINT. Prints ``READY <locator>`` once serving (for launchers)."""
-    executor = Executor("env")
-    stop = stop_on_signals(executor.stop)
+    executor = Executor("env", where_it_lands=True)
+    stop_on_signals(executor.stop)
     bus = ZenohTransport.open(mode, listen=listen, connect=connect, admin=True, config_file=zenoh_config)
     transport = link.wrap(bus)
     try:
@@ -34,7 +34,7 @@ def run_env(world: WorldConfig, seed: int, keys: Keys, listen: list[str], connec
                              rejoin_at=rejoin_at)
         locators = bus.router_locators()
         print("READY " + (" ".join(locators) or "-"), flush=True)
-        runtime.spin(stop)  # this thread is the env's one flow of control until a signal
+        runtime.spin()  # this thread is the env's one flow of control until a signal
         if runtime.camera is not None:
             print(f"observed mode: {runtime.camera.received} estimates, {runtime.camera.misses} steps without one",
                   flush=True)

@@ -9,7 +9,6 @@ from __future__ import annotations
 import logging
 import math
 import secrets
-import threading
 import time
 from pathlib import Path
 from typing import Callable, TypeVar
@@ -88,7 +87,7 @@ class EnvRuntime:
                  executor: Executor | None = None, pace: float | None = None, rejoin_at: RejoinAt = "round"
                  ) -> None:
         self.transport, self.keys = transport, keys
-        self.executor = executor or Executor("env")
+        self.executor = executor or Executor("env", where_it_lands=True)
         self.env_run = secrets.token_hex(4)  # an identity, not a draw: no seed wanted
         resume = resume_point(event_log) if event_log is not None else None
         self._log = EventLog(event_log, self.env_run) if event_log is not None else None
@@ -152,9 +151,9 @@ class EnvRuntime:
         elif isinstance(data, RobotStatus):
             log.info("robot %d %s", data.robot_id, "is up" if data.alive else "left the team")
 
-    def spin(self, stop: threading.Event) -> None:
-        """Serve on this thread until ``stop`` is set or the executor stopped (the env process's main thread)."""
-        self.executor.spin_until(stop.is_set)
+    def spin(self) -> None:
+        """Serve on this thread until the executor is stopped (the env process's main thread)."""
+        self.executor.spin()
 
     def close(self) -> None:
         def last() -> None:

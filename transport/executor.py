@@ -1,7 +1,12 @@
 """One flow of control per process (docs/architecture.md §6), as rclpy's single-threaded
 executor has it: the transport's callbacks do not touch a service's state, they hand their
-message to the executor, and the thread that spins the executor runs the handlers one at a
-time, with the timers between them. State that only handlers and timers touch needs no lock.
+message to the executor, which runs the handlers one at a time, with the timers between them.
+State that only handlers and timers touch needs no lock.
+
+By default the thread that spins the executor runs the handlers. A service whose every piece
+of work is a handler (the env) makes its executor ``where_it_lands``: work that arrives while
+no other work runs is run at once on the thread it arrived on, so a message costs no wake-up of
+the spinning thread; a lock held by whoever runs the work keeps it one piece at a time.
 
 A service that waits (a robot asleep until its list comes) spins its executor while it waits
 (`spin_until`), so it answers calls and keeps its timers in the meantime; nothing else runs its
@@ -16,6 +21,7 @@ import logging
 import queue
 import threading
 import time
+from collections import deque
 from concurrent.futures import Future
 from typing import Any, Callable, TypeVar
 
@@ -24,7 +30,11 @@ __all__ = ["Executor", "Timer"]
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
-_WAKE = (None, ())  # what `stop` posts so that a spinning thread looks at its flag
+
+
+def _never() -> bool:
+    """The condition of `spin`: it ends on `stop` alone, so work run elsewhere need not wake it."""
+    return False
 
 
 class Timer:
@@ -41,25 +51,57 @@ class Timer:
 
 
 class Executor:
-    def __init__(self, name: str = "executor") -> None:
+    """``where_it_lands``: work posted while nobody runs the executor's work runs at once on the
+    posting thread (a Zenoh callback's), after what was posted before it, instead of waking the
+    spinning thread; the spinning thread then only fires the timers and runs what was posted
+    while somebody else held the work. Either way one piece of work runs at a time, in order."""
+
+    def __init__(self, name: str = "executor", *, where_it_lands: bool = False) -> None:
         self.name = name
-        self._queue: queue.SimpleQueue[tuple[Callable[..., object] | None, tuple[Any, ...]]] = queue.SimpleQueue()
+        self.where_it_lands = where_it_lands
+        self._work: deque[tuple[Callable[..., object], tuple[Any, ...]]] = deque()
+        self._wake: queue.SimpleQueue[None] = queue.SimpleQueue()  # a token per posting the spinner must look at
+        self._owner = threading.Lock()  # held by whoever runs the executor's work
         self._timers: list[tuple[float, int, Timer]] = []
         self._order = itertools.count()
         self._stopped = threading.Event()
-        self.thread: threading.Thread | None = None  # the thread spinning now (None: nobody)
+        self._spinning = 0  # threads inside `spin_until`
+        self._awaiting = 0  # of them, those waiting for a condition (not `spin`): work run elsewhere wakes them
+        self._spin_thread: threading.Thread | None = None
+        self.thread: threading.Thread | None = None  # the thread running the work now (None: nobody)
         self._spinner: threading.Thread | None = None
 
     # -- from any thread ------------------------------------------------------------
     def post(self, fn: Callable[..., object], *args: Any) -> None:
         """Run ``fn(*args)`` on the executor, after what is already posted."""
-        self._queue.put((fn, args))
+        if self.where_it_lands and self._owner.acquire(False):
+            outer, self.thread = self.thread, threading.current_thread()
+            try:
+                self._drain()
+                self._run(fn, args)
+                self._drain()  # what the work itself posted
+            finally:
+                self.thread = outer
+                self._owner.release()
+            if self._awaiting:
+                self._wake.put(None)  # a `spin_until` looks at its condition again
+            return
+        self._work.append((fn, args))
+        self._wake.put(None)
 
     def call(self, fn: Callable[[], T], timeout: float | None = None) -> T:
         """Run ``fn()`` on the executor and return its result (inline when called from the
-        spinning thread, or when nobody spins)."""
-        if self.thread is None or threading.current_thread() is self.thread:
+        thread running its work, or, holding the work, when nobody spins)."""
+        me = threading.current_thread()
+        if self.thread is me:
             return fn()
+        if not self._spinning:
+            with self._owner:
+                outer, self.thread = self.thread, me
+                try:
+                    return fn()
+                finally:
+                    self.thread = outer
         done: Future[T] = Future()
 
         def run() -> None:
@@ -74,13 +116,13 @@ class Executor:
     def stop(self) -> None:
         """End `spin` (and make every `spin_until` return False) once the current handler returns."""
         self._stopped.set()
-        self._queue.put(_WAKE)
+        self._wake.put(None)
 
     @property
     def stopped(self) -> bool:
         return self._stopped.is_set()
 
-    # -- timers (from the spinning thread, or before it spins) ---------------------
+    # -- timers (from the work, or before it spins) --------------------------------------
     def after(self, delay: float, fn: Callable[[], object]) -> Timer:
         return self._schedule(Timer(fn, time.monotonic() + delay, None))
 
@@ -91,45 +133,71 @@ class Executor:
 
     def _schedule(self, timer: Timer) -> Timer:
         heapq.heappush(self._timers, (timer.due, next(self._order), timer))
+        if self.where_it_lands and self._spin_thread is not threading.current_thread():
+            self._wake.put(None)  # set on a callback's thread: the spinner's wait may end before it
         return timer
 
     # -- spinning ---------------------------------------------------------------------
     def spin_until(self, done: Callable[[], bool], timeout: float | None = None) -> bool:
         """Run handlers and timers until ``done()`` holds (True), ``timeout`` seconds pass or the
         executor is stopped (False). May be nested in a handler, as a wait is."""
-        outer, self.thread = self.thread, threading.current_thread()
+        me = threading.current_thread()
+        nested = self.thread is me
         deadline = None if timeout is None else time.monotonic() + timeout
-        get, timers = self._queue.get, self._timers
+        awaiting = done is not _never
+        outer_spinner, self._spin_thread = self._spin_thread, me
+        self._spinning += 1
+        self._awaiting += awaiting
         try:
-            while not done():
-                if self._stopped.is_set():
-                    return False
-                now = time.monotonic()
-                while timers and timers[0][0] <= now:
-                    self._fire(heapq.heappop(timers)[2], now)
-                    if done():
-                        return True
-                wait = deadline - now if deadline is not None else None
-                if timers:
-                    to_timer = timers[0][0] - now
-                    wait = to_timer if wait is None else min(wait, to_timer)
-                if wait is not None and wait <= 0:
-                    if deadline is not None and now >= deadline:
-                        return done()
-                    continue
+            while True:
+                if nested:
+                    wait = self._turn(done, deadline)
+                else:
+                    with self._owner:
+                        self.thread = me
+                        try:
+                            wait = self._turn(done, deadline)
+                        finally:
+                            self.thread = None
+                if isinstance(wait, bool):
+                    return wait
                 try:
-                    fn, args = get(timeout=wait)
+                    self._wake.get(timeout=wait)
                 except queue.Empty:
-                    continue
-                if fn is not None:
-                    self._run(fn, args)
-            return True
+                    pass
         finally:
-            self.thread = outer
+            self._spinning -= 1
+            self._awaiting -= awaiting
+            self._spin_thread = outer_spinner
+
+    def _turn(self, done: Callable[[], bool], deadline: float | None) -> bool | float | None:
+        """Run what is due and posted until nothing is: the outcome of `spin_until` (a bool), or
+        how long to wait for the next posting (None: until one comes)."""
+        timers, work = self._timers, self._work
+        while True:
+            if done():
+                return True
+            if self._stopped.is_set():
+                return False
+            now = time.monotonic()
+            if timers and timers[0][0] <= now:
+                self._fire(heapq.heappop(timers)[2], now)
+                continue
+            if work:
+                fn, args = work.popleft()
+                self._run(fn, args)
+                continue
+            if deadline is not None and now >= deadline:
+                return done()
+            wait = None if deadline is None else deadline - now
+            if timers:
+                to_timer = timers[0][0] - now
+                wait = to_timer if wait is None else min(wait, to_timer)
+            return wait
 
     def spin(self) -> None:
         """Run handlers and timers until `stop`."""
-        self.spin_until(lambda: False)
+        self.spin_until(_never)
 
     def spin_in_thread(self) -> threading.Thread:
         """Spin on a thread of its own (a harness of several services in one process); `close` joins it."""
@@ -142,13 +210,21 @@ class Executor:
         self.stop()
         if self._spinner is not None and self._spinner is not threading.current_thread():
             self._spinner.join(timeout)
-        while True:
+        if self.thread is threading.current_thread():
+            self._drain()
+            return
+        with self._owner:
+            self.thread = threading.current_thread()
             try:
-                fn, args = self._queue.get_nowait()
-            except queue.Empty:
-                return
-            if fn is not None:
-                self._run(fn, args)
+                self._drain()
+            finally:
+                self.thread = None
+
+    def _drain(self) -> None:
+        work = self._work
+        while work:
+            fn, args = work.popleft()
+            self._run(fn, args)
 
     def _fire(self, timer: Timer, now: float) -> None:
         if timer.cancelled:

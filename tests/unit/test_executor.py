@@ -79,3 +79,97 @@ def test_stop_ends_spin_from_another_thread():
     t0 = time.monotonic()
     ex.spin()
     assert time.monotonic() - t0 < 2 and ex.stopped
+
+
+# -- where_it_lands: the env's executor (docs/architecture.md §6) ------------------------------
+def test_work_landing_while_nobody_runs_runs_on_the_thread_it_lands_on():
+    """§6: the env applies a report where it lands (a Zenoh callback's thread), with no hand-off."""
+    ex, seen = Executor("t", where_it_lands=True), []
+    ex.spin_in_thread()
+    poster = threading.Thread(target=lambda: ex.post(lambda: seen.append(threading.get_ident())))
+    poster.start()
+    poster.join()
+    ex.close()
+    assert seen == [poster.ident]
+
+
+def test_work_landing_runs_after_what_was_posted_before_it():
+    """Order holds: what landed while another thread held the work runs before what lands next."""
+    ex, seen = Executor("t", where_it_lands=True), []
+    holding, release = threading.Event(), threading.Event()
+
+    def hold() -> None:
+        holding.set()
+        release.wait(5)
+        seen.append(0)
+
+    holder = threading.Thread(target=lambda: ex.post(hold))
+    holder.start()
+    assert holding.wait(5)
+    ex.post(seen.append, 1)  # the holder has the work: these wait for it
+    ex.post(seen.append, 2)
+    release.set()
+    holder.join()
+    ex.post(seen.append, 3)
+    assert seen == [0, 1, 2, 3]
+
+
+def test_work_landing_from_many_threads_never_overlaps():
+    """One owner: however many callback threads land work at once, one piece runs at a time."""
+    ex, running, overlaps, done = Executor("t", where_it_lands=True), [0], [], []
+    ex.spin_in_thread()
+
+    def work() -> None:
+        running[0] += 1
+        if running[0] > 1:
+            overlaps.append(1)
+        time.sleep(0.0005)  # widens the window two pieces would need to overlap in
+        running[0] -= 1
+        done.append(1)
+
+    posters = [threading.Thread(target=lambda: [ex.post(work) for _ in range(50)]) for _ in range(4)]
+    for p in posters:
+        p.start()
+    for p in posters:
+        p.join()
+    assert wait_until(lambda: len(done) == 200, 10)
+    ex.close()
+    assert overlaps == []
+
+
+def test_a_condition_met_by_work_run_elsewhere_ends_the_wait():
+    """A spin_until whose condition work on a callback's thread meets returns at once, not at its timeout."""
+    ex, box = Executor("t", where_it_lands=True), []
+    threading.Timer(0.05, lambda: ex.post(box.append, 1)).start()
+    t0 = time.monotonic()
+    assert ex.spin_until(lambda: bool(box), 30)
+    assert time.monotonic() - t0 < 10
+
+
+def test_a_timer_set_by_work_run_elsewhere_fires_though_the_spinner_already_waits():
+    """The paced env and the camera set timers from a report's handler: the spinner, asleep until
+    a later timer, wakes for the new one."""
+    ex, fired = Executor("t", where_it_lands=True), []
+    ex.every(60, lambda: None)  # the spinner sleeps up to a minute for this one
+    ex.spin_in_thread()
+    threading.Thread(target=lambda: ex.post(lambda: ex.after(0.01, lambda: fired.append(1)))).start()
+    assert wait_until(lambda: fired == [1], 10)
+    ex.close()
+
+
+def test_a_call_from_another_thread_while_nobody_spins_holds_the_work():
+    """Closing the env (its last call) while a callback's work runs waits for that work."""
+    ex, order = Executor("t", where_it_lands=True), []
+    started = threading.Event()
+
+    def slow() -> None:
+        started.set()
+        time.sleep(0.05)
+        order.append("work")
+
+    t = threading.Thread(target=lambda: ex.post(slow))
+    t.start()
+    assert started.wait(5)
+    ex.call(lambda: order.append("call"))
+    t.join()
+    assert order == ["work", "call"]
