@@ -20,6 +20,7 @@ from sqkf.threads import single_thread_blas
 single_thread_blas()  # before numpy loads
 
 import argparse  # noqa: E402
+import os  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -122,6 +123,20 @@ def main() -> None:
         bare, handed = ring["contract"], ring["contract, hand-off"]
         print(f"| {n} | {r:,.0f} | {goal:,.0f} | {bare.rate:,.0f} | {bare.rate / r:.2f} | {handed.rate:,.0f} | "
               f"{handed.rate / r:.2f} | {bare.cpu_us:,.0f} / {handed.cpu_us:,.0f} | {rcpu:,.0f} |")
+    cores = os.cpu_count() or 1
+    print(f"\nThe CPU ceiling: the contract ring's CPU per step (with its hand-off, as our processes work) plus our "
+          f"agents' own CPU per step with no transport (plain, as a robot runs), spread over all {cores} cores with "
+          "none idle; an estimate (both count some thread wake-ups), not a bound")
+    print("| robots | Java RMI steps/s | goal: ours ≥ | contract + our own work, CPU µs per step | ceiling steps/s "
+          "| ÷ RMI | ours, client | of the ceiling |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n, r, _, m, ring, _, alone in rows:
+        goal = r * (1.5 if n <= 6 else 2.5)
+        cpu = ring["contract, hand-off"].cpu_us + alone["plain"][1]
+        ceiling = cores * 1e6 / cpu
+        got = m[variants[0]].rate
+        print(f"| {n} | {r:,.0f} | {goal:,.0f} | {cpu:,.0f} | {ceiling:,.0f} | {ceiling / r:.2f} | {got:,.0f} | "
+              f"{got / ceiling:.0%} |")
 
 
 if __name__ == "__main__":
