@@ -9,9 +9,11 @@ event again (`get_step_event`), so a lost wake-up costs one timeout, not the run
 robot learns exactly what the env's log records. A link that drops is ridden out
 (`robot_agent.membership`): the robot waits for the env, keeps its tables, and rejoins.
 
-The robot thread is the robot's one flow of control (docs/architecture.md §6): its messages,
-calls and timers are handled on its executor, which it spins while it sleeps, so its learner,
-pose and counters are touched by that thread alone.
+The robot has one owner (docs/architecture.md §6): its messages, calls, timers and the step
+protocol itself all run under its executor, one piece at a time, so its learner, pose and
+counters need no lock. The protocol is a generator that yields where the robot sleeps; a step
+goes on where its step event or list lands (`robot_agent.driver`), and whatever makes a call
+goes on on the robot thread, which spins the executor.
 
 Its concerns live beside it: the inbox (`robot_agent.inbox`), the action list's passage
 (`robot_agent.sequence`), registration and recovery (`robot_agent.membership`) and the
@@ -36,6 +38,7 @@ from transport.executor import Executor
 from transport.rpc import RemoteError, RobotClient
 from transport.wire_faults import WireFaults
 from robot_agent.bodies import Body, SimBody
+from robot_agent.driver import ProtocolDriver, Steps, Wait
 from robot_agent.inbox import (STOP_REQUESTED, WAKE_UP, EnvGone, Inbox, InboxEvent, ListArrived,
                                StepArrived, Stopped, StopRequested, TeammateStatus, WakeUp)
 from learning.learners import Learner
@@ -145,8 +148,8 @@ class RobotAgent:
                                     else keys.env_rpc(m), timeout=rpc_timeout, retries=rpc_retries)
         self._peers = {j: RobotClient(transport, (lambda m, j=j: keys.robot_rpc(j, m)), timeout=rpc_timeout,
                                       retries=rpc_retries) for j in range(robot_id + 1, n_robots)}
-        self.executor = executor or Executor(f"robot-{robot_id}")
-        self._inbox = Inbox(self.executor)
+        self.executor = executor or Executor(f"robot-{robot_id}", where_it_lands=True)
+        self._inbox = Inbox()
         self._stop = threading.Event()
         self.undecodable = WireFaults(log)
         self.team = TeamOrder(robot_id, n_robots)  # the team of the current step, in sequence order
@@ -173,9 +176,14 @@ class RobotAgent:
         self._lists = transport.subscribe(keys.action_list(robot_id), self._on_list, self.executor)
 
     # -- the robot thread's own methods (thesis: becomeWaiting, awakeMe, amSleeping, modiRobotActionList)
-    def become_waiting(self, timeout: float) -> InboxEvent | None:
-        """Sleep until woken or ``timeout`` seconds pass (None)."""
-        return self._inbox.wait(timeout)
+    def become_waiting(self, timeout: float, hot: Callable[[InboxEvent], bool] | None = None
+                       ) -> Steps[InboxEvent | None]:
+        """Sleep until woken or ``timeout`` seconds pass (None); ``hot``: the events the step may
+        go on from where they land (`robot_agent.driver`)."""
+        event = self._inbox.take()
+        if event is None:
+            event = yield Wait(timeout, hot)
+        return event
 
     def awake_me(self) -> bool:
         was = self._inbox.sleeping
@@ -260,19 +268,20 @@ class RobotAgent:
 
     def register(self) -> int:
         """Join the team at the env, and read the detection radius the world is played with."""
-        robot_id = self.membership.register()
-        self.seen.read_radius()
+        with self.executor.owned():
+            robot_id = self.membership.register()
+            self.seen.read_radius()
         return robot_id
 
     def _round_state(self) -> RoundState:
         return self.env.get_round_state()
 
     # -- waiting ---------------------------------------------------------------------
-    def _next_event(self) -> InboxEvent | None:
+    def _next_event(self, hot: Callable[[InboxEvent], bool] | None = None) -> Steps[InboxEvent | None]:
         """The next inbox event, with action lists set aside for the sequence; None on a timeout."""
         if self._stop.is_set():
             raise Stopped
-        event = self.become_waiting(self.wait_timeout)
+        event = yield from self.become_waiting(self.wait_timeout, hot)
         if event is None:
             self.stats.lost_wakeups += 1
             return None
@@ -288,12 +297,33 @@ class RobotAgent:
             self.team.drop(event.status.robot_id)
         return event
 
-    def _await_outcome(self, step: int, round_index: int) -> StepOutcome:
+    def _outcome_hot(self, step: int, round_index: int) -> Callable[[InboxEvent], bool]:
+        """The events `_await_outcome` may go on from where they land: a list or a teammate's
+        status it keeps, an event of another step it skips, and the step's own when what follows
+        it is the next step's choice: the round goes on, the world is the one this robot read,
+        and the robot was in the step and stays in the team."""
+        robot_id, n_robots, seen = self.robot_id, self.n_robots, self.seen
+
+        def hot(event: InboxEvent) -> bool:
+            if isinstance(event, (ListArrived, TeammateStatus)):
+                return True
+            if not isinstance(event, StepArrived):
+                return False
+            ev = event.event
+            if ev.step != step or ev.round != round_index:
+                return True
+            return (not ev.done and ev.world_version == seen.version and robot_id in ev.members
+                    and not (len(ev.actions) == n_robots and ev.actions[robot_id] == ABSENT))
+
+        return hot
+
+    def _await_outcome(self, step: int, round_index: int) -> Steps[StepOutcome]:
         """Sleep until the box response of ``step``: its event, or, after a lost wake-up, the
         event asked for again once the round state says the step was applied. `StepPassed` if
         it was applied without this robot; `EnvLost` if the env it played with is gone."""
+        hot = self._outcome_hot(step, round_index)
         while True:
-            event = self._next_event()
+            event = yield from self._next_event(hot)
             if isinstance(event, StepArrived):
                 ev = event.event
                 if ev.step == step and ev.round == round_index:
@@ -332,16 +362,16 @@ class RobotAgent:
         except StepPassed:
             return None
 
-    def _await_round(self, round_index: int) -> None:
+    def _await_round(self, round_index: int) -> Steps[None]:
         """Sleep until the env has started the round after ``round_index`` (it wakes every robot)."""
         while self._round_state().round == round_index:
-            self._next_event()
+            yield from self._next_event()
 
-    def _await_membership(self, round_index: int) -> StepEvent | None:
+    def _await_membership(self, round_index: int) -> Steps[StepEvent | None]:
         """A robot out of the team waits for the step event that takes it in; None when the
         round ended first, or when a wake-up or timeout says to read the round state again."""
         while True:
-            event = self._next_event()
+            event = yield from self._next_event()
             if isinstance(event, StepArrived):
                 ev = event.event
                 if ev.round == round_index and (ev.done or self.robot_id in ev.members):
@@ -349,7 +379,7 @@ class RobotAgent:
             elif event is None or isinstance(event, WakeUp):
                 return None
 
-    def _catch_up(self, round_index: int) -> tuple[int, int] | None:
+    def _catch_up(self, round_index: int) -> Steps[tuple[int, int] | None]:
         """Where this robot plays on in round ``round_index`` after it lost its step (it was out
         of the team, or the step was applied without it): its state and step, once it is in the
         team; None when the round is over for it."""
@@ -360,7 +390,7 @@ class RobotAgent:
             self.team.update(state.members)
             if self.robot_id in self.team:
                 return self.seen.state(state.world_version), state.step
-            joined = self._await_membership(round_index)
+            joined = yield from self._await_membership(round_index)
             if joined is not None:
                 self.team.update(joined.members)
                 box = (joined.box.x, joined.box.y, joined.box.theta)
@@ -384,16 +414,16 @@ class RobotAgent:
             if part is not None:
                 part.start_round()
 
-    def _play_step(self, s: int, step: int, round_index: int) -> tuple[int, StepOutcome]:
+    def _play_step(self, s: int, step: int, round_index: int) -> Steps[tuple[int, StepOutcome]]:
         """Choose, push, report to the env, wait for the box response, learn: docs/architecture.md §5.
         If the env goes while this robot waits, the step's event is asked for once it is back."""
-        action = self.sequence.choose(step, round_index, s)
+        action = yield from self.sequence.choose(step, round_index, s)
         self._took(action, round_index, step)
         self._report(action, round_index, step)
         run = self.membership.env_run
         try:
             try:
-                outcome = self._await_outcome(step, round_index)
+                outcome = yield from self._await_outcome(step, round_index)
             except EnvLost as lost:
                 if isinstance(lost, _RunGone):  # already asked of the env there is now
                     recovered = lost.outcome
@@ -420,7 +450,7 @@ class RobotAgent:
         self.stats.rounds = len(self._learned)
         return s2
 
-    def play_round(self, rounds: int) -> bool:
+    def play_round(self, rounds: int) -> Steps[bool]:
         """One round of the step protocol; returns after the next round has started, or, if it
         is the last of this robot's ``rounds``, once it has left the team (nobody then waits for
         it). True if this robot learned in it: a round that ended before it took a step (it
@@ -433,19 +463,19 @@ class RobotAgent:
         self.team.update(start.members)
         at = None if start.done else (
             (self.seen.state(start.world_version), start.step) if self.robot_id in self.team
-            else self._catch_up(start.round))
+            else (yield from self._catch_up(start.round)))
         ended = start.done  # the round ended here (not moved on without this robot)
         while at is not None:
             s, step = at
             try:
-                s2, outcome = self._play_step(s, step, start.round)
+                s2, outcome = yield from self._play_step(s, step, start.round)
             except StepPassed:
-                at = self._catch_up(start.round)
+                at = yield from self._catch_up(start.round)
                 continue
             if outcome.done:
                 ended = True
                 break
-            at = (s2, step + 1) if self.robot_id in self.team else self._catch_up(start.round)
+            at = (s2, step + 1) if self.robot_id in self.team else (yield from self._catch_up(start.round))
         else:
             ended = ended or self._round_state().round == start.round
         played = key in self._learned
@@ -454,7 +484,7 @@ class RobotAgent:
         elif ended:
             # learned from the last step (a retry of this after the next round began is ignored)
             self.env.set_robot_ready(RobotId(robot_id=self.robot_id, round=start.round))
-            self._await_round(start.round)
+            yield from self._await_round(start.round)
         return played
 
     def leave(self) -> None:
@@ -480,7 +510,22 @@ class RobotAgent:
         """Play ``rounds`` rounds. A lost env or a lost place in the team costs the round in
         progress, not the run: the robot registers again and plays on (a call that meets
         silence waits for the env there, up to the link grace: `LinkLost` after it).
-        ``after_round`` is called after each round played (e.g. to checkpoint the tables)."""
+        ``after_round`` is called after each round played (e.g. to checkpoint the tables).
+        The calling thread is the robot thread: it spins the robot's executor until the rounds
+        are over, while each step goes on where its message lands (`robot_agent.driver`)."""
+        self._driver = ProtocolDriver(self.executor, self._inbox, hot=self._steps_where_they_land,
+                                      tick=min(0.05, self.wait_timeout / 4))
+        return self._driver.run(self._rounds(rounds, env_timeout, after_round))
+
+    @property
+    def _steps_where_they_land(self) -> bool:
+        """A step goes on where its message lands only if what follows makes no call (the
+        ``publish`` step messages) and the body carries a push out at once (not a Pioneer,
+        which drives for seconds)."""
+        return self.step_messages == "publish" and getattr(self.body, "quick", False)
+
+    def _rounds(self, rounds: int, env_timeout: float,
+                after_round: Callable[[AgentStats], None] | None) -> Steps[AgentStats]:
         rejoin = False
         try:
             while self.stats.rounds < rounds and not self._stop.is_set():
@@ -488,7 +533,7 @@ class RobotAgent:
                     if rejoin:
                         self._rejoin(env_timeout)
                         rejoin = False
-                    if self.play_round(rounds) and after_round is not None:
+                    if (yield from self.play_round(rounds)) and after_round is not None:
                         after_round(self.stats)
                 except EnvLost:
                     rejoin = True

@@ -23,6 +23,8 @@ class BodyError(Exception):
 
 
 class Body(Protocol):
+    quick: bool  # carries a push out at once (a step may then go on where its message lands)
+
     def carry_out(self, action: int, box: tuple[float, float, float]) -> tuple[float, float, float]:
         """Carry out push ``action`` on the box; where the robot stands afterwards (x, y, θ)."""
 
@@ -37,6 +39,8 @@ class Body(Protocol):
 class SimBody:
     """The simulated robot: the env's world moves the box; the robot stands at the contact
     point of its push, facing along it (Fig 3.16)."""
+
+    quick = True
 
     def carry_out(self, action: int, box: tuple[float, float, float]) -> tuple[float, float, float]:
         x, y = contact_point_world(box, action)
@@ -56,6 +60,8 @@ class SimBody:
 class PioneerBody:
     """A Pioneer through an `ArcosClient`. World units are ``mm_per_unit`` mm; the robot's
     odometry origin sits at world pose ``origin``."""
+
+    quick = False  # it drives to the contact point and pushes for Δt: seconds
 
     def __init__(self, client, *, mm_per_unit: float = 10.0,  # type: ignore[no-untyped-def]
                  origin: tuple[float, float, float] = (0.0, 0.0, 0.0), standoff: float = 2.0,

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Callable
 
 from protocol.models import ActionList, RobotStatus, StepEvent
-from transport.executor import Executor
 
 __all__ = ["WakeUp", "ListArrived", "StepArrived", "TeammateStatus", "EnvGone", "StopRequested", "InboxEvent",
            "WAKE_UP", "ENV_GONE", "STOP_REQUESTED", "Stopped", "Inbox"]
@@ -60,29 +60,27 @@ class Stopped(Exception):
 
 class Inbox:
     """The robot thread's inbox and its sleeping flag (``becomeWaiting`` / ``amSleeping``). The
-    robot's handlers put into it and the robot thread takes from it; both run on the robot's
-    executor, which the robot thread spins while it waits, so nothing here needs a lock."""
+    robot's handlers put into it and its protocol takes from it, both under the robot's
+    executor, so nothing here needs a lock; ``on_put`` lets the protocol's driver go on from
+    an event where it was put (`robot_agent.driver`)."""
 
-    def __init__(self, executor: Executor) -> None:
-        self.executor = executor
+    def __init__(self) -> None:
         self._events: deque[InboxEvent] = deque()
         self.sleeping = False
+        self.on_put: Callable[[], None] | None = None
 
     def put(self, event: InboxEvent) -> None:
         self._events.append(event)
+        if self.on_put is not None:
+            self.on_put()
 
-    def wait(self, timeout: float) -> InboxEvent | None:
-        """Sleep until an event comes or ``timeout`` seconds pass (None), answering calls meanwhile."""
-        events = self._events
-        if not events:
-            self.sleeping = True
-            try:
-                self.executor.spin_until(lambda: bool(events), timeout)
-            finally:
-                self.sleeping = False
-            if not events:
-                return STOP_REQUESTED if self.executor.stopped else None
-        return events.popleft()
+    def head(self) -> InboxEvent | None:
+        """The event `take` would return, left in place."""
+        return self._events[0] if self._events else None
+
+    def take(self) -> InboxEvent | None:
+        """The oldest event, or None if there is none."""
+        return self._events.popleft() if self._events else None
 
     def empty(self) -> bool:
         return not self._events

@@ -128,9 +128,10 @@ def run_robot(robot_id: int, config: LearnerConfig, seed: int, keys: Keys, conne
         serve_interface(transport, ROBOT_INTERFACE, RobotServer(agent), lambda m: keys.robot_rpc(robot_id, m),
                         trace=broadcast.tracer, executor=agent.executor)
         transport.declare_token(keys.alive("robot", robot_id))
-        agent.membership.await_first_env(watch, team_timeout)
-        agent.register()  # after the team-size check (TeamMismatch)
-        agent.membership.wait_for_team(team_timeout)
+        with agent.executor.owned():  # the robot thread's, as its rounds are (`RobotAgent.run`)
+            agent.membership.await_first_env(watch, team_timeout)
+            agent.register()  # after the team-size check (TeamMismatch)
+            agent.membership.wait_for_team(team_timeout)
 
         progress = RobotProgress(agent, rounds)
 

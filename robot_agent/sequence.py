@@ -7,7 +7,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from protocol.models import ABSENT, ActionList, RoundState
-from robot_agent.inbox import InboxEvent, StepArrived, TeammateStatus
+from robot_agent.driver import Steps
+from robot_agent.inbox import InboxEvent, ListArrived, StepArrived, TeammateStatus
 from learning.learners import Learner
 from learning.learners.joint import fill_absent
 from robot_agent.surroundings import Surroundings
@@ -35,6 +36,12 @@ class StepPassed(Exception):
     """The step this robot waited in was applied without it (it was out of the team)."""
 
 
+def _a_list(event: InboxEvent) -> bool:
+    """What `_await_list` may go on from where it lands: a list (the step's, kept or skipped);
+    anything else has it ask the env."""
+    return isinstance(event, ListArrived)
+
+
 def _current(action_list: ActionList, step: int, round_index: int) -> bool:
     """Could ``action_list`` still be this step's or a later one's? (−1: the sender did not say.)"""
     if action_list.round >= 0 and action_list.round != round_index:
@@ -48,7 +55,8 @@ class ActionSequence:
 
     def __init__(self, robot_id: int, n_robots: int, learner: Learner, team: TeamOrder,
                  send_list: Callable[[int, ListFields], None], round_state: Callable[[], RoundState],
-                 next_event: Callable[[], InboxEvent | None], seen: Surroundings,
+                 next_event: Callable[[Callable[[InboxEvent], bool] | None], Steps[InboxEvent | None]],
+                 seen: Surroundings,
                  arbitrator: PlanArbitrator | None = None, planner: "BoxPlanner | None" = None) -> None:
         self.robot_id, self.n_robots, self.learner, self.team = robot_id, n_robots, learner, team
         self._send_list, self._round_state, self._next_event, self._seen = send_list, round_state, next_event, seen
@@ -82,7 +90,7 @@ class ActionSequence:
         prefix = tuple(state.chosen[j] if j in state.members else ABSENT for j in range(self.robot_id))
         return ActionList(actions=prefix, is_initial_action=not before, step=step, round=round_index)
 
-    def _await_list(self, step: int, round_index: int) -> ActionList:
+    def _await_list(self, step: int, round_index: int) -> Steps[ActionList]:
         """The action list of the members before this robot for ``step``. A lost list, or a
         sender that died holding it, costs one wait: then the list is rebuilt from the env (each
         robot sets its action at the env after handing the list on)."""
@@ -94,7 +102,7 @@ class ActionSequence:
             if self.team.predecessor() is None:  # the leader left: this robot now starts the sequence
                 return ActionList(actions=(ABSENT,) * self.robot_id, is_initial_action=True, step=step,
                                   round=round_index)
-            event = self._next_event()
+            event = yield from self._next_event(_a_list)
             if event is None or isinstance(event, (TeammateStatus, StepArrived)):
                 rebuilt = self._list_from_env(step, round_index)
                 if rebuilt is not None:
@@ -120,13 +128,13 @@ class ActionSequence:
         # the leader fuses what the team senses: in simulation every robot reads the same obstacle group
         return self.planner.suggest(self._seen.box, self._seen.goal, self._seen.obstacles)
 
-    def choose(self, step: int, round_index: int, s: int) -> int:
+    def choose(self, step: int, round_index: int, s: int) -> Steps[int]:
         """This robot's action for ``step``: its place in the leader's plan, or its learner's
         choice given the actions before it (sequential), or on its own (independent, team)."""
         lr = self.learner
         if not lr.sequential:
             return lr.select(s, ())
-        received = self._await_list(step, round_index) if self.team.predecessor() is not None else None
+        received = (yield from self._await_list(step, round_index)) if self.team.predecessor() is not None else None
         return self._decide(received, step, round_index, s)
 
     def _decide(self, received: ActionList | None, step: int, round_index: int, s: int) -> int:

@@ -19,6 +19,11 @@ class Surroundings:
         self.obstacles: tuple[tuple[float, float, float], ...] = ()
         self._version: int | None = None
 
+    @property
+    def version(self) -> int | None:
+        """The world version the goal and obstacles were read at (None: not read yet)."""
+        return self._version
+
     def forget(self) -> None:
         """Another env run numbers its world versions afresh: read goal and obstacles again."""
         self._version = None

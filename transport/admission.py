@@ -5,9 +5,12 @@ A transport callback must return quickly: once Zenoh's receive side waits for on
 other key of the session waits too (docs/architecture.md §9), and with replies blocked behind
 it Zenoh closes the flooding client's link after 5 s, its requests unanswered. So callbacks
 only *admit*: a request joins its key's lane, or is refused at once with the lane's depth.
-The service's executor serves the lanes in turn, a request from each lane with work, so a
-flood on one key delays a call on another by at most one handler per busy lane. A request
-that waited longer than ``max_wait`` is refused rather than served late.
+The service's executor serves the lanes in turn on its spinning thread, a request from each
+lane with work, so a flood on one key delays a call on another by at most one handler per busy
+lane. Never where a request lands, not even on an executor that runs other work so: served on
+the thread that admits it, requests would be served in the order they came, and a flood would
+hold up every call behind it. A request that waited longer than ``max_wait`` is refused rather
+than served late.
 """
 
 from __future__ import annotations
@@ -83,7 +86,7 @@ class Admission:
         if reason:
             refuse(reason)
         else:
-            self.executor.post(self._turn)
+            self.executor.post_to_spinner(self._turn)  # served in turn by the spinning thread, never where it lands
 
     def depth(self) -> int:
         """Requests waiting now, on every lane."""

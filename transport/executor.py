@@ -23,7 +23,8 @@ import threading
 import time
 from collections import deque
 from concurrent.futures import Future
-from typing import Any, Callable, TypeVar
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, TypeVar
 
 __all__ = ["Executor", "Timer"]
 
@@ -60,6 +61,7 @@ class Executor:
         self.name = name
         self.where_it_lands = where_it_lands
         self._work: deque[tuple[Callable[..., object], tuple[Any, ...]]] = deque()
+        self._spinner_work: deque[tuple[Callable[..., object], tuple[Any, ...]]] = deque()  # for the spinning thread
         self._wake: queue.SimpleQueue[None] = queue.SimpleQueue()  # a token per posting the spinner must look at
         self._owner = threading.Lock()  # held by whoever runs the executor's work
         self._timers: list[tuple[float, int, Timer]] = []
@@ -88,6 +90,31 @@ class Executor:
             return
         self._work.append((fn, args))
         self._wake.put(None)
+
+    def post_to_spinner(self, fn: Callable[..., object], *args: Any) -> None:
+        """Run ``fn(*args)`` on the thread that spins, never where it lands: work that may block
+        (a call that waits for its reply) must not hold a transport callback's thread."""
+        self._spinner_work.append((fn, args))
+        self._wake.put(None)
+
+    def wake(self) -> None:
+        """Make a `spin_until` look at its condition again (one that work run elsewhere met)."""
+        self._wake.put(None)
+
+    @contextmanager
+    def owned(self) -> Iterator[None]:
+        """Hold the executor's work on this thread for the block (nothing else runs it meanwhile):
+        for a service's own thread doing its work outside a handler, as a robot's registration."""
+        me = threading.current_thread()
+        if self.thread is me:
+            yield
+            return
+        with self._owner:
+            self.thread = me
+            try:
+                yield
+            finally:
+                self.thread = None
 
     def call(self, fn: Callable[[], T], timeout: float | None = None) -> T:
         """Run ``fn()`` on the executor and return its result (inline when called from the
@@ -138,13 +165,16 @@ class Executor:
         return timer
 
     # -- spinning ---------------------------------------------------------------------
-    def spin_until(self, done: Callable[[], bool], timeout: float | None = None) -> bool:
+    def spin_until(self, done: Callable[[], bool], timeout: float | None = None, *,
+                   woken_by_work: bool = True) -> bool:
         """Run handlers and timers until ``done()`` holds (True), ``timeout`` seconds pass or the
-        executor is stopped (False). May be nested in a handler, as a wait is."""
+        executor is stopped (False). May be nested in a handler, as a wait is. ``woken_by_work``
+        False: work run where it lands cannot meet ``done`` without calling `wake`, so it need
+        not wake this thread."""
         me = threading.current_thread()
         nested = self.thread is me
         deadline = None if timeout is None else time.monotonic() + timeout
-        awaiting = done is not _never
+        awaiting = woken_by_work and done is not _never
         outer_spinner, self._spin_thread = self._spin_thread, me
         self._spinning += 1
         self._awaiting += awaiting
@@ -185,6 +215,10 @@ class Executor:
                 continue
             if work:
                 fn, args = work.popleft()
+                self._run(fn, args)
+                continue
+            if self._spinner_work and threading.current_thread() is self._spin_thread:
+                fn, args = self._spinner_work.popleft()
                 self._run(fn, args)
                 continue
             if deadline is not None and now >= deadline:

@@ -6,6 +6,7 @@ report was lost says it again as the two calls, learning exactly what it would h
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 
@@ -122,25 +123,32 @@ def test_the_rpc_step_messages_play_the_same_rounds(kind):
 
 
 class Witnessed:
-    """A learner that notes the threads it is called on."""
+    """A learner that notes the threads it is called on, and any call made while another was in it."""
 
     def __init__(self, learner) -> None:  # type: ignore[no-untyped-def]
-        self.inner, self.threads = learner, set()
+        self.inner, self.threads, self.overlaps, self._inside = learner, set(), 0, 0
 
     def __getattr__(self, name: str):  # type: ignore[no-untyped-def]
         value = getattr(self.inner, name)
         if name in ("select", "learn", "start_round"):
             def called(*args, **kwargs):  # type: ignore[no-untyped-def]
                 self.threads.add(threading.get_ident())
-                return value(*args, **kwargs)
+                self._inside += 1
+                if self._inside > 1:
+                    self.overlaps += 1
+                try:
+                    time.sleep(0)  # yields the GIL: another thread in the learner now would be caught
+                    return value(*args, **kwargs)
+                finally:
+                    self._inside -= 1
             return called
         return value
 
 
-def test_each_robot_chooses_and_learns_on_its_own_thread_alone():
-    """docs/architecture.md §6: one flow of control owns a robot. Its list, step events and calls are
-    handled on its executor, which only the robot thread spins, so its learner is never entered
-    from another thread; and the rounds are the in-process trainer's."""
+def test_a_robots_step_runs_where_its_message_lands_one_piece_at_a_time():
+    """docs/architecture.md §6: one owner per robot. Its step goes on where its step event or list
+    lands (in one process, the sender's thread), so its learner is entered from more than the
+    robot thread; yet never by two threads at once; and the rounds are the in-process trainer's."""
     witnessed: list[Witnessed] = []
 
     def wrap(learners):  # type: ignore[no-untyped-def]
@@ -148,6 +156,6 @@ def test_each_robot_chooses_and_learns_on_its_own_thread_alone():
         return witnessed
 
     events, agents = run_distributed("sqkf", rounds=2, seed=37, wrap_learners=wrap)
-    assert [len(w.threads) for w in witnessed] == [1, 1, 1]
-    assert len(set.union(*(w.threads for w in witnessed))) == 3  # a thread per robot
+    assert [w.overlaps for w in witnessed] == [0, 0, 0]
+    assert max(len(w.threads) for w in witnessed) > 1
     assert_same_as_in_process(events, "sqkf", rounds=2, seed=37)
