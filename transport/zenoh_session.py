@@ -6,22 +6,28 @@ always off. One `ZenohTransport` owns one session and closes it.
 
 Zenoh runs its I/O on several tokio runtimes (rx, tx, acceptor, net, app); every message
 then crosses threads several times. On a small machine with a process per robot those
-hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is already set we hand the
-rx, acceptor and net runtimes to the app runtime (zenoh-runtime's documented knob): a
-loopback get/queryable round trip fell from about 230 to 140 µs and SQKF steps/s rose by a
-third here (benchmarks/bench_rpc.py). The transmit runtime keeps its own threads: a receive
-task waits when a callback's queue is full, and with every runtime handed over that wait
-held the threads the replies needed, so a burst of 2,000 queries froze the session until
-Zenoh closed the link 5 s later (issue #18). (Keeping the receive runtime apart instead
-also ended the freeze, but then a subscriber declared after a publisher started missed
-every sample in about one run of six.) It takes effect at the process's first session.
+hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is set by the user we hand them
+to the app runtime (zenoh-runtime's documented knob), by the mode of the process's first
+session. A router (the env) hands over rx, acceptor and net: a loopback get/queryable round
+trip fell from about 230 to 140 µs and SQKF steps/s rose by a third here
+(benchmarks/bench_rpc.py). Its transmit runtime keeps its own thread: a receive task waits
+when a callback's queue is full, and with every runtime handed over that wait held the
+threads the replies needed, so a burst of 2,000 queries froze the session until Zenoh closed
+the link 5 s later (issue #18). (Keeping the receive runtime apart instead also ended the
+freeze, but then a subscriber declared after a publisher started missed every sample in
+about one run of six.) A client (a robot) hands over the transmit runtime too, onto one
+worker: what a robot's step receives and what it sends then never cross a thread (against
+the router's runtimes everywhere, alternated in one sitting: 3 robots 1,116 → 1,192 steps/s,
+10 robots 747 → 851; docs/benchmarks.md), and a robot's queryable admits its queries on that
+worker, with no queue of its own to fill and hold it.
 
-Every subscriber's callback of a service runs on Zenoh's own thread (``indirect=False``) and only
-hands its message to the service's executor (`transport.executor`): zenoh-python would otherwise
-give each entity a Python thread of its own, and each message one thread hand-off more. A
-queryable (one per interface) keeps zenoh-python's thread: its callback admits each query, and a
-flood of queries admitted on Zenoh's one receive thread would hold up every other client's. An
-entity declared without an executor keeps zenoh-python's own callback thread.
+Every subscriber's callback of a service runs on Zenoh's own thread (``indirect=False``) and
+hands its message to the service's executor (`transport.executor`), which runs it there if it
+can: zenoh-python would otherwise give each entity a Python thread of its own, and each
+message one thread hand-off more. A router's queryable (one per interface) keeps
+zenoh-python's thread: its callback admits each query, and a flood of queries admitted on
+Zenoh's receive thread would hold up every other client's. An entity declared without an
+executor keeps zenoh-python's own callback thread.
 """
 
 from __future__ import annotations
@@ -47,6 +53,31 @@ __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 RECONNECT = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
 OPEN_SLICE = 0.5  # s a stoppable client waits for its router between looks at its stop
 RUNTIME = "(rx: (handover: app), acc: (handover: app), net: (handover: app))"
+# a client (a robot, a watcher) runs every runtime on one worker: what it receives and what it sends
+# then never cross a thread (see the module's docstring for why a router does not)
+CLIENT_RUNTIME = "(rx: (handover: app), acc: (handover: app), net: (handover: app), tx: (handover: app), app: (worker_threads: 1))"
+
+
+_CHOSE = "SQKF_ZENOH_RUNTIME"  # set to the value we gave ZENOH_RUNTIME: a child then chooses its own
+_runtime: str | None = None  # this process's, once its first config is made
+
+
+def _choose_runtime(mode: str) -> None:
+    """Give Zenoh its runtimes by the mode of the process's first session (before it opens: the
+    runtimes are the process's from then on). A ZENOH_RUNTIME the user set is kept; one a parent
+    of ours chose for itself is not (the env, a router, is often started by a client)."""
+    global _runtime
+    if _runtime is not None:
+        return
+    given = os.environ.get("ZENOH_RUNTIME")
+    if given is None or os.environ.get(_CHOSE) == given:
+        given = os.environ["ZENOH_RUNTIME"] = os.environ[_CHOSE] = CLIENT_RUNTIME if mode == "client" else RUNTIME
+    _runtime = given
+
+
+def _one_worker() -> bool:
+    """Does this process run Zenoh's runtimes on one worker (`CLIENT_RUNTIME`)?"""
+    return _runtime == CLIENT_RUNTIME
 
 
 def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Sequence[str] = (),
@@ -60,7 +91,7 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
     """
     if mode not in ("client", "peer", "router"):
         raise ValueError(f"mode: {mode!r} is not one of client, peer, router")
-    os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)  # before the first session initialises the runtimes
+    _choose_runtime(mode)
     if config_file is not None:
         try:
             cfg = zenoh.Config.from_file(config_file)
@@ -238,11 +269,13 @@ class ZenohTransport(Transport):
 
             admission.submit(key, len(payload), serve, refuse)
 
-        # a query's callback runs on zenoh-python's thread for the queryable, not on Zenoh's own: a
-        # flood on one interface is then admitted there, and Zenoh's one receive thread goes on
-        # taking other clients' queries (on its thread a 2,000-query burst held another client's
-        # call about 200 ms; docs/architecture.md §6)
-        return self._keep(self.session.declare_queryable(key_expr, zenoh.handlers.Callback(on_query, indirect=True)))
+        # on a router a query's callback runs on zenoh-python's thread for the queryable, not on
+        # Zenoh's own: a flood on one interface is then admitted there, and Zenoh's receive thread
+        # goes on taking other clients' queries (on its thread a 2,000-query burst held another
+        # client's call about 200 ms; docs/architecture.md §6). On one runtime worker that thread's
+        # full queue would hold the worker the replies need, so there the callback admits in place.
+        indirect = executor is None or not _one_worker()
+        return self._keep(self.session.declare_queryable(key_expr, zenoh.handlers.Callback(on_query, indirect=indirect)))
 
     def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
         replies = list(self.session.get(key, payload=payload, encoding=self._encoding, timeout=timeout))
