@@ -7,8 +7,8 @@ always off. One `ZenohTransport` owns one session and closes it.
 Zenoh runs its I/O on several tokio runtimes (rx, tx, acceptor, net, app); every message
 then crosses threads several times. On a small machine with a process per robot those
 hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is set by the user we hand them
-to the app runtime (zenoh-runtime's documented knob), by the mode of the process's first
-session. A router (the env) hands over rx, acceptor and net: a loopback get/queryable round
+to the app runtime (zenoh-runtime's documented knob), by the role of the process's first
+session. A router or a server (the env, also as a hub's client) hands over rx, acceptor and net: a loopback get/queryable round
 trip fell from about 230 to 140 µs and SQKF steps/s rose by a third here
 (benchmarks/bench_rpc.py). Its transmit runtime keeps its own thread: a receive task waits
 when a callback's queue is full, and with every runtime handed over that wait held the
@@ -62,16 +62,18 @@ _CHOSE = "SQKF_ZENOH_RUNTIME"  # set to the value we gave ZENOH_RUNTIME: a child
 _runtime: str | None = None  # this process's, once its first config is made
 
 
-def _choose_runtime(mode: str) -> None:
-    """Give Zenoh its runtimes by the mode of the process's first session (before it opens: the
-    runtimes are the process's from then on). A ZENOH_RUNTIME the user set is kept; one a parent
-    of ours chose for itself is not (the env, a router, is often started by a client)."""
+def _choose_runtime(serves: bool) -> None:
+    """Give Zenoh its runtimes by the role of the process's first session (before it opens: the
+    runtimes are the process's from then on): one worker for a client that serves nobody but
+    itself (a robot), the router's layout for a router, a peer or a server (the env, even as a
+    hub's client). A ZENOH_RUNTIME the user set is kept; one a parent of ours chose for itself is
+    not (the env is often started by a client)."""
     global _runtime
     if _runtime is not None:
         return
     given = os.environ.get("ZENOH_RUNTIME")
     if given is None or os.environ.get(_CHOSE) == given:
-        given = os.environ["ZENOH_RUNTIME"] = os.environ[_CHOSE] = CLIENT_RUNTIME if mode == "client" else RUNTIME
+        given = os.environ["ZENOH_RUNTIME"] = os.environ[_CHOSE] = RUNTIME if serves else CLIENT_RUNTIME
     _runtime = given
 
 
@@ -91,7 +93,7 @@ def make_config(mode: str = "client", listen: Sequence[str] = (), connect: Seque
     """
     if mode not in ("client", "peer", "router"):
         raise ValueError(f"mode: {mode!r} is not one of client, peer, router")
-    _choose_runtime(mode)
+    _choose_runtime(serves=mode != "client" or admin)
     if config_file is not None:
         try:
             cfg = zenoh.Config.from_file(config_file)
