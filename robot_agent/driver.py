@@ -61,11 +61,6 @@ class ProtocolDriver(Generic[R]):
         self._error: BaseException | None = None
         self._timer: Timer | None = None
 
-    @property
-    def waiting(self) -> bool:
-        """Asleep in ``becomeWaiting`` (``amSleeping``)."""
-        return self._state in (_State.WAITING, _State.HANDED)
-
     def run(self, protocol: Steps[R]) -> R:
         """On the robot thread: start ``protocol``, spin the executor until it ends, return what
         it returns (or raise what it raised)."""
