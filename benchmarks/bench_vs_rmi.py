@@ -55,6 +55,11 @@ def _median_run(runs: list[R]) -> R:
     return sorted(runs, key=lambda r: r.rate)[(len(runs) - 1) // 2]
 
 
+def _goal(n: int, rmi: float) -> float:
+    """Issue #28's goal: 1.5× the anchor up to six robots (the sequential protocol), 2.5× beyond."""
+    return rmi * (1.5 if n <= 6 else 2.5)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--robots", default="3,6,10,20")
@@ -119,7 +124,7 @@ def main() -> None:
           "÷ RMI | its CPU µs per step (callback / hand-off) | Java RMI's CPU µs |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n, r, rcpu, _, ring, _, _ in rows:
-        goal = r * (1.5 if n <= 6 else 2.5)
+        goal = _goal(n, r)
         bare, handed = ring["contract"], ring["contract, hand-off"]
         print(f"| {n} | {r:,.0f} | {goal:,.0f} | {bare.rate:,.0f} | {bare.rate / r:.2f} | {handed.rate:,.0f} | "
               f"{handed.rate / r:.2f} | {bare.cpu_us:,.0f} / {handed.cpu_us:,.0f} | {rcpu:,.0f} |")
@@ -131,7 +136,7 @@ def main() -> None:
           "| ÷ RMI | ours, client | of the ceiling |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n, r, _, m, ring, _, alone in rows:
-        goal = r * (1.5 if n <= 6 else 2.5)
+        goal = _goal(n, r)
         cpu = ring["contract, hand-off"].cpu_us + alone["plain"][1]
         ceiling = cores * 1e6 / cpu
         got = m[variants[0]].rate

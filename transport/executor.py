@@ -33,11 +33,6 @@ log = logging.getLogger(__name__)
 T = TypeVar("T")
 
 
-def _never() -> bool:
-    """The condition of `spin`: it ends on `stop` alone, so work run elsewhere need not wake it."""
-    return False
-
-
 class Timer:
     """A timer of an `Executor`: ``fn`` once after ``delay`` s, or every ``interval`` s."""
 
@@ -119,16 +114,9 @@ class Executor:
     def call(self, fn: Callable[[], T], timeout: float | None = None) -> T:
         """Run ``fn()`` on the executor and return its result (inline when called from the
         thread running its work, or, holding the work, when nobody spins)."""
-        me = threading.current_thread()
-        if self.thread is me:
-            return fn()
-        if not self._spinning:
-            with self._owner:
-                outer, self.thread = self.thread, me
-                try:
-                    return fn()
-                finally:
-                    self.thread = outer
+        if self.thread is threading.current_thread() or not self._spinning:
+            with self.owned():
+                return fn()
         done: Future[T] = Future()
 
         def run() -> None:
@@ -171,24 +159,14 @@ class Executor:
         executor is stopped (False). May be nested in a handler, as a wait is. ``woken_by_work``
         False: work run where it lands cannot meet ``done`` without calling `wake`, so it need
         not wake this thread."""
-        me = threading.current_thread()
-        nested = self.thread is me
         deadline = None if timeout is None else time.monotonic() + timeout
-        awaiting = woken_by_work and done is not _never
-        outer_spinner, self._spin_thread = self._spin_thread, me
+        outer_spinner, self._spin_thread = self._spin_thread, threading.current_thread()
         self._spinning += 1
-        self._awaiting += awaiting
+        self._awaiting += woken_by_work
         try:
             while True:
-                if nested:
+                with self.owned():  # nested in a handler, this thread holds the work already
                     wait = self._turn(done, deadline)
-                else:
-                    with self._owner:
-                        self.thread = me
-                        try:
-                            wait = self._turn(done, deadline)
-                        finally:
-                            self.thread = None
                 if isinstance(wait, bool):
                     return wait
                 try:
@@ -197,7 +175,7 @@ class Executor:
                     pass
         finally:
             self._spinning -= 1
-            self._awaiting -= awaiting
+            self._awaiting -= woken_by_work
             self._spin_thread = outer_spinner
 
     def _turn(self, done: Callable[[], bool], deadline: float | None) -> bool | float | None:
@@ -231,7 +209,7 @@ class Executor:
 
     def spin(self) -> None:
         """Run handlers and timers until `stop`."""
-        self.spin_until(_never)
+        self.spin_until(lambda: False, woken_by_work=False)
 
     def spin_in_thread(self) -> threading.Thread:
         """Spin on a thread of its own (a harness of several services in one process); `close` joins it."""
@@ -244,15 +222,8 @@ class Executor:
         self.stop()
         if self._spinner is not None and self._spinner is not threading.current_thread():
             self._spinner.join(timeout)
-        if self.thread is threading.current_thread():
+        with self.owned():
             self._drain()
-            return
-        with self._owner:
-            self.thread = threading.current_thread()
-            try:
-                self._drain()
-            finally:
-                self.thread = None
 
     def _drain(self) -> None:
         work = self._work

@@ -8,9 +8,9 @@ Zenoh runs its I/O on several tokio runtimes (rx, tx, acceptor, net, app); every
 then crosses threads several times. On a small machine with a process per robot those
 hand-offs dominate a round trip, so unless ``ZENOH_RUNTIME`` is set by the user we hand them
 to the app runtime (zenoh-runtime's documented knob), by the role of the process's first
-session. A router or a server (the env, also as a hub's client) hands over rx, acceptor and net: a loopback get/queryable round
-trip fell from about 230 to 140 µs and SQKF steps/s rose by a third here
-(benchmarks/bench_rpc.py). Its transmit runtime keeps its own thread: a receive task waits
+session. A router or a server (the env, also as a hub's client) hands over rx, acceptor and
+net: a loopback get/queryable round trip fell from about 230 to 140 µs and SQKF steps/s rose
+by a third here (benchmarks/bench_rpc.py). Its transmit runtime keeps its own thread: a receive task waits
 when a callback's queue is full, and with every runtime handed over that wait held the
 threads the replies needed, so a burst of 2,000 queries froze the session until Zenoh closed
 the link 5 s later (issue #18). (Keeping the receive runtime apart instead also ended the
