@@ -38,7 +38,8 @@ ROOT = Path(__file__).resolve().parent.parent
 # floor: every message our model, validated on arrival), worked in the callback or on a thread of its own
 RINGS: dict[str, tuple[str, dict[str, bool]]] = {
     "client": ("client", {}), "peer": ("peer", {}), "hand-off": ("client", {"hand_off": True}),
-    "contract": ("client", {"contract": True}), "contract, hand-off": ("client", {"contract": True, "hand_off": True})}
+    "contract": ("client", {"contract": True}), "contract, hand-off": ("client", {"contract": True, "hand_off": True}),
+    "work": ("client", {"contract": True, "work": True})}  # and the step's own work (independent learners: n > 6)
 OURS = {"client": [], "peer": ["--mode", "peer", "--listen", "tcp/127.0.0.1:0"], "rpc": ["--step-messages", "rpc"]}
 
 
@@ -87,12 +88,13 @@ def main() -> None:
                 for v in variants:
                     mine[v].append(ours(n, v, args.rounds, 500))
                 for k, (mode, kwargs) in RINGS.items():
-                    rings[k].append(ring_steps_per_second(n, mode, str(ROOT), **kwargs))
+                    if not kwargs.get("work") or n > 6:
+                        rings[k].append(ring_steps_per_second(n, mode, str(ROOT), **kwargs))
                 print(f"  {n} robots, pair {pair + 1}: RMI {rmi[-1]['steps_per_s']:.0f} "
                       f"({rmi[-1]['cpu_us_per_step']:.0f} µs CPU); "
                       + "; ".join(f"{v} {mine[v][-1].rate:.0f} ({mine[v][-1].columns})" for v in variants)
-                      + "; rings " + ", ".join(f"{k} {x[-1].rate:.0f}" for k, x in rings.items()), flush=True)
-            ring = {k: _median_run(x) for k, x in rings.items()}
+                      + "; rings " + ", ".join(f"{k} {x[-1].rate:.0f}" for k, x in rings.items() if x), flush=True)
+            ring = {k: _median_run(x) for k, x in rings.items() if x}
             alone = {k: agents_without_transport(n, kernels=k) for k in ("compiled", "plain")}
             rows.append((n, statistics.median(r["steps_per_s"] for r in rmi),
                          statistics.median(r["cpu_us_per_step"] for r in rmi),
@@ -142,6 +144,26 @@ def main() -> None:
         got = m[variants[0]].rate
         print(f"| {n} | {r:,.0f} | {goal:,.0f} | {cpu:,.0f} | {ceiling:,.0f} | {ceiling / r:.2f} | {got:,.0f} | "
               f"{got / ceiling:.0%} |")
+    _work_floor(rows, variants[0])
+
+
+def _work_floor(rows: list, variant: str) -> None:  # type: ignore[type-arg]
+    """Beyond six robots: the ring that also does the step's own work (each robot perceives,
+    learns and chooses on the plain kernels; the hub steps the world and logs the event), with
+    none of our processes' machinery around it: the floor of our processes' work, run cold in
+    separate processes, beside ours."""
+    work = [(n, r, m[variant], ring["work"]) for n, r, _, m, ring, _, _ in rows if "work" in ring]
+    if not work:
+        return
+    print("\nThe floor of our own work: the contract ring that also perceives, learns and chooses in each robot and "
+          "steps and logs the world in the hub, with no executor, barrier bookkeeping or membership around it")
+    print("| robots | Java RMI steps/s | goal: ours ≥ | work ring steps/s | ÷ RMI | its CPU µs per step: all / a robot "
+          "| ours, client | of the work ring | ours: all / a robot |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n, r, mine, ring in work:
+        print(f"| {n} | {r:,.0f} | {_goal(n, r):,.0f} | {ring.rate:,.0f} | {ring.rate / r:.2f} | "
+              f"{ring.cpu_us:,.0f} / {ring.robot_cpu_us:,.0f} | {mine.rate:,.0f} | {mine.rate / ring.rate:.0%} | "
+              f"{mine.total_cpu_us:,.0f} / {mine.robot_cpu_us:,.0f} |")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ CPU all of its processes spend per step (the transport's own floor under our CPU
 from __future__ import annotations
 
 import socket
+import statistics
 import subprocess
 import sys
 import time
@@ -67,6 +68,7 @@ sys.path[:0] = [sys.argv[2]]
 from transport.zenoh_session import make_config
 import zenoh
 i, n, mode, hand_off, contract = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6] == "1", sys.argv[7] == "1"
+work = sys.argv[8] == "1"
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
 cfg = make_config(mode, connect=[sys.argv[1]], listen=["tcp/127.0.0.1:0"] if mode == "peer" else [])
@@ -76,16 +78,34 @@ if contract:  # each arrival validated as our robots validate it, each message p
     from protocol.codec import decode, pack
     from protocol.models import ActionList, StepEvent, StepReport
 
+    if work:  # and the step's own work, as a robot process does it: perceive, learn, choose
+        import random
+        from learning.learners import LearnerConfig, make_team
+        from robot_model.perception import state_of
+        learner = make_team(LearnerConfig(kind="independent", n_robots=n), seed=1, kernels="plain")[i]
+        rnd = random.Random(i)  # a layout's worth of obstacles to perceive (the robot reads them once a round)
+        obstacles = [(rnd.uniform(0, 800), rnd.uniform(0, 600), rnd.uniform(10, 35)) for _ in range(8)]
+        last = [None]
+
+    def chosen(ev):
+        if not work:
+            return i % 6
+        s2 = state_of((ev.box.x, ev.box.y, ev.box.theta), (ev.goal.x, ev.goal.y), obstacles, 72.0)
+        if last[0] is not None:
+            learner.learn(last[0], ev.actions, ev.reward, s2, ev.reached)
+        last[0] = s2
+        return learner.select(s2)
+
     def handed(payload):
         if i == 0 or not sequential:
             ev = decode(payload, StepEvent)
-            step, actions = ev.step, ()
+            step, actions, action = ev.step, (), chosen(ev)
         else:
             got = decode(payload, ActionList)
-            step, actions = got.step, got.actions
-        actions = actions + (i % 6,)
+            step, actions, action = got.step, got.actions, i % 6
+        actions = actions + (action,)
         return (pack(ActionList, {"actions": actions, "is_initial_action": i == 0, "step": step, "round": 0}),
-                pack(StepReport, {"robot_id": i, "action": i % 6, "round": 0, "step": step}))
+                pack(StepReport, {"robot_id": i, "action": action, "round": 0, "step": step}))
 with zenoh.open(cfg) as s:
     report = s.declare_publisher(f"ring/report/{i}", congestion_control=block)
     hand_on = s.declare_publisher(f"ring/list/{i + 1}", congestion_control=block) if i < n - 1 else None
@@ -122,20 +142,69 @@ def _contract_event(n: int, step: int) -> bytes:
                             "members": tuple(range(n))})
 
 
+class _WorldStep:
+    """The work ring's hub: the kinematic world stepped on the robots' actions, and each step's
+    event logged as a JSON line before it is packed, as the env does (none of its bookkeeping)."""
+
+    def __init__(self, n: int) -> None:
+        import json
+        import tempfile
+
+        from world.config import WorldConfig
+        from world.kinematic import World
+
+        self.world = World(WorldConfig(max_steps=500, n_robots=n))
+        self.world.seed_rounds(1)
+        self.world.reset()
+        self.actions = [0] * n
+        self.step = 0
+        self._dumps = json.dumps
+        self._log = tempfile.TemporaryFile("w+", encoding="utf-8")
+
+    def __call__(self) -> bytes:
+        from protocol.codec import pack
+        from protocol.models import StepEvent
+
+        w, result = self.world, self.world.step(self.actions)
+        x, y, a = w.pose
+        fields = {"round": w.round_index, "step": self.step, "actions": tuple(self.actions), "reward": result.reward,
+                  "r_distance": result.r_distance, "r_rotation": result.r_rotation, "r_obstacle": result.r_obstacle,
+                  "box": {"x": float(x), "y": float(y), "theta": float(a)},
+                  "goal": {"x": float(w.goal[0]), "y": float(w.goal[1])}, "moved": result.moved,
+                  "reached": result.reached, "done": result.done, "world_version": 0,
+                  "members": tuple(range(len(self.actions)))}
+        self._log.write(self._dumps({"t": time.time(), "schema": "StepEvent", "data": fields}) + "\n")
+        self._log.flush()
+        self.step += 1
+        if result.done:
+            w.reset()
+            self.step = 0
+        return pack(StepEvent, fields)
+
+    def close(self) -> None:
+        self._log.close()
+
+
 class Ring(NamedTuple):
     rate: float  # steps/s
     cpu_us: float  # CPU per step of every process of the ring (the env's hub and each robot), µs
+    robot_cpu_us: float = float("nan")  # of a robot (the median), µs
 
 
 def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, hand_off: bool = False,
-                          contract: bool = False) -> Ring:
+                          contract: bool = False, work: bool = False) -> Ring:
     """Steps/s and CPU per step of the bare message pattern of our step with ``n`` robots in ``mode`` (client:
     everything through the env's router; peer: robots also linked directly): the env publishes
     the step event, the list runs down the sequence (n ≤ 6; beyond, every robot answers the
     event at once), each robot reports, and the last report starts the next step. ``hand_off``:
     each robot (and, with ``contract``, the hub) works on its own thread, woken by the callback.
     ``contract``: every message is our wire model, packed by `protocol.codec.pack` and validated
-    on arrival by `decode`, as issue #28 asks of every process: the least work a step of ours can do."""
+    on arrival by `decode`, as issue #28 asks of every process: the least work a step of ours can do.
+    ``work`` (with ``contract``, independent learners: more than six robots): and the step's own
+    work besides, as our processes do it: each robot perceives the box, learns and chooses on the
+    plain kernels; the hub steps the kinematic world and logs each event before it goes out, and
+    nothing else (no executor, no barrier's bookkeeping, no membership): the floor of our
+    processes' work, cold, in separate processes."""
     import queue
     import threading
 
@@ -145,9 +214,14 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
     from protocol.models import StepReport
     from transport.zenoh_session import make_config
 
+    if work and (n <= 6 or not contract or hand_off):
+        raise ValueError("work: the ring's own work is independent learners' (more than 6 robots), with the contract, "
+                         "in the callback")
     endpoint = _free_endpoint()
     procs = [subprocess.Popen([sys.executable, "-c", RING_ROBOT, endpoint, root, str(i), str(n), mode,
-                               "1" if hand_off else "0", "1" if contract else "0"]) for i in range(n)]
+                               "1" if hand_off else "0", "1" if contract else "0", "1" if work else "0"])
+             for i in range(n)]
+    world_step = _WorldStep(n) if work else None
     try:
         with zenoh.open(make_config("router", listen=[endpoint])) as hub:
             event = hub.declare_publisher("ring/event", congestion_control=zenoh.CongestionControl.BLOCK)
@@ -167,11 +241,15 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
             inbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
 
             def step_event() -> bytes:
+                if world_step is not None:
+                    return world_step()
                 return _contract_event(n, len(stamps)) if contract else b"e" * 60
 
             def on_report(payload: bytes | None) -> None:
                 if payload is not None:
-                    decode(payload, StepReport)
+                    report = decode(payload, StepReport)
+                    if world_step is not None:
+                        world_step.actions[report.robot_id] = report.action
                 with lock:
                     got[0] += 1
                     if got[0] == n:
@@ -204,11 +282,16 @@ def ring_steps_per_second(n: int, mode: str, root: str, seconds: float = 4.0, ha
             inbox.put(None)
     finally:
         _stop_all(procs)
+        if world_step is not None:
+            world_step.close()
     warm = stamps[len(stamps) // 5:]
     rate = (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else 0.0
     steps = end[0] - at[0]
-    cpu = (end[1] - at[1]) + sum(b - a for a, b in zip(at[2], end[2]))  # this process is the ring's hub alone
-    return Ring(rate, cpu / steps * 1e6 if steps else float("nan"))
+    if not steps:
+        return Ring(rate, float("nan"))
+    robots = [b - a for a, b in zip(at[2], end[2])]
+    cpu = (end[1] - at[1]) + sum(robots)  # this process is the ring's hub alone
+    return Ring(rate, cpu / steps * 1e6, statistics.median(robots) / steps * 1e6)
 
 
 def agents_without_transport(n: int, rounds: int = 3, max_steps: int = 500,
