@@ -40,7 +40,7 @@ _LIMITS: dict[int, int] = {}
 
 def _next(st: np.ndarray) -> int:
     """xoshiro256** (`kernels.rng.next_u64`) on the same uint64[4] state, in Python integers."""
-    s0, s1, s2, s3 = int(st[0]), int(st[1]), int(st[2]), int(st[3])
+    s0, s1, s2, s3 = st.tolist()  # one call into numpy each way, not one per word: cold, each call costs
     x = (s1 * 5) & _M64
     result = ((((x << 7) | (x >> 57)) & _M64) * 9) & _M64
     t = (s1 << 17) & _M64
@@ -50,7 +50,7 @@ def _next(st: np.ndarray) -> int:
     s0 ^= s3
     s2 ^= t
     s3 = ((s3 << 45) | (s3 >> 19)) & _M64
-    st[0], st[1], st[2], st[3] = s0, s1, s2, s3
+    st[:] = (s0, s1, s2, s3)
     return result
 
 
@@ -73,7 +73,12 @@ def randint(st: np.ndarray, n: int) -> int:
 def boltzmann_index(values: np.ndarray, tau: float, st: np.ndarray) -> int:
     """Draw i with P(i) ∝ exp(values[i] / τ) (eq 3.6 / eq 4.1), overflow-safe. The differences
     from the maximum are taken in the row's own precision, as the compiled kernel takes them."""
-    weights = [math.exp(d / tau) for d in (values - values.max()).tolist()]
+    if values.dtype == np.float64:  # Python floats are doubles: the same differences, with no ufunc to dispatch
+        row = values.tolist()
+        top = max(row)
+        weights = [math.exp((v - top) / tau) for v in row]
+    else:
+        weights = [math.exp(d / tau) for d in (values - values.max()).tolist()]
     total = 0.0
     for w in weights:
         total += w
@@ -105,7 +110,7 @@ def q_update(table: np.ndarray, s: int, a: int, reward: float, s_next: int, eta:
     """Eq 3.7 / eq 4.2: Q ← (1 − η)Q + η(r + β·max Q(s′, ·)); no bootstrap past the goal."""
     target = reward
     if not terminal:
-        target += beta * float(table[s_next].max())
+        target += beta * max(table[s_next].tolist())  # exact in any precision: a maximum does no arithmetic
     table[s, a] = (1.0 - eta) * float(table[s, a]) + eta * target
 
 
