@@ -269,9 +269,8 @@ class EnvService:
             self._layout = (key, Point(x=float(w.goal[0]), y=float(w.goal[1])), tuple(
                 Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
                 for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
-        x, y, a = w.pose
-        return _Scene(round_index=w.round_index, steps=w.steps,
-                      box=Pose(x=float(x), y=float(y), theta=float(a)),
+        x, y, a = w.pose.tolist()
+        return _Scene(round_index=w.round_index, steps=w.steps, box=Pose(x=x, y=y, theta=a),
                       goal=self._layout[1], obstacles=self._layout[2])
 
     def get_goal(self, req: Empty) -> PointReply:

@@ -113,14 +113,14 @@ class World:
         With ``allow_absent`` a slot may be −1: that robot is out of the team and pushes nothing."""
         if len(actions) != self.config.n_robots:
             raise ValueError(f"actions: expected {self.config.n_robots} actions, got {len(actions)}")
-        arr = np.empty(len(actions), dtype=np.int64)
         low = -1 if allow_absent else 0
+        checked = []
         for i, a in enumerate(actions):
             if isinstance(a, bool) or not isinstance(a, (int, np.integer)) or not low <= int(a) < N_ACTIONS:
                 raise ValueError(f"actions[{i}]: {a!r} is not a push action 0..{N_ACTIONS - 1}"
                                  + (" or −1 (absent)" if allow_absent else ""))
-            arr[i] = int(a)
-        return arr
+            checked.append(int(a))
+        return np.array(checked, dtype=np.int64)  # one call into numpy, not one per robot
 
     def step(self, actions: Sequence[int]) -> StepResult:
         """Apply one joint push (eq 3.12-3.14), score it (eq 3.15-3.18), maybe end the round.
@@ -128,9 +128,9 @@ class World:
         if self.layout is None:
             raise RuntimeError("step() before reset()")
         arr = self.validate_actions(actions, allow_absent=True)
-        absent = arr < 0
         forces = self.forces
-        if absent.any():
+        if -1 in actions:  # validated: a slot below 0 is −1 (asked of the actions, not of an array ufunc)
+            absent = arr < 0
             forces = np.where(absent, 0.0, self.forces)
             arr = np.where(absent, 0, arr)
         return self._step(arr, forces)
@@ -140,12 +140,13 @@ class World:
         changed = world_step(self.pose, self.obstacles, self.active, self.removable, self.goal, arr, forces,
                              self.contacts, self.directions, self.params, self.bias, self.rng_state, out)
         self.steps += 1
-        reached = bool(out[S_REACHED])
+        got = out.tolist()  # the outcome as Python floats in one call, not one numpy scalar per field
+        reached = bool(got[S_REACHED])
         return StepResult(
-            reward=float(out[S_REWARD]), r_distance=float(out[S_R_DISTANCE]),
-            r_rotation=float(out[S_R_ROTATION]), r_obstacle=float(out[S_R_OBSTACLE]), moved=bool(out[S_MOVED]),
+            reward=got[S_REWARD], r_distance=got[S_R_DISTANCE],
+            r_rotation=got[S_R_ROTATION], r_obstacle=got[S_R_OBSTACLE], moved=bool(got[S_MOVED]),
             reached=reached, truncated=(not reached) and self.steps >= self.config.max_steps,
-            distance=float(out[S_DISTANCE]),
+            distance=got[S_DISTANCE],
             obstacles_changed=changed,
         )
 
