@@ -319,9 +319,12 @@ class ZenohTransport(Transport):
     def subscribe(self, key_expr: str, listener: Listener, executor: Executor | None = None) -> Handle:
         deliver = on(executor, listener)
 
+        exact = not ("*" in key_expr or "$" in key_expr)  # a key with no wildcard is every sample's own key
+
         def on_sample(sample: zenoh.Sample) -> None:
-            if len(sample.payload) <= MAX_PAYLOAD:  # a larger one is not ours: dropped before it is copied
-                deliver(str(sample.key_expr), sample.payload.to_bytes())
+            payload = sample.payload  # each attribute read is a call into Zenoh: read it once
+            if len(payload) <= MAX_PAYLOAD:  # a larger one is not ours: dropped before it is copied
+                deliver(key_expr if exact else str(sample.key_expr), payload.to_bytes())
 
         return self._keep(self.session.declare_subscriber(key_expr, _callback(on_sample, executor)))
 

@@ -111,3 +111,38 @@ def test_liveliness_token_lives_as_long_as_the_transport(hub):
         client.close()
     assert watch.wait_for(lambda alive: "sqkf/zt/alive/env" not in alive, timeout=10)
     watch.close()
+
+
+def test_a_subscriber_is_given_each_samples_own_key_on_an_exact_and_a_wildcard_key(hub):
+    """A subscription names each sample's key to its listener (§6.3: the env tells robots
+    apart by the key a report comes on), whether it was declared on that key exactly, where
+    the key is taken from the declaration, or on a wildcard, where it is read from the sample."""
+    import threading
+
+    transport, endpoint = hub
+    got: dict[str, list[tuple[str, bytes]]] = {"exact": [], "wild": []}
+    both = threading.Condition()
+
+    def listener(name):
+        def on(key, payload):
+            with both:
+                got[name].append((key, payload))
+                both.notify_all()
+        return on
+
+    subs = [transport.subscribe("sqkf/zt/keys/a", listener("exact")),
+            transport.subscribe("sqkf/zt/keys/*", listener("wild"))]
+    client = ZenohTransport.open("client", connect=[endpoint])
+    try:
+        assert client.wait_for_subscribers("sqkf/zt/keys/a", timeout=10)
+        assert client.wait_for_subscribers("sqkf/zt/keys/b", timeout=10)
+        client.publish("sqkf/zt/keys/a", b"to a")
+        client.publish("sqkf/zt/keys/b", b"to b")
+        with both:
+            assert both.wait_for(lambda: len(got["exact"]) == 1 and len(got["wild"]) == 2, timeout=10), got
+    finally:
+        client.close()
+        for s in subs:
+            s.close()
+    assert got["exact"] == [("sqkf/zt/keys/a", b"to a")]
+    assert sorted(got["wild"]) == [("sqkf/zt/keys/a", b"to a"), ("sqkf/zt/keys/b", b"to b")]
