@@ -73,9 +73,14 @@ class _Scene:
 
     round_index: int
     steps: int
-    box: Pose
+    box_at: tuple[float, float, float]  # x, y, θ: a Pose only when a read asks (not at every step)
     goal: Point
     obstacles: tuple[Obstacle, ...]
+
+    @property
+    def box(self) -> Pose:
+        x, y, theta = self.box_at
+        return Pose(x=x, y=y, theta=theta)
 
 
 class EnvService:
@@ -234,8 +239,7 @@ class EnvService:
             self._step_world(lambda: (self.world.reset(), self._take_scene())[1], self._round_started)
         else:
             joint = [self.actions[i] if i in self.members else ABSENT for i in range(self.n_robots)]
-            self._step_world(lambda: (self.world.step(joint), self._take_scene()),
-                             lambda done: self._stepped(joint, *done))
+            self._step_world(lambda: self._step_and_look(joint), lambda done: self._stepped(joint, *done))
 
     def _not_departed(self, robot_id: int) -> None:
         """A robot the env let go hears that first, whatever else is wrong: it must register again."""
@@ -261,16 +265,24 @@ class EnvService:
             self.notify(Publish(RobotStatus(robot_id=req.robot_id, alive=False)))
         return EMPTY
 
+    def _step_and_look(self, joint: list[int]) -> tuple[StepResult, _Scene]:
+        """The box response, and the scene after it: a step moves the goal never, and the obstacles
+        only when its result says so, so the layout is looked at again only then."""
+        result = self.world.step(joint)
+        return result, self._take_scene(relayout=bool(result.obstacles_changed))
+
     # -- the reads: answered from the scene the last change left ---------------------
-    def _take_scene(self) -> _Scene:
+    def _take_scene(self, relayout: bool = True) -> _Scene:
+        """``relayout`` False: the goal and the obstacles are the last scene's (the caller knows)."""
         w = self.world
-        key = b"".join(bytes(memoryview(v)) for v in (w.goal, w.obstacles, w.active, w.removable))
+        key = b"".join(bytes(memoryview(v)) for v in (w.goal, w.obstacles, w.active, w.removable)) if (
+            relayout or self._layout is None) else self._layout[0]
         if self._layout is None or self._layout[0] != key:  # models rebuilt only when the layout changed
             self._layout = (key, Point(x=float(w.goal[0]), y=float(w.goal[1])), tuple(
                 Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
                 for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
         x, y, a = w.pose.tolist()
-        return _Scene(round_index=w.round_index, steps=w.steps, box=Pose(x=x, y=y, theta=a),
+        return _Scene(round_index=w.round_index, steps=w.steps, box_at=(x, y, a),
                       goal=self._layout[1], obstacles=self._layout[2])
 
     def get_goal(self, req: Empty) -> PointReply:
@@ -472,12 +484,12 @@ class EnvService:
         self.global_reward = result.reward
         self.round_reward += result.reward
         self._re_form()  # robots that re-registered during this step join for the next
-        box, goal = scene.box, scene.goal
+        (x, y, theta), goal = scene.box_at, scene.goal
         # our own world's numbers, as plain data: every receiver validates them, this process does not
         fields: dict[str, Any] = {
             "round": scene.round_index, "step": self.step_index, "actions": actions, "reward": result.reward,
             "r_distance": result.r_distance, "r_rotation": result.r_rotation, "r_obstacle": result.r_obstacle,
-            "box": {"x": box.x, "y": box.y, "theta": box.theta}, "goal": {"x": goal.x, "y": goal.y},
+            "box": {"x": x, "y": y, "theta": theta}, "goal": {"x": goal.x, "y": goal.y},
             "moved": result.moved, "reached": result.reached, "done": result.done,
             "world_version": self.world_version, "members": tuple(sorted(self.members))}
         self._hold(self.env_run, fields)

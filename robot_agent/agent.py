@@ -142,7 +142,7 @@ class RobotAgent:
         self.n_robots = n_robots
         self.force = force
         self.wait_timeout = wait_timeout
-        self.pose = Pose(x=0.0, y=0.0)
+        self._stands = (0.0, 0.0, 0.0)  # where the body says it stands: a Pose only when somebody asks
         scoped = {m.name for m in ENV_INTERFACE.methods if m.robot_scoped}  # called on this robot's own key
         self.env = PatientEnvClient(transport, lambda m: keys.env_robot_rpc(m, robot_id) if m in scoped
                                     else keys.env_rpc(m), timeout=rpc_timeout, retries=rpc_retries)
@@ -195,6 +195,13 @@ class RobotAgent:
 
     def modi_robot_action_list(self, action_list: ActionList) -> None:
         self._inbox.put(ListArrived(action_list))
+
+    @property
+    def pose(self) -> Pose:
+        """Where the robot stands (robotServerInterface ``getRobotPose``, its broadcast state),
+        made when read: a few times a second, not at every step."""
+        x, y, theta = self._stands
+        return Pose(x=x, y=y, theta=theta)
 
     @property
     def stopping(self) -> bool:
@@ -399,8 +406,7 @@ class RobotAgent:
     # -- the step protocol -------------------------------------------------------------
     def _took(self, action: int, round_index: int, step: int) -> None:
         """Carry the push out (a real body drives there and pushes) and stand where the body says."""
-        where = self.body.carry_out(action, self.seen.box)
-        self.pose = Pose(x=where[0], y=where[1], theta=where[2])
+        self._stands = self.body.carry_out(action, self.seen.box)
         self.last_action, self.round, self.step = action, round_index, step
 
     def _start_round(self, key: tuple[str, int]) -> None:
