@@ -20,6 +20,7 @@ from sqkf.threads import single_thread_blas
 single_thread_blas()  # before numpy loads
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import os  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -52,8 +53,12 @@ R = TypeVar("R", Run, Ring)
 
 
 def _median_run(runs: list[R]) -> R:
-    """The run of median rate (its CPU and threads belong to it)."""
-    return sorted(runs, key=lambda r: r.rate)[(len(runs) - 1) // 2]
+    """The run of median rate (its CPU and threads belong to it), with the median of the runs'
+    rates as its rate: of an even number, the mean of the middle two, as the anchor's is taken
+    (the lower of the two, as it was, set ours against the anchor's mean)."""
+    run = sorted(runs, key=lambda r: r.rate)[(len(runs) - 1) // 2]
+    rate = statistics.median(r.rate for r in runs)
+    return dataclasses.replace(run, rate=rate) if isinstance(run, Run) else run._replace(rate=rate)
 
 
 def _goal(n: int, rmi: float) -> float:
