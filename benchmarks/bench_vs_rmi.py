@@ -83,6 +83,7 @@ def main() -> None:
     print(f"one-way latency (raw zenoh-python): client → router {hops['router']:.0f} µs, "
           f"client → router → client {hops['peer']:.0f} µs")
     rows = []
+    by_pair: dict[int, list[float]] = {}  # ours (the first variant) ÷ the anchor, within each alternation
     with tempfile.TemporaryDirectory(prefix="rmi-step-") as work:
         for n in sizes:
             rmi: list[dict[str, float]] = []
@@ -99,6 +100,7 @@ def main() -> None:
                       f"({rmi[-1]['cpu_us_per_step']:.0f} µs CPU); "
                       + "; ".join(f"{v} {mine[v][-1].rate:.0f} ({mine[v][-1].columns})" for v in variants)
                       + "; rings " + ", ".join(f"{k} {x[-1].rate:.0f}" for k, x in rings.items() if x), flush=True)
+            by_pair[n] = [m.rate / r["steps_per_s"] for m, r in zip(mine[variants[0]], rmi)]
             ring = {k: _median_run(x) for k, x in rings.items() if x}
             alone = {k: agents_without_transport(n, kernels=k) for k in ("compiled", "plain")}
             rows.append((n, statistics.median(r["steps_per_s"] for r in rmi),
@@ -114,6 +116,10 @@ def main() -> None:
         print(f"| {n} | {r:,.0f} | {cells} | {ring['client'].rate:,.0f} / {ring['peer'].rate:,.0f} / "
               f"{ring['hand-off'].rate:,.0f} | "
               f"{floor:.0f} ({1e6 / floor:,.0f}) | {alone['compiled'][0]:,.0f} / {alone['plain'][0]:,.0f} |")
+    print(f"\nOurs ({variants[0]}) ÷ RMI within each alternation, the two measured minutes apart (the machine's "
+          "speed drifts over a run, and each side's median may come from another alternation):")
+    for n, ratios in by_pair.items():
+        print(f"  {n} robots: {', '.join(f'{x:.2f}' for x in ratios)}; median {statistics.median(ratios):.2f}")
     print("\nCPU per team step, µs, from /proc over the same window as the rate (ours: the default wire, client)")
     print("| robots | Java RMI, all JVMs | ours: env | a robot (median) | all processes | "
           "threads: env / most in a robot | no transport, compiled / plain | bare ring, all its processes |")
