@@ -49,7 +49,9 @@ class _State(Enum):
 
 class ProtocolDriver(Generic[R]):
     """Runs one protocol to its end. ``hot``: may a step go on where its event lands at all (not
-    when the continuation calls: the ``rpc`` step messages, or a body that drives for seconds)."""
+    when the continuation calls: the ``rpc`` step messages, or a body that drives for seconds).
+    ``tick``: how soon the robot thread looks again at a deadline while the protocol is not
+    waiting; while it waits, it looks when the wait's deadline is due."""
 
     def __init__(self, executor: Executor, inbox: Inbox, *, hot: bool = True, tick: float = 0.05) -> None:
         self.executor, self.inbox, self.hot, self.tick = executor, inbox, hot, tick
@@ -57,6 +59,7 @@ class ProtocolDriver(Generic[R]):
         self._protocol: Steps[R] | None = None
         self._wait: Wait | None = None
         self._deadline = 0.0
+        self._due = 0.0  # when the timer looks at the deadline next
         self._result: R | None = None
         self._error: BaseException | None = None
         self._timer: Timer | None = None
@@ -67,7 +70,7 @@ class ProtocolDriver(Generic[R]):
         self._protocol = protocol
         self.inbox.on_put = self._arrived
         with self.executor.owned():
-            self._timer = self.executor.every(self.tick, self._check_deadline)
+            self._arm(self.tick)
             self._resume(None)
         try:
             while self._state is not _State.DONE:
@@ -104,9 +107,24 @@ class ProtocolDriver(Generic[R]):
         if self._state is _State.HANDED:
             self._resume(self.inbox.take())
 
+    def _arm(self, delay: float) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+        self._due = time.monotonic() + delay
+        self._timer = self.executor.after(delay, self._check_deadline)
+
     def _check_deadline(self) -> None:
-        if self._state is _State.WAITING and time.monotonic() >= self._deadline:
+        """On the robot thread, when the deadline it last saw is due. A step's wait ends long before
+        its timeout and the next wait moves the deadline on, so the timer follows the deadline and
+        wakes the robot thread about once a timeout, not at a fixed tick."""
+        if self._state is _State.DONE:
+            return
+        now = time.monotonic()
+        if self._state is _State.WAITING and now >= self._deadline:
             self._resume(None)
+            if self._state is _State.DONE:
+                return
+        self._arm(max(self._deadline - now, 0.0) if self._state is _State.WAITING else self.tick)
 
     def _resume(self, value: InboxEvent | None) -> None:
         assert self._protocol is not None
@@ -122,6 +140,8 @@ class ProtocolDriver(Generic[R]):
                 self._finish(None, exc)
                 return
             self._wait, self._deadline = wait, time.monotonic() + wait.timeout
+            if self._deadline < self._due:  # a shorter wait than the one the timer follows
+                self._arm(wait.timeout)
             self._state = _State.WAITING
             self.inbox.sleeping = True
             if self.inbox.empty():

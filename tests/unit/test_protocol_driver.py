@@ -6,6 +6,7 @@ and every timeout of ``becomeWaiting``, to the robot thread."""
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 
@@ -94,6 +95,29 @@ def test_a_wait_that_times_out_goes_on_with_none_on_the_robot_thread():
     robot, outcome = _drive(rec.steps(), executor, inbox)
     robot.join(10)
     assert outcome == [1] and rec.went_on == [(None, robot.ident)]
+
+
+def test_a_shorter_wait_after_a_long_one_times_out_at_its_own_deadline():
+    """The timer follows the deadline of the wait in force (becomeWaiting(timeout)): a 0.05 s
+    wait after a 30 s one that an event ended goes on with nothing within seconds, not 30 s."""
+
+    def steps() -> Steps[list]:
+        first = yield Wait(30.0, _lists_are_hot)
+        second = yield Wait(0.05, _lists_are_hot)
+        return [first, second]
+
+    executor, inbox = Executor("r", where_it_lands=True), Inbox()
+    driver = ProtocolDriver(executor, inbox, tick=0.01)
+    outcome: list[object] = []
+    robot = threading.Thread(target=lambda: outcome.append(driver.run(steps())))
+    robot.start()
+    give_up = time.monotonic() + 10
+    while driver._due < time.monotonic() + 20:  # the timer follows the 30 s wait now
+        assert time.monotonic() < give_up, "the timer never took up the first wait's deadline"
+        threading.Event().wait(0.005)
+    _put_from_a_callback_thread(executor, inbox, A_LIST)
+    robot.join(10)
+    assert not robot.is_alive() and outcome == [[A_LIST, None]]
 
 
 def test_events_that_came_while_the_protocol_ran_are_taken_in_order():
