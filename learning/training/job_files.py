@@ -15,7 +15,8 @@ from typing import Any, Protocol
 
 from transport.files import atomic_write_bytes
 
-__all__ = ["Checkpoints", "FolderCheckpoints", "CHECKPOINT", "MARKER", "write_results", "finished_summary"]
+__all__ = ["Checkpoints", "FolderCheckpoints", "CHECKPOINT", "MARKER", "write_results", "drop_checkpoint",
+           "finished_summary"]
 
 CHECKPOINT = "checkpoint.ckpt"
 MARKER = "job.json"  # written last: a folder that has it holds a whole job's results
@@ -51,7 +52,13 @@ def write_results(folder: Path, files: dict[str, bytes]) -> None:
     folder = Path(folder)
     for name, data in sorted(files.items(), key=lambda item: item[0] == MARKER):
         atomic_write_bytes(folder / name, data)
-    (folder / CHECKPOINT).unlink(missing_ok=True)
+    drop_checkpoint(folder)
+
+
+def drop_checkpoint(folder: Path) -> None:
+    """A finished job's checkpoint goes: after its results, or, found beside them by a run started
+    again, left by a stop that came between the marker and its removal."""
+    (Path(folder) / CHECKPOINT).unlink(missing_ok=True)
 
 
 def finished_summary(folder: Path, marker: bytes) -> dict[str, Any] | None:

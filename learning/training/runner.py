@@ -30,7 +30,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from world.config import WorldConfig
 from learning.learners import LearnerConfig
 from learning.training.experiment import Protocol, job_marker, run_protocol
-from learning.training.job_files import Checkpoints, FolderCheckpoints, finished_summary, write_results
+from learning.training.job_files import Checkpoints, FolderCheckpoints, drop_checkpoint, finished_summary, write_results
 
 __all__ = ["Case", "Job", "JobEvent", "JobsFailed", "Backend", "LocalPool", "run_cases", "run_jobs", "case_dir", "seed_jobs",
            "job_error"]
@@ -260,6 +260,7 @@ def run_jobs(jobs: list[Job], workers: int = 2, show_progress: bool = True, back
     for j in jobs:
         if j.out is not None and (summary := finished_summary(j.out, j.marker)) is not None:
             results[j.label] = summary
+            drop_checkpoint(j.out)  # a stop between its marker and its checkpoint's removal left both
     todo = [j for j in jobs if j.label not in results]
     if results:
         console.print(f"{len(results)} of {len(jobs)} jobs already finished in their folders: not run again")

@@ -88,3 +88,18 @@ def test_a_protocol_handing_its_files_to_a_driver_writes_nothing_itself(tmp_path
     assert set(summary["_files"]) == {"rounds.csv", "summary.json", "tables.npz", "tables.json", MARKER}
     assert json.loads(summary["_files"]["summary.json"])["seed"] == 2
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_checkpoint_left_beside_a_finished_job_goes_when_a_run_started_again_skips_it(tmp_path):
+    """A Ctrl-C between a job's marker and its checkpoint's removal leaves both (§4.3's protocol
+    run as jobs, issue #33): the run started again reads the job back without running it, and its
+    folder ends as that of a run never stopped."""
+    from learning.training.runner import Job, run_jobs
+
+    world, learner, protocol = WorldConfig(max_steps=200), LearnerConfig(kind="independent"), Protocol(2, 4, 2, seed=5)
+    run_protocol(world, learner, protocol, tmp_path)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    FolderCheckpoints(tmp_path).save(b"progress the stop left")
+    summaries = run_jobs([Job("iq", world, learner, protocol, tmp_path)], workers=1, show_progress=False)
+    assert summaries["iq"]["seed"] == 5
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
