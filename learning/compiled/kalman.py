@@ -10,8 +10,7 @@ from numba import njit
 from kernels.jit import compile_together
 from learning.compiled.noise import noise_parameters
 from learning.learners import plain as _plain
-from learning.learners.filter_arrays import (_KP, _MINVAR, _MU, _MU0, _NN, _PREVG, _PREVN, _T, _VAR, _VAR0, _WIN,
-                                             MAX_PENDING, FilterArrays)
+from learning.learners.filter_arrays import (_KP, _NN, MAX_PENDING, FilterArrays)
 
 __all__ = ["kf_needs_room", "kf_flush", "kf_step", "kf_run"]
 
