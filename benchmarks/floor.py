@@ -150,6 +150,8 @@ class _WorldStep:
         import json
         import tempfile
 
+        from protocol.codec import pack
+        from protocol.models import StepEvent
         from world.config import WorldConfig
         from world.kinematic import World
 
@@ -159,17 +161,15 @@ class _WorldStep:
         self.actions = [0] * n
         self.step = 0
         self._dumps = json.dumps
+        self._pack = lambda fields: pack(StepEvent, fields)  # imported once, not at every step
         self._log = tempfile.TemporaryFile("w+", encoding="utf-8")
 
     def __call__(self) -> bytes:
-        from protocol.codec import pack
-        from protocol.models import StepEvent
-
         w, result = self.world, self.world.step(self.actions)
-        x, y, a = w.pose
+        x, y, a = w.pose.tolist()
         fields = {"round": w.round_index, "step": self.step, "actions": tuple(self.actions), "reward": result.reward,
                   "r_distance": result.r_distance, "r_rotation": result.r_rotation, "r_obstacle": result.r_obstacle,
-                  "box": {"x": float(x), "y": float(y), "theta": float(a)},
+                  "box": {"x": x, "y": y, "theta": a},
                   "goal": {"x": float(w.goal[0]), "y": float(w.goal[1])}, "moved": result.moved,
                   "reached": result.reached, "done": result.done, "world_version": 0,
                   "members": tuple(range(len(self.actions)))}
@@ -179,7 +179,7 @@ class _WorldStep:
         if result.done:
             w.reset()
             self.step = 0
-        return pack(StepEvent, fields)
+        return self._pack(fields)
 
     def close(self) -> None:
         self._log.close()

@@ -275,12 +275,12 @@ class EnvService:
     def _take_scene(self, relayout: bool = True) -> _Scene:
         """``relayout`` False: the goal and the obstacles are the last scene's (the caller knows)."""
         w = self.world
-        key = b"".join(bytes(memoryview(v)) for v in (w.goal, w.obstacles, w.active, w.removable)) if (
-            relayout or self._layout is None) else self._layout[0]
-        if self._layout is None or self._layout[0] != key:  # models rebuilt only when the layout changed
-            self._layout = (key, Point(x=float(w.goal[0]), y=float(w.goal[1])), tuple(
-                Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
-                for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
+        if relayout or self._layout is None:
+            key = b"".join(bytes(memoryview(v)) for v in (w.goal, w.obstacles, w.active, w.removable))
+            if self._layout is None or self._layout[0] != key:  # models rebuilt only when the layout changed
+                self._layout = (key, Point(x=float(w.goal[0]), y=float(w.goal[1])), tuple(
+                    Obstacle(x=float(o[0]), y=float(o[1]), radius=float(o[2]), removable=bool(rem))
+                    for o, on, rem in zip(w.obstacles, w.active, w.removable) if on))
         x, y, a = w.pose.tolist()
         return _Scene(round_index=w.round_index, steps=w.steps, box_at=(x, y, a),
                       goal=self._layout[1], obstacles=self._layout[2])

@@ -318,7 +318,6 @@ class ZenohTransport(Transport):
 
     def subscribe(self, key_expr: str, listener: Listener, executor: Executor | None = None) -> Handle:
         deliver = on(executor, listener)
-
         exact = not ("*" in key_expr or "$" in key_expr)  # a key with no wildcard is every sample's own key
 
         def on_sample(sample: zenoh.Sample) -> None:
