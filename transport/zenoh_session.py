@@ -47,6 +47,7 @@ from transport.admission import Admission
 from transport.base import Handle, Handler, Listener, PresenceListener, PresenceSet, Reply, Transport, on
 from transport.executor import Executor
 from transport.limits import ZENOH_LIMITS
+from transport.thread_state import kept_on_its_thread
 
 __all__ = ["make_config", "ZenohTransport", "LivelinessWatch", "RUNTIME"]
 
@@ -167,7 +168,12 @@ class LivelinessWatch(PresenceSet):
 
 def _callback(fn: Callable[[object], None], executor: Executor | None) -> zenoh.handlers.Callback:
     """``fn`` on Zenoh's own thread when it only hands work to an executor; else on a thread of its own."""
-    return zenoh.handlers.Callback(fn, indirect=executor is None)
+    return _on(fn, indirect=executor is None)
+
+
+def _on(fn: Callable[[object], None], *, indirect: bool) -> zenoh.handlers.Callback:
+    """A Zenoh callback; run on Zenoh's own thread (not ``indirect``), it keeps that thread's Python state."""
+    return zenoh.handlers.Callback(fn if indirect else kept_on_its_thread(fn), indirect=indirect)
 
 
 def _drop_reply(_reply: zenoh.Reply) -> None:
@@ -187,7 +193,7 @@ class ZenohTransport(Transport):
         self._closed = False
         self._entities: list[_Undeclare] = []  # dropping a token undeclares it: keep them until close
         self._encoding = zenoh.Encoding(ENCODING)  # parsed once, not per message
-        self._drop_reply = zenoh.handlers.Callback(_drop_reply, indirect=False)
+        self._drop_reply = _on(_drop_reply, indirect=False)
 
     def _keep(self, entity: object) -> "_Undeclare":
         handle = _Undeclare(entity)
@@ -277,7 +283,7 @@ class ZenohTransport(Transport):
         # client's call about 200 ms; docs/architecture.md §6). On one runtime worker that thread's
         # full queue would hold the worker the replies need, so there the callback admits in place.
         indirect = executor is None or not _one_worker()
-        return self._keep(self.session.declare_queryable(key_expr, zenoh.handlers.Callback(on_query, indirect=indirect)))
+        return self._keep(self.session.declare_queryable(key_expr, _on(on_query, indirect=indirect)))
 
     def request(self, key: str, payload: bytes, timeout: float) -> Reply | None:
         replies = list(self.session.get(key, payload=payload, encoding=self._encoding, timeout=timeout))

@@ -146,3 +146,36 @@ def test_a_subscriber_is_given_each_samples_own_key_on_an_exact_and_a_wildcard_k
             s.close()
     assert got["exact"] == [("sqkf/zt/keys/a", b"to a")]
     assert sorted(got["wild"]) == [("sqkf/zt/keys/a", b"to a"), ("sqkf/zt/keys/b", b"to b")]
+
+
+def test_a_callback_on_zenohs_own_thread_keeps_its_python_state_from_one_message_to_the_next(hub):
+    """§6.3's robots each take a message per step on Zenoh's thread: that thread's Python state
+    (here a `threading.local`, which lives in it) lasts from one callback to the next, not made
+    and dropped per message (transport.thread_state)."""
+    import threading
+
+    from transport.executor import Executor
+
+    transport, endpoint = hub
+    local, seen, got = threading.local(), [], threading.Condition()
+
+    def on(_key, _payload):
+        local.calls = getattr(local, "calls", 0) + 1
+        with got:
+            seen.append((threading.get_ident(), local.calls))
+            got.notify_all()
+
+    client = ZenohTransport.open("client", connect=[endpoint])
+    try:
+        client.subscribe("sqkf/zt/kept", on, Executor("kept", where_it_lands=True))  # runs on Zenoh's thread
+        assert transport.wait_for_subscribers("sqkf/zt/kept", timeout=10)
+        for i in range(5):
+            transport.publish("sqkf/zt/kept", bytes([i]))
+        with got:
+            assert got.wait_for(lambda: len(seen) == 5, timeout=10), seen
+    finally:
+        client.close()
+    assert threading.get_ident() not in {ident for ident, _ in seen}  # not this (Python) thread's
+    for ident in {ident for ident, _ in seen}:
+        calls = [n for i, n in seen if i == ident]
+        assert calls == list(range(1, len(calls) + 1))
