@@ -34,7 +34,7 @@ def learned_joint(actions: Sequence[int], sequential: bool) -> tuple[int, ...]:
     the same whether the robot saw the step's event or asked for it later, and what a replay of
     the env's log gives). In a sequential team an action repeated by a later slot (a list lost
     on the way) counts as absent there, so the prefix stays distinct."""
-    record = tuple(int(a) for a in actions)
+    record = tuple(map(int, actions))  # plain ints (a compiled trainer's may be numpy's); no frame per slot
     if sequential:
         taken: set[int] = set()
         distinct = []
