@@ -4,6 +4,7 @@ for unit tests and the in-process harness; `transport.zenoh_session` is the real
 
 from __future__ import annotations
 
+import functools
 import threading
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Callable, NamedTuple, Protocol
@@ -92,8 +93,7 @@ def on(executor: Executor | None, fn: Callable[..., None]) -> Callable[..., None
     """``fn`` as a transport callback: posted to ``executor``, or called where it lands without one."""
     if executor is None:
         return fn
-    post = executor.post
-    return lambda *args: post(fn, *args)
+    return functools.partial(executor.post, fn)  # no Python frame of its own on a step's path
 
 
 def key_matches(expr: str, key: str) -> bool:
