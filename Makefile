@@ -69,6 +69,7 @@ bench: bytecode
 	$(BIN)/python benchmarks/bench_entry_filter.py
 	$(BIN)/python benchmarks/bench_trainer.py
 	$(BIN)/python benchmarks/bench_rpc.py
+	$(BIN)/python benchmarks/bench_thread_state.py
 	$(BIN)/python benchmarks/floor.py
 	@if [ -n "$$SQKF_RMI_ANCHOR" ]; then \
 	  $(BIN)/python benchmarks/bench_vs_rmi.py && $(BIN)/python benchmarks/footprint.py; \

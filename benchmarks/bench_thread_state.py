@@ -1,9 +1,9 @@
 """A subscriber's CPU per message on Zenoh's own thread, with the thread's Python state kept
 from one callback to the next (`transport.thread_state`) and without, alternated in one run
 (issue #28). The listener is a robot's: a client whose callback hands each message to an
-executor that runs it where it lands. A hub (a router process) publishes one message at a
-time at about a robot's step rate; the listener process reports its own CPU per message and
-its ``mmap`` calls are what the kept state saves.
+executor that runs it where it lands. A hub (a router process) publishes one message a
+millisecond, about a robot's step rate; the listener process reports its own CPU per message
+(what the kept state saves: a thread state and its frame stack, mapped and unmapped, per message).
 
     python benchmarks/bench_thread_state.py [--messages 5000] [--pairs 5]
 """

@@ -5,7 +5,7 @@ zenoh-python enters Python from its Rust threads through pyo3, which brackets ea
 ``PyGILState_Ensure`` and ``PyGILState_Release``. On a thread Python did not create, the
 release that ends the outermost ensure deletes the thread state that ensure made, so every
 callback built a thread state and its frame stack afresh: an ``mmap`` and a ``munmap`` per
-message, seen in a robot's system calls once per step, and about 13 µs of CPU per message
+message, seen in a robot's system calls once per step, and about 10 µs of CPU per message
 in `benchmarks/bench_thread_state.py`. CPython documents the remedy (gh-146219, and PyO3
 issue 2495 for pyo3's side): keep one outer ``PyGILState_Ensure`` outstanding for the
 thread's life, so the nested pairs never bring the state's count back to zero.
